@@ -1,0 +1,13 @@
+name: forward_circle
+description: >
+  Paper Table 3: forward waypoint following of a half circle of diameter 10 m, from (5, 0)
+  facing +x to (5, 10) facing -x. The vehicle starts on the path in the circle's steady
+  state (hitch = atan(L2 / R) = 0.6747 rad); the paper's start (hitch 0) is
+  forward_circle_paper_start.yaml, where physics alone forces about 1 m of error.
+direction: forward
+limits: {speed_max: 0.2, steering_max: 0.5, hitch_max: 0.89, x_range: [-5.0, 25.0], y_range: [-5.0, 20.0]}
+planner: {dt: 0.2, horizon: 60, shooting: multiple, solver: ipopt}
+start: {x: 5.0, y: 0.0, yaw: 0.0, hitch: 0.6747409422235527}
+goal: {x: 5.0, y: 10.0, yaw: -3.141592653589793, hitch: 0.6747409422235527, tolerance: 0.1, yaw_tolerance: 0.1}
+path: {type: arc, center: [5.0, 5.0], radius: 5.0, start_angle: -1.5707963267948966, end_angle: 1.5707963267948966, points: 2000}
+max_time: 150.0

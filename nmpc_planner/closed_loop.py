@@ -1,0 +1,243 @@
+"""Headless closed loop (Algorithm 1, receding horizon) on the finely integrated kinematic plant.
+
+Each step: measure the state (optional seeded noise), build the reference (goal pose
+for point-to-point missions, :class:`PathTracker` for paths), solve the NMPC, apply the
+first input for ``dt`` to the plant. On a failed or late solve the shifted previous
+plan is applied; after ``MAX_CONSECUTIVE_FAILURES`` the vehicle stops and the mission
+fails. The loop ends on goal reached, collision, a hitch beyond the physical stop or
+``max_time``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable
+
+import numpy as np
+
+from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
+from nmpc_planner.ocp import NmpcSolver
+from nmpc_planner.path import PathTracker, ReferencePath, polyline_distance
+from nmpc_planner.route import mission_route
+from nmpc_planner.scenario import Scenario
+
+MAX_CONSECUTIVE_FAILURES = 5
+PHYSICAL_HITCH_STOP = 1.4  # [rad], the jackknife stop of the URDF
+
+
+def rectangle_circle_clearance(corners: np.ndarray, center: np.ndarray, radius: float) -> float:
+    """Signed clearance [m] between a convex polygon (4, 2) and a circle; < 0 means overlap."""
+    inside = True
+    best = math.inf
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        ab = b - a
+        t = float(np.clip(np.dot(center - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+        best = min(best, float(np.hypot(*(center - (a + t * ab)))))
+        cross = ab[0] * (center[1] - a[1]) - ab[1] * (center[0] - a[0])
+        if cross < 0:
+            inside = False
+    return (-best if inside else best) - radius
+
+
+def vehicle_clearance(vehicle, state: np.ndarray, obstacles: np.ndarray) -> float:
+    """Smallest clearance [m] between the true tractor/trailer rectangles and the obstacles."""
+    if len(obstacles) == 0:
+        return math.inf
+    rects = vehicle.rectangles(state)
+    return min(rectangle_circle_clearance(r, ob[:2], ob[2]) for r in rects for ob in obstacles)
+
+
+@dataclasses.dataclass
+class RunLog:
+    """Per-step records of a closed-loop run (arrays of length ``steps``, states ``steps + 1``)."""
+
+    t: list = dataclasses.field(default_factory=list)
+    state: list = dataclasses.field(default_factory=list)
+    control: list = dataclasses.field(default_factory=list)
+    solve_time_s: list = dataclasses.field(default_factory=list)
+    solver_ok: list = dataclasses.field(default_factory=list)
+    status: list = dataclasses.field(default_factory=list)
+    clearance: list = dataclasses.field(default_factory=list)
+    predicted: list = dataclasses.field(default_factory=list)
+    route: np.ndarray | None = None
+    """The coarse route followed by a point-to-point mission, (K, 2), if any."""
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"t": np.array(self.t), "state": np.array(self.state), "control": np.array(self.control).reshape(-1, 2),
+                "solve_time_s": np.array(self.solve_time_s), "clearance": np.array(self.clearance)}
+
+
+def goal_reached(scenario: Scenario, state: np.ndarray, tracker: PathTracker | None) -> tuple[float, float, bool]:
+    goal = scenario.goal
+    pos_err = float(np.hypot(state[0] - goal.x, state[1] - goal.y))
+    yaw_err = float(abs(wrap_angle(state[2] - goal.yaw)))
+    ok = pos_err <= goal.tolerance and yaw_err <= goal.yaw_tolerance
+    if tracker is not None:
+        ok = ok and tracker.remaining() <= max(goal.tolerance, 0.5)
+    return pos_err, yaw_err, ok
+
+
+def make_tracker(scenario: Scenario) -> PathTracker | None:
+    """Tracker of the scenario's path, or of a coarse route around its obstacles
+    (point-to-point missions with ``global_route``); None for the paper's goal-only reference."""
+    s = scenario.settings
+    path = scenario.path
+    if path is None:
+        if not (s.global_route and len(scenario.obstacles)):
+            return None
+        veh = scenario.vehicle
+        # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
+        kappa = math.sin(s.hitch_max) / (veh.trailer_length * math.cos(s.hitch_max) + veh.hitch_offset)
+        route = mission_route(scenario.start, scenario.goal.state, scenario.direction_sign(), scenario.obstacles,
+                              s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
+        path = ReferencePath.from_waypoints(route, points=max(2000, int(20 * len(route))))
+    return PathTracker(path, scenario.vehicle, scenario.direction_sign(), s.horizon, s.dt,
+                       s.speed_max, s.mode, s.lookahead_distance, s.hitch_max)
+
+
+def point_reference(scenario: Scenario, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reference of a point-to-point mission: the goal pose on every stage, inputs at rest."""
+    N = scenario.settings.horizon
+    goal = scenario.goal.state.copy()
+    goal[2] = state[2] + float(wrap_angle(goal[2] - state[2]))
+    return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
+
+
+def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
+                    progress: Callable[[int, float, np.ndarray, dict], None] | None = None,
+                    max_steps: int | None = None) -> tuple[dict, RunLog]:
+    """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys."""
+    s = scenario.settings
+    vehicle = scenario.vehicle
+    solver = solver or NmpcSolver(s, vehicle)
+    solver.reset()
+    plant = make_plant(vehicle, s.dt, scenario.plant.substeps)
+    tracker = make_tracker(scenario)
+    rng = np.random.default_rng(scenario.plant.seed)
+    noise = np.array([scenario.plant.noise_position, scenario.plant.noise_position,
+                      scenario.plant.noise_yaw, scenario.plant.noise_hitch])
+
+    state = scenario.start.astype(float).copy()
+    u_prev = np.zeros(2)
+    plan: np.ndarray | None = None
+    plan_age = 0
+    failures = consecutive = 0
+    log = RunLog()
+    log.state.append(state.copy())
+    if tracker is not None and scenario.path is None:
+        log.route = tracker.path.points
+    steps_limit = int(math.ceil(scenario.max_time / s.dt))
+    if max_steps is not None:
+        steps_limit = min(steps_limit, max_steps)
+    outcome = "timeout"
+    for step in range(steps_limit):
+        measured = state + noise * rng.standard_normal(4) if noise.any() else state
+        if tracker is not None:
+            ref, uref = tracker.reference(measured)
+        else:
+            ref, uref = point_reference(scenario, measured)
+        result = solver.solve(measured, u_prev, ref, uref, scenario.obstacles)
+        if result.success:
+            plan, plan_age, consecutive = result.u, 0, 0
+            u = result.u[0]
+        else:
+            failures += 1
+            consecutive += 1
+            plan_age += 1
+            if plan is not None and plan_age < len(plan) and consecutive < MAX_CONSECUTIVE_FAILURES:
+                u = plan[plan_age]  # shifted previous plan
+            else:
+                u = np.zeros(2)
+        u = np.clip(np.nan_to_num(u), [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max])
+        state = plant(state, u)
+        u_prev = u
+        clearance = vehicle_clearance(vehicle, state, scenario.obstacles)
+        log.t.append((step + 1) * s.dt)
+        log.state.append(state.copy())
+        log.control.append(u.copy())
+        log.solve_time_s.append(result.solve_time_s)
+        log.solver_ok.append(result.success)
+        log.status.append(result.status)
+        log.clearance.append(clearance)
+        if step % 10 == 0:
+            log.predicted.append(result.x.copy())
+        pos_err, yaw_err, reached = goal_reached(scenario, state, tracker)
+        if progress is not None:
+            progress(step, (step + 1) * s.dt, state, {"pos_err": pos_err, "solve_ms": result.solve_time_s * 1e3,
+                                                       "status": result.status})
+        if clearance < 0.0:
+            outcome = "collision"
+            break
+        if abs(state[3]) > PHYSICAL_HITCH_STOP:
+            outcome = "jackknife"
+            break
+        if consecutive >= MAX_CONSECUTIVE_FAILURES:
+            outcome = "solver_failure"
+            break
+        if reached:
+            outcome = "goal"
+            break
+    metrics = compute_metrics(scenario, log, outcome, failures)
+    return metrics, log
+
+
+def _stats_ms(times_s: np.ndarray) -> dict[str, float | None]:
+    if len(times_s) == 0:
+        return {"median": None, "p95": None, "p99": None, "max": None}
+    ms = np.asarray(times_s) * 1e3
+    return {"median": float(np.median(ms)), "p95": float(np.percentile(ms, 95)),
+            "p99": float(np.percentile(ms, 99)), "max": float(np.max(ms))}
+
+
+def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failures: int) -> dict:
+    """Mission metrics (the keys of ``metrics.json``)."""
+    arr = log.arrays()
+    states = arr["state"]
+    final = states[-1]
+    goal = scenario.goal
+    hitch_limit = scenario.settings.hitch_max
+    max_hitch = float(np.max(np.abs(states[:, 3])))
+    path_max = path_rmse = None
+    if scenario.path is not None:
+        err = polyline_distance(states[:, :2], scenario.path.points)
+        path_max = float(np.max(err))
+        path_rmse = float(np.sqrt(np.mean(err ** 2)))
+    clearance = arr["clearance"]
+    min_clear = float(np.min(clearance)) if len(clearance) and np.isfinite(clearance).any() else None
+    collisions = int(np.sum(np.diff(np.concatenate([[0], (clearance < 0).astype(int)])) == 1)) if len(clearance) else 0
+    reached = outcome == "goal"
+    success = reached and collisions == 0 and max_hitch <= hitch_limit + 1e-3
+    return {
+        "scenario": scenario.name,
+        "direction": scenario.direction,
+        "shooting": scenario.settings.shooting,
+        "solver": scenario.settings.solver,
+        "mode": scenario.settings.mode if scenario.path is not None else "point",
+        "success": bool(success),
+        "outcome": outcome,
+        "reached_goal": bool(reached),
+        "final_position_error_m": float(np.hypot(final[0] - goal.x, final[1] - goal.y)),
+        "final_yaw_error_rad": float(abs(wrap_angle(final[2] - goal.yaw))),
+        "collisions": collisions,
+        "min_clearance_m": min_clear,
+        "max_abs_hitch_rad": max_hitch,
+        "hitch_limit_rad": hitch_limit,
+        "path_max_error_m": path_max,
+        "path_rmse_m": path_rmse,
+        "steps": len(log.t),
+        "sim_time_s": float(log.t[-1]) if log.t else 0.0,
+        "solver_failures": int(solver_failures),
+        "solve_time_ms": _stats_ms(arr["solve_time_s"]),
+    }
+
+
+def tractor_track(vehicle, states: np.ndarray) -> np.ndarray:
+    """Tractor rear-axle positions (K, 2) for trailer states (K, 4)."""
+    return np.array([tractor_axle(x, vehicle) for x in states])
+
+
+def hitch_track(vehicle, states: np.ndarray) -> np.ndarray:
+    return np.array([hitch_point(x, vehicle) for x in states])

@@ -1,0 +1,477 @@
+"""Nonlinear MPC optimal control problem of the tractor-trailer, built once with CasADi.
+
+The problem solved at every step (Moradi & Mehrandezh, Eq. 5-15, extended)::
+
+    min   sum_{k<N} |x_k - r_k|^2_Q + |u_k - ur_k|^2_R + |u_k - u_{k-1}|^2_Rd
+          + |x_N - r_N|^2_P + w1 * sum(s) + w2 * sum(s^2)
+    s.t.  x_0 = x0,  x_{k+1} = F(x_k, u_k)               (Euler or RK4 over dt)
+          |v_k| <= speed_max, |steer_k| <= steering_max   (hard input bounds)
+          |u_k - u_{k-1}| <= rate_max * dt                (hard input-rate bounds)
+          |hitch_k| <= hitch_max + s_k                    (soft state constraint)
+          x_range, y_range box on the trailer axle        (soft)
+          |c_i(x_k) - o_j| >= r_i + r_j + margin - s_k^o  (obstacles, all body circles)
+          terminal: none | equality x_N = r_N | region |pos_N - r_N| <= tol
+
+``x0``, the previous input, the reference trajectory ``r`` (4 x N+1), the input
+reference ``ur`` (2 x N) and up to ``max_obstacles`` circles are parameters of the NLP,
+so the solver is built once and warm-started from the shifted previous solution.
+
+Direct multiple shooting (states and inputs are variables, ordered stage by stage so
+that structure-exploiting solvers such as fatrop detect the OCP structure) and direct
+single shooting (inputs only; states by forward simulation) are both available.
+The previous input is lifted into the stage so that input-rate limits only couple
+neighbouring stages through the dynamics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any, Sequence
+
+import casadi as ca
+import numpy as np
+
+from nmpc_planner.errors import ConfigError
+from nmpc_planner.model import NU, NX, discretize, rates_casadi
+from nmpc_planner.vehicle import VehicleParams
+
+SOLVERS = ("ipopt", "fatrop", "sqp")
+SHOOTINGS = ("multiple", "single")
+INTEGRATORS = ("rk4", "euler")
+TERMINALS = ("none", "equality", "region")
+
+FAR_AWAY = 1.0e4  # where unused obstacle slots are parked [m]
+
+
+@dataclasses.dataclass
+class NmpcSettings:
+    """Settings of the NMPC; field names equal the YAML keys of ``planner:``."""
+
+    dt: float = 0.2
+    """Sampling time [s]."""
+    horizon: int = 60
+    """Prediction horizon N [steps]."""
+    shooting: str = "multiple"
+    """Transcription: ``multiple`` (default) or ``single`` shooting."""
+    solver: str = "ipopt"
+    """NLP solver: ``ipopt`` (the paper's), ``fatrop`` or ``sqp`` (SQP with a QP per iteration)."""
+    integrator: str = "rk4"
+    """Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's)."""
+    integrator_substeps: int = 1
+    """Integrator steps per ``dt``."""
+    mode: str = "preview"
+    """Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2)."""
+    lookahead_distance: float = 3.0
+    """L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1)."""
+    weight_position: float = 10.0
+    """Q on x and y of the trailer axle [1/m^2]."""
+    weight_yaw: float = 1.0
+    """Q on trailer yaw [1/rad^2]."""
+    weight_hitch: float = 0.5
+    """Q on the hitch angle [1/rad^2]."""
+    weight_speed: float = 1.0
+    """R on speed error [s^2/m^2]."""
+    weight_steer: float = 1.0
+    """R on steering error [1/rad^2]."""
+    weight_speed_rate: float = 10.0
+    """Rd on the speed change per step [s^2/m^2]."""
+    weight_steer_rate: float = 10.0
+    """Rd on the steering change per step [1/rad^2]."""
+    terminal_weight_scale: float = 10.0
+    """P = terminal_weight_scale * Q."""
+    speed_max: float = 0.2
+    """Hard bound on |v| [m/s]."""
+    steering_max: float = 0.5
+    """Hard bound on |steer| [rad]."""
+    hitch_max: float = 0.7
+    """Bound on |hitch| [rad] (soft when ``soft_constraints``)."""
+    accel_max: float = 0.5
+    """Hard bound on |dv/dt| [m/s^2]."""
+    steer_rate_max: float = 0.6
+    """Hard bound on |d steer/dt| [rad/s]."""
+    x_range: tuple[float, float] = (-1.0e3, 1.0e3)
+    """Box on the trailer axle x [m]."""
+    y_range: tuple[float, float] = (-1.0e3, 1.0e3)
+    """Box on the trailer axle y [m]."""
+    max_obstacles: int = 8
+    """Obstacle slots in the NLP; the nearest ones are used."""
+    safety_margin: float = 0.3
+    """Extra clearance between body circles and obstacles [m]."""
+    tractor_circles: int = 2
+    """Covering circles of the tractor body."""
+    trailer_circles: int = 3
+    """Covering circles of the trailer body."""
+    soft_constraints: bool = True
+    """Slack on the hitch, box and obstacle constraints (exact L1 penalty)."""
+    slack_weight: float = 1.0e4
+    """Linear penalty on slack [1/unit]; the quadratic one is ``slack_weight``."""
+    terminal_constraint: str = "none"
+    """``none``, ``equality`` (x_N = r_N) or ``region`` (|pos_N - r_N| <= terminal_tolerance)."""
+    terminal_tolerance: float = 0.1
+    """Radius of the terminal region [m]."""
+    global_route: bool = True
+    """Point-to-point missions with obstacles follow a coarse visibility-graph route (avoids
+    the local minima of a short horizon); false = the paper's goal-only reference."""
+    route_clearance: float = 2.0
+    """Clearance of the coarse route from obstacle edges [m]."""
+    max_iter: int = 200
+    """Iteration cap of the NLP solver per step."""
+    max_cpu_time: float = 1.0
+    """Wall-time budget of one solve [s]; a late solve counts as a failure."""
+
+    def validate(self) -> "NmpcSettings":
+        def positive(name: str) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ConfigError(f"planner.{name}: must be a number > 0, got {value!r}")
+
+        def non_negative(name: str) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ConfigError(f"planner.{name}: must be a number >= 0, got {value!r}")
+
+        def choice(name: str, options: Sequence[str]) -> None:
+            if getattr(self, name) not in options:
+                raise ConfigError(f"planner.{name}: must be one of {', '.join(options)}, got {getattr(self, name)!r}")
+
+        for name in ("dt", "speed_max", "steering_max", "hitch_max", "accel_max", "steer_rate_max",
+                     "lookahead_distance", "terminal_tolerance", "max_cpu_time", "terminal_weight_scale",
+                     "route_clearance"):
+            positive(name)
+        for name in ("weight_position", "weight_yaw", "weight_hitch", "weight_speed", "weight_steer",
+                     "weight_speed_rate", "weight_steer_rate", "safety_margin", "slack_weight"):
+            non_negative(name)
+        for name in ("horizon", "integrator_substeps", "max_obstacles", "tractor_circles", "trailer_circles", "max_iter"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"planner.{name}: must be an integer, got {value!r}")
+        if self.horizon < 2:
+            raise ConfigError(f"planner.horizon: must be >= 2, got {self.horizon}")
+        for name in ("integrator_substeps", "tractor_circles", "trailer_circles", "max_iter"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"planner.{name}: must be >= 1, got {getattr(self, name)}")
+        if self.max_obstacles < 0:
+            raise ConfigError(f"planner.max_obstacles: must be >= 0, got {self.max_obstacles}")
+        if self.steering_max >= math.pi / 2:
+            raise ConfigError(f"planner.steering_max: must be < pi/2, got {self.steering_max}")
+        if self.hitch_max >= math.pi / 2:
+            raise ConfigError(f"planner.hitch_max: must be < pi/2, got {self.hitch_max}")
+        if self.lookahead_distance <= 1.0:
+            raise ConfigError(f"planner.lookahead_distance: must be > 1 m for Algorithm 2 to advance, got {self.lookahead_distance}")
+        choice("shooting", SHOOTINGS)
+        choice("solver", SOLVERS)
+        choice("integrator", INTEGRATORS)
+        choice("terminal_constraint", TERMINALS)
+        choice("mode", ("preview", "lookahead"))
+        for name in ("x_range", "y_range"):
+            rng = getattr(self, name)
+            if (not isinstance(rng, (list, tuple)) or len(rng) != 2
+                    or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in rng)
+                    or rng[0] >= rng[1]):
+                raise ConfigError(f"limits.{name}: must be [min, max] with min < max, got {rng!r}")
+        if self.solver == "fatrop" and self.shooting != "multiple":
+            raise ConfigError("planner.solver: fatrop needs shooting: multiple")
+        return self
+
+
+@dataclasses.dataclass
+class SolveResult:
+    """One NMPC solve."""
+
+    success: bool
+    status: str
+    u: np.ndarray
+    """Planned inputs, shape ``(N, 2)``."""
+    x: np.ndarray
+    """Predicted states, shape ``(N + 1, 4)``."""
+    solve_time_s: float
+    iterations: int
+    cost: float
+    max_slack: float
+
+
+class NmpcSolver:
+    """The NLP built once; :meth:`solve` updates parameters and warm-starts."""
+
+    def __init__(self, settings: NmpcSettings, vehicle: VehicleParams):
+        self.settings = settings.validate()
+        self.vehicle = vehicle
+        s = self.settings
+        self.N = s.horizon
+        self.M = s.max_obstacles
+        self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
+        t_off, r_off, t_r, r_r = vehicle.body_circles(s.tractor_circles, s.trailer_circles)
+        self._circles = [("tractor", float(o), t_r) for o in t_off] + [("trailer", float(o), r_r) for o in r_off]
+        self._build()
+        self._warm: dict[str, np.ndarray] | None = None
+
+    # -- symbolic pieces ------------------------------------------------------------------
+    def _circle_centres(self, x: ca.SX) -> list[tuple[ca.SX, ca.SX, float]]:
+        veh = self.vehicle
+        yaw, yaw1 = x[2], x[2] + x[3]
+        hx = x[0] + veh.trailer_length * ca.cos(yaw)
+        hy = x[1] + veh.trailer_length * ca.sin(yaw)
+        s1x = hx + veh.hitch_offset * ca.cos(yaw1)
+        s1y = hy + veh.hitch_offset * ca.sin(yaw1)
+        out = []
+        for body, offset, radius in self._circles:
+            if body == "tractor":
+                out.append((s1x + offset * ca.cos(yaw1), s1y + offset * ca.sin(yaw1), radius))
+            else:
+                out.append((x[0] + offset * ca.cos(yaw), x[1] + offset * ca.sin(yaw), radius))
+        return out
+
+    def _build(self) -> None:
+        s, N, M = self.settings, self.N, self.M
+        soft = s.soft_constraints
+        n_slack = 2 if soft else 0  # [state-constraint slack, obstacle slack] per stage
+
+        # parameters
+        p_x0 = ca.SX.sym("x0", NX)
+        p_uprev = ca.SX.sym("u_prev", NU)
+        p_ref = ca.SX.sym("ref", NX, N + 1)
+        p_uref = ca.SX.sym("uref", NU, N)
+        p_obs = ca.SX.sym("obs", 3, M)
+        params = ca.vertcat(p_x0, p_uprev, ca.vec(p_ref), ca.vec(p_uref), ca.vec(p_obs))
+        self._n_params = params.shape[0]
+
+        Q = ca.diag(ca.DM([s.weight_position, s.weight_position, s.weight_yaw, s.weight_hitch]))
+        R = ca.diag(ca.DM([s.weight_speed, s.weight_steer]))
+        Rd = ca.diag(ca.DM([s.weight_speed_rate, s.weight_steer_rate]))
+        P = s.terminal_weight_scale * Q
+        du_max = ca.DM([s.accel_max * s.dt, s.steer_rate_max * s.dt])
+
+        w, lbw, ubw = [], [], []
+        g, lbg, ubg = [], [], []
+        self._idx: dict[str, list[tuple[int, int]]] = {"x": [], "u": [], "s": []}
+        offset = 0
+
+        def add_var(sym, lb, ub, kind):
+            nonlocal offset
+            w.append(sym)
+            lbw.extend(lb)
+            ubw.extend(ub)
+            self._idx[kind].append((offset, offset + sym.shape[0]))
+            offset += sym.shape[0]
+
+        inf = float("inf")
+        cost = 0
+        multiple = s.shooting == "multiple"
+        x_k = None
+        # multiple shooting: the stage state is z_k = (x_k, u_{k-1}) so that the rate limit
+        # u_k - u_{k-1} is a function of stage k only
+        if multiple:
+            z0 = ca.SX.sym("Z0", NX + NU)
+            add_var(z0, [-inf] * (NX + NU), [inf] * (NX + NU), "x")
+            x_k, u_prev = z0[:NX], z0[NX:]
+        else:
+            x_k, u_prev = p_x0, p_uprev
+        init_constraint = multiple
+        for k in range(N):
+            u_k = ca.SX.sym(f"U{k}", NU)
+            add_var(u_k, [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max], "u")
+            s_k = None
+            if soft:
+                s_k = ca.SX.sym(f"S{k}", n_slack)
+                add_var(s_k, [0.0] * n_slack, [inf] * n_slack, "s")
+            x_next = self._F(x_k, u_k)
+            e = x_k - p_ref[:, k]
+            eu = u_k - p_uref[:, k]
+            du = u_k - u_prev
+            cost += ca.mtimes([e.T, Q, e]) + ca.mtimes([eu.T, R, eu]) + ca.mtimes([du.T, Rd, du])
+            if soft:
+                cost += s.slack_weight * (ca.sum1(s_k) + ca.sumsqr(s_k))
+            x_cur, u_cur_prev = x_k, u_prev
+            if multiple:
+                # dynamics gap first, then the path constraints of stage k (fatrop's structure detection)
+                z_k = ca.SX.sym(f"Z{k + 1}", NX + NU)
+                add_var(z_k, [-inf] * (NX + NU), [inf] * (NX + NU), "x")
+                g.append(ca.vertcat(x_next, u_k) - z_k)
+                lbg.extend([0.0] * (NX + NU))
+                ubg.extend([0.0] * (NX + NU))
+                x_k, u_prev = z_k[:NX], z_k[NX:]
+            else:
+                x_k, u_prev = x_next, u_k
+            if init_constraint:
+                g.append(z0 - ca.vertcat(p_x0, p_uprev))
+                lbg.extend([0.0] * (NX + NU))
+                ubg.extend([0.0] * (NX + NU))
+                init_constraint = False
+            # input-rate limit of stage k
+            g.append(u_k - u_cur_prev)
+            lbg.extend([-float(v) for v in np.asarray(du_max).ravel()])
+            ubg.extend([float(v) for v in np.asarray(du_max).ravel()])
+            # state constraints on x_k for k >= 1 (x_0 is given)
+            if k >= 1:
+                self._state_constraints(x_cur, s_k, p_obs, g, lbg, ubg)
+        # terminal stage
+        if soft:
+            s_N = ca.SX.sym("SN", n_slack)
+            add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
+            cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
+        else:
+            s_N = None
+        self._state_constraints(x_k, s_N, p_obs, g, lbg, ubg)
+        e_N = x_k - p_ref[:, N]
+        cost += ca.mtimes([e_N.T, P, e_N])
+        if s.terminal_constraint == "equality":
+            g.append(e_N)
+            lbg.extend([0.0] * NX)
+            ubg.extend([0.0] * NX)
+        elif s.terminal_constraint == "region":
+            g.append(ca.sumsqr(e_N[:2]))
+            lbg.append(-inf)
+            ubg.append(s.terminal_tolerance ** 2)
+
+        self._w = ca.vertcat(*w)
+        self._lbw = np.array(lbw, dtype=float)
+        self._ubw = np.array(ubw, dtype=float)
+        self._lbg = np.array(lbg, dtype=float)
+        self._ubg = np.array(ubg, dtype=float)
+        self._n_w = self._w.shape[0]
+        nlp = {"x": self._w, "p": params, "f": cost, "g": ca.vertcat(*g)}
+        # predicted state trajectory as a function of the variables (needed for single shooting)
+        self._traj = ca.Function("traj", [self._w, params], [self._state_trajectory(p_x0)])
+        self._solver = self._make_solver(nlp)
+
+    def _state_trajectory(self, p_x0: ca.SX) -> ca.SX:
+        if self.settings.shooting == "multiple":
+            return ca.horzcat(*[self._w[a:a + NX] for a, b in self._idx["x"]])
+        xs = [p_x0]
+        for a, b in self._idx["u"]:
+            xs.append(self._F(xs[-1], self._w[a:b]))
+        return ca.horzcat(*xs)
+
+    def _state_constraints(self, x, slack, p_obs, g, lbg, ubg) -> None:
+        s = self.settings
+        inf = float("inf")
+        s_state = slack[0] if slack is not None else 0
+        s_obs = slack[1] if slack is not None else 0
+        # hitch and position box, as h(x) + slack >= 0 so each is a single-sided row
+        for expr in (s.hitch_max - x[3], s.hitch_max + x[3],
+                     x[0] - s.x_range[0], s.x_range[1] - x[0],
+                     x[1] - s.y_range[0], s.y_range[1] - x[1]):
+            g.append(expr + s_state)
+            lbg.append(0.0)
+            ubg.append(inf)
+        if self.M == 0:
+            return
+        for cx, cy, radius in self._circle_centres(x):
+            for j in range(self.M):
+                ox, oy, orad = p_obs[0, j], p_obs[1, j], p_obs[2, j]
+                clearance = ca.sqrt((cx - ox) ** 2 + (cy - oy) ** 2 + 1e-9) - (radius + orad + s.safety_margin)
+                g.append(clearance + s_obs)
+                lbg.append(0.0)
+                ubg.append(inf)
+
+    def _make_solver(self, nlp: dict) -> ca.Function:
+        s = self.settings
+        common = {"expand": True, "print_time": False, "error_on_fail": False}
+        if s.solver == "ipopt":
+            opts = dict(common)
+            opts["ipopt"] = {
+                "print_level": 0, "sb": "yes", "max_iter": s.max_iter, "max_cpu_time": s.max_cpu_time,
+                "tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 5,
+                "warm_start_init_point": "yes", "mu_strategy": "adaptive",
+                "linear_solver": "mumps",
+            }
+            return ca.nlpsol("nmpc", "ipopt", nlp, opts)
+        if s.solver == "fatrop":
+            opts = dict(common)
+            opts["structure_detection"] = "auto"
+            opts["equality"] = [bool(lo == hi) for lo, hi in zip(self._lbg, self._ubg)]
+            opts["fatrop"] = {"print_level": 0, "max_iter": s.max_iter, "tol": 1e-6}
+            return ca.nlpsol("nmpc", "fatrop", nlp, opts)
+        # sqp: CasADi sqpmethod with the qrqp active-set QP solver
+        opts = dict(common)
+        opts.update({"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+                     "max_iter": s.max_iter, "print_header": False, "print_iteration": False,
+                     "print_status": False, "tol_pr": 1e-6, "tol_du": 1e-4, "hessian_approximation": "exact",
+                     "convexify_strategy": "regularize", "convexify_margin": 1e-6})
+        return ca.nlpsol("nmpc", "sqpmethod", nlp, opts)
+
+    # -- numeric ---------------------------------------------------------------------
+    def pack_params(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
+                    obstacles: np.ndarray) -> np.ndarray:
+        """Parameter vector. ``ref`` (N+1, 4), ``uref`` (N, 2), ``obstacles`` (K, 3) rows ``x, y, radius``."""
+        N, M = self.N, self.M
+        obs = np.zeros((M, 3))
+        obs[:, 0:2] = FAR_AWAY
+        obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        if M and len(obstacles):
+            # keep the M nearest obstacles to the trailer axle
+            d = np.hypot(obstacles[:, 0] - x0[0], obstacles[:, 1] - x0[1]) - obstacles[:, 2]
+            keep = obstacles[np.argsort(d)[:M]]
+            obs[: len(keep)] = keep
+        return np.concatenate([np.asarray(x0, float), np.asarray(u_prev, float),
+                               np.asarray(ref, float).reshape(N + 1, NX).ravel(),   # column-major of (NX, N+1)
+                               np.asarray(uref, float).reshape(N, NU).ravel(),
+                               obs.ravel()])
+
+    def initial_guess(self, x0: np.ndarray, ref: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
+        """Cold start: inputs held at ``u_prev``, states rolled out from ``x0``."""
+        w0 = np.zeros(self._n_w)
+        x = np.asarray(x0, float)
+        xs = [x]
+        for _ in range(self.N):
+            x = np.asarray(self._F(x, u_prev)).ravel()
+            xs.append(x)
+        for (a, b) in self._idx["u"]:
+            w0[a:b] = u_prev
+        for k, (a, b) in enumerate(self._idx["x"]):
+            w0[a:b] = np.concatenate([xs[k], u_prev])
+        return w0
+
+    def reset(self) -> None:
+        """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
+        self._warm = None
+
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
+              obstacles: np.ndarray = np.zeros((0, 3))) -> SolveResult:
+        p = self.pack_params(x0, u_prev, ref, uref, obstacles)
+        if self._warm is None:
+            w0 = self.initial_guess(x0, ref, u_prev)
+            lam_x0 = np.zeros(self._n_w)
+            lam_g0 = np.zeros(len(self._lbg))
+        else:
+            w0, lam_x0, lam_g0 = self._warm["w"], self._warm["lam_x"], self._warm["lam_g"]
+            if self._idx["x"]:
+                a, b = self._idx["x"][0]
+                w0 = w0.copy()
+                w0[a:b] = np.concatenate([x0, u_prev])
+        t0 = time.perf_counter()
+        sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg,
+                           lam_x0=lam_x0, lam_g0=lam_g0)
+        elapsed = time.perf_counter() - t0
+        stats = self._solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        ok = bool(stats.get("success", False))
+        if status in ("Solved_To_Acceptable_Level",):
+            ok = True
+        if elapsed > self.settings.max_cpu_time:
+            ok, status = False, f"late ({status})"
+        w = np.asarray(sol["x"]).ravel()
+        u = np.array([w[a:b] for a, b in self._idx["u"]])
+        x = np.asarray(self._traj(w, p)).T
+        slack = max((float(np.max(w[a:b])) for a, b in self._idx["s"]), default=0.0)
+        finite = np.all(np.isfinite(w))
+        if ok and finite:
+            self._warm = {"w": self._shift(w), "lam_x": np.asarray(sol["lam_x"]).ravel(),
+                          "lam_g": np.asarray(sol["lam_g"]).ravel()}
+        else:
+            self._warm = None
+        return SolveResult(success=ok and finite, status=status, u=u, x=x, solve_time_s=elapsed,
+                           iterations=int(stats.get("iter_count", -1)), cost=float(sol["f"]), max_slack=slack)
+
+    def _shift(self, w: np.ndarray) -> np.ndarray:
+        """Shift a solution one stage ahead, repeating the last stage."""
+        out = w.copy()
+        for kind in ("x", "u", "s"):
+            idx = self._idx[kind]
+            for i in range(len(idx) - 1):
+                a, b = idx[i]
+                c, d = idx[i + 1]
+                out[a:b] = w[c:d]
+        return out

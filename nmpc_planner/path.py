@@ -1,0 +1,207 @@
+"""Reference paths and the references the NMPC tracks.
+
+Two ways of turning a path into an NMPC reference:
+
+* ``lookahead`` - Algorithm 2 of the paper: find the nearest waypoint NP, compute
+  ``lambda = L - L / (1 + error)`` with ``error`` the distance from the trailer axle to
+  the current target, and use the single pose ``VM(NP + lambda)`` (lambda in metres
+  along the path) as the reference of every stage.
+* ``preview`` - the reference trajectory over the whole horizon: stage ``k`` gets the
+  path pose ``k * dt * v_ref`` ahead of the nearest point, with the steady-state hitch
+  angle and steering for the path's curvature there. This is the default (measured in
+  the README).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from nmpc_planner.model import steady_hitch, steady_steer
+from nmpc_planner.vehicle import VehicleParams
+
+MIN_POINTS = 2000
+
+
+@dataclasses.dataclass
+class ReferencePath:
+    """A dense polyline with arc length, heading and curvature per point.
+
+    ``points`` (K, 2) [m]; ``s`` (K,) cumulative arc length [m]; ``heading`` (K,) tangent
+    direction of travel along increasing ``s`` [rad]; ``curvature`` (K,) [1/m], positive
+    turning left with respect to the direction of increasing ``s``.
+    """
+
+    points: np.ndarray
+    s: np.ndarray
+    heading: np.ndarray
+    curvature: np.ndarray
+    arc: tuple[float, float, float] | None = None
+    """``(center_x, center_y, radius)`` when the path is a circular arc."""
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    @classmethod
+    def arc(cls, center: tuple[float, float], radius: float, start_angle: float, end_angle: float,
+            points: int = MIN_POINTS) -> "ReferencePath":
+        """Circular arc from ``start_angle`` to ``end_angle`` [rad]: counter-clockwise when
+        ``end_angle > start_angle``, clockwise when smaller."""
+        n = max(int(points), MIN_POINTS)
+        ang = np.linspace(start_angle, end_angle, n)
+        pts = np.column_stack([center[0] + radius * np.cos(ang), center[1] + radius * np.sin(ang)])
+        sign = 1.0 if end_angle > start_angle else -1.0
+        heading = ang + sign * math.pi / 2.0
+        s = radius * np.abs(ang - ang[0])
+        return cls(pts, s, heading, np.full(n, sign / radius), arc=(float(center[0]), float(center[1]), float(radius)))
+
+    @classmethod
+    def from_waypoints(cls, waypoints: np.ndarray, points: int = MIN_POINTS) -> "ReferencePath":
+        """Linear interpolation of (K, 2) waypoints, resampled to at least ``points`` points."""
+        wp = np.asarray(waypoints, dtype=float)[:, :2]
+        seg = np.hypot(*np.diff(wp, axis=0).T)
+        keep = np.concatenate([[True], seg > 1e-9])
+        wp = wp[keep]
+        if len(wp) < 2:
+            raise ValueError("path needs at least 2 distinct points")
+        s_wp = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(wp, axis=0).T))])
+        n = max(int(points), MIN_POINTS)
+        s = np.linspace(0.0, s_wp[-1], n)
+        pts = np.column_stack([np.interp(s, s_wp, wp[:, 0]), np.interp(s, s_wp, wp[:, 1])])
+        d = np.gradient(pts, s, axis=0)
+        heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        curvature = np.gradient(heading, s)
+        # corners of a polyline are Dirac spikes in curvature: smooth over ~0.5 m
+        width = max(1, int(0.5 / max(s[1] - s[0], 1e-9)))
+        kernel = np.ones(2 * width + 1) / (2 * width + 1)
+        curvature = np.convolve(np.pad(curvature, width, mode="edge"), kernel, mode="valid")
+        return cls(pts, s, heading, curvature)
+
+    # -- queries ---------------------------------------------------------------------
+    def nearest(self, position: np.ndarray, hint: int | None = None, window: float = 5.0) -> int:
+        """Index of the nearest path point; with ``hint``, searched within ``window`` metres
+        of arc length around it (keeps the progress monotonic on routes that pass close to
+        themselves)."""
+        if hint is None:
+            lo, hi = 0, len(self.s)
+        else:
+            lo = int(np.searchsorted(self.s, self.s[hint] - window))
+            hi = int(np.searchsorted(self.s, self.s[hint] + window)) + 1
+        d = np.hypot(self.points[lo:hi, 0] - position[0], self.points[lo:hi, 1] - position[1])
+        return lo + int(np.argmin(d))
+
+    def index_at(self, s: float) -> int:
+        return min(int(np.searchsorted(self.s, s)), len(self.s) - 1)
+
+    def distance_to(self, positions: np.ndarray) -> np.ndarray:
+        """Exact distance of (K, 2) positions to the polyline [m], shape (K,)."""
+        return polyline_distance(positions, self.points)
+
+
+def polyline_distance(positions: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance from each of (K, 2) ``positions`` to the (P, 2) ``polyline`` [m]."""
+    pos = np.asarray(positions, float).reshape(-1, 2)
+    a = polyline[:-1]
+    ab = polyline[1:] - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
+    out = np.empty(len(pos))
+    for i, p in enumerate(pos):
+        t = np.clip(np.einsum("ij,ij->i", p - a, ab) / ab2, 0.0, 1.0)
+        proj = a + t[:, None] * ab
+        out[i] = np.sqrt(np.min(np.einsum("ij,ij->i", p - proj, p - proj)))
+    return out
+
+
+def unwrap_to(angle: np.ndarray | float, reference: float) -> np.ndarray:
+    """Shift ``angle`` by multiples of 2 pi to lie within pi of ``reference``."""
+    return reference + (np.asarray(angle) - reference + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class PathTracker:
+    """Turns a :class:`ReferencePath` into stage references for the NMPC.
+
+    ``direction`` is +1 (forward, the vehicle faces along increasing ``s``) or -1
+    (backward: the trailer leads, the vehicle faces against the direction of travel).
+    """
+
+    def __init__(self, path: ReferencePath, vehicle: VehicleParams, direction: int, horizon: int,
+                 dt: float, speed: float, mode: str = "preview", lookahead_distance: float = 3.0,
+                 hitch_max: float | None = None):
+        self.path = path
+        self.vehicle = vehicle
+        self.direction = 1 if direction >= 0 else -1
+        self.N = horizon
+        self.dt = dt
+        self.speed = speed
+        self.mode = mode
+        self.lookahead_distance = lookahead_distance
+        self.index: int | None = None
+        self.target_index: int | None = None
+        # steady-state hitch/steer per path point, with respect to the vehicle heading
+        kappa_vehicle = self.direction * path.curvature
+        self._hitch = np.array([steady_hitch(k, vehicle) for k in kappa_vehicle])
+        if hitch_max is not None:  # corners tighter than the vehicle can turn: aim at the limit
+            self._hitch = np.clip(self._hitch, -0.95 * hitch_max, 0.95 * hitch_max)
+        self._steer = np.array([steady_steer(h, vehicle) for h in self._hitch])
+        # speed of the trailer axle per unit tractor speed in the steady turn: cos(b) + M t sin(b)
+        t = np.tan(self._steer) / vehicle.tractor_wheelbase
+        self._speed_ratio = np.cos(self._hitch) + vehicle.hitch_offset * t * np.sin(self._hitch)
+
+    def reset(self) -> None:
+        self.index = None
+        self.target_index = None
+
+    def _pose(self, i: int) -> np.ndarray:
+        yaw = self.path.heading[i] + (0.0 if self.direction > 0 else math.pi)
+        return np.array([self.path.points[i, 0], self.path.points[i, 1], yaw, self._hitch[i]])
+
+    def progress(self, state: np.ndarray) -> int:
+        """Update and return the nearest path index of the trailer axle."""
+        self.index = self.path.nearest(state[:2], self.index)
+        return self.index
+
+    def remaining(self) -> float:
+        """Arc length from the nearest point to the path end [m]."""
+        return 0.0 if self.index is None else float(self.path.s[-1] - self.path.s[self.index])
+
+    def reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stage references ``ref`` (N+1, 4) and ``uref`` (N, 2) for the current state."""
+        i0 = self.progress(state)
+        if self.mode == "lookahead":
+            return self._lookahead_reference(state, i0)
+        # the reference advances at the trailer-axle speed that the tractor speed produces
+        s_k = np.empty(self.N + 1)
+        idx = np.empty(self.N + 1, dtype=int)
+        s_k[0], idx[0] = self.path.s[i0], i0
+        last = len(self.path.s) - 1
+        for k in range(1, self.N + 1):
+            s_k[k] = s_k[k - 1] + self.speed * self.dt * self._speed_ratio[idx[k - 1]]
+            idx[k] = min(int(np.searchsorted(self.path.s, s_k[k])), last)
+        ref = np.array([self._pose(i) for i in idx])
+        ref[:, 2] = np.unwrap(unwrap_to(ref[:, 2], float(state[2])))
+        moving = (s_k[:-1] < self.path.s[-1]).astype(float)
+        uref = np.column_stack([self.direction * self.speed * moving, self._steer[idx[:-1]]])
+        return ref, uref
+
+    def _lookahead_reference(self, state: np.ndarray, i0: int) -> tuple[np.ndarray, np.ndarray]:
+        if self.target_index is None:
+            error = 0.0
+        else:
+            error = float(np.hypot(*(self.path.points[self.target_index] - state[:2])))
+        L = self.lookahead_distance
+        lam = L - L / (1.0 + error)
+        # lambda -> 0 when the vehicle sits on its target; the fixed point error = L - 1 is
+        # stable, so start from there rather than from the unstable fixed point at 0
+        if self.target_index is None:
+            lam = L - 1.0
+        target = self.path.index_at(self.path.s[i0] + lam)
+        self.target_index = max(target, self.target_index or 0)
+        pose = self._pose(self.target_index)
+        pose[2] = float(unwrap_to(pose[2], float(state[2])))
+        ref = np.tile(pose, (self.N + 1, 1))
+        at_end = self.target_index >= len(self.path.s) - 1
+        uref = np.tile([0.0 if at_end else self.direction * self.speed, self._steer[self.target_index]], (self.N, 1))
+        return ref, uref

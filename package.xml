@@ -1,0 +1,30 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>tractor_trailer_nmpc</name>
+  <version>0.1.0</version>
+  <description>Nonlinear MPC local planner for tractor-trailer vehicles, forward and in reverse,
+    with obstacle avoidance and jackknife prevention, a headless reproduction of Moradi and
+    Mehrandezh's paper and a PyBullet stand-in for Gazebo.</description>
+  <maintainer email="maintainers@tractor-trailer-nmpc.invalid">tractor_trailer_nmpc maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- casadi, pybullet, open3d and rosbags come from PyPI (requirements.txt) -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Create .venv with the pinned dependencies and install this package into it (editable).
+# Installs the Debian library open3d needs (libusb-1.0-0) when it is missing and we may.
+set -euo pipefail
+VENV=${VENV:-.venv}
+PYTHON=${PYTHON:-python3}
+if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "setup: installing libusb-1.0-0 (needed by open3d)"
+    (apt-get install -y -q libusb-1.0-0 >/dev/null 2>&1) || { apt-get update -q >/dev/null && apt-get install -y -q libusb-1.0-0 >/dev/null; }
+  else
+    echo "setup: warning: libusb-1.0-0 is missing and cannot be installed here; open3d will not import" >&2
+  fi
+fi
+if [ ! -x "$VENV/bin/python" ]; then
+  "$PYTHON" -m venv "$VENV"
+fi
+"$VENV/bin/python" -m pip install -q --upgrade "pip<26" "setuptools>=61,<80" wheel
+"$VENV/bin/python" -m pip install -q -r requirements.txt
+"$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e .
+touch "$VENV/.installed"
+echo "setup: $VENV ready"

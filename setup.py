@@ -1,0 +1,35 @@
+"""ament_python package tractor_trailer_nmpc (colcon on a ROS install, pip in a venv)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "tractor_trailer_nmpc"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["nmpc_planner", "nmpc_planner.*", "sim_bridge", "sim_bridge.*",
+                                    "perception", "perception.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/urdf", glob("urdf/*")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="tractor_trailer_nmpc maintainers",
+    maintainer_email="maintainers@tractor-trailer-nmpc.invalid",
+    description="Nonlinear MPC local planner for tractor-trailer vehicles, forward and in reverse",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "tt-headless = nmpc_planner.cli:headless_main",
+            "tt-paper = nmpc_planner.cli:paper_main",
+            "tt-bound = nmpc_planner.cli:bound_main",
+        ],
+    },
+)
