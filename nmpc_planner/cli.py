@@ -179,6 +179,8 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--readme", help="README to update between the paper-results markers")
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     parser.add_argument("--scenario-dir", default=None, help="folder of the scenario files (default: the package's)")
+    parser.add_argument("--scenarios", nargs="+", choices=PAPER_SCENARIOS, default=list(PAPER_SCENARIOS),
+                        help="which of the paper's scenarios to run (default: all four)")
     args = parser.parse_args(argv)
     from concurrent.futures import ProcessPoolExecutor
 
@@ -186,7 +188,7 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
 
     sdir = Path(args.scenario_dir) if args.scenario_dir else package_share("config", "scenarios")
     jobs = []
-    for name in PAPER_SCENARIOS:
+    for name in args.scenarios:
         for shooting in ("multiple", "single"):
             jobs.append(("nmpc", str(sdir / f"{name}.yaml"), shooting, "preview"))
         if "circle" in name:

@@ -80,18 +80,24 @@ def goal_reached(scenario: Scenario, state: np.ndarray, tracker: PathTracker | N
     return pos_err, yaw_err, ok
 
 
-def make_tracker(scenario: Scenario) -> PathTracker | None:
-    """Tracker of the scenario's path, or of a coarse route around its obstacles
-    (point-to-point missions with ``global_route``); None for the paper's goal-only reference."""
+def uses_route(scenario: Scenario) -> bool:
+    """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
+    return scenario.path is None and scenario.settings.global_route and len(scenario.obstacles) > 0
+
+
+def make_tracker(scenario: Scenario, start: np.ndarray | None = None) -> PathTracker | None:
+    """Tracker of the scenario's path, or of a coarse route from ``start`` (default: the
+    scenario's start) around its obstacles; None for the paper's goal-only reference."""
     s = scenario.settings
     path = scenario.path
     if path is None:
-        if not (s.global_route and len(scenario.obstacles)):
+        if not uses_route(scenario):
             return None
         veh = scenario.vehicle
         # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
         kappa = math.sin(s.hitch_max) / (veh.trailer_length * math.cos(s.hitch_max) + veh.hitch_offset)
-        route = mission_route(scenario.start, scenario.goal.state, scenario.direction_sign(), scenario.obstacles,
+        start = scenario.start if start is None else start
+        route = mission_route(start, scenario.goal.state, scenario.direction_sign(), scenario.obstacles,
                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
         path = ReferencePath.from_waypoints(route, points=max(2000, int(20 * len(route))))
     return PathTracker(path, scenario.vehicle, scenario.direction_sign(), s.horizon, s.dt,
@@ -133,6 +139,8 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     if max_steps is not None:
         steps_limit = min(steps_limit, max_steps)
     outcome = "timeout"
+    stall = _StallDetector(s.dt)
+    replans = 0
     for step in range(steps_limit):
         measured = state + noise * rng.standard_normal(4) if noise.any() else state
         if tracker is not None:
@@ -165,6 +173,13 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         if step % 10 == 0:
             log.predicted.append(result.x.copy())
         pos_err, yaw_err, reached = goal_reached(scenario, state, tracker)
+        if not reached and stall.update(tracker.remaining() if tracker is not None else pos_err):
+            # no progress: a local minimum. Re-plan the route from here and forget the warm start.
+            replans += 1
+            solver.reset()
+            if uses_route(scenario) and tracker.remaining() > 2.0 * scenario.goal.tolerance + 1.0:
+                tracker = make_tracker(scenario, start=state)
+                log.route = tracker.path.points
         if progress is not None:
             progress(step, (step + 1) * s.dt, state, {"pos_err": pos_err, "solve_ms": result.solve_time_s * 1e3,
                                                        "status": result.status})
@@ -181,7 +196,26 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
             outcome = "goal"
             break
     metrics = compute_metrics(scenario, log, outcome, failures)
+    metrics["replans"] = replans
     return metrics, log
+
+
+class _StallDetector:
+    """True when the distance still to go has not shrunk by ``min_progress`` metres in ``window`` seconds."""
+
+    def __init__(self, dt: float, window: float = 10.0, min_progress: float = 0.2):
+        self.n = max(2, int(round(window / dt)))
+        self.min_progress = min_progress
+        self.history: list[float] = []
+
+    def update(self, to_go: float) -> bool:
+        self.history.append(to_go)
+        if len(self.history) < self.n:
+            return False
+        stalled = self.history[-self.n] - min(self.history[-self.n:]) < self.min_progress
+        if stalled:
+            self.history.clear()
+        return stalled
 
 
 def _stats_ms(times_s: np.ndarray) -> dict[str, float | None]:

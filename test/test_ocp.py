@@ -1,0 +1,89 @@
+"""Solved OCPs satisfy their constraints; the transcriptions agree."""
+
+import numpy as np
+import pytest
+
+from nmpc_planner.closed_loop import vehicle_clearance
+from nmpc_planner.model import discretize, rates_casadi
+from nmpc_planner.ocp import NmpcSettings, NmpcSolver
+from nmpc_planner.vehicle import VehicleParams
+
+VEH = VehicleParams()
+
+
+def solve(settings, x0, goal, obstacles=np.zeros((0, 3)), u_prev=np.zeros(2)):
+    solver = NmpcSolver(settings, VEH)
+    N = settings.horizon
+    return solver, solver.solve(np.asarray(x0, float), u_prev, np.tile(goal, (N + 1, 1)), np.zeros((N, 2)), obstacles)
+
+
+def check_constraints(s, res, x0, u_prev, obstacles):
+    F = discretize(rates_casadi(VEH), s.dt, s.integrator, s.integrator_substeps)
+    assert res.success, res.status
+    assert np.all(np.abs(res.u[:, 0]) <= s.speed_max + 1e-6)
+    assert np.all(np.abs(res.u[:, 1]) <= s.steering_max + 1e-6)
+    du = np.diff(np.vstack([u_prev, res.u]), axis=0)
+    assert np.all(np.abs(du[:, 0]) <= s.accel_max * s.dt + 1e-6)
+    assert np.all(np.abs(du[:, 1]) <= s.steer_rate_max * s.dt + 1e-6)
+    assert np.all(np.abs(res.x[:, 3]) <= s.hitch_max + 1e-5)
+    # the predicted states obey the discrete dynamics from x0
+    assert np.allclose(res.x[0], x0, atol=1e-8)
+    for k in range(s.horizon):
+        assert np.allclose(res.x[k + 1], np.asarray(F(res.x[k], res.u[k])).ravel(), atol=1e-6)
+    # body circles keep the margin => the true rectangles are clear of every obstacle
+    if len(obstacles):
+        clear = min(vehicle_clearance(VEH, x, obstacles) for x in res.x)
+        assert clear > 0.0
+
+
+@pytest.mark.parametrize("shooting", ["multiple", "single"])
+def test_obstacle_ocp_satisfies_constraints(shooting):
+    s = NmpcSettings(horizon=30, shooting=shooting, max_obstacles=2)
+    # just ahead of the tractor front (which starts 5.9 m ahead of x0): the vehicle must swerve
+    obstacles = np.array([[7.2, 0.6, 0.8], [8.0, -3.0, 0.5]])
+    x0 = np.array([0.0, 0.0, 0.0, 0.2])
+    _, res = solve(s, x0, [12.0, 0.0, 0.0, 0.0], obstacles)
+    check_constraints(s, res, x0, np.zeros(2), obstacles)
+    assert min(vehicle_clearance(VEH, x, obstacles) for x in res.x) < 0.6  # the constraint was active
+
+
+def test_reverse_ocp_keeps_hitch_bound():
+    s = NmpcSettings(horizon=40, hitch_max=0.3, soft_constraints=False)
+    x0 = np.array([0.0, 0.0, 0.0, 0.25])
+    _, res = solve(s, x0, [-5.0, 2.0, 0.0, 0.0])
+    check_constraints(s, res, x0, np.zeros(2), np.zeros((0, 3)))
+    assert np.all(res.u[:, 0] <= 1e-6) and res.x[-1, 0] < -0.5  # reverses
+
+
+def test_single_and_multiple_shooting_agree():
+    x0 = np.array([0.0, 0.0, 0.0, 0.0])
+    goal = [1.5, 0.5, 0.0, 0.0]
+    _, a = solve(NmpcSettings(horizon=25, shooting="multiple"), x0, goal)
+    _, b = solve(NmpcSettings(horizon=25, shooting="single"), x0, goal)
+    assert a.success and b.success
+    assert np.allclose(a.u, b.u, atol=1e-3)
+    assert a.cost == pytest.approx(b.cost, rel=1e-4)
+
+
+def test_terminal_equality_constraint_is_met():
+    s = NmpcSettings(horizon=40, terminal_constraint="equality")
+    x0 = np.zeros(4)
+    goal = np.array([1.2, 0.0, 0.0, 0.0])
+    _, res = solve(s, x0, goal)
+    assert res.success
+    assert np.allclose(res.x[-1], goal, atol=1e-5)
+
+
+def test_warm_start_cuts_iterations():
+    s = NmpcSettings(horizon=40)
+    solver, first = solve(s, np.zeros(4), [4.0, 1.0, 0.0, 0.0])
+    second = solver.solve(first.x[1], first.u[0], np.tile([4.0, 1.0, 0.0, 0.0], (41, 1)), np.zeros((40, 2)))
+    assert second.success and second.iterations < first.iterations
+
+
+def test_settings_validate_rejects_nonsense():
+    from nmpc_planner.errors import ConfigError
+    for kw in ({"horizon": 1}, {"dt": 0.0}, {"solver": "nope"}, {"steering_max": 2.0},
+               {"lookahead_distance": 0.5}, {"solver": "fatrop", "shooting": "single"}):
+        with pytest.raises(ConfigError):
+            NmpcSettings(**kw).validate()
