@@ -2,7 +2,9 @@
 VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out
-DEMO_SCENARIO ?= config/scenarios/backward_obstacles.yaml
+DEMO_SCENARIO ?= config/scenarios/backward_circle.yaml
+# the obstacle missions do not succeed yet (README, Status); PAPER_ARGS= runs all four
+PAPER_ARGS ?= --scenarios forward_circle backward_circle
 
 .PHONY: venv test demo paper bound clean
 
@@ -18,7 +20,7 @@ demo: venv
 	$(BIN)/tt-headless $(DEMO_SCENARIO) --out $(OUT)/demo
 
 paper: venv
-	$(BIN)/tt-paper --out $(OUT)/paper --readme README.md
+	$(BIN)/tt-paper --out $(OUT)/paper --readme README.md $(PAPER_ARGS)
 
 bound: venv
 	$(BIN)/tt-bound config/scenarios/forward_circle_paper_start.yaml

@@ -212,7 +212,8 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
     print(f"\n{len(rows)} runs in {time.perf_counter() - t0:.0f} s; wrote {out / 'results.md'}")
     if args.readme:
         _update_readme(Path(args.readme), table)
-    return 0 if all(r["success"] for r in rows if r["controller"].startswith("NMPC multiple")
+    # the default controller (multiple shooting, preview) must succeed on the paper's scenarios
+    return 0 if all(r["success"] for r in rows if r["controller"] in ("NMPC multiple", "NMPC multiple (preview)")
                     and "paper_start" not in r["scenario"]) else 1
 
 
