@@ -22,9 +22,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
-
-from nmpc_planner.errors import ConfigError
+from nmpc_planner.errors import ConfigError, check_keys, read_yaml_mapping
 
 
 def package_share(*parts: str) -> Path:
@@ -96,8 +94,6 @@ class VehicleParams:
     # -- construction ---------------------------------------------------------------
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], where: str = "vehicle") -> "VehicleParams":
-        from nmpc_planner.errors import check_keys
-
         names = [f.name for f in dataclasses.fields(cls)]
         check_keys(data, names, where)
         values = {}
@@ -114,8 +110,6 @@ class VehicleParams:
     def load(cls, path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> "VehicleParams":
         """Read the vehicle file (default: the package's ``config/vehicle.yaml``)."""
         path = Path(path) if path is not None else package_share("config", DEFAULT_VEHICLE_FILE)
-        from nmpc_planner.errors import read_yaml_mapping
-
         data = dict(read_yaml_mapping(path))
         base = cls.from_mapping(data, where=str(path))
         if overrides:
@@ -124,13 +118,8 @@ class VehicleParams:
 
     def replace_checked(self, overrides: Mapping[str, Any], where: str = "vehicle") -> "VehicleParams":
         merged = dataclasses.asdict(self)
-        from nmpc_planner.errors import check_keys
-
         check_keys(overrides, list(merged), where)
-        for key, value in overrides.items():
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"{where}.{key}: expected a number, got {value!r}")
-            merged[key] = float(value)
+        merged.update(overrides)
         return VehicleParams.from_mapping(merged, where=where)
 
     # -- geometry --------------------------------------------------------------------
