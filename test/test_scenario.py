@@ -83,6 +83,8 @@ def test_missing_key():
     (lambda d: d.update(path={"type": "waypoints", "points": [[0.0, 0.0]]}), "path.points"),
     (lambda d: d.update(obstacles=[{"x": 1.0, "y": 2.0}]), "obstacles[0].radius"),
     (lambda d: d.update(max_time=-1), "max_time"),
+    (lambda d: d.update(vehicle={"widht": 1.0}), "vehicle.widht: unknown key (did you mean 'width'?)"),
+    (lambda d: d.update(vehicle={"trailer_length": -4.0}), "vehicle.trailer_length"),
 ])
 def test_bad_values_name_the_key(mutate, key):
     assert key in bad(mutate)
