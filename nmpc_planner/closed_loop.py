@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
+from nmpc_planner.model import hitch_point, make_plant, steady_curvature, tractor_axle, wrap_angle
 from nmpc_planner.ocp import NmpcSolver
 from nmpc_planner.path import PathTracker, ReferencePath, polyline_distance
 from nmpc_planner.route import mission_route
@@ -93,9 +93,8 @@ def make_tracker(scenario: Scenario, start: np.ndarray | None = None) -> PathTra
     if path is None:
         if not uses_route(scenario):
             return None
-        veh = scenario.vehicle
         # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
-        kappa = math.sin(s.hitch_max) / (veh.trailer_length * math.cos(s.hitch_max) + veh.hitch_offset)
+        kappa = steady_curvature(s.hitch_max, scenario.vehicle)
         start = scenario.start if start is None else start
         route = mission_route(start, scenario.goal.state, scenario.direction_sign(), scenario.obstacles,
                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))

@@ -109,6 +109,12 @@ def steady_hitch(curvature: float, vehicle: VehicleParams) -> float:
     return math.atan(k * L2) + math.asin(max(-1.0, min(1.0, k * M / math.sqrt(1.0 + (k * L2) ** 2))))
 
 
+def steady_curvature(hitch: float, vehicle: VehicleParams) -> float:
+    """Curvature [1/m] of the trailer axle path at a constant hitch angle: ``sin(b) / (L2 cos(b) + M)``
+    (the inverse of :func:`steady_hitch`)."""
+    return math.sin(hitch) / (vehicle.trailer_length * math.cos(hitch) + vehicle.hitch_offset)
+
+
 def steady_steer(hitch: float, vehicle: VehicleParams) -> float:
     """Steering angle [rad] that holds a given hitch angle constant: ``tan(d) = L1 sin(b) / (L2 + M cos(b))``."""
     L1, L2, M = vehicle.tractor_wheelbase, vehicle.trailer_length, vehicle.hitch_offset

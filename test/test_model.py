@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from nmpc_planner.model import (discretize, from_paper_pose, make_plant, rates_casadi, rates_numpy, steady_hitch,
-                                steady_steer, tractor_axle, wrap_angle)
+from nmpc_planner.model import (discretize, from_paper_pose, make_plant, rates_casadi, rates_numpy, steady_curvature,
+                                steady_hitch, steady_steer, tractor_axle, wrap_angle)
 from nmpc_planner.vehicle import VehicleParams
 
 VEH = VehicleParams()
@@ -89,3 +89,10 @@ def test_paper_pose_convention():
     ours = rates_numpy(from_paper_pose(0, 0, th1, th2), np.array([v, 0.1]), VEH)
     assert ours[0] == pytest.approx(v * math.cos(th1) * math.sin(th2))
     assert ours[1] == pytest.approx(-v * math.cos(th1) * math.cos(th2))
+
+
+@pytest.mark.parametrize("hitch_offset", [0.0, 0.6])
+def test_steady_curvature_inverts_steady_hitch(hitch_offset):
+    veh = VehicleParams(hitch_offset=hitch_offset)
+    for kappa in (-0.2, -0.05, 0.0, 0.1, 0.2):
+        assert steady_curvature(steady_hitch(kappa, veh), veh) == pytest.approx(kappa, abs=1e-12)
