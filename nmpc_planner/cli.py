@@ -213,8 +213,9 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
     if args.readme:
         _update_readme(Path(args.readme), table)
     # the default controller (multiple shooting, preview) must succeed on the paper's scenarios
-    return 0 if all(r["success"] for r in rows if r["controller"] in ("NMPC multiple", "NMPC multiple (preview)")
-                    and "paper_start" not in r["scenario"]) else 1
+    default_rows = [r for r in rows if r["controller"].startswith("NMPC") and r["shooting"] == "multiple"
+                    and r["mode"] != "lookahead" and "paper_start" not in r["scenario"]]
+    return 0 if all(r["success"] for r in default_rows) else 1
 
 
 README_START = "<!-- paper-results:start (written by `make paper`) -->"
