@@ -16,6 +16,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/config/worlds", glob("config/worlds/*.yaml")),
+        (f"share/{PACKAGE}/config/maps", glob("config/maps/*")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*")),
     ],
     install_requires=["setuptools"],
@@ -30,6 +32,8 @@ setup(
             "tt-headless = nmpc_planner.cli:headless_main",
             "tt-paper = nmpc_planner.cli:paper_main",
             "tt-bound = nmpc_planner.cli:bound_main",
+            "tt-urdf = sim_bridge.urdf_gen:urdf_main",
+            "sim_bridge = sim_bridge.sim_node:main",
         ],
     },
 )

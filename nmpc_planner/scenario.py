@@ -33,10 +33,10 @@ import numpy as np
 from nmpc_planner.errors import ConfigError, check_keys, read_yaml_mapping
 from nmpc_planner.ocp import NmpcSettings
 from nmpc_planner.path import ReferencePath
-from nmpc_planner.vehicle import VehicleParams
+from nmpc_planner.vehicle import VehicleParams, package_share
 
 TOP_KEYS = ("name", "description", "direction", "vehicle", "limits", "planner", "start", "goal",
-            "obstacles", "path", "max_time", "plant")
+            "obstacles", "path", "max_time", "plant", "world")
 LIMIT_KEYS = ("speed_max", "steering_max", "hitch_max", "x_range", "y_range", "accel_max", "steer_rate_max")
 PLANNER_KEYS = tuple(f.name for f in dataclasses.fields(NmpcSettings) if f.name not in LIMIT_KEYS)
 PLANT_KEYS = ("substeps", "seed", "noise_position", "noise_yaw", "noise_hitch")
@@ -89,6 +89,8 @@ class Scenario:
     plant: PlantSettings
     description: str = ""
     source: str = ""
+    world: str = "yard"
+    """The PyBullet world around the mission: a name under ``config/worlds/`` or a YAML path."""
 
     def direction_sign(self) -> int:
         """+1 forward, -1 backward; ``auto`` is resolved by :func:`resolve_direction`."""
@@ -290,6 +292,17 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
 
     max_time = _number(data["max_time"], f"{where}: max_time", positive=True)
 
+    world = data.get("world", "yard")
+    if not isinstance(world, str) or not world.strip():
+        raise ConfigError(f"{where}: world: expected a world name or a YAML path, got {world!r}")
+    if world.endswith((".yaml", ".yml")):
+        world_path = Path(world) if Path(world).is_absolute() else base_dir / world
+        world = str(world_path)
+    else:
+        world_path = package_share("config", "worlds", f"{world}.yaml")
+    if not world_path.is_file():
+        raise ConfigError(f"{where}: world: no world file {str(world_path)!r}")
+
     plant_d = _mapping(data, "plant", where)
     check_keys(plant_d, PLANT_KEYS, f"{where}: plant")
     plant = PlantSettings(
@@ -317,7 +330,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
 
     scenario = Scenario(name=name, direction=direction, vehicle=vehicle, settings=settings, start=start,
                         goal=goal, obstacles=obstacles_arr, path=path, max_time=max_time, plant=plant,
-                        description=description, source=source)
+                        description=description, source=source, world=world)
     scenario.direction = resolve_direction(scenario)
     return scenario
 

@@ -1,0 +1,36 @@
+# Parameters of the sim_bridge node:
+#   sim_bridge --ros-args --params-file config/sim_bridge.yaml -p scenario:=SCENARIO.yaml
+# (ros2 run tractor_trailer_nmpc sim_bridge --ros-args --params-file ... on a ROS install)
+sim_bridge:
+  ros__parameters:
+    scenario: ""            # required: scenario YAML (start pose, obstacles, vehicle, world)
+    world: ""               # empty = the scenario's world (default: yard)
+    realtime: false         # false: as fast as possible
+    lockstep: true          # when not real time: wait at each control tick for its /ctrl_raw
+    control_period: 0.2     # the planner's dt [s]
+    lockstep_timeout: 2.0   # wall seconds to wait for a tick's command before braking on
+    startup_timeout: 120.0  # wall seconds to wait for the first command
+    step_period: 0.01       # publication step [s]: a whole number of physics steps
+    physics_dt: 0.005       # fixed physics step [s]
+    cmd_timeout: 0.5        # sim seconds after which a command is stale and the vehicle brakes
+    max_sim_time: 0.0       # 0 = run until shut down
+    seed: 0
+    gui: false
+    imu_rate_hz: 100.0
+    state_rate_hz: 50.0
+    lidar:
+      backend: analytic     # analytic (NumPy, ~3 ms/scan) or pybullet (rayTestBatch, ~45 ms/scan)
+      channels: 16
+      resolution_deg: 0.2
+      max_range: 100.0
+      rate_hz: 10.0
+      range_noise: 0.01
+      dropout: 0.0
+    physics:
+      friction: 1.0
+    pid:
+      steer_position_gain: 0.5
+      steer_velocity_gain: 1.0
+      steer_max_force: 2000.0
+      wheel_velocity_gain: 1.0
+      wheel_max_torque: 800.0

@@ -1,0 +1,185 @@
+"""NumPy <-> ROS 2 message conversions and parameter helpers shared by every node.
+
+Only message types and rclpy's parameter classes are imported here; the algorithms stay
+in the pure modules.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import sys
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose, PoseStamped, Quaternion
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from sensor_msgs.msg import PointCloud2, PointField
+
+from sim_bridge.lidar import POINT_DTYPE
+
+_NP_TO_FIELD = {np.dtype("<f4"): PointField.FLOAT32, np.dtype("<f8"): PointField.FLOAT64,
+                np.dtype("<u2"): PointField.UINT16, np.dtype("<u1"): PointField.UINT8,
+                np.dtype("<i4"): PointField.INT32, np.dtype("<u4"): PointField.UINT32}
+_FIELD_TO_NP = {v: k for k, v in _NP_TO_FIELD.items()}
+
+
+def stamp_of(seconds: float) -> Time:
+    sec = math.floor(seconds)
+    return Time(sec=int(sec), nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
+
+
+def seconds_of(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def quat_from_yaw(yaw: float) -> Quaternion:
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
+def yaw_from_quat(q: Quaternion) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def pose_stamped(frame: str, t: float, x: float, y: float, yaw: float, z: float = 0.0) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.frame_id = frame
+    msg.header.stamp = stamp_of(t)
+    msg.pose = Pose()
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(x), float(y), float(z)
+    msg.pose.orientation = quat_from_yaw(yaw)
+    return msg
+
+
+def pose_xy_yaw(msg: PoseStamped) -> tuple[float, float, float] | None:
+    """(x, y, yaw) of a pose, or None when any value is NaN/inf or the quaternion is degenerate."""
+    p, q = msg.pose.position, msg.pose.orientation
+    values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in values):
+        return None
+    if q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1e-6:
+        return None
+    return p.x, p.y, yaw_from_quat(q)
+
+
+def cloud_msg(points: np.ndarray, frame: str, t: float) -> PointCloud2:
+    """Structured array -> PointCloud2 (dense, little endian), like a Velodyne driver's."""
+    msg = PointCloud2()
+    msg.header.frame_id = frame
+    msg.header.stamp = stamp_of(t)
+    msg.height = 1
+    msg.width = len(points)
+    dtype = points.dtype
+    msg.fields = [PointField(name=name, offset=dtype.fields[name][1], datatype=_NP_TO_FIELD[dtype.fields[name][0]],
+                             count=1) for name in dtype.names if name != "pad"]
+    msg.is_bigendian = False
+    msg.point_step = dtype.itemsize
+    msg.row_step = dtype.itemsize * len(points)
+    msg.is_dense = True
+    buf = array.array("B")
+    buf.frombytes(np.ascontiguousarray(points).tobytes())
+    msg.data = buf
+    return msg
+
+
+def cloud_xyz(msg: PointCloud2) -> np.ndarray:
+    """(n, 3) float64 x, y, z of a PointCloud2 with float32 x/y/z fields; non-finite rows dropped.
+
+    Raises ValueError on a cloud without x/y/z float fields or with an inconsistent size.
+    """
+    fields = {f.name: f for f in msg.fields}
+    for name in ("x", "y", "z"):
+        if name not in fields or fields[name].datatype != PointField.FLOAT32:
+            raise ValueError(f"point cloud has no float32 field {name!r}")
+    n = msg.width * msg.height
+    if msg.point_step <= 0 or len(msg.data) < n * msg.point_step:
+        raise ValueError(f"point cloud data holds {len(msg.data)} bytes, fewer than {n} x {msg.point_step}")
+    dtype = np.dtype({"names": ["x", "y", "z"], "formats": ["<f4"] * 3,
+                      "offsets": [fields[k].offset for k in ("x", "y", "z")], "itemsize": msg.point_step})
+    raw = np.frombuffer(bytes(msg.data[:n * msg.point_step]), dtype=dtype, count=n)
+    xyz = np.stack([raw["x"], raw["y"], raw["z"]], axis=1).astype(float)
+    return xyz[np.isfinite(xyz).all(axis=1)]
+
+
+def xyz_cloud_msg(xyz: np.ndarray, frame: str, stamp: Time) -> PointCloud2:
+    pts = np.zeros(len(xyz), dtype=POINT_DTYPE)
+    pts["x"], pts["y"], pts["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    msg = cloud_msg(pts, frame, 0.0)
+    msg.header.stamp = stamp
+    return msg
+
+
+# -- parameters -------------------------------------------------------------------------------
+class ParamError(ValueError):
+    """A node parameter is missing, of the wrong type or out of range."""
+
+
+def declare(node, name: str, default: Any, description: str, *, low: float | None = None,
+            high: float | None = None, read_only: bool = False) -> Any:
+    """Declare one parameter with a descriptor (range, read-only) and return its value.
+
+    A value given in the params file outside the range or of the wrong type raises
+    :class:`ParamError` naming the parameter, instead of rclpy's traceback.
+    """
+    desc = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None and high is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        elif isinstance(default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except Exception as exc:  # rclpy raises several exception types here; report them all the same way
+        given = node.get_parameter_overrides().get(name) if hasattr(node, "get_parameter_overrides") else None
+        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ParamError(f"parameter {name!r}: {detail}" + (f" (given {given})" if given is not None else "")) from None
+    return value
+
+
+def range_guard(node, ranges: dict[str, tuple[float, float]]) -> Callable:
+    """An on-set-parameters callback rejecting runtime changes outside ``ranges``."""
+    def check(params) -> SetParametersResult:
+        for p in params:
+            if p.name in ranges and isinstance(p.value, (int, float)) and not isinstance(p.value, bool):
+                lo, hi = ranges[p.name]
+                if not (math.isfinite(float(p.value)) and lo <= p.value <= hi):
+                    return SetParametersResult(successful=False, reason=f"{p.name}: {p.value} outside [{lo}, {hi}]")
+        return SetParametersResult(successful=True)
+    return check
+
+
+def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[str] | None = None,
+             spin: Callable[[Any], None] | None = None) -> int:
+    """Common ``main`` of the nodes: init, build, spin, clean shutdown; bad config -> exit 2."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from nmpc_planner.errors import ConfigError
+
+    args = list(sys.argv if argv is None else argv)
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = factory(args)
+        except (ParamError, ConfigError, ValueError) as exc:
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            return 2
+        if spin is not None:
+            spin(node)
+        else:
+            rclpy.spin(node)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if node is not None:
+            try:
+                node.shutdown() if hasattr(node, "shutdown") else None
+                node.destroy_node()
+            except Exception:  # the context may already be gone on Ctrl-C
+                pass
+        rclpy.try_shutdown()

@@ -1,0 +1,315 @@
+"""The PyBullet tractor-trailer world: URDF vehicle, wheel PID joints, static world, sensors.
+
+No rclpy here: :class:`SimWorld` is stepped by the ``sim_bridge`` node, by the fidelity
+tests and by the benchmark alike. Deterministic: a fixed physics step, a whole number of
+physics steps per control step, seeded noise, DIRECT mode unless ``gui=True``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+from nmpc_planner.vehicle import VehicleParams
+from sim_bridge.geometry import Box, Cylinder, World, cast_rays
+from sim_bridge.lidar import Lidar, LidarConfig
+from sim_bridge.urdf_gen import BodyParams, vehicle_urdf
+
+VEHICLE_GROUP = 4
+"""Collision group of the vehicle's links; lidar rays are cast with a mask that skips it."""
+WORLD_GROUP = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+    physics_dt: float = 0.005
+    """Fixed physics step [s]."""
+    friction: float = 1.0
+    """Lateral friction of wheels and ground."""
+    steer_position_gain: float = 0.5
+    steer_velocity_gain: float = 1.0
+    steer_max_force: float = 2000.0
+    """Steering joint PD (PyBullet POSITION_CONTROL) [N m]."""
+    wheel_velocity_gain: float = 1.0
+    wheel_max_torque: float = 800.0
+    """Rear wheel velocity PID limit [N m]."""
+    brake_torque: float = 1500.0
+    """Torque holding the wheels at zero speed when braking [N m]."""
+    imu_accel_noise: float = 0.02
+    imu_gyro_noise: float = 0.002
+    imu_accel_bias: float = 0.01
+    imu_gyro_bias: float = 0.0005
+
+    def __post_init__(self) -> None:
+        if not 1e-4 <= self.physics_dt <= 0.05:
+            raise ValueError(f"physics_dt: must be within [1e-4, 0.05] s, got {self.physics_dt}")
+        for name in ("friction", "steer_max_force", "wheel_max_torque", "brake_torque"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
+
+
+def ackermann_angles(steer: float, vehicle: VehicleParams) -> tuple[float, float]:
+    """Left and right front wheel angles for a bicycle steering angle.
+
+    cot(phi_o) = cot(phi_i) + w / l, with w the track width and l the wheelbase.
+    """
+    t = math.tan(steer)
+    half = vehicle.track_width / 2.0
+    l1 = vehicle.tractor_wheelbase
+    return math.atan(l1 * t / (l1 - half * t)), math.atan(l1 * t / (l1 + half * t))
+
+
+def _urdf_file(vehicle: VehicleParams, body: BodyParams) -> Path:
+    text = vehicle_urdf(vehicle, body)
+    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"tractor_trailer_{digest}.urdf"
+    if not path.exists():
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return path
+
+
+def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def _yaw_of(quat) -> float:
+    x, y, z, w = quat
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class SimWorld:
+    """One PyBullet client holding the vehicle and the static world."""
+
+    def __init__(self, vehicle: VehicleParams, world: World, physics: PhysicsConfig = PhysicsConfig(),
+                 lidar: LidarConfig = LidarConfig(), body: BodyParams = BodyParams(), seed: int = 0,
+                 gui: bool = False):
+        self.vehicle, self.world, self.physics, self.body = vehicle, world, physics, body
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self._pb = pb
+        self.rng = np.random.default_rng(seed)
+        self.lidar = Lidar(lidar, seed=seed + 1)
+        self.time = 0.0
+        self._build()
+        self._imu_bias = np.concatenate([self.rng.normal(0, physics.imu_accel_bias, 3),
+                                         self.rng.normal(0, physics.imu_gyro_bias, 3)])
+        self._last_lin_vel = np.zeros(3)
+        self._contact_active = False
+        self.collision_events = 0
+        self.command = (0.0, 0.0)
+        self.braking = True
+
+    # -- construction -------------------------------------------------------------------
+    def _build(self) -> None:
+        c = self.client
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setTimeStep(self.physics.physics_dt, physicsClientId=c)
+        pb.setPhysicsEngineParameter(numSolverIterations=50, physicsClientId=c)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+        self.ground = pb.createMultiBody(0, plane, physicsClientId=c)
+        pb.changeDynamics(self.ground, -1, lateralFriction=self.physics.friction, physicsClientId=c)
+        self.static_ids: list[int] = []
+        for obj in (*self.world.cylinders, *self.world.boxes):
+            if isinstance(obj, Cylinder):
+                shape = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=obj.radius, height=obj.height,
+                                                physicsClientId=c)
+                visual = pb.createVisualShape(pb.GEOM_CYLINDER, radius=obj.radius, length=obj.height,
+                                              rgbaColor=(0.9, 0.6, 0.1, 1) if obj.kind == "obstacle" else
+                                              (0.6, 0.6, 0.6, 1), physicsClientId=c)
+                pos, yaw = (obj.x, obj.y, obj.height / 2.0), 0.0
+            else:
+                half = [s / 2.0 for s in obj.size]
+                shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+                visual = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=(0.7, 0.7, 0.65, 1),
+                                              physicsClientId=c)
+                pos, yaw = (obj.x, obj.y, obj.size[2] / 2.0), obj.yaw
+            self.static_ids.append(pb.createMultiBody(0, shape, visual, pos, _quat_yaw(yaw), physicsClientId=c))
+        for body in (self.ground, *self.static_ids):   # Bullet's default group for static bodies varies
+            pb.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, 0xFFFF, physicsClientId=c)
+        self.robot = pb.loadURDF(str(_urdf_file(self.vehicle, self.body)), [0, 0, self.vehicle.wheel_radius],
+                                 flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        self.joints = {pb.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
+                       for j in range(pb.getNumJoints(self.robot, physicsClientId=c))}
+        self.links = {pb.getJointInfo(self.robot, j, physicsClientId=c)[12].decode(): j
+                      for j in range(pb.getNumJoints(self.robot, physicsClientId=c))}
+        for link in [-1, *self.links.values()]:
+            pb.setCollisionFilterGroupMask(self.robot, link, VEHICLE_GROUP, 0xFFFF, physicsClientId=c)
+        wheels = [n for n in self.joints if n.endswith("_wheel_joint")]
+        for name in wheels:
+            link = self.joints[name]
+            pb.changeDynamics(self.robot, link, lateralFriction=self.physics.friction, rollingFriction=0.0,
+                              spinningFriction=0.0, physicsClientId=c)
+        for name in self.joints:   # free every joint motor; the PID below drives the active ones
+            pb.setJointMotorControl2(self.robot, self.joints[name], pb.VELOCITY_CONTROL, force=0.0,
+                                     physicsClientId=c)
+        self._base_inertial = np.array(pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)[3])
+
+    # -- state ----------------------------------------------------------------------------
+    def reset(self, state: np.ndarray) -> None:
+        """Place the vehicle at planner state ``(x, y, yaw, hitch)`` (trailer axle midpoint), at rest."""
+        x, y, yaw, hitch = (float(s) for s in state[:4])
+        v = self.vehicle
+        yaw1 = yaw + hitch
+        hx, hy = x + v.trailer_length * math.cos(yaw), y + v.trailer_length * math.sin(yaw)
+        s1 = np.array([hx + v.hitch_offset * math.cos(yaw1), hy + v.hitch_offset * math.sin(yaw1),
+                       v.wheel_radius + 0.01])
+        rot = np.array(pb.getMatrixFromQuaternion(_quat_yaw(yaw1))).reshape(3, 3)
+        com = s1 + rot @ self._base_inertial
+        pb.resetBasePositionAndOrientation(self.robot, com.tolist(), _quat_yaw(yaw1), physicsClientId=self.client)
+        pb.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+        for name, j in self.joints.items():
+            pb.resetJointState(self.robot, j, hitch if name == "hitch_joint" else 0.0, 0.0,
+                               physicsClientId=self.client)
+        self.command = (0.0, 0.0)
+        self.braking = True
+        for _ in range(int(round(0.3 / self.physics.physics_dt))):   # settle on the suspension-free wheels
+            self._apply_motors()
+            pb.stepSimulation(physicsClientId=self.client)
+        self._last_lin_vel = np.zeros(3)
+
+    def _link_frame(self, link: str) -> tuple[np.ndarray, tuple]:
+        s = pb.getLinkState(self.robot, self.links[link], computeForwardKinematics=True, physicsClientId=self.client)
+        return np.array(s[4]), s[5]
+
+    def tractor_pose(self) -> tuple[np.ndarray, float]:
+        """Rear-axle midpoint (x, y, z) and tractor yaw."""
+        com, quat = pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        rot = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        return np.array(com) - rot @ self._base_inertial, _yaw_of(quat)
+
+    def trailer_pose(self) -> tuple[np.ndarray, tuple]:
+        """Trailer axle midpoint (x, y, z at wheel-centre height) and the trailer's quaternion."""
+        kingpin, quat = self._link_frame("trailer_link")
+        rot = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        return kingpin + rot @ np.array([-self.vehicle.trailer_length, 0.0, 0.0]), quat
+
+    def hitch_angle(self) -> float:
+        return pb.getJointState(self.robot, self.joints["hitch_joint"], physicsClientId=self.client)[0]
+
+    def state(self) -> np.ndarray:
+        """Planner state ``(x, y, yaw, hitch)`` of the simulated vehicle (ground truth)."""
+        pos, quat = self.trailer_pose()
+        return np.array([pos[0], pos[1], _yaw_of(quat), self.hitch_angle()])
+
+    def joint_states(self) -> tuple[list[str], list[float], list[float]]:
+        names = sorted(n for n in self.joints if not n.endswith(("imu_joint", "velodyne_joint")))
+        states = pb.getJointStates(self.robot, [self.joints[n] for n in names], physicsClientId=self.client)
+        return names, [s[0] for s in states], [s[1] for s in states]
+
+    def lidar_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        pos, quat = self._link_frame("velodyne")
+        return pos, np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+
+    # -- actuation ------------------------------------------------------------------------
+    def set_command(self, speed: float, steer: float, brake: bool = False) -> None:
+        self.command = (float(speed), float(steer))
+        self.braking = bool(brake)
+
+    def _apply_motors(self) -> None:
+        c, p, v = self.client, self.physics, self.vehicle
+        speed, steer = self.command
+        left, right = ackermann_angles(steer, v)
+        for name, angle in (("front_left_steer_joint", left), ("front_right_steer_joint", right)):
+            pb.setJointMotorControl2(self.robot, self.joints[name], pb.POSITION_CONTROL, targetPosition=angle,
+                                     positionGain=p.steer_position_gain, velocityGain=p.steer_velocity_gain,
+                                     force=p.steer_max_force, physicsClientId=c)
+        curvature = math.tan(steer) / v.tractor_wheelbase
+        half = v.track_width / 2.0
+        if self.braking:
+            targets, torque = (0.0, 0.0), p.brake_torque
+        else:
+            targets = (speed * (1.0 - curvature * half) / v.wheel_radius,
+                       speed * (1.0 + curvature * half) / v.wheel_radius)
+            torque = p.wheel_max_torque
+        for name, omega in zip(("rear_left_wheel_joint", "rear_right_wheel_joint"), targets):
+            pb.setJointMotorControl2(self.robot, self.joints[name], pb.VELOCITY_CONTROL, targetVelocity=omega,
+                                     velocityGain=p.wheel_velocity_gain, force=torque, physicsClientId=c)
+        brake_free = p.brake_torque if self.braking else 0.0   # passive wheels are braked only when stopping
+        for name in ("front_left_wheel_joint", "front_right_wheel_joint", "trailer_left_wheel_joint",
+                     "trailer_right_wheel_joint"):
+            pb.setJointMotorControl2(self.robot, self.joints[name], pb.VELOCITY_CONTROL, targetVelocity=0.0,
+                                     force=brake_free, physicsClientId=c)
+
+    def step(self, duration: float) -> int:
+        """Advance by a whole number of physics steps covering ``duration`` [s]; returns the count."""
+        n = max(1, int(round(duration / self.physics.physics_dt)))
+        for _ in range(n):
+            self._apply_motors()
+            pb.stepSimulation(physicsClientId=self.client)
+            self.time += self.physics.physics_dt
+            self._update_contacts()
+        return n
+
+    def _update_contacts(self) -> None:
+        touching = any(c[2] != self.ground for c in pb.getContactPoints(bodyA=self.robot, physicsClientId=self.client)
+                       if c[2] != self.robot)
+        if touching and not self._contact_active:
+            self.collision_events += 1
+        self._contact_active = touching
+
+    @property
+    def in_contact(self) -> bool:
+        return self._contact_active
+
+    # -- sensors --------------------------------------------------------------------------
+    def scan(self, backend: str = "analytic") -> np.ndarray:
+        """One lidar revolution in the ``velodyne`` frame (structured points)."""
+        origin, rot = self.lidar_pose()
+        dirs = self.lidar.directions(rot)
+        if backend == "analytic":
+            dist, kind = cast_rays(self.world, origin, dirs, self.lidar.config.max_range)
+        elif backend == "pybullet":
+            dist, kind = self.raycast(origin, dirs)
+        else:
+            raise ValueError(f"lidar backend: must be analytic or pybullet, got {backend!r}")
+        return self.lidar.points(dist, kind)
+
+    def raycast(self, origin: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """PyBullet ``rayTestBatch`` against everything but the vehicle (mask skips its group)."""
+        max_range = self.lidar.config.max_range
+        starts = np.broadcast_to(origin, dirs.shape)
+        ends = origin + dirs * max_range
+        dist = np.full(len(dirs), np.inf)
+        kind = np.zeros(len(dirs), dtype=np.uint8)
+        obstacle_ids = {sid for sid, obj in zip(self.static_ids, (*self.world.cylinders, *self.world.boxes))
+                        if obj.kind == "obstacle"}
+        batch = pb.MAX_RAY_INTERSECTION_BATCH_SIZE - 1
+        for lo in range(0, len(dirs), batch):
+            hits = pb.rayTestBatch(starts[lo:lo + batch].tolist(), ends[lo:lo + batch].tolist(), numThreads=0,
+                                   collisionFilterMask=WORLD_GROUP, physicsClientId=self.client)
+            for i, h in enumerate(hits):
+                if h[0] < 0 or h[0] == self.robot:
+                    continue
+                dist[lo + i] = h[2] * max_range
+                kind[lo + i] = 1 if h[0] == self.ground else (3 if h[0] in obstacle_ids else 2)
+        return dist, kind
+
+    def imu(self, dt: float) -> tuple[np.ndarray, np.ndarray, tuple]:
+        """(linear acceleration, angular velocity) in the IMU frame, and its orientation quaternion.
+
+        Acceleration is the finite difference of the link velocity over ``dt`` plus gravity
+        (what an accelerometer measures), with seeded white noise and a constant bias.
+        """
+        s = pb.getLinkState(self.robot, self.links["imu_link"], computeLinkVelocity=1,
+                            computeForwardKinematics=True, physicsClientId=self.client)
+        quat = s[5]
+        rot = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        lin, ang = np.array(s[6]), np.array(s[7])
+        acc_world = (lin - self._last_lin_vel) / dt + np.array([0.0, 0.0, 9.81])
+        self._last_lin_vel = lin
+        p = self.physics
+        acc = rot.T @ acc_world + self._imu_bias[:3] + self.rng.normal(0, p.imu_accel_noise, 3)
+        gyro = rot.T @ ang + self._imu_bias[3:] + self.rng.normal(0, p.imu_gyro_noise, 3)
+        return acc, gyro, quat
+
+    def close(self) -> None:
+        if self.client is not None and pb.isConnected(self.client):
+            pb.disconnect(self.client)
+        self.client = None
