@@ -34,6 +34,9 @@ setup(
             "tt-bound = nmpc_planner.cli:bound_main",
             "tt-urdf = sim_bridge.urdf_gen:urdf_main",
             "sim_bridge = sim_bridge.sim_node:main",
+            "tt-ndt-mapping = perception.bench:mapping_main",
+            "tt-localization-eval = perception.bench:localization_main",
+            "tt-detection-eval = perception.bench:detection_main",
         ],
     },
 )

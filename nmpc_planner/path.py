@@ -205,3 +205,31 @@ class PathTracker:
         at_end = self.target_index >= len(self.path.s) - 1
         uref = np.tile([0.0 if at_end else self.direction * self.speed, self._steer[self.target_index]], (self.N, 1))
         return ref, uref
+
+
+def rounded_rectangle(x0: float, y0: float, x1: float, y1: float, radius: float, spacing: float = 0.1,
+                      start: tuple[float, float] | None = None) -> np.ndarray:
+    """Closed counter-clockwise loop around a rectangle with quarter-circle corners, (K, 2).
+
+    Straight sides and exact arcs (the shape of a yard's lane loop); points every
+    ``spacing`` metres, starting at the middle of the bottom side or at the loop point
+    nearest ``start``. The last point closes on the first.
+    """
+    if not 0 < radius <= min(x1 - x0, y1 - y0) / 2:
+        raise ValueError(f"radius {radius} does not fit the rectangle")
+    corners = [(x1 - radius, y0 + radius, -math.pi / 2), (x1 - radius, y1 - radius, 0.0),
+               (x0 + radius, y1 - radius, math.pi / 2), (x0 + radius, y0 + radius, math.pi)]
+    pieces = []
+    for cx, cy, a0 in corners:
+        ang = np.linspace(a0, a0 + math.pi / 2, max(2, int(math.pi / 2 * radius / spacing)))
+        pieces.append(np.column_stack([cx + radius * np.cos(ang), cy + radius * np.sin(ang)]))
+    ring = np.vstack(pieces + [pieces[0][:1]])
+    # resample uniformly along the ring (the straight sides are the chords between the arcs)
+    seg = np.hypot(*np.diff(ring, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s_new = np.arange(0.0, s[-1], spacing)
+    pts = np.column_stack([np.interp(s_new, s, ring[:, 0]), np.interp(s_new, s, ring[:, 1])])
+    mid = np.array([(x0 + x1) / 2, y0]) if start is None else np.asarray(start, float)
+    k = int(np.argmin(np.hypot(*(pts - mid).T)))
+    pts = np.roll(pts, -k, axis=0)
+    return np.vstack([pts, pts[:1]])

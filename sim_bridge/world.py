@@ -153,7 +153,18 @@ class SimWorld:
 
     # -- state ----------------------------------------------------------------------------
     def reset(self, state: np.ndarray) -> None:
-        """Place the vehicle at planner state ``(x, y, yaw, hitch)`` (trailer axle midpoint), at rest."""
+        """Place the vehicle at planner state ``(x, y, yaw, hitch)`` (trailer axle midpoint), at rest,
+        and let it settle on its wheels for 0.3 s with the brakes on."""
+        self.reset_pose(state)
+        self.command = (0.0, 0.0)
+        self.braking = True
+        for _ in range(int(round(0.3 / self.physics.physics_dt))):
+            self._apply_motors()
+            pb.stepSimulation(physicsClientId=self.client)
+        self._last_lin_vel = np.zeros(3)
+
+    def reset_pose(self, state: np.ndarray) -> None:
+        """Teleport the vehicle to planner state ``(x, y, yaw, hitch)`` without stepping physics."""
         x, y, yaw, hitch = (float(s) for s in state[:4])
         v = self.vehicle
         yaw1 = yaw + hitch
@@ -167,12 +178,6 @@ class SimWorld:
         for name, j in self.joints.items():
             pb.resetJointState(self.robot, j, hitch if name == "hitch_joint" else 0.0, 0.0,
                                physicsClientId=self.client)
-        self.command = (0.0, 0.0)
-        self.braking = True
-        for _ in range(int(round(0.3 / self.physics.physics_dt))):   # settle on the suspension-free wheels
-            self._apply_motors()
-            pb.stepSimulation(physicsClientId=self.client)
-        self._last_lin_vel = np.zeros(3)
 
     def _link_frame(self, link: str) -> tuple[np.ndarray, tuple]:
         s = pb.getLinkState(self.robot, self.links[link], computeForwardKinematics=True, physicsClientId=self.client)

@@ -1,0 +1,203 @@
+"""Euclidean clustering of the non-ground points into circular obstacles, with stable track ids.
+
+Pure NumPy + open3d (its DBSCAN with ``min_points = 1`` is exactly Euclidean clustering:
+single linkage at the distance tolerance). No rclpy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import open3d as o3d
+
+
+@dataclasses.dataclass(frozen=True)
+class ClusterConfig:
+    tolerance: float = 0.6
+    """Two points closer than this belong to one cluster [m]."""
+    min_points: int = 8
+    max_points: int = 20000
+    max_diameter: float = 8.0
+    """Bigger clusters are structures (walls, buildings), not reported as circular obstacles [m]."""
+
+    def __post_init__(self) -> None:
+        if self.tolerance <= 0:
+            raise ValueError(f"cluster.tolerance: must be > 0, got {self.tolerance}")
+        if not 1 <= self.min_points <= self.max_points:
+            raise ValueError(f"cluster.min_points: must be within [1, max_points], got {self.min_points}")
+        if self.max_diameter <= 0:
+            raise ValueError(f"cluster.max_diameter: must be > 0, got {self.max_diameter}")
+
+
+def euclidean_clusters(points: np.ndarray, config: ClusterConfig = ClusterConfig()) -> list[np.ndarray]:
+    """Index arrays of the clusters with ``min_points <= size <= max_points``."""
+    if len(points) == 0:
+        return []
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=float)))
+    labels = np.asarray(cloud.cluster_dbscan(eps=config.tolerance, min_points=1, print_progress=False))
+    if labels.size == 0 or labels.max() < 0:
+        return []
+    order = np.argsort(labels, kind="stable")
+    counts = np.bincount(labels[labels >= 0])
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    out = []
+    for start, count in zip(starts, counts):
+        if config.min_points <= count <= config.max_points:
+            out.append(order[start:start + count])
+    return out
+
+
+def fit_circle(xy: np.ndarray, viewpoint: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """Centre and radius of a circle through 2D points (Kasa's algebraic fit).
+
+    A lidar sees only the near side of a cylinder: the least-squares circle through that arc
+    recovers the true centre where a centroid would be biased toward the sensor. For arcs
+    too flat or too few points to fit, the centroid pushed back from ``viewpoint`` by the
+    half-extent is returned.
+    """
+    centroid = xy.mean(axis=0)
+    extent = float(np.max(np.linalg.norm(xy - centroid, axis=1))) if len(xy) else 0.0
+    if len(xy) >= 6 and extent > 0.05:
+        a = np.column_stack([xy, np.ones(len(xy))])
+        b = -(xy ** 2).sum(axis=1)
+        sol, *_ = np.linalg.lstsq(a, b, rcond=None)
+        centre = -sol[:2] / 2.0
+        r2 = float(centre @ centre - sol[2])
+        if r2 > 0:
+            centre, radius = _geometric_refine(xy, centre, math.sqrt(r2))
+            if 0.5 * extent <= radius <= 3.0 * extent + 0.1:
+                return centre, radius
+    if viewpoint is not None:
+        away = centroid - viewpoint
+        norm = np.linalg.norm(away)
+        if norm > 1e-9:
+            return centroid + away / norm * extent * 0.5, max(extent, 0.05)
+    return centroid, max(extent, 0.05)
+
+
+def _geometric_refine(xy: np.ndarray, centre: np.ndarray, radius: float, iterations: int = 10
+                      ) -> tuple[np.ndarray, float]:
+    """Gauss-Newton on the geometric distances |p - c| - r: removes Kasa's short-arc bias."""
+    c, r = centre.astype(float), float(radius)
+    for _ in range(iterations):
+        diff = xy - c
+        dist = np.linalg.norm(diff, axis=1)
+        if np.any(dist < 1e-9):
+            break
+        jac = np.column_stack([-diff / dist[:, None], -np.ones(len(xy))])
+        res = dist - r
+        step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+        c, r = c + step[:2], r + step[2]
+        if np.linalg.norm(step) < 1e-6:
+            break
+    if not (np.all(np.isfinite(c)) and math.isfinite(r) and r > 0):
+        return centre, radius
+    return c, r
+
+
+def is_straight(xy: np.ndarray, tolerance: float = 0.05, min_length: float = 1.0) -> bool:
+    """True for a cluster lying on a line (a wall seen edge-on or cut by the range crop)."""
+    if len(xy) < 3:
+        return False
+    centred = xy - xy.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+    along = centred @ vt[0]
+    across = centred @ vt[1]
+    return float(np.ptp(along)) >= min_length and float(np.sqrt(np.mean(across ** 2))) < tolerance
+
+
+@dataclasses.dataclass
+class Detection:
+    x: float
+    y: float
+    radius: float
+    points: int
+    height: float = 0.0
+    """Highest point of the cluster above the map's z = 0 [m]."""
+
+
+def detect_obstacles(points_map: np.ndarray, viewpoint: np.ndarray,
+                     config: ClusterConfig = ClusterConfig()) -> tuple[list[Detection], int]:
+    """Circular obstacles in the map frame from non-ground points in the map frame.
+
+    Returns the detections and the number of clusters rejected as too large (structures).
+    """
+    detections, structures = [], 0
+    for idx in euclidean_clusters(points_map, config):
+        xy = points_map[idx, :2]
+        span = np.ptp(xy, axis=0)
+        if float(np.hypot(*span)) > config.max_diameter or is_straight(xy):
+            structures += 1
+            continue
+        centre, radius = fit_circle(xy, viewpoint[:2])
+        if 2.0 * radius > config.max_diameter:
+            structures += 1
+            continue
+        detections.append(Detection(float(centre[0]), float(centre[1]), float(radius), len(idx),
+                                    float(points_map[idx, 2].max())))
+    return detections, structures
+
+
+@dataclasses.dataclass
+class Track:
+    id: int
+    x: float
+    y: float
+    radius: float
+    hits: int = 1
+    misses: int = 0
+
+
+class ObstacleTracker:
+    """Nearest-neighbour association keeping an obstacle's id stable from scan to scan.
+
+    A track is confirmed after ``confirm`` hits and dropped after ``max_misses`` scans
+    without a detection within ``gate`` of it while it lies within the sensing range: an
+    obstacle the vehicle has driven away from stays on the map (obstacles are static).
+    Position and radius are smoothed.
+    """
+
+    def __init__(self, gate: float = 1.5, confirm: int = 2, max_misses: int = 5, smoothing: float = 0.3):
+        self.gate, self.confirm, self.max_misses, self.alpha = gate, confirm, max_misses, smoothing
+        self.tracks: list[Track] = []
+        self._next_id = 0
+
+    def update(self, detections: list[Detection], viewpoint: np.ndarray | None = None,
+               sensing_range: float = math.inf) -> list[Track]:
+        unmatched = list(range(len(detections)))
+        pairs = []
+        for ti, t in enumerate(self.tracks):
+            for di in unmatched:
+                d = detections[di]
+                dist = math.hypot(d.x - t.x, d.y - t.y)
+                if dist < self.gate + 0.5 * max(t.radius, d.radius):
+                    pairs.append((dist, ti, di))
+        pairs.sort()
+        used_t, used_d = set(), set()
+        for _, ti, di in pairs:
+            if ti in used_t or di in used_d:
+                continue
+            used_t.add(ti)
+            used_d.add(di)
+            t, d = self.tracks[ti], detections[di]
+            a = self.alpha
+            t.x, t.y = (1 - a) * t.x + a * d.x, (1 - a) * t.y + a * d.y
+            t.radius = (1 - a) * t.radius + a * d.radius
+            t.hits += 1
+            t.misses = 0
+        for ti, t in enumerate(self.tracks):
+            if ti in used_t:
+                continue
+            if viewpoint is None or math.hypot(t.x - viewpoint[0], t.y - viewpoint[1]) < sensing_range - t.radius:
+                t.misses += 1
+        self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
+        for di, d in enumerate(detections):
+            if di not in used_d:
+                self.tracks.append(Track(self._next_id, d.x, d.y, d.radius))
+                self._next_id += 1
+        return self.confirmed()
+
+    def confirmed(self) -> list[Track]:
+        return [t for t in self.tracks if t.hits >= self.confirm]

@@ -1,0 +1,96 @@
+"""Point-cloud filters of the lidar pipeline: voxel grid, range crop, own-vehicle removal, ground.
+
+Pure NumPy (open3d is used only where it is much faster). Every function takes and returns
+``(n, 3)`` float arrays in one frame, the sensor frame unless said otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
+    """One point per occupied voxel: the centroid of its points."""
+    if len(points) == 0 or voxel <= 0.0:
+        return points
+    keys = np.floor(points / voxel).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    sums = np.zeros((len(counts), 3))
+    np.add.at(sums, inverse, points)
+    return sums / counts[:, None]
+
+
+def crop_range(points: np.ndarray, min_range: float, max_range: float, z_min: float = -np.inf,
+               z_max: float = np.inf) -> np.ndarray:
+    r = np.hypot(points[:, 0], points[:, 1])
+    keep = (r >= min_range) & (r <= max_range) & (points[:, 2] >= z_min) & (points[:, 2] <= z_max)
+    return points[keep]
+
+
+def remove_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Drop the points inside an axis-aligned box (the own vehicle's footprint in the sensor frame)."""
+    inside = np.all((points >= lo) & (points <= hi), axis=1)
+    return points[~inside]
+
+
+def ground_by_height(points: np.ndarray, sensor_height: float, threshold: float) -> np.ndarray:
+    """Mask of ground points: below ``threshold`` above a flat ground ``sensor_height`` under the sensor."""
+    return points[:, 2] < -sensor_height + threshold
+
+
+def fit_plane_ransac(points: np.ndarray, threshold: float, iterations: int = 100, seed: int = 0,
+                     max_tilt: float = 0.35) -> tuple[np.ndarray, float] | None:
+    """RANSAC plane ``n . p + d = 0`` (unit ``n`` pointing up) with the most inliers.
+
+    Only near-horizontal candidate planes (tilt below ``max_tilt`` rad) are considered, so a
+    wall never wins. The winner is refined by least squares on its inliers. None if no
+    candidate was found.
+    """
+    if len(points) < 3:
+        return None
+    rng = np.random.default_rng(seed)
+    best, best_count = None, -1
+    cos_tilt = np.cos(max_tilt)
+    for _ in range(iterations):
+        a, b, c = points[rng.choice(len(points), 3, replace=False)]
+        n = np.cross(b - a, c - a)
+        norm = np.linalg.norm(n)
+        if norm < 1e-9:
+            continue
+        n = n / norm
+        if n[2] < 0:
+            n = -n
+        if n[2] < cos_tilt:
+            continue
+        d = -float(n @ a)
+        count = int(np.count_nonzero(np.abs(points @ n + d) < threshold))
+        if count > best_count:
+            best, best_count = (n, d), count
+    if best is None:
+        return None
+    n, d = best
+    inliers = points[np.abs(points @ n + d) < threshold]
+    centroid = inliers.mean(axis=0)
+    _, _, vt = np.linalg.svd(inliers - centroid, full_matrices=False)
+    n = vt[-1] if vt[-1][2] > 0 else -vt[-1]
+    return n, -float(n @ centroid)
+
+
+def ground_by_plane(points: np.ndarray, threshold: float, seed: int = 0,
+                    candidate_height: float | None = None, sensor_height: float | None = None) -> np.ndarray:
+    """Mask of ground points by a RANSAC plane fit (handles a sloped or offset ground).
+
+    With ``sensor_height``, candidates are drawn from the points below ``candidate_height``
+    above the nominal ground, which keeps the fit on the ground in a cluttered scene.
+    """
+    pool = points
+    if sensor_height is not None and candidate_height is not None:
+        low = points[points[:, 2] < -sensor_height + candidate_height]
+        if len(low) >= 3:
+            pool = low
+    plane = fit_plane_ransac(pool, threshold, seed=seed)
+    if plane is None:
+        return np.zeros(len(points), dtype=bool)
+    n, d = plane
+    return points @ n + d < threshold

@@ -1,0 +1,199 @@
+"""NDT scan matching and NDT mapping on open3d's ``registration_ndt``.
+
+Pure (open3d + NumPy). Poses are 4x4 homogeneous transforms of the lidar (``velodyne``)
+frame in ``map``. The lidar rides over the kingpin, so the matched pose is the hitch
+point; :func:`trailer_axle_pose` turns it into the planner's state pose.
+
+Matching runs coarse-to-fine (NDT cells of ``cells``, largest first): the coarse
+cells give a wide basin of convergence, the fine ones the centimetres.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import open3d as o3d
+
+from perception.filters import voxel_downsample
+
+_REG = o3d.pipelines.registration
+
+
+@dataclasses.dataclass(frozen=True)
+class NdtConfig:
+    scan_voxel: float = 0.4
+    """Voxel filter of the scan before matching [m]."""
+    cells: tuple[float, ...] = (2.0, 1.0)
+    """NDT cell sizes of the coarse-to-fine passes [m]."""
+    max_iterations: int = 30
+    min_fitness: float = 0.6
+    """Below this fraction of scan points with an NDT cell, the match is rejected."""
+    max_correction: float = 1.0
+    """A match moving the prediction by more than this is rejected [m]."""
+    max_range: float = 60.0
+    """Scan points beyond this are ignored [m]."""
+    min_points: int = 200
+
+    def __post_init__(self) -> None:
+        if not self.cells or any(c <= 0 for c in self.cells):
+            raise ValueError(f"ndt.cells: expected positive cell sizes, got {self.cells}")
+        for name in ("scan_voxel", "max_correction", "max_range"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"ndt.{name}: must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.min_fitness <= 1.0:
+            raise ValueError(f"ndt.min_fitness: must be within [0, 1], got {self.min_fitness}")
+        if self.max_iterations < 1:
+            raise ValueError(f"ndt.max_iterations: must be >= 1, got {self.max_iterations}")
+
+
+@dataclasses.dataclass
+class MatchResult:
+    transform: np.ndarray
+    fitness: float
+    rmse: float
+    ok: bool
+    reason: str
+    seconds: float
+    points: int
+
+
+def to_cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
+    return o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=float)))
+
+
+def load_map(path: str | Path) -> o3d.geometry.PointCloud:
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"map file {str(path)!r} does not exist")
+    cloud = o3d.io.read_point_cloud(str(path))
+    if len(cloud.points) == 0:
+        raise ValueError(f"map file {str(path)!r} holds no points")
+    return cloud
+
+
+def save_map(cloud: o3d.geometry.PointCloud, path: str | Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.pcd")
+    if not o3d.io.write_point_cloud(str(tmp), cloud, write_ascii=False, compressed=False):
+        raise OSError(f"could not write {tmp}")
+    tmp.replace(path)
+
+
+def se2(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+    t = np.eye(4)
+    c, s = math.cos(yaw), math.sin(yaw)
+    t[:2, :2] = [[c, -s], [s, c]]
+    t[:3, 3] = (x, y, z)
+    return t
+
+
+def yaw_of(transform: np.ndarray) -> float:
+    return math.atan2(transform[1, 0], transform[0, 0])
+
+
+def trailer_axle_pose(lidar: np.ndarray, trailer_length: float) -> tuple[float, float, float]:
+    """(x, y, yaw) of the trailer axle midpoint from the lidar pose over the kingpin."""
+    yaw = yaw_of(lidar)
+    return (float(lidar[0, 3] - trailer_length * math.cos(yaw)), float(lidar[1, 3] - trailer_length * math.sin(yaw)),
+            yaw)
+
+
+class NdtMatcher:
+    """Register scans against a fixed map, predicting each guess from the last two poses."""
+
+    def __init__(self, map_cloud: o3d.geometry.PointCloud, config: NdtConfig = NdtConfig()):
+        self.map = map_cloud
+        self.config = config
+        self.last: np.ndarray | None = None
+        self.last_t: float | None = None
+        self.velocity = np.eye(4)
+        """Motion per second as a transform (constant velocity prediction)."""
+        self.prev_dt = 0.0
+
+    def initialise(self, transform: np.ndarray, t: float | None = None) -> None:
+        self.last = np.array(transform, dtype=float)
+        self.last_t = t
+        self.velocity = np.eye(4)
+
+    def predict(self, t: float | None) -> np.ndarray:
+        if self.last is None:
+            raise RuntimeError("NdtMatcher: not initialised")
+        if t is None or self.last_t is None or t <= self.last_t:
+            return self.last.copy()
+        dt = t - self.last_t
+        # scale the per-second SE(2) motion by dt (small-motion approximation)
+        v = self.velocity
+        dyaw = yaw_of(v) * dt
+        step = se2(v[0, 3] * dt, v[1, 3] * dt, dyaw)
+        return self.last @ step
+
+    def match(self, scan: np.ndarray, t: float | None = None, guess: np.ndarray | None = None) -> MatchResult:
+        """Register one sensor-frame scan ``(n, 3)``; the state advances only on a good match."""
+        c = self.config
+        start = time.perf_counter()
+        guess = self.predict(t) if guess is None else np.asarray(guess, dtype=float)
+        r = np.hypot(scan[:, 0], scan[:, 1]) if len(scan) else np.zeros(0)
+        pts = voxel_downsample(scan[(r <= c.max_range) & (r > 0.5)], c.scan_voxel)
+        if len(pts) < c.min_points:
+            return MatchResult(guess, 0.0, math.inf, False, f"only {len(pts)} points after filtering",
+                               time.perf_counter() - start, len(pts))
+        source = to_cloud(pts)
+        transform = guess
+        result = None
+        for voxel in c.cells:
+            option = _REG.NormalDistributionsTransformOption(voxel_size=voxel, max_iteration=c.max_iterations)
+            result = _REG.registration_ndt(source, self.map, option, transform)
+            transform = np.asarray(result.transformation)
+        seconds = time.perf_counter() - start
+        jump = float(np.linalg.norm(transform[:2, 3] - guess[:2, 3]))
+        if not np.all(np.isfinite(transform)):
+            return MatchResult(guess, 0.0, math.inf, False, "non-finite transform", seconds, len(pts))
+        if result.fitness < c.min_fitness:
+            return MatchResult(transform, result.fitness, result.inlier_rmse, False,
+                               f"fitness {result.fitness:.2f} < {c.min_fitness}", seconds, len(pts))
+        if jump > c.max_correction:
+            return MatchResult(transform, result.fitness, result.inlier_rmse, False,
+                               f"correction {jump:.2f} m > {c.max_correction} m", seconds, len(pts))
+        if self.last is not None and t is not None and self.last_t is not None and t > self.last_t:
+            delta = np.linalg.inv(self.last) @ transform
+            dt = t - self.last_t
+            self.velocity = se2(delta[0, 3] / dt, delta[1, 3] / dt, yaw_of(delta) / dt)
+        self.last, self.last_t = transform, t
+        return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok", seconds, len(pts))
+
+
+def build_map(scans, config: NdtConfig = NdtConfig(), map_voxel: float = 0.2,
+              keyframe_distance: float = 1.0):
+    """NDT mapping: register each scan against the map built so far, then add it.
+
+    ``scans`` yields ``(scan_xyz, odometry_delta)``: a sensor-frame scan and the motion of
+    the lidar since the previous scan (wheel odometry), used as the initial guess. The first
+    scan defines the map origin given by the first item's delta (its absolute pose). Returns
+    ``(map_cloud, poses)`` with the registered lidar poses.
+    """
+    poses: list[np.ndarray] = []
+    map_pts = None
+    cloud = None
+    last_key = None
+    pose = None
+    for scan, delta in scans:
+        if pose is None:
+            pose = np.asarray(delta, dtype=float)
+        else:
+            guess = pose @ delta
+            matcher = NdtMatcher(cloud, config)
+            result = matcher.match(scan, guess=guess)
+            pose = result.transform if result.ok else guess
+        poses.append(pose)
+        if last_key is None or np.linalg.norm(pose[:2, 3] - last_key[:2, 3]) >= keyframe_distance:
+            world = scan @ pose[:3, :3].T + pose[:3, 3]
+            map_pts = world if map_pts is None else np.vstack([map_pts, world])
+            map_pts = voxel_downsample(map_pts, map_voxel)
+            cloud = to_cloud(map_pts)
+            last_key = pose
+    return cloud, poses

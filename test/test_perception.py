@@ -1,0 +1,142 @@
+"""Perception algorithms on synthetic clouds with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from perception.clustering import ClusterConfig, Detection, ObstacleTracker, detect_obstacles, euclidean_clusters, \
+    fit_circle, is_straight
+from perception.filters import crop_range, fit_plane_ransac, ground_by_height, ground_by_plane, remove_box, \
+    voxel_downsample
+from perception.ndt import NdtConfig, NdtMatcher, se2, to_cloud, trailer_axle_pose, yaw_of
+from sim_bridge.geometry import Box, Cylinder, World, cast_rays
+from sim_bridge.lidar import Lidar, LidarConfig, xyz
+
+RNG = np.random.default_rng(0)
+
+
+def cylinder_arc(cx, cy, r, viewpoint, n=200, z=(0.2, 1.8), noise=0.01, rng=RNG):
+    """Points on the half of a vertical cylinder that faces ``viewpoint``."""
+    towards = math.atan2(viewpoint[1] - cy, viewpoint[0] - cx)
+    ang = rng.uniform(towards - 1.2, towards + 1.2, n)
+    rr = r + rng.normal(0, noise, n)
+    return np.column_stack([cx + rr * np.cos(ang), cy + rr * np.sin(ang), rng.uniform(*z, n)])
+
+
+def test_voxel_downsample_keeps_one_centroid_per_cell():
+    pts = np.array([[0.01, 0.01, 0.01], [0.09, 0.09, 0.09], [1.05, 0.0, 0.0]])
+    out = voxel_downsample(pts, 0.1)
+    assert len(out) == 2
+    assert any(np.allclose(p, [0.05, 0.05, 0.05]) for p in out)
+
+
+def test_crop_and_box_removal():
+    pts = np.array([[0.5, 0, 0], [5, 0, 0], [50, 0, 0], [-2, 0.3, -1.0]])
+    assert len(crop_range(pts, 1.0, 30.0)) == 2
+    assert len(remove_box(pts, np.array([-5, -1, -2]), np.array([1, 1, 1]))) == 2
+
+
+def test_euclidean_clustering_finds_separated_groups():
+    a = RNG.normal([0, 0, 0], 0.1, (50, 3))
+    b = RNG.normal([5, 0, 0], 0.1, (80, 3))
+    c = RNG.normal([0, 6, 0], 0.1, (3, 3))          # too small: dropped
+    clusters = euclidean_clusters(np.vstack([a, b, c]), ClusterConfig(tolerance=0.5, min_points=5))
+    sizes = sorted(len(k) for k in clusters)
+    assert sizes == [50, 80]
+
+
+def test_circle_fit_recovers_centre_and_radius_from_the_visible_arc():
+    for r in (0.15, 1.0, 2.5):
+        pts = cylinder_arc(3.0, -2.0, r, viewpoint=(20.0, 0.0), noise=0.005)
+        centre, radius = fit_circle(pts[:, :2], np.array([20.0, 0.0]))
+        assert np.hypot(*(centre - [3.0, -2.0])) < 0.03 + 0.05 * r
+        assert radius == pytest.approx(r, abs=0.03 + 0.05 * r)
+
+
+def test_detect_obstacles_ignores_walls_and_big_structures():
+    view = np.array([0.0, 0.0, 1.8])
+    wall = np.column_stack([RNG.uniform(-3, 3, 300), np.full(300, 10.0), RNG.uniform(0, 2, 300)])
+    building = np.column_stack([RNG.uniform(20, 35, 800), RNG.uniform(-5, 5, 800), RNG.uniform(0, 3, 800)])
+    building = building[(np.abs(building[:, 0] - 20) < 0.1) | (np.abs(np.abs(building[:, 1]) - 5) < 0.1)]
+    obstacle = cylinder_arc(8.0, -3.0, 1.0, view[:2])
+    dets, structures = detect_obstacles(np.vstack([wall, building, obstacle]), view)
+    assert len(dets) == 1 and structures >= 1
+    assert math.hypot(dets[0].x - 8.0, dets[0].y + 3.0) < 0.1
+    assert dets[0].radius == pytest.approx(1.0, abs=0.1)
+    assert is_straight(wall[:, :2]) and not is_straight(obstacle[:, :2])
+
+
+def test_ground_removal_on_a_sloped_plane():
+    n = 4000
+    xy = RNG.uniform(-20, 20, (n, 2))
+    slope = math.radians(8.0)
+    ground = np.column_stack([xy, -1.8 + math.tan(slope) * xy[:, 0] + RNG.normal(0, 0.01, n)])
+    box = np.column_stack([RNG.uniform(4, 5, 300), RNG.uniform(-1, 1, 300), RNG.uniform(-1.0, 0.5, 300)])
+    box[:, 2] += math.tan(slope) * box[:, 0]
+    pts = np.vstack([ground, box])
+    truth = np.concatenate([np.ones(n, bool), np.zeros(len(box), bool)])
+    plane_mask = ground_by_plane(pts, 0.1, candidate_height=3.0, sensor_height=1.8)
+    assert plane_mask[truth].mean() > 0.99 and plane_mask[~truth].mean() < 0.02
+    normal, _ = fit_plane_ransac(ground, 0.05)
+    assert math.acos(normal[2]) == pytest.approx(slope, abs=math.radians(0.3))
+    # a flat-ground height threshold cannot handle the slope: why `plane` is the default
+    height_mask = ground_by_height(pts, 1.8, 0.2)
+    assert height_mask[truth].mean() < 0.8
+
+
+def _scene_scan(pose):
+    world = World("scene", cylinders=(Cylinder(6, 4, 0.3, 4), Cylinder(-5, -6, 1.0, 3), Cylinder(12, -3, 0.2, 5)),
+                  boxes=(Box(0, 15, 0.0, (30, 0.4, 3)), Box(-14, 0, 0.0, (0.4, 30, 3)),
+                         Box(9, 9, 0.5, (3, 5, 2.5)), Box(15, 2, 0.0, (0.4, 20, 3))))
+    lidar = Lidar(LidarConfig(resolution_deg=0.4))
+    rot, origin = pose[:3, :3], pose[:3, 3]
+    dist, kind = cast_rays(world, origin, lidar.directions(rot), 100.0)
+    return xyz(lidar.points(dist, kind))
+
+
+def test_ndt_recovers_a_known_offset_on_a_synthetic_scene():
+    truth = se2(1.0, 2.0, 0.3, 1.8)
+    map_pts = []
+    for x, y, yaw in ((0, 0, 0), (3, 3, 1.0), (-3, 2, 2.0), (2, -4, -1.0)):
+        pose = se2(x, y, yaw, 1.8)
+        map_pts.append(_scene_scan(pose) @ pose[:3, :3].T + pose[:3, 3])
+    matcher = NdtMatcher(to_cloud(voxel_downsample(np.vstack(map_pts), 0.2)), NdtConfig())
+    guess = truth @ se2(0.4, -0.3, math.radians(4.0))
+    result = matcher.match(_scene_scan(truth), guess=guess)
+    assert result.ok, result.reason
+    assert np.linalg.norm(result.transform[:2, 3] - truth[:2, 3]) < 0.05
+    assert abs(yaw_of(result.transform) - 0.3) < math.radians(0.5)
+
+
+def test_ndt_rejects_a_scan_that_does_not_fit():
+    # the map holds one pole far away: almost no scan point falls in an NDT cell
+    pose = se2(0, 0, 0, 1.8)
+    scan = _scene_scan(pose)
+    matcher = NdtMatcher(to_cloud(np.array([[30.0 + 0.5 * math.cos(a), 30.0 + 0.5 * math.sin(a), z]
+                                            for a in np.linspace(0, 6, 200) for z in (0.5, 1.0)])))
+    result = matcher.match(scan, guess=pose)
+    assert not result.ok and "fitness" in result.reason
+
+
+def test_trailer_axle_pose_from_the_kingpin_lidar():
+    x, y, yaw = trailer_axle_pose(se2(10.0, 5.0, math.pi / 2, 1.8), 4.0)
+    assert (x, y, yaw) == pytest.approx((10.0, 1.0, math.pi / 2))
+
+
+def test_tracker_keeps_ids_stable_and_remembers_obstacles_out_of_range():
+    tracker = ObstacleTracker(confirm=2)
+    for k in range(4):
+        jitter = 0.05 * (-1) ** k
+        confirmed = tracker.update([Detection(10 + jitter, 0, 1.0, 50), Detection(0, 10 - jitter, 0.5, 30)],
+                                   viewpoint=np.zeros(2), sensing_range=25.0)
+    ids = {t.id: (round(t.x), round(t.y)) for t in confirmed}
+    assert ids == {0: (10, 0), 1: (0, 10)}
+    # the vehicle drives away: the obstacles leave the sensing range but stay on the map
+    for _ in range(10):
+        confirmed = tracker.update([], viewpoint=np.array([100.0, 0.0]), sensing_range=25.0)
+    assert {t.id for t in confirmed} == {0, 1}
+    # in range and not seen any more: dropped
+    for _ in range(10):
+        confirmed = tracker.update([], viewpoint=np.zeros(2), sensing_range=25.0)
+    assert confirmed == []
