@@ -12,18 +12,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Callable
 
 import numpy as np
 
-from nmpc_planner.model import hitch_point, make_plant, steady_curvature, tractor_axle, wrap_angle
+from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
 from nmpc_planner.ocp import NmpcSolver
-from nmpc_planner.path import PathTracker, ReferencePath, polyline_distance
-from nmpc_planner.route import mission_route
+from nmpc_planner.path import PathTracker, polyline_distance
+from nmpc_planner.planner import MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector  # noqa: F401
 from nmpc_planner.scenario import Scenario
 
-MAX_CONSECUTIVE_FAILURES = 5
 PHYSICAL_HITCH_STOP = 1.4  # [rad], the jackknife stop of the URDF
 
 
@@ -80,35 +78,16 @@ def goal_reached(scenario: Scenario, state: np.ndarray, tracker: PathTracker | N
     return pos_err, yaw_err, ok
 
 
-def uses_route(scenario: Scenario) -> bool:
-    """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
-    return scenario.path is None and scenario.settings.global_route and len(scenario.obstacles) > 0
+def make_tracker(scenario: Scenario) -> PathTracker | None:
+    """The tracker the planner starts a mission with (scenario path, coarse route or None)."""
+    return LocalPlanner(scenario, solver=_NoSolver()).tracker
 
 
-def make_tracker(scenario: Scenario, start: np.ndarray | None = None) -> PathTracker | None:
-    """Tracker of the scenario's path, or of a coarse route from ``start`` (default: the
-    scenario's start) around its obstacles; None for the paper's goal-only reference."""
-    s = scenario.settings
-    path = scenario.path
-    if path is None:
-        if not uses_route(scenario):
-            return None
-        # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
-        kappa = steady_curvature(s.hitch_max, scenario.vehicle)
-        start = scenario.start if start is None else start
-        route = mission_route(start, scenario.goal.state, scenario.direction_sign(), scenario.obstacles,
-                              s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
-        path = ReferencePath.from_waypoints(route, points=max(2000, int(20 * len(route))))
-    return PathTracker(path, scenario.vehicle, scenario.direction_sign(), s.horizon, s.dt,
-                       s.speed_max, s.mode, s.lookahead_distance, s.hitch_max)
+class _NoSolver:
+    """Stand-in solver for building a planner only for its tracker."""
 
-
-def point_reference(scenario: Scenario, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Reference of a point-to-point mission: the goal pose on every stage, inputs at rest."""
-    N = scenario.settings.horizon
-    goal = scenario.goal.state.copy()
-    goal[2] = state[2] + float(wrap_angle(goal[2] - state[2]))
-    return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
+    def reset(self) -> None:
+        pass
 
 
 def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
@@ -117,50 +96,25 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys."""
     s = scenario.settings
     vehicle = scenario.vehicle
-    solver = solver or NmpcSolver(s, vehicle)
-    solver.reset()
+    planner = LocalPlanner(scenario, solver)
     plant = make_plant(vehicle, s.dt, scenario.plant.substeps)
-    tracker = make_tracker(scenario)
     rng = np.random.default_rng(scenario.plant.seed)
     noise = np.array([scenario.plant.noise_position, scenario.plant.noise_position,
                       scenario.plant.noise_yaw, scenario.plant.noise_hitch])
 
     state = scenario.start.astype(float).copy()
-    u_prev = np.zeros(2)
-    plan: np.ndarray | None = None
-    plan_age = 0
-    failures = consecutive = 0
     log = RunLog()
     log.state.append(state.copy())
-    if tracker is not None and scenario.path is None:
-        log.route = tracker.path.points
+    log.route = planner.route
     steps_limit = int(math.ceil(scenario.max_time / s.dt))
     if max_steps is not None:
         steps_limit = min(steps_limit, max_steps)
     outcome = "timeout"
-    stall = _StallDetector(s.dt)
-    replans = 0
     for step in range(steps_limit):
         measured = state + noise * rng.standard_normal(4) if noise.any() else state
-        if tracker is not None:
-            ref, uref = tracker.reference(measured)
-        else:
-            ref, uref = point_reference(scenario, measured)
-        result = solver.solve(measured, u_prev, ref, uref, scenario.obstacles)
-        if result.success:
-            plan, plan_age, consecutive = result.u, 0, 0
-            u = result.u[0]
-        else:
-            failures += 1
-            consecutive += 1
-            plan_age += 1
-            if plan is not None and plan_age < len(plan) and consecutive < MAX_CONSECUTIVE_FAILURES:
-                u = plan[plan_age]  # shifted previous plan
-            else:
-                u = np.zeros(2)
-        u = np.clip(np.nan_to_num(u), [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max])
+        out = planner.step(measured)
+        u, result = out.u, out.result
         state = plant(state, u)
-        u_prev = u
         clearance = vehicle_clearance(vehicle, state, scenario.obstacles)
         log.t.append((step + 1) * s.dt)
         log.state.append(state.copy())
@@ -171,50 +125,27 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         log.clearance.append(clearance)
         if step % 10 == 0:
             log.predicted.append(result.x.copy())
-        pos_err, yaw_err, reached = goal_reached(scenario, state, tracker)
-        if not reached and stall.update(tracker.remaining() if tracker is not None else pos_err):
-            # no progress: a local minimum. Re-plan the route from here and forget the warm start.
-            replans += 1
-            solver.reset()
-            if uses_route(scenario) and tracker.remaining() > 2.0 * scenario.goal.tolerance + 1.0:
-                tracker = make_tracker(scenario, start=state)
-                log.route = tracker.path.points
+        reached, replanned = planner.after_move(state)
+        if replanned and planner.route is not None:
+            log.route = planner.route
         if progress is not None:
-            progress(step, (step + 1) * s.dt, state, {"pos_err": pos_err, "solve_ms": result.solve_time_s * 1e3,
-                                                       "status": result.status})
+            progress(step, (step + 1) * s.dt, state, {"pos_err": planner.distance_to_goal(state),
+                                                       "solve_ms": result.solve_time_s * 1e3, "status": result.status})
         if clearance < 0.0:
             outcome = "collision"
             break
         if abs(state[3]) > PHYSICAL_HITCH_STOP:
             outcome = "jackknife"
             break
-        if consecutive >= MAX_CONSECUTIVE_FAILURES:
+        if planner.failed:
             outcome = "solver_failure"
             break
         if reached:
             outcome = "goal"
             break
-    metrics = compute_metrics(scenario, log, outcome, failures)
-    metrics["replans"] = replans
+    metrics = compute_metrics(scenario, log, outcome, planner.failures)
+    metrics["replans"] = planner.replans
     return metrics, log
-
-
-class _StallDetector:
-    """True when the distance still to go has not shrunk by ``min_progress`` metres in ``window`` seconds."""
-
-    def __init__(self, dt: float, window: float = 10.0, min_progress: float = 0.2):
-        self.n = max(2, int(round(window / dt)))
-        self.min_progress = min_progress
-        self.history: list[float] = []
-
-    def update(self, to_go: float) -> bool:
-        self.history.append(to_go)
-        if len(self.history) < self.n:
-            return False
-        stalled = self.history[-self.n] - min(self.history[-self.n:]) < self.min_progress
-        if stalled:
-            self.history.clear()
-        return stalled
 
 
 def _stats_ms(times_s: np.ndarray) -> dict[str, float | None]:

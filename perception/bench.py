@@ -36,6 +36,13 @@ YARD_LOOP = (-2.0, -2.0, 42.0, 42.0, 8.0)
 DEFAULT_SCENARIO = "backward_obstacles"
 
 
+def lane_waypoints(spacing: float = 0.5, gap: float = 6.0) -> np.ndarray:
+    """The yard loop as waypoints, counter-clockwise from the middle of its bottom side, open by ``gap`` metres
+    before closing (a closed path would end where it starts). ``config/waypoints/yard_loop.csv``."""
+    pts = rounded_rectangle(*YARD_LOOP, spacing=spacing)
+    return pts[:len(pts) - int(round(gap / spacing))]
+
+
 def lane_states(vehicle: VehicleParams, direction: int, spacing: float) -> np.ndarray:
     """Planner states along the yard loop at ``spacing`` metres, driven forward (+1) or in reverse (-1)."""
     pts = rounded_rectangle(*YARD_LOOP, spacing=0.05)

@@ -1,7 +1,7 @@
-"""NumPy <-> ROS 2 message conversions and parameter helpers shared by every node.
+"""NumPy <-> ROS 2 message conversions, QoS profiles and parameter helpers shared by every node.
 
-Only message types and rclpy's parameter classes are imported here; the algorithms stay
-in the pure modules.
+Only message types and rclpy's QoS/parameter classes are imported here; the algorithms
+stay in the pure modules.
 """
 
 from __future__ import annotations
@@ -15,9 +15,20 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, Quaternion
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2, PointField
+from visualization_msgs.msg import Marker, MarkerArray
 
 from sim_bridge.lidar import POINT_DTYPE
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Transient local: late subscribers get the last message (paths, mission state, counters)."""
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+QOS = {"sensor": qos_profile_sensor_data, "reliable": RELIABLE, "latched": LATCHED}
+
+OBJECTS_TOPIC = "/detection/lidar_detector/objects"
+"""Obstacle markers of perception, read by the planner (Autoware.ai's topic name)."""
 
 _NP_TO_FIELD = {np.dtype("<f4"): PointField.FLOAT32, np.dtype("<f8"): PointField.FLOAT64,
                 np.dtype("<u2"): PointField.UINT16, np.dtype("<u1"): PointField.UINT8,
@@ -26,8 +37,8 @@ _FIELD_TO_NP = {v: k for k, v in _NP_TO_FIELD.items()}
 
 
 def stamp_of(seconds: float) -> Time:
-    sec = math.floor(seconds)
-    return Time(sec=int(sec), nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 def seconds_of(stamp: Time) -> float:
@@ -108,6 +119,22 @@ def xyz_cloud_msg(xyz: np.ndarray, frame: str, stamp: Time) -> PointCloud2:
     msg = cloud_msg(pts, frame, 0.0)
     msg.header.stamp = stamp
     return msg
+
+
+def obstacles_from_markers(msg: MarkerArray) -> np.ndarray | None:
+    """(K, 3) x, y, radius of the CYLINDER markers in ``map``; None when the array is malformed."""
+    rows = []
+    for m in msg.markers:
+        if m.action != Marker.ADD or m.type != Marker.CYLINDER:
+            continue
+        if m.header.frame_id != "map":
+            return None
+        vals = (m.pose.position.x, m.pose.position.y, m.scale.x, m.scale.y)
+        if not all(math.isfinite(v) for v in vals) or m.scale.x <= 0:
+            return None
+        rows.append([m.pose.position.x, m.pose.position.y, 0.5 * max(m.scale.x, m.scale.y)])
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
 
 
 # -- parameters -------------------------------------------------------------------------------

@@ -20,7 +20,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, DurabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
 from std_msgs.msg import UInt32
@@ -28,11 +28,9 @@ from std_msgs.msg import UInt32
 from nmpc_planner.scenario import load_scenario
 from sim_bridge.geometry import load_world
 from sim_bridge.lidar import LidarConfig
-from sim_bridge.ros_conv import ParamError, cloud_msg, declare, pose_stamped, run_node, seconds_of, stamp_of
+from sim_bridge.ros_conv import LATCHED, ParamError, cloud_msg, declare, pose_stamped, run_node, seconds_of, stamp_of
 from sim_bridge.world import PhysicsConfig, SimWorld
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class SimBridge(Node):
@@ -72,8 +70,10 @@ class SimBridge(Node):
             range_noise=d("lidar.range_noise", 0.01, "range noise std [m]", low=0.0, high=1.0, read_only=True),
             dropout=d("lidar.dropout", 0.0, "return dropout probability", low=0.0, high=0.99, read_only=True))
         self.imu_rate = d("imu_rate_hz", 100.0, "IMU rate [Hz]", low=1.0, high=1000.0, read_only=True)
-        self.state_rate = d("state_rate_hz", 50.0, "joint state and ground truth rate [Hz]", low=1.0, high=1000.0,
+        self.state_rate = d("state_rate_hz", 20.0, "joint state and ground truth rate [Hz]", low=1.0, high=1000.0,
                             read_only=True)
+        self.clock_rate = d("clock_rate_hz", 20.0, "/clock rate [Hz]; control ticks are always published",
+                            low=1.0, high=1000.0, read_only=True)
         physics = PhysicsConfig(
             physics_dt=physics_dt,
             friction=d("physics.friction", 1.0, "wheel-ground friction", low=0.05, high=5.0, read_only=True),
@@ -110,9 +110,11 @@ class SimBridge(Node):
         self.cmd_received = 0
         self.cmd_rejected = 0
         self.ticks_waited = 0
+        self.wait_wall = 0.0
         self.tick_timeouts = 0
         self._last_reject_log = -math.inf
         self._steps = 0
+        self._ticks_per_control = max(1, int(round(self.control_period / self.step_period)))
         self._wall_start = None
         self._published_collisions = -1
         self.get_logger().info(f"world {world.name!r}: {len(world.cylinders)} cylinders, {len(world.boxes)} boxes; "
@@ -137,10 +139,11 @@ class SimBridge(Node):
     def _publish(self, t: float) -> None:
         sim = self.sim
         k = self._steps
-        clock = Clock()
-        clock.clock = stamp_of(t)
-        self.pub_clock.publish(clock)
         per = lambda rate: max(1, int(round(1.0 / (rate * self.step_period))))  # noqa: E731
+        if k % per(self.clock_rate) == 0 or k % self._ticks_per_control == 0:
+            clock = Clock()
+            clock.clock = stamp_of(t)
+            self.pub_clock.publish(clock)
         if k % per(self.state_rate) == 0:
             state = sim.state()
             self.pub_gt.publish(pose_stamped("map", t, state[0], state[1], state[2]))
@@ -210,15 +213,16 @@ class SimBridge(Node):
         if not self._spin_until(executor, lambda: self.cmd_received > 0, self.startup_timeout, republish=0.5):
             self.get_logger().warn("no command before startup_timeout; starting anyway (braked)")
         self._wall_start = time.monotonic()
-        ticks_per_control = max(1, int(round(self.control_period / self.step_period)))
         while rclpy.ok():
             if self.max_sim_time and sim.time >= self.max_sim_time - 1e-9:
                 self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached")
                 break
             k = self._steps
-            if not self.realtime and self.lockstep and k % ticks_per_control == 0:
+            if not self.realtime and self.lockstep and k % self._ticks_per_control == 0:
                 tick = sim.time
+                w0 = time.monotonic()
                 ok = self._spin_until(executor, lambda: self.last_cmd_stamp >= tick - 1e-6, self.lockstep_timeout)
+                self.wait_wall += time.monotonic() - w0
                 self.ticks_waited += 1
                 if not ok:
                     self.tick_timeouts += 1
@@ -237,7 +241,8 @@ class SimBridge(Node):
 
     def shutdown(self) -> None:
         self.get_logger().info(f"sim time {self.sim.time:.1f} s, real-time factor {self.real_time_factor():.2f}, "
-                               f"collisions {self.sim.collision_events}")
+                               f"collisions {self.sim.collision_events}; lockstep ticks {self.ticks_waited}, "
+                               f"timeouts {self.tick_timeouts}, waiting {self.wait_wall:.1f} s wall")
         self.sim.close()
 
 

@@ -95,7 +95,7 @@ class SimWorld:
         self._pb = pb
         self.rng = np.random.default_rng(seed)
         self.lidar = Lidar(lidar, seed=seed + 1)
-        self.time = 0.0
+        self._physics_steps = 0
         self._build()
         self._imu_bias = np.concatenate([self.rng.normal(0, physics.imu_accel_bias, 3),
                                          self.rng.normal(0, physics.imu_gyro_bias, 3)])
@@ -104,6 +104,11 @@ class SimWorld:
         self.collision_events = 0
         self.command = (0.0, 0.0)
         self.braking = True
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]: a whole number of physics steps (no accumulated rounding)."""
+        return self._physics_steps * self.physics.physics_dt
 
     # -- construction -------------------------------------------------------------------
     def _build(self) -> None:
@@ -248,7 +253,7 @@ class SimWorld:
         for _ in range(n):
             self._apply_motors()
             pb.stepSimulation(physicsClientId=self.client)
-            self.time += self.physics.physics_dt
+            self._physics_steps += 1
             self._update_contacts()
         return n
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from nmpc_planner.closed_loop import _StallDetector, rectangle_circle_clearance, run_closed_loop
+from nmpc_planner.closed_loop import rectangle_circle_clearance, run_closed_loop
+from nmpc_planner.planner import StallDetector
 from nmpc_planner.scenario import load_scenario
 
 
@@ -57,8 +58,8 @@ def test_lookahead_mode_runs_algorithm_2():
 
 
 def test_stall_detector_fires_only_without_progress():
-    moving = _StallDetector(dt=0.2, window=2.0, min_progress=0.2)
+    moving = StallDetector(dt=0.2, window=2.0, min_progress=0.2)
     assert not any(moving.update(10.0 - 0.05 * k) for k in range(100))  # 0.5 m per 2 s window
-    stuck = _StallDetector(dt=0.2, window=2.0, min_progress=0.2)
+    stuck = StallDetector(dt=0.2, window=2.0, min_progress=0.2)
     fired = [stuck.update(5.0 - 0.001 * k) for k in range(25)]
     assert fired.index(True) == 9 and fired.count(True) == 2  # after one window, then again after the next

@@ -19,7 +19,9 @@ BASE = yaml.safe_load((SCENARIOS / "forward_circle.yaml").read_text())
 def test_shipped_scenarios_load(path):
     sc = load_scenario(path)
     assert sc.direction in ("forward", "backward")
-    assert sc.settings.dt == 0.2 and sc.settings.horizon == 60
+    assert sc.settings.dt == 0.2
+    if not sc.name.startswith("fullstack_"):
+        assert sc.settings.horizon == 60          # the paper's N
 
 
 def test_paper_tables():

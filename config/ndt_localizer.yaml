@@ -1,0 +1,14 @@
+# ndt_localizer --ros-args --params-file config/ndt_localizer.yaml
+ndt_localizer:
+  ros__parameters:
+    map_file: ""             # empty = the package's config/maps/yard.pcd (tt-ndt-mapping)
+    vehicle_file: ""         # empty = the package's config/vehicle.yaml
+    initial_pose: [0.0]      # trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose
+    lidar_height: -1.0       # < 0 = from the vehicle config
+    ndt:
+      cells: [2.0, 1.0]      # NDT cell sizes, coarse to fine [m]
+      scan_voxel: 0.4        # [m]
+      max_iterations: 30
+      min_fitness: 0.6       # reject a match below this
+      max_correction: 1.0    # reject a match that moves the prediction further [m]
+      max_range: 60.0        # [m]

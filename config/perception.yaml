@@ -1,0 +1,21 @@
+# perception --ros-args --params-file config/perception.yaml
+perception:
+  ros__parameters:
+    vehicle_file: ""
+    voxel: 0.15              # voxel filter [m]
+    min_range: 1.0           # [m]
+    max_range: 25.0          # obstacles are clustered within this range [m]
+    z_max: 1.0               # ignore points this far above the lidar [m]
+    pose_tolerance: 0.15     # max stamp gap between a scan and the lidar pose used [s]
+    ground:
+      method: plane          # plane (RANSAC fit) or height (flat ground)
+      threshold: 0.25        # [m]
+    cluster:
+      tolerance: 0.6         # Euclidean clustering distance [m]
+      min_points: 8
+      max_points: 20000
+      max_diameter: 8.0      # bigger clusters are structures, not obstacles [m]
+    track:
+      gate: 1.5              # association gate [m]
+      confirm: 2             # hits before a track is published
+      max_misses: 5          # misses within range before a track is dropped

@@ -1,0 +1,209 @@
+"""One receding-horizon step of the local planner (Algorithm 1), shared by every loop.
+
+:class:`LocalPlanner` owns the solver, the path tracker (scenario path, ``/global_path``
+or the coarse route around obstacles), the fallback on failed solves and the
+no-progress detector. The headless closed loop and the ROS planner node both call
+:meth:`LocalPlanner.step` with a measured state and apply what it returns, so the two
+cannot drift apart. Pure Python: no rclpy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from nmpc_planner.model import steady_curvature, wrap_angle
+from nmpc_planner.ocp import NmpcSolver, SolveResult
+from nmpc_planner.path import PathTracker, ReferencePath
+from nmpc_planner.route import mission_route
+from nmpc_planner.scenario import Scenario
+
+MAX_CONSECUTIVE_FAILURES = 5
+
+
+@dataclasses.dataclass
+class StepOutput:
+    u: np.ndarray
+    """Command (speed [m/s], steering [rad]), clipped to the limits and finite."""
+    result: SolveResult
+    mode: str
+    """``track`` (fresh solve), ``fallback`` (shifted previous plan), ``stop`` (failures or goal)."""
+    reached: bool
+    pos_err: float
+    yaw_err: float
+    to_go: float
+    replanned: bool
+
+
+class StallDetector:
+    """True when the distance still to go has not shrunk by ``min_progress`` metres in ``window`` seconds."""
+
+    def __init__(self, dt: float, window: float = 10.0, min_progress: float = 0.2):
+        self.n = max(2, int(round(window / dt)))
+        self.min_progress = min_progress
+        self.history: list[float] = []
+
+    def update(self, to_go: float) -> bool:
+        self.history.append(to_go)
+        if len(self.history) < self.n:
+            return False
+        stalled = self.history[-self.n] - min(self.history[-self.n:]) < self.min_progress
+        if stalled:
+            self.history.clear()
+        return stalled
+
+
+def route_blocked(points: np.ndarray, obstacles: np.ndarray, margin: float) -> bool:
+    """True when any route point lies within ``margin`` of an obstacle's edge."""
+    if len(obstacles) == 0 or len(points) == 0:
+        return False
+    d = np.hypot(points[:, None, 0] - obstacles[None, :, 0], points[:, None, 1] - obstacles[None, :, 1])
+    return bool(np.any(d < obstacles[None, :, 2] + margin))
+
+
+class LocalPlanner:
+    """The planner of one mission: scenario settings, goal, optional path, known obstacles."""
+
+    def __init__(self, scenario: Scenario, solver: NmpcSolver | None = None, obstacles: np.ndarray | None = None,
+                 path: ReferencePath | None = None):
+        self.scenario = scenario
+        self.settings = scenario.settings
+        self.vehicle = scenario.vehicle
+        self.solver = solver or NmpcSolver(self.settings, self.vehicle)
+        self.solver.reset()
+        self.obstacles = np.asarray(scenario.obstacles if obstacles is None else obstacles, float).reshape(-1, 3)
+        self.path = scenario.path if path is None else path
+        self.tracker: PathTracker | None = None
+        self.route: np.ndarray | None = None
+        self.u_prev = np.zeros(2)
+        self.plan: np.ndarray | None = None
+        self.plan_age = 0
+        self.failures = 0
+        self.consecutive = 0
+        self.replans = 0
+        self.stall = StallDetector(self.settings.dt)
+        self.tracker = self._make_tracker(scenario.start)
+
+    # -- references -----------------------------------------------------------------------
+    def uses_route(self) -> bool:
+        """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
+        return self.path is None and self.settings.global_route and len(self.obstacles) > 0
+
+    def _make_tracker(self, start: np.ndarray) -> PathTracker | None:
+        s = self.settings
+        path = self.path
+        self.route = None
+        if path is None:
+            if not self.uses_route():
+                return None
+            # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
+            kappa = steady_curvature(s.hitch_max, self.vehicle)
+            route = mission_route(start, self.scenario.goal.state, self.scenario.direction_sign(), self.obstacles,
+                                  s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
+            path = ReferencePath.from_waypoints(route, points=max(2000, int(20 * len(route))))
+            self.route = path.points
+        return PathTracker(path, self.vehicle, self.scenario.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
+                           s.lookahead_distance, s.hitch_max)
+
+    def set_path(self, path: ReferencePath | None, state: np.ndarray) -> None:
+        self.path = path
+        self.tracker = self._make_tracker(state)
+        self.solver.reset()
+
+    def set_goal(self, goal, state: np.ndarray) -> None:
+        """A new goal (:class:`nmpc_planner.scenario.Goal`): the route is re-planned from ``state``."""
+        self.scenario = dataclasses.replace(self.scenario, goal=goal)
+        self.tracker = self._make_tracker(state)
+        self.stall = StallDetector(self.settings.dt)
+        self.solver.reset()
+
+    def set_obstacles(self, obstacles: np.ndarray, state: np.ndarray) -> bool:
+        """Update the known obstacles; re-plan the coarse route when a new one blocks it. True if re-planned."""
+        obstacles = np.asarray(obstacles, float).reshape(-1, 3)
+        had_route = self.uses_route()
+        self.obstacles = obstacles
+        if not self.uses_route():
+            if had_route:
+                self.tracker = self._make_tracker(state)
+            return False
+        ahead = self.route if self.route is not None else np.zeros((0, 2))
+        if self.tracker is not None and self.route is not None:
+            ahead = self.tracker.path.points[self.tracker.index:]
+        if not had_route or route_blocked(ahead, obstacles, 0.5 * self.settings.route_clearance):
+            self.tracker = self._make_tracker(state)
+            self.replans += 1
+            return True
+        return False
+
+    def reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.tracker is not None:
+            return self.tracker.reference(state)
+        N = self.settings.horizon
+        goal = self.scenario.goal.state.copy()
+        goal[2] = state[2] + float(wrap_angle(goal[2] - state[2]))
+        return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
+
+    def goal_status(self, state: np.ndarray) -> tuple[float, float, bool]:
+        goal = self.scenario.goal
+        pos_err = float(np.hypot(state[0] - goal.x, state[1] - goal.y))
+        yaw_err = float(abs(wrap_angle(state[2] - goal.yaw)))
+        ok = pos_err <= goal.tolerance and yaw_err <= goal.yaw_tolerance
+        if self.tracker is not None:
+            ok = ok and self.tracker.remaining() <= max(goal.tolerance, 0.5)
+        return pos_err, yaw_err, ok
+
+    # -- the step -------------------------------------------------------------------------
+    def step(self, state: np.ndarray) -> StepOutput:
+        s = self.settings
+        state = np.asarray(state, dtype=float)
+        ref, uref = self.reference(state)
+        result = self.solver.solve(state, self.u_prev, ref, uref, self.obstacles)
+        if result.success:
+            self.plan, self.plan_age, self.consecutive = result.u, 0, 0
+            u, mode = result.u[0], "track"
+        else:
+            self.failures += 1
+            self.consecutive += 1
+            self.plan_age += 1
+            if self.plan is not None and self.plan_age < len(self.plan) and \
+                    self.consecutive < MAX_CONSECUTIVE_FAILURES:
+                u, mode = self.plan[self.plan_age], "fallback"   # shifted previous plan
+            else:
+                u, mode = np.zeros(2), "stop"
+        if not np.all(np.isfinite(u)):
+            u, mode = np.zeros(2), "stop"
+        u = np.clip(u, [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max])
+        self.u_prev = u
+        return StepOutput(u, result, mode, False, *self._progress_after(state), False)
+
+    def _progress_after(self, state: np.ndarray) -> tuple[float, float, float]:
+        pos_err, yaw_err, _ = self.goal_status(state)
+        to_go = self.tracker.remaining() if self.tracker is not None else pos_err
+        return pos_err, yaw_err, to_go
+
+    def after_move(self, state: np.ndarray) -> tuple[bool, bool]:
+        """Call with the state reached after applying a step's command. Returns ``(reached, replanned)``.
+
+        On no progress for 10 s (a local minimum) the warm start is dropped and the coarse
+        route re-planned from here.
+        """
+        _, _, reached = self.goal_status(state)
+        replanned = False
+        if not reached:
+            to_go = self.tracker.remaining() if self.tracker is not None else self.goal_status(state)[0]
+            if self.stall.update(to_go):
+                self.replans += 1
+                replanned = True
+                self.solver.reset()
+                if self.uses_route() and self.tracker.remaining() > 2.0 * self.scenario.goal.tolerance + 1.0:
+                    self.tracker = self._make_tracker(state)
+        return reached, replanned
+
+    @property
+    def failed(self) -> bool:
+        return self.consecutive >= MAX_CONSECUTIVE_FAILURES
+
+    def distance_to_goal(self, state: np.ndarray) -> float:
+        return math.hypot(state[0] - self.scenario.goal.x, state[1] - self.scenario.goal.y)

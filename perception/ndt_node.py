@@ -1,0 +1,159 @@
+"""The ``ndt_localizer`` node: ``/points_raw`` + a map -> ``/ndt_pose``.
+
+``/ndt_pose`` (PoseStamped, ``map``) is the trailer axle midpoint, the planner's state pose;
+``/ndt/lidar_pose`` is the matched 6-DoF lidar (kingpin) pose that perception uses to put
+obstacles on the map; ``/ndt/status`` (DiagnosticArray) carries fitness, RMSE, latency
+and the reason of every rejected match. A rejected match publishes no pose, so consumers
+see the pose go stale rather than a wrong one.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import PointCloud2
+
+from nmpc_planner.vehicle import VehicleParams, package_share
+from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_pose
+from sim_bridge.ros_conv import (ParamError, cloud_xyz, declare, pose_stamped, pose_xy_yaw, run_node, seconds_of)
+
+SCAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
+"""Sensor-data QoS that keeps only the newest scan: a slow match skips scans, never lags."""
+
+
+class NdtLocalizer(Node):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("ndt_localizer")
+        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd", read_only=True)
+        vehicle_file = d("vehicle_file", "", "vehicle YAML; empty = the package's", read_only=True)
+        initial = d("initial_pose", [0.0], "trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose",
+                    read_only=True)
+        cells = d("ndt.cells", [2.0, 1.0], "NDT cell sizes, coarse to fine [m]", read_only=True)
+        self.config = NdtConfig(
+            scan_voxel=d("ndt.scan_voxel", 0.4, "scan voxel filter [m]", low=0.05, high=5.0, read_only=True),
+            cells=tuple(float(c) for c in cells),
+            max_iterations=d("ndt.max_iterations", 30, "iterations per pass", low=1, high=500),
+            min_fitness=d("ndt.min_fitness", 0.6, "reject matches below this fitness", low=0.0, high=1.0),
+            max_correction=d("ndt.max_correction", 1.0, "reject matches moving the prediction more [m]", low=0.01,
+                             high=100.0),
+            max_range=d("ndt.max_range", 60.0, "ignore points beyond [m]", low=1.0, high=300.0))
+        self.lidar_height = d("lidar_height", -1.0, "lidar height for the initial pose; < 0 = vehicle config",
+                              low=-1.0, high=10.0, read_only=True)
+        self.vehicle = VehicleParams.load(vehicle_file or None)
+        if self.lidar_height < 0:
+            self.lidar_height = self.vehicle.lidar_height
+        path = map_file or str(package_share("config", "maps", "yard.pcd"))
+        self.matcher = NdtMatcher(load_map(path), self.config)
+        self.initialised = False
+        if len(initial) == 3:
+            self._initialise(*initial)
+        elif len(initial) != 1:
+            raise ParamError(f"parameter 'initial_pose': expected [x, y, yaw] or [0.0], got {list(initial)}")
+        self.pub_pose = self.create_publisher(PoseStamped, "/ndt_pose", 10)
+        self.pub_lidar = self.create_publisher(PoseStamped, "/ndt/lidar_pose", 10)
+        self.pub_status = self.create_publisher(DiagnosticArray, "/ndt/status", 10)
+        self.create_subscription(PointCloud2, "/points_raw", self._on_scan, SCAN_QOS)
+        self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initialpose, 10)
+        self.last_stamp = -math.inf
+        self.matched = 0
+        self.rejected = 0
+        self.get_logger().info(f"map {path}: {len(self.matcher.map.points)} points; "
+                               f"{'initialised' if self.initialised else 'waiting for /initialpose'}")
+
+    def _initialise(self, x: float, y: float, yaw: float, t: float | None = None) -> None:
+        kx, ky = x + self.vehicle.trailer_length * math.cos(yaw), y + self.vehicle.trailer_length * math.sin(yaw)
+        self.matcher.initialise(se2(kx, ky, yaw, self.lidar_height), t)
+        self.initialised = True
+
+    def _on_initialpose(self, msg: PoseWithCovarianceStamped) -> None:
+        ps = PoseStamped(header=msg.header, pose=msg.pose.pose)
+        pose = pose_xy_yaw(ps)
+        if pose is None or msg.header.frame_id not in ("map", ""):
+            self.get_logger().warn(f"/initialpose rejected: non-finite or frame {msg.header.frame_id!r} != map")
+            return
+        self._initialise(*pose)
+        self.get_logger().info(f"initialised at trailer axle ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+
+    def _on_scan(self, msg: PointCloud2) -> None:
+        t = seconds_of(msg.header.stamp)
+        if not self.initialised:
+            return
+        if t <= self.last_stamp:
+            self.get_logger().warn(f"scan at {t:.3f} s is not newer than {self.last_stamp:.3f} s: skipped",
+                                   throttle_duration_sec=5.0)
+            return
+        try:
+            scan = cloud_xyz(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
+            return
+        first = self.matcher.last_t is None
+        result = self.matcher.match(scan, None if first else t)
+        if first and result.ok:
+            self.matcher.last_t = t
+        self.last_stamp = t
+        status = DiagnosticStatus(name="ndt_localizer", hardware_id="ndt",
+                                  level=DiagnosticStatus.OK if result.ok else DiagnosticStatus.WARN,
+                                  message=result.reason)
+        status.values = [KeyValue(key="fitness", value=f"{result.fitness:.3f}"),
+                         KeyValue(key="rmse", value=f"{result.rmse:.4f}"),
+                         KeyValue(key="latency_ms", value=f"{1000 * result.seconds:.1f}"),
+                         KeyValue(key="points", value=str(result.points)),
+                         KeyValue(key="matched", value=str(self.matched)),
+                         KeyValue(key="rejected", value=str(self.rejected))]
+        diag = DiagnosticArray()
+        diag.header.stamp = msg.header.stamp
+        diag.status = [status]
+        self.pub_status.publish(diag)
+        if not result.ok:
+            self.rejected += 1
+            self.get_logger().warn(f"match rejected at {t:.2f} s: {result.reason}", throttle_duration_sec=2.0)
+            return
+        self.matched += 1
+        x, y, yaw = trailer_axle_pose(result.transform, self.vehicle.trailer_length)
+        pose = pose_stamped("map", 0.0, x, y, yaw)
+        pose.header.stamp = msg.header.stamp
+        self.pub_pose.publish(pose)
+        lidar = PoseStamped()
+        lidar.header.frame_id = "map"
+        lidar.header.stamp = msg.header.stamp
+        tr = result.transform
+        lidar.pose.position.x, lidar.pose.position.y, lidar.pose.position.z = (float(v) for v in tr[:3, 3])
+        qx, qy, qz, qw = _quat_from_matrix(tr[:3, :3])
+        lidar.pose.orientation.x, lidar.pose.orientation.y = qx, qy
+        lidar.pose.orientation.z, lidar.pose.orientation.w = qz, qw
+        self.pub_lidar.publish(lidar)
+
+
+def _quat_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
+    w = math.sqrt(max(0.0, 1.0 + r[0, 0] + r[1, 1] + r[2, 2])) / 2.0
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + r[0, 0] - r[1, 1] - r[2, 2])) / 2.0, r[2, 1] - r[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] + r[1, 1] - r[2, 2])) / 2.0, r[0, 2] - r[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] - r[1, 1] + r[2, 2])) / 2.0, r[1, 0] - r[0, 1])
+    return float(x), float(y), float(z), float(w)
+
+
+def matrix_from_pose(msg: PoseStamped) -> np.ndarray:
+    q, p = msg.pose.orientation, msg.pose.position
+    x, y, z, w = q.x, q.y, q.z, q.w
+    t = np.eye(4)
+    t[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    t[:3, 3] = (p.x, p.y, p.z)
+    return t
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node("ndt_localizer", lambda args: NdtLocalizer(args), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,383 @@
+"""``tt-bringup``: start the full stack as separate processes, watch the mission, write metrics.
+
+Each node runs as its own OS process through its console script with ``--ros-args
+--params-file`` (what ``ros2 run`` / a launch file would do), on an isolated ROS domain
+with localhost-only discovery. The bringup's own monitor node records ground truth,
+localization, commands and solver status, ends the run on goal / failure / timeout / a
+dead node, shuts every process down with SIGINT (then SIGTERM, SIGKILL), and writes
+``DIR/metrics.json`` (the headless keys plus full-stack ones), the plots and each node's
+log under ``DIR/logs``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import yaml
+
+from nmpc_planner.closed_loop import RunLog, compute_metrics, vehicle_clearance
+from nmpc_planner.errors import ConfigError, read_yaml_mapping
+from nmpc_planner.scenario import Scenario, load_scenario
+from nmpc_planner.vehicle import package_share
+
+NODES = ("sim_bridge", "ndt_localizer", "perception", "waypoint_loader", "nmpc_planner")
+FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer")
+
+
+@dataclasses.dataclass
+class Fault:
+    kind: str
+    value: float = 0.0
+    start: float = 0.0
+    """Sim time the fault begins [s]."""
+    duration: float = math.inf
+
+
+def _script(name: str) -> str:
+    here = Path(sys.executable).parent / name
+    if here.exists():
+        return str(here)
+    found = shutil.which(name)
+    if not found:
+        raise ConfigError(f"console script {name!r} not found next to {sys.executable} or on PATH")
+    return found
+
+
+def _params(node: str, overrides: dict) -> dict:
+    defaults = package_share("config", f"{node}.yaml")
+    data = dict(read_yaml_mapping(defaults)) if defaults.exists() else {node: {"ros__parameters": {}}}
+    params = dict(data.get(node, {}).get("ros__parameters", {}))
+    params.pop("planner", None)     # the scenario's planner settings rule a bringup run
+
+    def merge(dst: dict, src: dict) -> dict:
+        for k, v in src.items():
+            if isinstance(v, dict) and isinstance(dst.get(k), dict):
+                merge(dst[k], v)
+            else:
+                dst[k] = v
+        return dst
+
+    return {node: {"ros__parameters": merge(params, overrides)}}
+
+
+class Monitor:
+    """In-process rclpy node recording what the metrics need."""
+
+    def __init__(self, scenario: Scenario, faults: list[Fault]):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String, UInt32
+        from visualization_msgs.msg import MarkerArray
+
+        from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, obstacles_from_markers, pose_xy_yaw, seconds_of
+
+        self.rclpy = rclpy
+        self.node = rclpy.create_node("tt_bringup_monitor")
+        self.scenario = scenario
+        self.sim_time = 0.0
+        self.gt: dict[int, tuple[float, float, float]] = {}
+        self.hitch: dict[int, float] = {}
+        self.ndt: list[tuple[float, float, float, float]] = []
+        self.cmds: list[tuple[float, float, float]] = []
+        self.status: list[dict] = []
+        self.mission = ""
+        self.collisions = 0
+        self.sim_status: dict = {}
+        self.markers: list[np.ndarray] = []
+        self._seconds = seconds_of
+        self._xy = pose_xy_yaw
+        key = lambda t: int(round(t * 1000))  # noqa: E731  milliseconds as dict keys
+        self._key = key
+        n = self.node
+        n.create_subscription(Clock, "/clock", lambda m: setattr(self, "sim_time", seconds_of(m.clock)), 10)
+        n.create_subscription(PoseStamped, "/ground_truth/pose", self._on_gt, 50)
+        n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
+        n.create_subscription(PoseStamped, "/ndt_pose", self._on_ndt, 50)
+        n.create_subscription(TwistStamped, "/ctrl_raw", lambda m: self.cmds.append(
+            (seconds_of(m.header.stamp), m.twist.linear.x, m.twist.angular.z)), 50)
+        n.create_subscription(DiagnosticArray, "/nmpc/status", self._on_status, 50)
+        n.create_subscription(DiagnosticArray, "/sim/status", self._on_sim_status, 10)
+        n.create_subscription(String, "/nmpc/mission", lambda m: setattr(self, "mission", m.data), LATCHED)
+        n.create_subscription(UInt32, "/sim/collisions", lambda m: setattr(self, "collisions", m.data), LATCHED)
+        n.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_markers, 10)
+        self._obstacles_from = obstacles_from_markers
+
+    def _on_gt(self, m) -> None:
+        p = self._xy(m)
+        if p is not None:
+            self.gt[self._key(self._seconds(m.header.stamp))] = p
+
+    def _on_joints(self, m) -> None:
+        if "hitch_joint" in m.name:
+            self.hitch[self._key(self._seconds(m.header.stamp))] = m.position[m.name.index("hitch_joint")]
+
+    def _on_ndt(self, m) -> None:
+        p = self._xy(m)
+        if p is not None:
+            self.ndt.append((self._seconds(m.header.stamp), *p))
+
+    def _on_status(self, m) -> None:
+        if m.status:
+            values = {kv.key: kv.value for kv in m.status[0].values}
+            values["t"] = self._seconds(m.header.stamp)
+            values["message"] = m.status[0].message
+            self.status.append(values)
+
+    def _on_sim_status(self, m) -> None:
+        if m.status:
+            self.sim_status = {kv.key: kv.value for kv in m.status[0].values}
+
+    def _on_markers(self, m) -> None:
+        obs = self._obstacles_from(m)
+        if obs is not None:
+            self.markers.append(obs)
+
+    def spin(self, seconds: float) -> None:
+        self.rclpy.spin_once(self.node, timeout_sec=seconds)
+
+    # -- metrics ----------------------------------------------------------------------------
+    def run_log(self) -> RunLog:
+        """Ground truth sampled at the control ticks, in the headless RunLog shape."""
+        sc = self.scenario
+        log = RunLog()
+        cmds = sorted(self.cmds)
+        status_by_t = {self._key(s["t"]): s for s in self.status}
+        gt_keys = sorted(self.gt)
+        if not gt_keys:
+            log.state.append(sc.start.copy())
+            return log
+
+        def state_at(key: int) -> np.ndarray:
+            i = min(np.searchsorted(gt_keys, key), len(gt_keys) - 1)
+            k = gt_keys[i]
+            x, y, yaw = self.gt[k]
+            hitch = self.hitch.get(k, self.hitch[min(self.hitch, key=lambda h: abs(h - k))] if self.hitch else 0.0)
+            return np.array([x, y, yaw, hitch])
+
+        log.state.append(state_at(gt_keys[0]))
+        dt = sc.settings.dt
+        for t, v, steer in cmds:
+            key = self._key(t + dt)
+            if key > gt_keys[-1]:
+                break
+            state = state_at(key)
+            log.t.append(t + dt)
+            log.state.append(state)
+            log.control.append(np.array([v, steer]))
+            st = status_by_t.get(self._key(t), {})
+            log.solve_time_s.append(float(st.get("solve_time_ms", "nan")) / 1e3)
+            log.solver_ok.append(st.get("mode") == "track")
+            log.status.append(st.get("solver_status", st.get("message", "")))
+            log.clearance.append(vehicle_clearance(sc.vehicle, state, sc.obstacles))
+        return log
+
+    def localization(self) -> tuple[float | None, float | None, int]:
+        errs = []
+        for t, x, y, _ in self.ndt:
+            truth = self.gt.get(self._key(t))
+            if truth is not None:
+                errs.append(math.hypot(x - truth[0], y - truth[1]))
+        if not errs:
+            return None, None, 0
+        e = np.array(errs)
+        return float(np.sqrt(np.mean(e ** 2))), float(e.max()), len(e)
+
+    def obstacles_detected(self) -> int:
+        truth = self.scenario.obstacles
+        seen: set[int] = set()
+        if len(truth) == 0:
+            return 0
+        for obs in self.markers:
+            for o in obs:
+                d = np.hypot(truth[:, 0] - o[0], truth[:, 1] - o[1]) if len(truth) else np.array([np.inf])
+                j = int(np.argmin(d))
+                if d[j] < truth[j, 2]:
+                    seen.add(j)
+        return len(seen)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+
+
+def _write_params(out: Path, scenario_file: Path, scenario: Scenario, args) -> dict[str, Path]:
+    pdir = out / "params"
+    pdir.mkdir(parents=True, exist_ok=True)
+    x, y, yaw = (float(v) for v in scenario.start[:3])
+    sim_over = {"scenario": str(scenario_file), "realtime": bool(args.realtime), "gui": bool(args.gui),
+                "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0)}
+    files = {
+        "sim_bridge": _params("sim_bridge", sim_over),
+        "ndt_localizer": _params("ndt_localizer", {"initial_pose": [x, y, yaw], "use_sim_time": True}),
+        "perception": _params("perception", {"use_sim_time": True}),
+        "nmpc_planner": _params("nmpc_planner", {"scenario": str(scenario_file), "use_sim_time": True,
+                                                 "use_perceived_obstacles": not args.known_obstacles}),
+    }
+    if scenario.path is not None:
+        csv = pdir / "waypoints.csv"
+        pts = scenario.path.points[::max(1, len(scenario.path.points) // 400)]
+        if not np.allclose(pts[-1], scenario.path.points[-1]):
+            pts = np.vstack([pts, scenario.path.points[-1]])
+        csv.write_text("x,y\n" + "".join(f"{p[0]:.4f},{p[1]:.4f}\n" for p in pts))
+        files["waypoint_loader"] = _params("waypoint_loader", {"waypoints_file": str(csv), "use_sim_time": True})
+    paths = {}
+    for node, data in files.items():
+        paths[node] = pdir / f"{node}.yaml"
+        paths[node].write_text(yaml.safe_dump(data, sort_keys=False))
+    return paths
+
+
+def _start(name: str, params: Path, logs: Path, env: dict, extra: Sequence[str] = ()) -> subprocess.Popen:
+    log = open(logs / f"{name}.log", "w")
+    cmd = [_script(name), "--ros-args", "--params-file", str(params), *extra]
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+
+def _stop(procs: dict[str, subprocess.Popen], grace: float = 10.0) -> dict[str, int | None]:
+    for p in reversed(list(procs.values())):
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + grace
+    for p in procs.values():
+        while p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+    for p in procs.values():
+        if p.poll() is None:
+            p.terminate()
+            try:
+                p.wait(3.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    return {name: p.returncode for name, p in procs.items()}
+
+
+def bringup_main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="tt-bringup", description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", help="scenario YAML")
+    parser.add_argument("--out", required=True, help="output folder (metrics.json, plots, logs, bag)")
+    parser.add_argument("--record", action="store_true", help="record a rosbag2 (MCAP) into OUT/bag")
+    parser.add_argument("--realtime", action="store_true", help="pace the simulation at wall-clock speed")
+    parser.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
+    parser.add_argument("--known-obstacles", action="store_true",
+                        help="give the planner the scenario's obstacles instead of perception's")
+    parser.add_argument("--wall-timeout", type=float, default=None, help="abort after this many wall seconds")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
+    args = parser.parse_args(argv)
+    scenario_file = Path(args.scenario).resolve()
+    try:
+        scenario = load_scenario(scenario_file)
+        for name in NODES + ("tt-record",):
+            _script(name)
+    except ConfigError as exc:
+        print(f"tt-bringup: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    logs = out / "logs"
+    logs.mkdir(exist_ok=True)
+    bag = out / "bag"
+    if args.record and bag.exists():
+        shutil.rmtree(bag)
+    params = _write_params(out, scenario_file, scenario, args)
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else 1 + os.getpid() % 200)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH")})
+
+    import rclpy
+    rclpy.init(args=["tt-bringup"])
+    monitor = Monitor(scenario, [])
+    procs: dict[str, subprocess.Popen] = {}
+    outcome = "timeout"
+    wall0 = time.monotonic()
+    sim_wall0 = None
+    try:
+        if args.record:
+            rec = out / "params" / "tt_record.yaml"
+            rec.write_text(yaml.safe_dump({"tt_record": {"ros__parameters": {"output": str(bag),
+                                                                           "use_sim_time": True}}}))
+            procs["tt-record"] = _start("tt-record", rec, logs, env)
+        for name in ("nmpc_planner", "ndt_localizer", "perception", "waypoint_loader", "sim_bridge"):
+            if name in params:
+                procs[name] = _start(name, params[name], logs, env)
+        print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
+        last_print = 0.0
+        while True:
+            monitor.spin(0.05)
+            if sim_wall0 is None and monitor.sim_time > 0.0:
+                sim_wall0 = (time.monotonic(), monitor.sim_time)
+            dead = [n for n, p in procs.items() if p.poll() is not None]
+            if dead:
+                outcome = f"node_died: {', '.join(dead)}"
+                break
+            if monitor.mission == "goal_reached":
+                outcome = "goal"
+                break
+            if monitor.mission.startswith("failed"):
+                outcome = "solver_failure"
+                break
+            if monitor.sim_time >= scenario.max_time:
+                outcome = "timeout"
+                break
+            if args.wall_timeout and time.monotonic() - wall0 > args.wall_timeout:
+                outcome = "wall_timeout"
+                break
+            if time.monotonic() - last_print > 5.0:
+                last_print = time.monotonic()
+                st = monitor.status[-1] if monitor.status else {}
+                print(f"  sim {monitor.sim_time:7.1f} s  rtf {monitor.sim_status.get('real_time_factor', '-'):>6}  "
+                      f"to goal {st.get('distance_to_goal', '-'):>7} m  mode {st.get('mode', '-')}  "
+                      f"{monitor.mission}", flush=True)
+    except KeyboardInterrupt:
+        outcome = "interrupted"
+    finally:
+        wall = time.monotonic() - (sim_wall0[0] if sim_wall0 else wall0)
+        sim_span = monitor.sim_time - (sim_wall0[1] if sim_wall0 else 0.0)
+        for _ in range(10):          # drain what is in flight
+            monitor.spin(0.01)
+        codes = _stop(procs)
+        log = monitor.run_log()
+        metrics = compute_metrics(scenario, log, outcome, int(float(
+            monitor.status[-1].get("solver_failures", 0)) if monitor.status else 0))
+        rmse, lmax, matched = monitor.localization()
+        solve = [float(s.get("solve_time_ms", "nan")) for s in monitor.status if "solve_time_ms" in s]
+        metrics.update({
+            "localization_rmse_m": rmse, "localization_max_m": lmax, "localization_samples": matched,
+            "obstacles_detected": monitor.obstacles_detected(), "obstacles_total": int(len(scenario.obstacles)),
+            "real_time_factor": float(sim_span / wall) if wall > 0 else None,
+            "sim_contacts": int(monitor.collisions),
+            "missed_deadlines": int(sum(1 for s in solve if s > 1e3 * scenario.settings.dt)),
+            "stale_ticks": int(monitor.status[-1].get("stale_ticks", 0)) if monitor.status else None,
+            "replans": int(monitor.status[-1].get("replans", 0)) if monitor.status and
+            "replans" in monitor.status[-1] else 0,
+            "realtime": bool(args.realtime), "exit_codes": codes, "mission": monitor.mission,
+        })
+        metrics["success"] = bool(metrics["success"] and metrics["sim_contacts"] == 0)
+        monitor.close()
+        rclpy.try_shutdown()
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        if len(log.state) > 1:
+            from nmpc_planner.plots import save_plots
+            save_plots(scenario, log, out)
+    print(json.dumps({k: metrics[k] for k in ("success", "outcome", "final_position_error_m", "path_max_error_m",
+                                              "collisions", "max_abs_hitch_rad", "localization_rmse_m",
+                                              "real_time_factor")}))
+    print(f"tt-bringup: metrics {out / 'metrics.json'}; plots {out}/*.png; logs {logs}"
+          + (f"; bag {bag}" if args.record else ""))
+    return 0 if metrics["success"] else 1
