@@ -2,11 +2,11 @@
 VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out
-DEMO_SCENARIO ?= config/scenarios/backward_circle.yaml
+DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # the obstacle missions do not succeed yet (README, Status); PAPER_ARGS= runs all four
 PAPER_ARGS ?= --scenarios forward_circle backward_circle
 
-.PHONY: venv test demo paper bound clean
+.PHONY: venv test demo paper bound fullstack localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -16,8 +16,23 @@ $(VENV)/.installed: requirements.txt setup.py pyproject.toml scripts/setup_venv.
 test: venv
 	$(BIN)/python -m pytest -q test
 
+# the full stack on the default scenario: PyBullet + lidar + NDT + perception + NMPC, recorded
 demo: venv
-	$(BIN)/tt-headless $(DEMO_SCENARIO) --out $(OUT)/demo
+	$(BIN)/tt-bringup $(DEMO_SCENARIO) --out $(OUT)/demo --record
+	$(BIN)/tt-bag-report $(OUT)/demo/bag
+
+# the four full-stack scenarios, one after the other, and their table in the README
+fullstack: venv
+	$(BIN)/python -m sim_bridge.fullstack_table --out $(OUT)/fullstack --readme README.md
+
+localization: venv
+	$(BIN)/tt-localization-eval
+
+detection: venv
+	$(BIN)/tt-detection-eval
+
+map: venv
+	$(BIN)/tt-ndt-mapping
 
 paper: venv
 	$(BIN)/tt-paper --out $(OUT)/paper --readme README.md $(PAPER_ARGS)

@@ -41,6 +41,7 @@ setup(
             "waypoint_loader = nmpc_planner.waypoint_node:main",
             "tt-record = sim_bridge.recorder:main",
             "tt-bringup = sim_bridge.bringup:bringup_main",
+            "tt-bag-report = sim_bridge.bag_report:report_main",
             "tt-ndt-mapping = perception.bench:mapping_main",
             "tt-localization-eval = perception.bench:localization_main",
             "tt-detection-eval = perception.bench:detection_main",

@@ -32,6 +32,7 @@ nmpc_planner:
       speed_max: 0.2
       steering_max: 0.5
       hitch_max: 0.7
+      hitch_margin: 0.0
       accel_max: 0.5
       steer_rate_max: 0.6
       x_range: [-1000.0, 1000.0]

@@ -211,7 +211,7 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
     print(table)
     print(f"\n{len(rows)} runs in {time.perf_counter() - t0:.0f} s; wrote {out / 'results.md'}")
     if args.readme:
-        _update_readme(Path(args.readme), table)
+        update_readme(Path(args.readme), table)
     # the default controller (multiple shooting, preview) must succeed on the paper's scenarios
     default_rows = [r for r in rows if r["controller"].startswith("NMPC") and r["shooting"] == "multiple"
                     and r["mode"] != "lookahead" and "paper_start" not in r["scenario"]]
@@ -222,14 +222,15 @@ README_START = "<!-- paper-results:start (written by `make paper`) -->"
 README_END = "<!-- paper-results:end -->"
 
 
-def _update_readme(path: Path, table: str) -> None:
+def update_readme(path: Path, table: str, start: str = README_START, end: str = README_END) -> None:
+    """Replace the text between two marker comments of the README with ``table``."""
     text = path.read_text(encoding="utf-8")
-    if README_START not in text or README_END not in text:
-        sys.stderr.write(f"tt-paper: {path} has no paper-results markers; not updated\n")
+    if start not in text or end not in text:
+        sys.stderr.write(f"{path} has no {start!r} / {end!r} markers; not updated\n")
         return
-    head, rest = text.split(README_START, 1)
-    _, tail = rest.split(README_END, 1)
-    path.write_text(f"{head}{README_START}\n{table}\n{README_END}{tail}", encoding="utf-8")
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    path.write_text(f"{head}{start}\n{table}\n{end}{tail}", encoding="utf-8")
     print(f"updated {path}")
 
 

@@ -87,6 +87,9 @@ class NmpcSettings:
     """Hard bound on |steer| [rad]."""
     hitch_max: float = 0.7
     """Bound on |hitch| [rad] (soft when ``soft_constraints``)."""
+    hitch_margin: float = 0.0
+    """The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a
+    real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``."""
     accel_max: float = 0.5
     """Hard bound on |dv/dt| [m/s^2]."""
     steer_rate_max: float = 0.6
@@ -140,6 +143,8 @@ class NmpcSettings:
                      "lookahead_distance", "terminal_tolerance", "max_cpu_time", "terminal_weight_scale",
                      "route_clearance"):
             positive(name)
+        if not (isinstance(self.hitch_margin, (int, float)) and 0.0 <= self.hitch_margin < 0.5 * self.hitch_max):
+            raise ConfigError(f"planner.hitch_margin: must be within [0, hitch_max / 2), got {self.hitch_margin!r}")
         for name in ("weight_position", "weight_yaw", "weight_hitch", "weight_speed", "weight_steer",
                      "weight_speed_rate", "weight_steer_rate", "safety_margin", "slack_weight"):
             non_negative(name)
@@ -350,7 +355,8 @@ class NmpcSolver:
         s_state = slack[0] if slack is not None else 0
         s_obs = slack[1] if slack is not None else 0
         # hitch and position box, as h(x) + slack >= 0 so each is a single-sided row
-        for expr in (s.hitch_max - x[3], s.hitch_max + x[3],
+        hitch_bound = s.hitch_max - s.hitch_margin
+        for expr in (hitch_bound - x[3], hitch_bound + x[3],
                      x[0] - s.x_range[0], s.x_range[1] - x[0],
                      x[1] - s.y_range[0], s.y_range[1] - x[1]):
             g.append(expr + s_state)

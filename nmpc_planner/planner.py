@@ -63,6 +63,16 @@ def route_blocked(points: np.ndarray, obstacles: np.ndarray, margin: float) -> b
     return bool(np.any(d < obstacles[None, :, 2] + margin))
 
 
+def _new_or_grown(obstacles: np.ndarray, known: np.ndarray, moved: float = 0.3) -> np.ndarray:
+    """The obstacles not matching a known one within ``moved`` metres (centre and radius)."""
+    if len(known) == 0:
+        return obstacles
+    d = np.hypot(obstacles[:, None, 0] - known[None, :, 0], obstacles[:, None, 1] - known[None, :, 1])
+    j = np.argmin(d, axis=1)
+    same = (d[np.arange(len(obstacles)), j] < moved) & (obstacles[:, 2] <= known[j, 2] + moved)
+    return obstacles[~same]
+
+
 class LocalPlanner:
     """The planner of one mission: scenario settings, goal, optional path, known obstacles."""
 
@@ -84,6 +94,8 @@ class LocalPlanner:
         self.consecutive = 0
         self.replans = 0
         self.stall = StallDetector(self.settings.dt)
+        self._route_obstacles = np.zeros((0, 3))
+        self.obstacles = self._relevant(self.obstacles)
         self.tracker = self._make_tracker(scenario.start)
 
     # -- references -----------------------------------------------------------------------
@@ -104,6 +116,7 @@ class LocalPlanner:
                                   s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
             path = ReferencePath.from_waypoints(route, points=max(2000, int(20 * len(route))))
             self.route = path.points
+            self._route_obstacles = self.obstacles.copy()
         return PathTracker(path, self.vehicle, self.scenario.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
                            s.lookahead_distance, s.hitch_max)
 
@@ -120,22 +133,43 @@ class LocalPlanner:
         self.solver.reset()
 
     def set_obstacles(self, obstacles: np.ndarray, state: np.ndarray) -> bool:
-        """Update the known obstacles; re-plan the coarse route when a new one blocks it. True if re-planned."""
-        obstacles = np.asarray(obstacles, float).reshape(-1, 3)
+        """Update the known obstacles (e.g. perceived ones); True if the coarse route was re-planned.
+
+        Obstacles that cannot touch the vehicle inside its position box are dropped. The
+        route is re-planned only when an obstacle that is new (or grew) since the route was
+        made lies on the route ahead, so a flickering perception cannot cause a re-plan per
+        tick.
+        """
+        obstacles = self._relevant(np.asarray(obstacles, float).reshape(-1, 3))
         had_route = self.uses_route()
         self.obstacles = obstacles
         if not self.uses_route():
             if had_route:
                 self.tracker = self._make_tracker(state)
             return False
-        ahead = self.route if self.route is not None else np.zeros((0, 2))
-        if self.tracker is not None and self.route is not None:
-            ahead = self.tracker.path.points[self.tracker.index:]
-        if not had_route or route_blocked(ahead, obstacles, 0.5 * self.settings.route_clearance):
+        if not had_route or self.tracker is None or self.route is None:
+            self.tracker = self._make_tracker(state)
+            self.replans += 1
+            return True
+        changed = _new_or_grown(obstacles, self._route_obstacles)
+        if len(changed) == 0:
+            return False
+        ahead = self.tracker.path.points[self.tracker.index or 0:]
+        near = np.hypot(ahead[:, 0] - state[0], ahead[:, 1] - state[1])
+        ahead = ahead[near > 1.0]
+        if route_blocked(ahead, changed, 0.5 * self.settings.route_clearance):
             self.tracker = self._make_tracker(state)
             self.replans += 1
             return True
         return False
+
+    def _relevant(self, obstacles: np.ndarray) -> np.ndarray:
+        s, v = self.settings, self.vehicle
+        reach = v.trailer_body_length + v.tractor_length + s.safety_margin
+        (x0, x1), (y0, y1) = s.x_range, s.y_range
+        keep = ((obstacles[:, 0] + obstacles[:, 2] > x0 - reach) & (obstacles[:, 0] - obstacles[:, 2] < x1 + reach)
+                & (obstacles[:, 1] + obstacles[:, 2] > y0 - reach) & (obstacles[:, 1] - obstacles[:, 2] < y1 + reach))
+        return obstacles[keep]
 
     def reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.tracker is not None:

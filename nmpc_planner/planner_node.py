@@ -48,7 +48,7 @@ STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_s
 RANGES = {"weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
           "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
           "weight_steer_rate": (0.0, 1e6), "terminal_weight_scale": (0.0, 1e6), "speed_max": (0.01, 5.0),
-          "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "accel_max": (0.01, 10.0),
+          "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "accel_max": (0.01, 10.0),
           "steer_rate_max": (0.01, 10.0), "safety_margin": (0.0, 5.0), "slack_weight": (0.0, 1e9),
           "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0), "lookahead_distance": (1.01, 50.0),
           "max_iter": (1, 10000), "max_cpu_time": (0.001, 10.0), "dt": (0.01, 2.0), "horizon": (2, 1000),
@@ -154,8 +154,11 @@ class NmpcPlannerNode(Node):
     def _on_pose(self, msg: PoseStamped) -> None:
         pose = pose_xy_yaw(msg)
         t = seconds_of(msg.header.stamp)
-        if pose is None or msg.header.frame_id != "map":
-            self._reject("pose", f"/ndt_pose rejected: non-finite or frame {msg.header.frame_id!r} != 'map'")
+        if msg.header.frame_id != "map":
+            self._reject("pose", f"/ndt_pose rejected: frame {msg.header.frame_id!r}, expected 'map'")
+            return
+        if pose is None:
+            self._reject("pose", "/ndt_pose rejected: NaN/inf position or degenerate orientation")
             return
         if self.pose is not None and t < self.pose[0]:
             self._reject("pose", f"/ndt_pose rejected: stamp {t:.3f} older than {self.pose[0]:.3f}")

@@ -194,10 +194,25 @@ class ObstacleTracker:
                 t.misses += 1
         self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
         for di, d in enumerate(detections):
-            if di not in used_d:
+            if di not in used_d and not any(math.hypot(d.x - t.x, d.y - t.y) < max(t.radius, d.radius)
+                                            for t in self.tracks):
+                # a fragment of an obstacle already tracked (split by occlusion) starts no new track
                 self.tracks.append(Track(self._next_id, d.x, d.y, d.radius))
                 self._next_id += 1
+        self._merge()
         return self.confirmed()
+
+    def _merge(self) -> None:
+        """Tracks whose circles overlap by more than half the smaller radius are one obstacle: keep the oldest."""
+        self.tracks.sort(key=lambda t: t.id)
+        kept: list[Track] = []
+        for t in self.tracks:
+            twin = next((k for k in kept if math.hypot(k.x - t.x, k.y - t.y) < max(k.radius, t.radius)), None)
+            if twin is None:
+                kept.append(t)
+            else:
+                twin.hits = max(twin.hits, t.hits)
+        self.tracks = kept
 
     def confirmed(self) -> list[Track]:
         return [t for t in self.tracks if t.hits >= self.confirm]

@@ -27,7 +27,7 @@ from typing import Sequence
 import numpy as np
 import yaml
 
-from nmpc_planner.closed_loop import RunLog, compute_metrics, vehicle_clearance
+from nmpc_planner.closed_loop import RunLog, _stats_ms, compute_metrics, vehicle_clearance
 from nmpc_planner.errors import ConfigError, read_yaml_mapping
 from nmpc_planner.scenario import Scenario, load_scenario
 from nmpc_planner.vehicle import package_share
@@ -356,7 +356,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         metrics = compute_metrics(scenario, log, outcome, int(float(
             monitor.status[-1].get("solver_failures", 0)) if monitor.status else 0))
         rmse, lmax, matched = monitor.localization()
-        solve = [float(s.get("solve_time_ms", "nan")) for s in monitor.status if "solve_time_ms" in s]
+        solve = [float(s["solve_time_ms"]) for s in monitor.status if "solve_time_ms" in s]
+        metrics["solve_time_ms"] = _stats_ms(np.array(solve) / 1e3)
         metrics.update({
             "localization_rmse_m": rmse, "localization_max_m": lmax, "localization_samples": matched,
             "obstacles_detected": monitor.obstacles_detected(), "obstacles_total": int(len(scenario.obstacles)),

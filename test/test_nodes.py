@@ -1,0 +1,175 @@
+"""rclpy integration tests: the real nodes as processes on an isolated domain."""
+
+import json
+import math
+import subprocess
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState, PointCloud2
+from std_msgs.msg import String, UInt32
+
+from conftest import ROOT
+from rostest import BIN, Probe, domain_id, env_for, start, stop
+from sim_bridge.ros_conv import LATCHED, pose_stamped, seconds_of, stamp_of
+from sim_bridge.topics import BY_NAME
+
+SHORT = ROOT / "test" / "data" / "short_path.yaml"
+
+
+def _stamps(msgs):
+    return np.array([seconds_of(m.header.stamp) for m in msgs])
+
+
+def test_sim_bridge_publishes_the_documented_topics(tmp_path):
+    dom = domain_id()
+    probe = Probe(dom)
+    got = {k: [] for k in ("points", "imu", "joints", "gt", "tractor", "collisions", "clock")}
+    n = probe.node
+    n.create_subscription(PointCloud2, "/points_raw", got["points"].append, qos_profile_sensor_data)
+    n.create_subscription(Imu, "/imu_raw", got["imu"].append, qos_profile_sensor_data)
+    n.create_subscription(JointState, "/joint_states", got["joints"].append, 100)
+    n.create_subscription(PoseStamped, "/ground_truth/pose", got["gt"].append, 100)
+    n.create_subscription(PoseStamped, "/ground_truth/tractor_pose", got["tractor"].append, 100)
+    n.create_subscription(UInt32, "/sim/collisions", got["collisions"].append, LATCHED)
+    cmd_pub = n.create_publisher(TwistStamped, "/ctrl_raw", 10)
+
+    def on_clock(msg):   # play the planner: a command on every control tick
+        got["clock"].append(msg)
+        t = seconds_of(msg.clock)
+        if abs(t / 0.2 - round(t / 0.2)) < 1e-6:
+            cmd = TwistStamped()
+            cmd.header.stamp = msg.clock
+            cmd.twist.linear.x, cmd.twist.angular.z = 1.0, 0.0
+            cmd_pub.publish(cmd)
+    n.create_subscription(Clock, "/clock", on_clock, 100)
+    proc = start("sim_bridge", dom, "--params-file", str(ROOT / "config" / "sim_bridge.yaml"),
+                 "-p", f"scenario:={SHORT}", "-p", "max_sim_time:=4.0", log=tmp_path / "sim.log")
+    try:
+        assert probe.spin_until(lambda: proc.poll() is not None, 90.0), "sim_bridge did not finish 4 s of sim time"
+        probe.spin_for(0.5)
+    finally:
+        code = stop(proc)
+        probe.close()
+    assert code == 0, (tmp_path / "sim.log").read_text()
+    cloud = got["points"][-1]
+    assert cloud.header.frame_id == "velodyne" == BY_NAME["/points_raw"].frame
+    assert [f.name for f in cloud.fields] == ["x", "y", "z", "intensity", "ring"]
+    assert cloud.width > 5000 and cloud.point_step == 20
+    assert got["gt"][-1].header.frame_id == "map" and got["imu"][-1].header.frame_id == "imu_link"
+    assert "hitch_joint" in got["joints"][-1].name
+    for key, rate in (("points", 10.0), ("imu", 100.0), ("joints", 20.0), ("gt", 20.0)):
+        dt = np.diff(_stamps(got[key]))
+        assert np.median(dt) == pytest.approx(1.0 / rate, rel=0.01), key
+    assert got["collisions"] and got["collisions"][-1].data == 0
+    # it drove: ~1 m/s for ~4 s, along +x
+    last = got["gt"][-1].pose.position
+    assert 2.5 < last.x < 4.5 and abs(last.y) < 0.1
+
+
+def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
+    dom = domain_id()
+    probe = Probe(dom)
+    n = probe.node
+    cmds, missions, status = [], [], []
+    n.create_subscription(TwistStamped, "/ctrl_raw", cmds.append, 100)
+    n.create_subscription(String, "/nmpc/mission", lambda m: missions.append(m.data), LATCHED)
+    n.create_subscription(DiagnosticArray, "/nmpc/status", status.append, 100)
+    clock_pub = n.create_publisher(Clock, "/clock", 10)
+    pose_pub = n.create_publisher(PoseStamped, "/ndt_pose", 10)
+    joint_pub = n.create_publisher(JointState, "/joint_states", 10)
+    proc = start("nmpc_planner", dom, "--params-file", str(ROOT / "config" / "nmpc_planner.yaml"),
+                 "-p", f"scenario:={SHORT}", "-p", "use_sim_time:=true", "-p", "use_perceived_obstacles:=false",
+                 log=tmp_path / "planner.log")
+    sim_t = [0.0]
+
+    def advance(until: float, pose: str = "fresh") -> None:
+        while sim_t[0] < until - 1e-9:
+            sim_t[0] = round(sim_t[0] + 0.05, 6)
+            t = sim_t[0]
+            clock_pub.publish(Clock(clock=stamp_of(t)))
+            js = JointState(name=["hitch_joint"], position=[0.0])
+            js.header.stamp = stamp_of(t)
+            joint_pub.publish(js)
+            if abs(t * 10 - round(t * 10)) < 1e-6:
+                if pose == "fresh":
+                    pose_pub.publish(pose_stamped("map", t, 0.0, 0.0, 0.0))
+                elif pose == "nan":
+                    pose_pub.publish(pose_stamped("map", t, math.nan, 0.0, 0.0))
+            probe.spin_for(0.05)
+    def window(t0: float, t1: float) -> list[float]:
+        return [c.twist.linear.x for c in cmds if t0 < seconds_of(c.header.stamp) <= t1]
+
+    try:
+        assert probe.spin_until(lambda: missions and missions[-1] == "waiting", 60.0), "planner did not start"
+        while not window(0.0, 1e9) or max(window(0.0, 1e9)) <= 0.05:   # until it drives
+            advance(sim_t[0] + 0.5)
+            assert sim_t[0] < 30.0, "the planner never commanded a speed"
+        t1 = sim_t[0]
+        advance(t1 + 1.0)
+        advance(t1 + 1.6, pose="nan")             # NaN poses are rejected, not used
+        advance(t1 + 3.0, pose="none")            # no pose at all: stale 0.5 s after the last good one
+        advance(t1 + 5.0)
+        probe.spin_for(1.0)                       # let the last commands arrive
+        alive = proc.poll() is None
+        fresh = window(t1 + 0.2, t1 + 1.0)
+        stale = window(t1 + 1.0 + 0.5 + 0.25, t1 + 3.0)
+        resumed = window(t1 + 4.0, t1 + 5.0)
+    finally:
+        code = stop(proc)
+        probe.close()
+    log = (tmp_path / "planner.log").read_text()
+    assert alive, log
+    assert fresh and min(fresh) > 0.05, fresh
+    assert stale and max(abs(v) for v in stale) == 0.0, stale
+    assert resumed and max(resumed) > 0.05, resumed
+    assert any(m.startswith("stopped: pose stale") for m in missions), missions
+    rejected = [kv.value for s in status for kv in s.status[0].values if kv.key == "rejected_pose"]
+    assert int(rejected[-1]) >= 1
+    assert all(math.isfinite(c.twist.linear.x) and abs(c.twist.linear.x) <= 1.0 for c in cmds)
+    assert code == 0, log
+
+
+@pytest.mark.parametrize("script, args, key", [
+    ("nmpc_planner", ["-p", "scenario:=/nonexistent/scenario.yaml"], "scenario"),
+    ("sim_bridge", ["-p", f"scenario:={SHORT}", "-p", "physics_dt:=1.0"], "physics_dt"),
+    ("ndt_localizer", ["-p", "initial_pose:=[1.0, 2.0]"], "initial_pose"),
+])
+def test_nodes_reject_bad_parameters_with_one_line_and_status_2(script, args, key):
+    res = subprocess.run([str(BIN / script), "--ros-args", *args], env=env_for(domain_id()), capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip() and "build time" not in ln]
+    assert len(lines) == 1 and key in lines[0] and "Traceback" not in res.stderr, res.stderr
+
+
+def test_bringup_runs_the_stack_and_records_a_bag(tmp_path):
+    from rosbags.rosbag2 import Reader
+
+    out = tmp_path / "run"
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--record", "--wall-timeout",
+                          "300", "--domain-id", str(domain_id())], capture_output=True, text=True, timeout=420,
+                         env=env_for(0))
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert metrics["success"] and metrics["reached_goal"] and metrics["collisions"] == 0
+    assert metrics["localization_rmse_m"] < 0.05 and metrics["path_max_error_m"] < 0.15
+    assert metrics["real_time_factor"] > 0
+    assert all(code == 0 for code in metrics["exit_codes"].values()), metrics["exit_codes"]
+    for name in ("xy.png", "controls.png", "hitch.png"):
+        assert (out / name).is_file()
+    with Reader(out / "bag") as bag:
+        conns = {c.topic: c for c in bag.connections}
+        for topic in ("/ctrl_raw", "/ndt_pose", "/ground_truth/pose", "/joint_states", "/nmpc/status"):
+            assert conns[topic].msgtype == BY_NAME[topic].type
+            assert conns[topic].msgcount > 0, topic
+        ticks = conns["/ctrl_raw"].msgcount
+        assert abs(ticks - metrics["sim_time_s"] / 0.2) < 15
+        from rclpy.serialization import deserialize_message
+        speeds = [deserialize_message(raw, TwistStamped).twist.linear.x
+                  for c, _, raw in bag.messages(connections=[conns["/ctrl_raw"]])]
+        assert max(speeds) > 0.5 and speeds[-1] == 0.0
