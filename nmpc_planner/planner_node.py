@@ -10,9 +10,13 @@ rate), ``/local_path`` and ``/local_path/tractor`` (predicted paths), ``/nmpc/st
 failed: ..., stopped: ...).
 
 Safety: a pose or hitch older than ``pose_timeout`` (or NaN) brakes to a stop until fresh
-data returns; every command is finite and inside the limits. The solve runs in its own
-callback group; sensor callbacks only store messages. Latency compensation: the pose is
-propagated from its stamp to the control tick with the commands sent since.
+data returns; every command is finite and inside the limits. The solve runs on its own
+thread, fed by the control tick; the executor thread only stores messages, so sensor
+callbacks never wait for a solve. A tick that finds the previous solve still running is a
+missed deadline: the shifted previous plan is applied at once. (rclpy's multi-threaded
+executor was measured to starve the solve of the GIL here: 3-7 s per tick.) Latency
+compensation: the pose is propagated from its stamp to the control tick with the commands
+sent since.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import math
+import threading
 import time
 from typing import Sequence
 
@@ -110,10 +115,15 @@ class NmpcPlannerNode(Node):
         self.create_subscription(Path, "/global_path", self._on_path, LATCHED, callback_group=sensors)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal, 10, callback_group=sensors)
         self.dt = settings.dt
+        self._cv = threading.Condition()
+        self._busy = False
+        self._stopping = False
+        self._pending_tick: float | None = None
+        self.missed_deadlines = 0
         if self.get_parameter("use_sim_time").value:
             self.create_subscription(Clock, "/clock", self._on_clock, 10, callback_group=control)
         else:
-            self.create_timer(self.dt, lambda: self._tick(self.get_clock().now().nanoseconds * 1e-9),
+            self.create_timer(self.dt, lambda: self._trigger(self.get_clock().now().nanoseconds * 1e-9),
                               callback_group=control)
         self.pose: tuple[float, float, float, float] | None = None   # (t, x, y, yaw)
         self.hitch: tuple[float, float] | None = None               # (t, hitch)
@@ -128,6 +138,8 @@ class NmpcPlannerNode(Node):
         self.ticks = 0
         self.stale_ticks = 0
         self._set_mission("waiting")
+        self._thread = threading.Thread(target=self._worker, name="nmpc_solver", daemon=True)
+        self._thread.start()
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, params):
@@ -213,9 +225,59 @@ class NmpcPlannerNode(Node):
 
     # -- control ----------------------------------------------------------------------------
     def _on_clock(self, msg: Clock) -> None:
-        t = seconds_of(msg.clock)
-        if t >= self.next_tick - 1e-6:
-            self._tick(t)
+        self._trigger(seconds_of(msg.clock))
+
+    def _trigger(self, t: float) -> None:
+        """A control tick: hand it to the solver thread, or, if that is still busy with the last
+        tick (a missed deadline), apply the next input of the last plan right away."""
+        if t < self.next_tick - 1e-6:
+            return
+        self.next_tick = (math.floor(t / self.dt + 1e-6) + 1) * self.dt
+        with self._cv:
+            if self._busy:
+                self.missed_deadlines += 1
+                late = True
+            else:
+                self._busy = True
+                self._pending_tick = t
+                self._cv.notify()
+                late = False
+        if late:
+            self.get_logger().warn(f"tick at {t:.2f} s: the previous solve is still running; applying the "
+                                   "shifted plan", throttle_duration_sec=5.0)
+            self._send_fallback(t)
+
+    def _worker(self) -> None:
+        while True:
+            with self._cv:
+                while self._pending_tick is None and not self._stopping:
+                    self._cv.wait()
+                if self._stopping:
+                    return
+                t, self._pending_tick = self._pending_tick, None
+            try:
+                self._tick(t)
+            except Exception as exc:   # never let the control thread die: stop the vehicle and say why
+                self.get_logger().error(f"control tick at {t:.2f} s failed: {exc!r}; commanding a stop")
+                self._send(t, 0.0, 0.0, None)
+            finally:
+                with self._cv:
+                    self._busy = False
+
+    def _send_fallback(self, t: float) -> None:
+        plan = self.planner.plan if self.planner is not None else None
+        if plan is not None and self.planner.plan_age + 1 < len(plan):
+            self.planner.plan_age += 1
+            u = plan[self.planner.plan_age]
+            self._send(t, float(u[0]), float(u[1]), None)
+        else:
+            self._send(t, 0.0, 0.0, None)
+
+    def shutdown(self) -> None:
+        with self._cv:
+            self._stopping = True
+            self._cv.notify()
+        self._thread.join(timeout=5.0)
 
     def _set_mission(self, text: str) -> None:
         if text != self.mission:
@@ -251,18 +313,24 @@ class NmpcPlannerNode(Node):
         return state
 
     def _tick(self, t: float) -> None:
-        # ticks on the grid k * dt of sim time, where the sim's lockstep waits for them
-        self.next_tick = (math.floor(t / self.dt + 1e-6) + 1) * self.dt
+        """One control step (on the solver thread). Ticks fall on the grid k * dt of sim time,
+        where the sim's lockstep waits for them."""
         self.ticks += 1
         if self._pending_settings is not None:
             self._rebuild(self._pending_settings)
         state, why = self._state_at(t)
+        if state is None and self.planner is None:
+            # not started yet: send nothing (a lockstep sim waits for the first command and keeps
+            # publishing its first scan) and retry on the next clock message
+            self.next_tick = -math.inf
+            self._status(t, "wait", why, None, None)
+            return
         if state is None:
             self.stale_ticks += 1
             self._send(t, 0.0, 0.0 if not self.history else self.history[-1][2], None)
             self._status(t, "stop", why, None, None)
             if self.planner is not None and "stale" in why:
-                self._set_mission(f"stopped: {why}")
+                self._set_mission(f"stopped: {why.split(' (')[0]}")
             return
         if self.planner is None:
             self.planner = LocalPlanner(self.scenario, self.solver, obstacles=self.obstacles, path=self.path_msg)
@@ -337,6 +405,7 @@ class NmpcPlannerNode(Node):
         st = DiagnosticStatus(name="nmpc_planner", hardware_id="nmpc", message=message,
                               level=DiagnosticStatus.OK if mode in ("track", "goal") else DiagnosticStatus.WARN)
         values = {"mode": mode, "mission": self.mission, "ticks": str(self.ticks), "stale_ticks": str(self.stale_ticks),
+                  "missed_deadlines": str(self.missed_deadlines),
                   "obstacles": str(len(self.obstacles))}
         values.update({f"rejected_{k}": str(v) for k, v in self.rejected.items()})
         if out is not None:
@@ -354,14 +423,7 @@ class NmpcPlannerNode(Node):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from rclpy.executors import MultiThreadedExecutor
-
-    def spin(node):
-        executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        executor.spin()
-
-    return run_node("nmpc_planner", lambda args: NmpcPlannerNode(args), argv, spin=spin)
+    return run_node("nmpc_planner", lambda args: NmpcPlannerNode(args), argv)
 
 
 if __name__ == "__main__":

@@ -84,46 +84,52 @@ class NdtLocalizer(Node):
     def _on_scan(self, msg: PointCloud2) -> None:
         t = seconds_of(msg.header.stamp)
         if not self.initialised:
+            self._status(msg.header.stamp, DiagnosticStatus.WARN, "not initialised: waiting for /initialpose", {})
             return
         if t <= self.last_stamp:
             self.get_logger().warn(f"scan at {t:.3f} s is not newer than {self.last_stamp:.3f} s: skipped",
                                    throttle_duration_sec=5.0)
+            self._status(msg.header.stamp, DiagnosticStatus.WARN, "scan out of order: skipped", {})
             return
         try:
             scan = cloud_xyz(msg)
         except ValueError as exc:
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
+            self._status(msg.header.stamp, DiagnosticStatus.WARN, f"scan rejected: {exc}", {})
             return
         first = self.matcher.last_t is None
         result = self.matcher.match(scan, None if first else t)
         if first and result.ok:
             self.matcher.last_t = t
         self.last_stamp = t
-        status = DiagnosticStatus(name="ndt_localizer", hardware_id="ndt",
-                                  level=DiagnosticStatus.OK if result.ok else DiagnosticStatus.WARN,
-                                  message=result.reason)
-        status.values = [KeyValue(key="fitness", value=f"{result.fitness:.3f}"),
-                         KeyValue(key="rmse", value=f"{result.rmse:.4f}"),
-                         KeyValue(key="latency_ms", value=f"{1000 * result.seconds:.1f}"),
-                         KeyValue(key="points", value=str(result.points)),
-                         KeyValue(key="matched", value=str(self.matched)),
-                         KeyValue(key="rejected", value=str(self.rejected))]
-        diag = DiagnosticArray()
-        diag.header.stamp = msg.header.stamp
-        diag.status = [status]
-        self.pub_status.publish(diag)
         if not result.ok:
             self.rejected += 1
             self.get_logger().warn(f"match rejected at {t:.2f} s: {result.reason}", throttle_duration_sec=2.0)
-            return
-        self.matched += 1
+        else:
+            self.matched += 1
+            self._publish_pose(msg.header.stamp, result)
+        self._status(msg.header.stamp, DiagnosticStatus.OK if result.ok else DiagnosticStatus.WARN, result.reason,
+                     {"fitness": f"{result.fitness:.3f}", "rmse": f"{result.rmse:.4f}",
+                      "latency_ms": f"{1000 * result.seconds:.1f}", "points": str(result.points)})
+
+    def _status(self, stamp, level, message: str, values: dict) -> None:
+        """One /ndt/status per scan received, matched or not (the sim's lockstep waits on it)."""
+        status = DiagnosticStatus(name="ndt_localizer", hardware_id="ndt", level=level, message=message)
+        values = dict(values, matched=str(self.matched), rejected=str(self.rejected))
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        diag = DiagnosticArray()
+        diag.header.stamp = stamp
+        diag.status = [status]
+        self.pub_status.publish(diag)
+
+    def _publish_pose(self, stamp, result) -> None:
         x, y, yaw = trailer_axle_pose(result.transform, self.vehicle.trailer_length)
         pose = pose_stamped("map", 0.0, x, y, yaw)
-        pose.header.stamp = msg.header.stamp
+        pose.header.stamp = stamp
         self.pub_pose.publish(pose)
         lidar = PoseStamped()
         lidar.header.frame_id = "map"
-        lidar.header.stamp = msg.header.stamp
+        lidar.header.stamp = stamp
         tr = result.transform
         lidar.pose.position.x, lidar.pose.position.y, lidar.pose.position.z = (float(v) for v in tr[:3, 3])
         qx, qy, qz, qw = _quat_from_matrix(tr[:3, :3])

@@ -24,11 +24,12 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
 from std_msgs.msg import UInt32
+from visualization_msgs.msg import MarkerArray
 
 from nmpc_planner.scenario import load_scenario
 from sim_bridge.geometry import load_world
 from sim_bridge.lidar import LidarConfig
-from sim_bridge.ros_conv import LATCHED, ParamError, cloud_msg, declare, pose_stamped, run_node, seconds_of, stamp_of
+from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, ParamError, cloud_msg, declare, pose_stamped, run_node, seconds_of, stamp_of
 from sim_bridge.world import PhysicsConfig, SimWorld
 
 
@@ -48,6 +49,9 @@ class SimBridge(Node):
                                 high=1.0, read_only=True)
         self.lockstep_timeout = d("lockstep_timeout", 2.0, "wall seconds to wait for a tick's command", low=0.01,
                                   high=60.0)
+        self.sync_sensors = d("lockstep_sensors", True, "in lockstep, publish a scan only once localization and "
+                              "perception have answered the previous one (/ndt/status, obstacle markers)",
+                              read_only=True)
         self.startup_timeout = d("startup_timeout", 120.0, "wall seconds to wait for the first command", low=0.0,
                                  high=3600.0)
         self.step_period = d("step_period", 0.01, "sim step between publications [s]", low=0.001, high=0.1,
@@ -106,6 +110,13 @@ class SimBridge(Node):
         self.pub_collisions = self.create_publisher(UInt32, "/sim/collisions", LATCHED)
         self.pub_status = self.create_publisher(DiagnosticArray, "/sim/status", 10)
         self.create_subscription(TwistStamped, "/ctrl_raw", self._on_cmd, 10)
+        self.answered = {"localization": -math.inf, "perception": -math.inf}
+        self.create_subscription(DiagnosticArray, "/ndt/status", lambda m: self._answered("localization", m.header.stamp),
+                                 10)
+        self.create_subscription(MarkerArray, OBJECTS_TOPIC, lambda m: self._answered(
+            "perception", m.markers[0].header.stamp) if m.markers else None, 10)
+        self.last_scan = None
+        self.sensor_timeouts = 0
         self.last_cmd_stamp = -math.inf
         self.cmd_received = 0
         self.cmd_rejected = 0
@@ -117,6 +128,7 @@ class SimBridge(Node):
         self._ticks_per_control = max(1, int(round(self.control_period / self.step_period)))
         self._wall_start = None
         self._published_collisions = -1
+        self._executor = None
         self.get_logger().info(f"world {world.name!r}: {len(world.cylinders)} cylinders, {len(world.boxes)} boxes; "
                                f"lidar {self.sim.lidar.n_rays} rays at {lidar.rate_hz} Hz ({self.lidar_backend})")
 
@@ -134,6 +146,23 @@ class SimBridge(Node):
         self.sim.set_command(speed, steer, brake=False)
         self.last_cmd_stamp = seconds_of(msg.header.stamp)
         self.cmd_received += 1
+
+    def _answered(self, who: str, stamp) -> None:
+        self.answered[who] = max(self.answered[who], seconds_of(stamp))
+
+    def _wait_for_sensors(self, executor) -> None:
+        """Lockstep on the scan consumers: they have seen the last scan before the next goes out.
+
+        A consumer that is not running (no answer ever) is not waited for.
+        """
+        if self.last_scan is None:
+            return
+        t = self.last_scan
+        for who in ("localization", "perception"):
+            if self.answered[who] == -math.inf:
+                continue
+            if not self._spin_until(executor, lambda: self.answered[who] >= t - 1e-6, self.lockstep_timeout):
+                self.sensor_timeouts += 1
 
     # -- main loop ------------------------------------------------------------------------
     def _publish(self, t: float) -> None:
@@ -167,7 +196,10 @@ class SimBridge(Node):
             imu.linear_acceleration_covariance[0::4] = [p.imu_accel_noise ** 2] * 3
             self.pub_imu.publish(imu)
         if k % per(sim.lidar.config.rate_hz) == 0:
+            if self._executor is not None and self.sync_sensors and self.lockstep and not self.realtime:
+                self._wait_for_sensors(self._executor)
             self.pub_points.publish(cloud_msg(sim.scan(self.lidar_backend), "velodyne", t))
+            self.last_scan = t
         if sim.collision_events != self._published_collisions:
             self.pub_collisions.publish(UInt32(data=sim.collision_events))
             self._published_collisions = sim.collision_events
@@ -186,6 +218,7 @@ class SimBridge(Node):
         values = {"sim_time": f"{t:.3f}", "real_time_factor": f"{self.real_time_factor():.3f}",
                   "collisions": str(self.sim.collision_events), "commands": str(self.cmd_received),
                   "commands_rejected": str(self.cmd_rejected), "tick_timeouts": str(self.tick_timeouts),
+                  "sensor_timeouts": str(self.sensor_timeouts),
                   "braking": str(self.sim.braking)}
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray()
@@ -208,6 +241,7 @@ class SimBridge(Node):
 
     def run(self, executor) -> None:
         sim = self.sim
+        self._executor = executor
         self._publish(0.0)
         self.get_logger().info("waiting for the first /ctrl_raw")
         if not self._spin_until(executor, lambda: self.cmd_received > 0, self.startup_timeout, republish=0.5):
@@ -242,7 +276,7 @@ class SimBridge(Node):
     def shutdown(self) -> None:
         self.get_logger().info(f"sim time {self.sim.time:.1f} s, real-time factor {self.real_time_factor():.2f}, "
                                f"collisions {self.sim.collision_events}; lockstep ticks {self.ticks_waited}, "
-                               f"timeouts {self.tick_timeouts}, waiting {self.wait_wall:.1f} s wall")
+                               f"timeouts {self.tick_timeouts}, sensor timeouts {self.sensor_timeouts}, waiting {self.wait_wall:.1f} s wall")
         self.sim.close()
 
 

@@ -124,7 +124,8 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
         probe.close()
     log = (tmp_path / "planner.log").read_text()
     assert alive, log
-    assert fresh and min(fresh) > 0.05, fresh
+    trace = [(round(seconds_of(c.header.stamp), 2), round(c.twist.linear.x, 2)) for c in cmds]
+    assert fresh and min(fresh) > 0.05, (t1, trace)
     assert stale and max(abs(v) for v in stale) == 0.0, stale
     assert resumed and max(resumed) > 0.05, resumed
     assert any(m.startswith("stopped: pose stale") for m in missions), missions
