@@ -14,7 +14,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/worlds", glob("config/worlds/*.yaml")),
         (f"share/{PACKAGE}/config/maps", glob("config/maps/*")),
@@ -42,6 +42,7 @@ setup(
             "tt-record = sim_bridge.recorder:main",
             "tt-bringup = sim_bridge.bringup:bringup_main",
             "tt-bag-report = sim_bridge.bag_report:report_main",
+            "tt-sim-bench = sim_bridge.bench:main",
             "tt-ndt-mapping = perception.bench:mapping_main",
             "tt-localization-eval = perception.bench:localization_main",
             "tt-detection-eval = perception.bench:detection_main",

@@ -11,41 +11,41 @@ nmpc_planner:
     use_perceived_obstacles: true  # obstacles from perception; false = the scenario's
     pose_timeout: 0.5              # brake when /ndt_pose or /joint_states is older [s]
     latency_compensation: true     # propagate the pose to the control tick
-    stop_on_goal: true
+    stop_on_goal: true             # hold zero speed once the goal is reached
     planner:
-      dt: 0.2
-      horizon: 60
-      shooting: multiple
-      solver: ipopt
-      integrator: rk4
-      integrator_substeps: 1
-      mode: preview
-      lookahead_distance: 3.0
-      weight_position: 10.0
-      weight_yaw: 1.0
-      weight_hitch: 0.5
-      weight_speed: 1.0
-      weight_steer: 1.0
-      weight_speed_rate: 10.0
-      weight_steer_rate: 10.0
-      terminal_weight_scale: 10.0
-      speed_max: 0.2
-      steering_max: 0.5
-      hitch_max: 0.7
-      hitch_margin: 0.0
-      accel_max: 0.5
-      steer_rate_max: 0.6
-      x_range: [-1000.0, 1000.0]
-      y_range: [-1000.0, 1000.0]
-      max_obstacles: 8
-      safety_margin: 0.3
-      tractor_circles: 2
-      trailer_circles: 3
-      soft_constraints: true
-      slack_weight: 10000.0
-      terminal_constraint: none
-      terminal_tolerance: 0.1
-      global_route: true
-      route_clearance: 2.0
-      max_iter: 200
-      max_cpu_time: 1.0
+      dt: 0.2  # Sampling time [s].
+      horizon: 60  # Prediction horizon N [steps].
+      shooting: multiple  # Transcription: multiple (default) or single shooting.
+      solver: ipopt  # NLP solver: ipopt (the paper's), fatrop or sqp (SQP with a QP per iteration).
+      integrator: rk4  # Discretisation of the model over one dt: rk4 or euler (the paper's).
+      integrator_substeps: 1  # Integrator steps per dt.
+      mode: preview  # Path following: preview (reference over the whole horizon) or lookahead (Algorithm 2).
+      lookahead_distance: 3.0  # L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1).
+      weight_position: 10.0  # Q on x and y of the trailer axle [1/m^2].
+      weight_yaw: 1.0  # Q on trailer yaw [1/rad^2].
+      weight_hitch: 0.5  # Q on the hitch angle [1/rad^2].
+      weight_speed: 1.0  # R on speed error [s^2/m^2].
+      weight_steer: 1.0  # R on steering error [1/rad^2].
+      weight_speed_rate: 10.0  # Rd on the speed change per step [s^2/m^2].
+      weight_steer_rate: 10.0  # Rd on the steering change per step [1/rad^2].
+      terminal_weight_scale: 10.0  # P = terminal_weight_scale * Q.
+      speed_max: 0.2  # Hard bound on |v| [m/s].
+      steering_max: 0.5  # Hard bound on |steer| [rad].
+      hitch_max: 0.7  # Bound on |hitch| [rad] (soft when soft_constraints).
+      hitch_margin: 0.0  # The OCP keeps |hitch| within hitch_max - hitch_margin [rad]: room for model error on a real (or PyBullet) vehicle, so the true hitch stays within hitch_max.
+      accel_max: 0.5  # Hard bound on |dv/dt| [m/s^2].
+      steer_rate_max: 0.6  # Hard bound on |d steer/dt| [rad/s].
+      x_range: [-1000.0, 1000.0]  # Box on the trailer axle x [m].
+      y_range: [-1000.0, 1000.0]  # Box on the trailer axle y [m].
+      max_obstacles: 8  # Obstacle slots in the NLP; the nearest ones are used.
+      safety_margin: 0.3  # Extra clearance between body circles and obstacles [m].
+      tractor_circles: 2  # Covering circles of the tractor body.
+      trailer_circles: 3  # Covering circles of the trailer body.
+      soft_constraints: true  # Slack on the hitch, box and obstacle constraints (exact L1 penalty).
+      slack_weight: 10000.0  # Linear penalty on slack [1/unit]; the quadratic one is slack_weight.
+      terminal_constraint: none  # none, equality (x_N = r_N) or region (|pos_N - r_N| <= terminal_tolerance).
+      terminal_tolerance: 0.1  # Radius of the terminal region [m].
+      global_route: true  # Point-to-point missions with obstacles follow a coarse visibility-graph route (avoids the local minima of a short horizon); false = the paper's goal-only reference.
+      route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m].
+      max_iter: 200  # Iteration cap of the NLP solver per step.
+      max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure.

@@ -145,6 +145,7 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
             break
     metrics = compute_metrics(scenario, log, outcome, planner.failures)
     metrics["replans"] = planner.replans
+    metrics["recoveries"] = planner.recoveries
     return metrics, log
 
 
@@ -164,6 +165,14 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
     goal = scenario.goal
     hitch_limit = scenario.settings.hitch_max
     max_hitch = float(np.max(np.abs(states[:, 3])))
+    # a mission that starts beyond the hitch limit (jackknife recovery) is judged from the moment
+    # the hitch is back within the limit
+    hitch_abs = np.abs(states[:, 3])
+    judged = hitch_abs
+    if hitch_abs[0] > hitch_limit:
+        inside = np.nonzero(hitch_abs <= hitch_limit)[0]
+        judged = hitch_abs[inside[0]:] if len(inside) else hitch_abs
+    max_judged = float(np.max(judged))
     path_max = path_rmse = None
     if scenario.path is not None:
         err = polyline_distance(states[:, :2], scenario.path.points)
@@ -173,7 +182,7 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
     min_clear = float(np.min(clearance)) if len(clearance) and np.isfinite(clearance).any() else None
     collisions = int(np.sum(np.diff(np.concatenate([[0], (clearance < 0).astype(int)])) == 1)) if len(clearance) else 0
     reached = outcome == "goal"
-    success = reached and collisions == 0 and max_hitch <= hitch_limit + 1e-3
+    success = reached and collisions == 0 and max_judged <= hitch_limit + 1e-3
     return {
         "scenario": scenario.name,
         "direction": scenario.direction,
@@ -188,6 +197,7 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
         "collisions": collisions,
         "min_clearance_m": min_clear,
         "max_abs_hitch_rad": max_hitch,
+        "max_abs_hitch_after_start_rad": max_judged,
         "hitch_limit_rad": hitch_limit,
         "path_max_error_m": path_max,
         "path_rmse_m": path_rmse,

@@ -21,6 +21,10 @@ from nmpc_planner.route import mission_route
 from nmpc_planner.scenario import Scenario
 
 MAX_CONSECUTIVE_FAILURES = 5
+RECOVERY_ENTER = 0.05
+"""Reversing with |hitch| above hitch_max + this [rad] starts a jackknife recovery."""
+RECOVERY_EXIT = 0.8
+"""The recovery ends once |hitch| is below this fraction of hitch_max."""
 
 
 @dataclasses.dataclass
@@ -94,6 +98,8 @@ class LocalPlanner:
         self.consecutive = 0
         self.replans = 0
         self.stall = StallDetector(self.settings.dt)
+        self.recovering = False
+        self.recoveries = 0
         self._route_obstacles = np.zeros((0, 3))
         self.obstacles = self._relevant(self.obstacles)
         self.tracker = self._make_tracker(scenario.start)
@@ -189,14 +195,46 @@ class LocalPlanner:
         return pos_err, yaw_err, ok
 
     # -- the step -------------------------------------------------------------------------
+    def recovery_reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Jackknife recovery: pull forward along the trailer's heading with the hitch straight.
+
+        Driving forward makes the hitch stable, so the trailer folds back in behind the tractor;
+        the hitch limit is soft, so the OCP stays feasible from beyond it.
+        """
+        s = self.settings
+        N = s.horizon
+        k = np.arange(N + 1)
+        dist = np.minimum(k * s.dt * s.speed_max * 0.5, 2.0 * self.vehicle.trailer_length)
+        ref = np.column_stack([state[0] + dist * np.cos(state[2]), state[1] + dist * np.sin(state[2]),
+                               np.full(N + 1, state[2]), np.zeros(N + 1)])
+        return ref, np.column_stack([np.full(N, 0.5 * s.speed_max), np.zeros(N)])
+
+    def _recovery_update(self, state: np.ndarray) -> bool:
+        """Enter recovery when reversing beyond the hitch limit; leave it once well inside."""
+        s = self.settings
+        hitch = abs(float(state[3]))
+        if not self.recovering and self.scenario.direction_sign() < 0 and hitch > s.hitch_max + RECOVERY_ENTER:
+            self.recovering = True
+            self.recoveries += 1
+            self.solver.reset()
+        elif self.recovering and hitch < RECOVERY_EXIT * s.hitch_max:
+            self.recovering = False
+            self.solver.reset()
+            self.stall = StallDetector(s.dt)
+            self.tracker = self._make_tracker(state)     # resume the mission from here
+        return self.recovering
+
     def step(self, state: np.ndarray) -> StepOutput:
         s = self.settings
         state = np.asarray(state, dtype=float)
-        ref, uref = self.reference(state)
+        if self._recovery_update(state):
+            ref, uref = self.recovery_reference(state)
+        else:
+            ref, uref = self.reference(state)
         result = self.solver.solve(state, self.u_prev, ref, uref, self.obstacles)
         if result.success:
             self.plan, self.plan_age, self.consecutive = result.u, 0, 0
-            u, mode = result.u[0], "track"
+            u, mode = result.u[0], "recover" if self.recovering else "track"
         else:
             self.failures += 1
             self.consecutive += 1
@@ -225,7 +263,7 @@ class LocalPlanner:
         """
         _, _, reached = self.goal_status(state)
         replanned = False
-        if not reached:
+        if not reached and not self.recovering:
             to_go = self.tracker.remaining() if self.tracker is not None else self.goal_status(state)[0]
             if self.stall.update(to_go):
                 self.replans += 1

@@ -129,6 +129,7 @@ class NmpcPlannerNode(Node):
         self.hitch: tuple[float, float] | None = None               # (t, hitch)
         self.obstacles = np.zeros((0, 3)) if self.perceived else scenario.obstacles
         self.obstacles_dirty = False
+        self.obstacles_received = not self.perceived
         self.path_msg: ReferencePath | None = None
         self.goal_msg: Goal | None = None
         self.history: list[tuple[float, float, float]] = []         # (t, v, steer) sent
@@ -194,6 +195,7 @@ class NmpcPlannerNode(Node):
         if self.perceived:
             self.obstacles = obs
             self.obstacles_dirty = True
+            self.obstacles_received = True
 
     def _on_path(self, msg: Path) -> None:
         if msg.header.frame_id != "map":
@@ -286,6 +288,8 @@ class NmpcPlannerNode(Node):
             self.get_logger().info(f"mission: {text}")
 
     def _state_at(self, t: float) -> tuple[np.ndarray | None, str]:
+        if self.planner is None and not self.obstacles_received:
+            return None, "waiting for perception (obstacle markers)"   # never start moving blind
         if self.pose is None or self.hitch is None:
             return None, "waiting for " + ("/ndt_pose" if self.pose is None else "/joint_states")
         age = t - self.pose[0]

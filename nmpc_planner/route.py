@@ -42,6 +42,11 @@ def visibility_route(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
     obstacles = np.asarray(obstacles, float).reshape(-1, 3)
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     inflate = obstacles[:, 2] + clearance
+    # a start or goal inside an inflated obstacle (e.g. a start inside the safety margin) would
+    # leave no visible edge: shrink that obstacle's inflation to just short of the point
+    for p in (start, goal):
+        d = np.hypot(obstacles[:, 0] - p[0], obstacles[:, 1] - p[1])
+        inflate = np.where(d < inflate, np.maximum(0.999 * d, 0.0), inflate)
     nodes = [start, goal]
     poly_r = inflate / math.cos(math.pi / sides) * 1.001  # circumscribed polygon radius
     for (cx, cy, _), r in zip(obstacles, poly_r):

@@ -62,6 +62,7 @@ class NdtLocalizer(Node):
         self.create_subscription(PointCloud2, "/points_raw", self._on_scan, SCAN_QOS)
         self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initialpose, 10)
         self.last_stamp = -math.inf
+        self._last_published: tuple | None = None
         self.matched = 0
         self.rejected = 0
         self.get_logger().info(f"map {path}: {len(self.matcher.map.points)} points; "
@@ -86,6 +87,13 @@ class NdtLocalizer(Node):
         if not self.initialised:
             self._status(msg.header.stamp, DiagnosticStatus.WARN, "not initialised: waiting for /initialpose", {})
             return
+        if t == self.last_stamp and self._last_published is not None:
+            # the same scan again (a sim re-sending its first scan while the stack starts up):
+            # answer it again, so a subscriber that missed the first answer gets it
+            for pub, msg_out in zip((self.pub_pose, self.pub_lidar), self._last_published):
+                pub.publish(msg_out)
+            self._status(msg.header.stamp, DiagnosticStatus.OK, "repeated scan: last pose re-sent", {})
+            return
         if t <= self.last_stamp:
             self.get_logger().warn(f"scan at {t:.3f} s is not newer than {self.last_stamp:.3f} s: skipped",
                                    throttle_duration_sec=5.0)
@@ -101,12 +109,12 @@ class NdtLocalizer(Node):
         result = self.matcher.match(scan, None if first else t)
         if first and result.ok:
             self.matcher.last_t = t
-        self.last_stamp = t
         if not result.ok:
             self.rejected += 1
             self.get_logger().warn(f"match rejected at {t:.2f} s: {result.reason}", throttle_duration_sec=2.0)
         else:
             self.matched += 1
+            self.last_stamp = t          # a rejected scan may come again (sim start-up) and be retried
             self._publish_pose(msg.header.stamp, result)
         self._status(msg.header.stamp, DiagnosticStatus.OK if result.ok else DiagnosticStatus.WARN, result.reason,
                      {"fitness": f"{result.fitness:.3f}", "rmse": f"{result.rmse:.4f}",
@@ -136,6 +144,7 @@ class NdtLocalizer(Node):
         lidar.pose.orientation.x, lidar.pose.orientation.y = qx, qy
         lidar.pose.orientation.z, lidar.pose.orientation.w = qz, qw
         self.pub_lidar.publish(lidar)
+        self._last_published = (pose, lidar)
 
 
 def _quat_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:

@@ -63,3 +63,20 @@ def test_stall_detector_fires_only_without_progress():
     stuck = StallDetector(dt=0.2, window=2.0, min_progress=0.2)
     fired = [stuck.update(5.0 - 0.001 * k) for k in range(25)]
     assert fired.index(True) == 9 and fired.count(True) == 2  # after one window, then again after the next
+
+
+def test_jackknife_recovery_pulls_forward_then_completes_the_reversing_mission():
+    sc = load_scenario(SCENARIOS / "backward_jackknife_start.yaml")
+    assert abs(sc.start[3]) > sc.settings.hitch_max + 0.3
+    metrics, log = run_closed_loop(sc)
+    assert metrics["success"] and metrics["recoveries"] == 1
+    assert metrics["max_abs_hitch_after_start_rad"] <= sc.settings.hitch_max + 1e-3
+    speeds = log.arrays()["control"][:, 0]
+    assert speeds[:5].min() > 0.0 and speeds[-20:].max() <= 0.0   # forward first, reversing at the end
+
+
+@pytest.mark.xfail(strict=True, reason="known failure (README, Status): from inside the safety margin the "
+                   "covering circles overlap the post and the NMPC stops in a local minimum")
+def test_start_inside_an_obstacle_margin_reaches_the_goal():
+    metrics, _ = run_closed_loop(load_scenario(SCENARIOS / "backward_margin_start.yaml"), max_steps=400)
+    assert metrics["success"] and metrics["collisions"] == 0

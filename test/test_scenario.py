@@ -20,7 +20,7 @@ def test_shipped_scenarios_load(path):
     sc = load_scenario(path)
     assert sc.direction in ("forward", "backward")
     assert sc.settings.dt == 0.2
-    if not sc.name.startswith("fullstack_"):
+    if sc.name.startswith(("forward_", "backward_circle", "backward_obstacles")):
         assert sc.settings.horizon == 60          # the paper's N
 
 
