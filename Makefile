@@ -6,7 +6,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # the obstacle missions do not succeed yet (README, Status); PAPER_ARGS= runs all four
 PAPER_ARGS ?= --scenarios forward_circle backward_circle
 
-.PHONY: venv test demo paper bound fullstack localization detection map clean
+.PHONY: venv test demo paper bound bench fields faults fullstack localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -24,6 +24,18 @@ demo: venv
 # the four full-stack scenarios, one after the other, and their table in the README
 fullstack: venv
 	$(BIN)/python -m sim_bridge.fullstack_table --out $(OUT)/fullstack --readme README.md
+
+# the solver backends side by side (issue 6), table written into the README
+bench: venv
+	$(BIN)/tt-bench --readme README.md
+
+# 20 seeded random obstacle fields, forward and backward (issue 7)
+fields: venv
+	$(BIN)/tt-fields --count 20 --out $(OUT)/fields/results.json
+
+# the demo scenario under each fault (issue 7), table written into the README
+faults: venv
+	$(BIN)/python -m sim_bridge.fault_table --readme README.md
 
 localization: venv
 	$(BIN)/tt-localization-eval

@@ -37,7 +37,7 @@ from nmpc_planner.errors import ConfigError
 from nmpc_planner.model import NU, NX, discretize, rates_casadi
 from nmpc_planner.vehicle import VehicleParams
 
-SOLVERS = ("ipopt", "fatrop", "sqp")
+SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti")
 SHOOTINGS = ("multiple", "single")
 INTEGRATORS = ("rk4", "euler")
 TERMINALS = ("none", "equality", "region")
@@ -56,7 +56,9 @@ class NmpcSettings:
     shooting: str = "multiple"
     """Transcription: ``multiple`` (default) or ``single`` shooting."""
     solver: str = "ipopt"
-    """NLP solver: ``ipopt`` (the paper's), ``fatrop`` or ``sqp`` (SQP with a QP per iteration)."""
+    """NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp``
+    (CasADi sqpmethod + qrqp, to convergence) or ``sqp_rti`` (real-time iteration: one warm-started
+    QP per step)."""
     integrator: str = "rk4"
     """Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's)."""
     integrator_substeps: int = 1
@@ -119,6 +121,9 @@ class NmpcSettings:
     the local minima of a short horizon); false = the paper's goal-only reference."""
     route_clearance: float = 2.0
     """Clearance of the coarse route from obstacle edges [m]."""
+    route_run_in: float = 0.0
+    """The coarse route ends on a straight of this many trailer lengths into the goal (0 = none;
+    not yet shown to help, so off)."""
     max_iter: int = 200
     """Iteration cap of the NLP solver per step."""
     max_cpu_time: float = 1.0
@@ -145,6 +150,7 @@ class NmpcSettings:
             positive(name)
         if not (isinstance(self.hitch_margin, (int, float)) and 0.0 <= self.hitch_margin < 0.5 * self.hitch_max):
             raise ConfigError(f"planner.hitch_margin: must be within [0, hitch_max / 2), got {self.hitch_margin!r}")
+        non_negative("route_run_in")
         for name in ("weight_position", "weight_yaw", "weight_hitch", "weight_speed", "weight_steer",
                      "weight_speed_rate", "weight_steer_rate", "safety_margin", "slack_weight"):
             non_negative(name)
@@ -176,8 +182,8 @@ class NmpcSettings:
                     or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in rng)
                     or rng[0] >= rng[1]):
                 raise ConfigError(f"limits.{name}: must be [min, max] with min < max, got {rng!r}")
-        if self.solver == "fatrop" and self.shooting != "multiple":
-            raise ConfigError("planner.solver: fatrop needs shooting: multiple")
+        if self.solver in ("fatrop", "sqp_rti") and self.shooting != "multiple":
+            raise ConfigError(f"planner.solver: {self.solver} needs shooting: multiple")
         return self
 
 
@@ -293,7 +299,7 @@ class NmpcSolver:
                 # dynamics gap first, then the path constraints of stage k (fatrop's structure detection)
                 z_k = ca.SX.sym(f"Z{k + 1}", NX + NU)
                 add_var(z_k, [-inf] * (NX + NU), [inf] * (NX + NU), "x")
-                g.append(ca.vertcat(x_next, u_k) - z_k)
+                g.append(z_k - ca.vertcat(x_next, u_k))   # fatrop wants x_{k+1} - F(x_k, u_k)
                 lbg.extend([0.0] * (NX + NU))
                 ubg.extend([0.0] * (NX + NU))
                 x_k, u_prev = z_k[:NX], z_k[NX:]
@@ -393,7 +399,8 @@ class NmpcSolver:
         # sqp: CasADi sqpmethod with the qrqp active-set QP solver
         opts = dict(common)
         opts.update({"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-                     "max_iter": s.max_iter, "print_header": False, "print_iteration": False,
+                     "max_iter": 1 if s.solver == "sqp_rti" else s.max_iter, "print_header": False,
+                     "print_iteration": False,
                      "print_status": False, "tol_pr": 1e-6, "tol_du": 1e-4, "hessian_approximation": "exact",
                      "convexify_strategy": "regularize", "convexify_margin": 1e-6})
         return ca.nlpsol("nmpc", "sqpmethod", nlp, opts)
@@ -452,10 +459,13 @@ class NmpcSolver:
                            lam_x0=lam_x0, lam_g0=lam_g0)
         elapsed = time.perf_counter() - t0
         stats = self._solver.stats()
-        status = str(stats.get("return_status", "unknown"))
+        status = stats.get("return_status", "unknown")
+        status = f"{self.settings.solver}:{status}" if isinstance(status, int) else str(status)
         ok = bool(stats.get("success", False))
         if status in ("Solved_To_Acceptable_Level",):
             ok = True
+        if self.settings.solver == "sqp_rti" and status == "Maximum_Iterations_Exceeded":
+            ok = True          # one QP per step is the scheme, not a failure
         if elapsed > self.settings.max_cpu_time:
             ok, status = False, f"late ({status})"
         w = np.asarray(sol["x"]).ravel()

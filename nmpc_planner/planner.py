@@ -119,7 +119,8 @@ class LocalPlanner:
             # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
             kappa = steady_curvature(s.hitch_max, self.vehicle)
             route = mission_route(start, self.scenario.goal.state, self.scenario.direction_sign(), self.obstacles,
-                                  s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
+                                  s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range),
+                                  run_in=s.route_run_in * self.vehicle.trailer_length)
             path = ReferencePath.from_waypoints(route, points=max(2000, int(20 * len(route))))
             self.route = path.points
             self._route_obstacles = self.obstacles.copy()

@@ -34,6 +34,9 @@ from nmpc_planner.vehicle import package_share
 
 NODES = ("sim_bridge", "ndt_localizer", "perception", "waypoint_loader", "nmpc_planner")
 FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer")
+FAULT_HELP = ("KIND:VALUE[@START[+DURATION]]: drop_pose:FRACTION, drop_points:FRACTION, delay_pose:SECONDS, "
+              "pose_noise:STD_M, stall_localizer:SECONDS (from START), kill_localizer:SIM_TIME (killed, restarted "
+              "2 s later from its last pose)")
 
 
 @dataclasses.dataclass
@@ -42,7 +45,27 @@ class Fault:
     value: float = 0.0
     start: float = 0.0
     """Sim time the fault begins [s]."""
-    duration: float = math.inf
+    duration: float = 1e6
+
+
+def parse_fault(text: str) -> Fault:
+    """``drop_pose:0.3@5+10`` -> Fault(drop_pose, 0.3, start 5, duration 10)."""
+    kind, _, rest = text.partition(":")
+    if kind not in FAULTS:
+        raise ConfigError(f"--fault {text!r}: unknown kind {kind!r}; one of {', '.join(FAULTS)}")
+    value, _, when = rest.partition("@")
+    start, _, duration = when.partition("+")
+    try:
+        f = Fault(kind, float(value), float(start or 0.0), float(duration or 1e6))
+    except ValueError:
+        raise ConfigError(f"--fault {text!r}: expected {FAULT_HELP}") from None
+    if not all(math.isfinite(v) and v >= 0 for v in (f.value, f.start, f.duration)):
+        raise ConfigError(f"--fault {text!r}: values must be finite and >= 0")
+    if kind in ("drop_pose", "drop_points") and f.value > 1.0:
+        raise ConfigError(f"--fault {text!r}: a drop fraction must be within [0, 1]")
+    if kind == "stall_localizer":
+        f.duration = f.value
+    return f
 
 
 def _script(name: str) -> str:
@@ -277,11 +300,13 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                         help="give the planner the scenario's obstacles instead of perception's")
     parser.add_argument("--wall-timeout", type=float, default=None, help="abort after this many wall seconds")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
+    parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
     args = parser.parse_args(argv)
     scenario_file = Path(args.scenario).resolve()
     try:
+        faults = [parse_fault(f) for f in args.fault]
         scenario = load_scenario(scenario_file)
-        for name in NODES + ("tt-record",):
+        for name in NODES + ("tt-record", "tt-fault-relay"):
             _script(name)
     except ConfigError as exc:
         print(f"tt-bringup: error: {exc}", file=sys.stderr)
@@ -313,13 +338,45 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             rec.write_text(yaml.safe_dump({"tt_record": {"ros__parameters": {"output": str(bag),
                                                                            "use_sim_time": True}}}))
             procs["tt-record"] = _start("tt-record", rec, logs, env)
+        remaps: dict[str, list[str]] = {}
+        kill_at = None
+        for i, f in enumerate(faults):
+            if f.kind == "kill_localizer":
+                kill_at = f.value
+                continue
+            topic = "/points_raw" if f.kind == "drop_points" else "/ndt_pose"
+            producer = "sim_bridge" if topic == "/points_raw" else "ndt_localizer"
+            remaps.setdefault(producer, ["-r", f"{topic}:={topic}/raw"])
+            relay = {"topic": topic, "start": f.start, "duration": f.duration, "use_sim_time": True, "seed": i,
+                     "drop": f.value if f.kind.startswith("drop") else 0.0,
+                     "delay": f.value if f.kind == "delay_pose" else 0.0,
+                     "noise": f.value if f.kind == "pose_noise" else 0.0,
+                     "stall": f.kind == "stall_localizer"}
+            pfile = out / "params" / f"fault_{i}.yaml"
+            pfile.write_text(yaml.safe_dump({"/**": {"ros__parameters": relay}}))
+            procs[f"fault_{i}"] = _start("tt-fault-relay", pfile, logs, env, ["-r", f"__node:=tt_fault_relay_{i}"])
         for name in ("nmpc_planner", "ndt_localizer", "perception", "waypoint_loader", "sim_bridge"):
             if name in params:
-                procs[name] = _start(name, params[name], logs, env)
+                procs[name] = _start(name, params[name], logs, env, remaps.get(name, []))
         print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
         last_print = 0.0
+        killed = None
         while True:
             monitor.spin(0.05)
+            if kill_at is not None and killed is None and monitor.sim_time >= kill_at:
+                procs["ndt_localizer"].kill()
+                procs["ndt_localizer"].wait()
+                killed = time.monotonic()
+                print(f"tt-bringup: fault: ndt_localizer killed at sim {monitor.sim_time:.1f} s", flush=True)
+            if killed is not None and kill_at is not None and time.monotonic() - killed > 2.0:
+                last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
+                restart = _params("ndt_localizer", {"initial_pose": [float(v) for v in last[1:4]],
+                                                    "use_sim_time": True})
+                rfile = out / "params" / "ndt_localizer_restart.yaml"
+                rfile.write_text(yaml.safe_dump(restart, sort_keys=False))
+                procs["ndt_localizer"] = _start("ndt_localizer", rfile, logs, env, remaps.get("ndt_localizer", []))
+                print("tt-bringup: fault: ndt_localizer restarted from its last pose", flush=True)
+                kill_at = None
             if sim_wall0 is None and monitor.sim_time > 0.0:
                 sim_wall0 = (time.monotonic(), monitor.sim_time)
             dead = [n for n, p in procs.items() if p.poll() is not None]
@@ -368,6 +425,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             "replans": int(monitor.status[-1].get("replans", 0)) if monitor.status and
             "replans" in monitor.status[-1] else 0,
             "realtime": bool(args.realtime), "exit_codes": codes, "mission": monitor.mission,
+            "faults": [dataclasses.asdict(f) for f in faults],
         })
         metrics["success"] = bool(metrics["success"] and metrics["sim_contacts"] == 0)
         monitor.close()

@@ -174,3 +174,23 @@ def test_bringup_runs_the_stack_and_records_a_bag(tmp_path):
         speeds = [deserialize_message(raw, TwistStamped).twist.linear.x
                   for c, _, raw in bag.messages(connections=[conns["/ctrl_raw"]])]
         assert max(speeds) > 0.5 and speeds[-1] == 0.0
+
+
+def test_bringup_survives_a_stalled_localizer(tmp_path):
+    out = tmp_path / "stall"
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--fault", "stall_localizer:1.5@3",
+                          "--wall-timeout", "300", "--domain-id", str(domain_id())], capture_output=True, text=True,
+                         timeout=420, env=env_for(0))
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert metrics["success"] and metrics["collisions"] == 0
+    assert metrics["stale_ticks"] >= 3          # it noticed the stall and held still meanwhile
+    assert metrics["faults"][0]["kind"] == "stall_localizer"
+
+
+def test_bringup_rejects_a_bad_fault_before_writing_anything(tmp_path):
+    out = tmp_path / "never"
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--fault", "drop_pose:2.0"],
+                         capture_output=True, text=True, timeout=120, env=env_for(domain_id()))
+    assert res.returncode == 2 and "drop_pose" in res.stderr and "Traceback" not in res.stderr
+    assert not out.exists()

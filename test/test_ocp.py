@@ -47,6 +47,28 @@ def test_obstacle_ocp_satisfies_constraints(shooting):
     assert min(vehicle_clearance(VEH, x, obstacles) for x in res.x) < 0.6  # the constraint was active
 
 
+@pytest.mark.parametrize("solver", ["fatrop"])   # sqp (no globalization) does not converge from this cold start
+def test_other_backends_solve_the_same_ocp_within_its_constraints(solver):
+    obstacles = np.array([[7.2, 0.6, 0.8], [8.0, -3.0, 0.5]])
+    x0 = np.array([0.0, 0.0, 0.0, 0.2])
+    goal = [12.0, 0.0, 0.0, 0.0]
+    s = NmpcSettings(horizon=30, solver=solver, max_obstacles=2)
+    _, res = solve(s, x0, goal, obstacles)
+    check_constraints(s, res, x0, np.zeros(2), obstacles)
+    _, ref = solve(NmpcSettings(horizon=30, max_obstacles=2), x0, goal, obstacles)
+    assert res.cost == pytest.approx(ref.cost, rel=1e-3)     # the same optimum as IPOPT's
+
+
+def test_real_time_iteration_follows_the_backward_circle():
+    from conftest import SCENARIOS
+    from nmpc_planner.closed_loop import run_closed_loop
+    from nmpc_planner.scenario import load_scenario
+    sc = load_scenario(SCENARIOS / "backward_circle.yaml")
+    sc.settings.solver = "sqp_rti"
+    metrics, _ = run_closed_loop(sc)
+    assert metrics["success"] and metrics["path_max_error_m"] <= 0.05 and metrics["solver_failures"] == 0
+
+
 def test_reverse_ocp_keeps_hitch_bound():
     s = NmpcSettings(horizon=40, hitch_max=0.3, soft_constraints=False)
     x0 = np.array([0.0, 0.0, 0.0, 0.25])

@@ -87,20 +87,14 @@ FIDELITY_BOUND = 0.02
 """PyBullet vs kinematic model: trailer position gap / distance travelled (README, issue 3)."""
 
 
-@pytest.mark.parametrize("case", ["forward_turn", "reverse_turn", "reverse_s"])
-def test_open_loop_fidelity_against_the_kinematic_model(sim, case):
-    hitch = 0.5
-    if case == "forward_turn":
-        x0, controls = [0, 0, 0, 0], [(0.5, 0.3)] * 300
-    elif case == "reverse_turn":   # reversing at the (unstable) steady hitch of the steering used
-        x0, controls = [0, 0, 0, hitch], [(-0.3, steady_steer(hitch, VEH))] * 100
-    else:
-        x0, controls = [0, 0, 0, 0], [(-0.3, 0.1 * math.sin(2 * math.pi * k / 100)) for k in range(100)]
-    final, model, travelled = _open_loop(sim, x0, controls)
-    gap = math.hypot(*(final[:2] - model[:2]))
-    assert gap / travelled < FIDELITY_BOUND, (case, final, model)
-    if case == "reverse_turn":
-        assert final[0] < -4.0   # it really reversed, trailer first
+def test_open_loop_fidelity_against_the_kinematic_model():
+    # the same function prints the README's figures (tt-sim-bench)
+    from sim_bridge.bench import fidelity
+    rows = {r["case"]: r for r in fidelity()}
+    assert set(rows) == {"forward_turn", "reverse_turn", "reverse_s"}
+    for row in rows.values():
+        assert row["gap_percent"] < 100 * FIDELITY_BOUND, row
+        assert row["travelled_m"] > 5.0
 
 
 def test_steady_hitch_matches_closed_form_geometry(sim):

@@ -1,0 +1,81 @@
+"""``tt-fault-relay``: a topic relay that injects faults (issue 7), placed by ``tt-bringup --fault``.
+
+The producer's output is remapped to ``<topic>/raw``; this node republishes it on ``<topic>``
+after dropping a fraction of the messages, delaying them (sim time), adding position noise
+(poses), or stalling entirely during a window. Seeded, so a faulty run repeats.
+"""
+
+from __future__ import annotations
+
+import collections
+from typing import Sequence
+
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from sim_bridge.recorder import get_message
+from sim_bridge.ros_conv import QOS, ParamError, declare, run_node, seconds_of
+from sim_bridge.topics import BY_NAME
+
+
+class FaultRelay(Node):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("tt_fault_relay")
+        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self.topic = d("topic", "", "topic to disturb: its producer publishes on <topic>/raw", read_only=True)
+        if self.topic not in BY_NAME:
+            raise ParamError(f"parameter 'topic': unknown topic {self.topic!r}")
+        self.drop = d("drop", 0.0, "fraction of messages dropped", low=0.0, high=1.0)
+        self.delay = d("delay", 0.0, "sim seconds each message is held", low=0.0, high=10.0)
+        self.noise = d("noise", 0.0, "std of the position noise added to poses [m]", low=0.0, high=10.0)
+        self.start = d("start", 0.0, "sim time the fault starts [s]", low=0.0, high=1e6)
+        self.duration = d("duration", 1e6, "how long it lasts [s]", low=0.0, high=1e9)
+        self.stall = d("stall", False, "drop everything during the window (a stalled producer)")
+        self.rng = np.random.default_rng(d("seed", 0, "seed", low=0, high=2**31 - 1))
+        info = BY_NAME[self.topic]
+        self.msg_type = get_message(info.type)
+        self.is_pose = info.type == "geometry_msgs/msg/PoseStamped"
+        self.pub = self.create_publisher(self.msg_type, self.topic, QOS[info.qos])
+        self.create_subscription(self.msg_type, self.topic + "/raw", self._on_msg, QOS[info.qos])
+        self.create_subscription(Clock, "/clock", self._on_clock, 10)
+        self.now = 0.0
+        self.held: collections.deque = collections.deque()
+        self.counts = {"in": 0, "out": 0, "dropped": 0}
+
+    def _active(self) -> bool:
+        return self.start <= self.now < self.start + self.duration
+
+    def _on_msg(self, msg) -> None:
+        self.counts["in"] += 1
+        if self._active():
+            if self.stall or (self.drop > 0 and self.rng.random() < self.drop):
+                self.counts["dropped"] += 1
+                return
+            if self.is_pose and self.noise > 0:
+                msg.pose.position.x += float(self.rng.normal(0.0, self.noise))
+                msg.pose.position.y += float(self.rng.normal(0.0, self.noise))
+            if self.delay > 0:
+                self.held.append((self.now + self.delay, msg))
+                return
+        self._out(msg)
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.now = seconds_of(msg.clock)
+        while self.held and self.held[0][0] <= self.now + 1e-9:
+            self._out(self.held.popleft()[1])
+
+    def _out(self, msg) -> None:
+        self.counts["out"] += 1
+        self.pub.publish(msg)
+
+    def shutdown(self) -> None:
+        self.get_logger().info(f"{self.topic}: {self.counts}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node("tt-fault-relay", lambda args: FaultRelay(args), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
