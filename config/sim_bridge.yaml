@@ -10,6 +10,8 @@ sim_bridge:
     control_period: 0.2     # the planner's dt [s]
     lockstep_timeout: 2.0   # wall seconds to wait for a tick's command before braking on
     startup_timeout: 120.0  # wall seconds to wait for the first command
+    lockstep_sensors: true  # in lockstep, a scan goes out only once localization and perception answered the last
+    sensor_timeout: 0.3     # wall seconds to wait for those answers (a lost scan is never answered)
     step_period: 0.01       # publication step [s]: a whole number of physics steps
     physics_dt: 0.005       # fixed physics step [s]
     cmd_timeout: 0.5        # sim seconds after which a command is stale and the vehicle brakes

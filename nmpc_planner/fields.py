@@ -63,7 +63,8 @@ def run_one(job: tuple[int, str]) -> dict:
     hitch_violation = metrics["max_abs_hitch_rad"] > metrics["hitch_limit_rad"] + 1e-3
     return {"field": data["name"], "success": metrics["success"], "outcome": metrics["outcome"],
             "collisions": metrics["collisions"], "hitch_violation": bool(hitch_violation),
-            "final_error_m": round(metrics["final_position_error_m"], 3), "replans": metrics.get("replans", 0),
+            "final_error_m": round(metrics["final_position_error_m"], 3),
+            "final_yaw_error_rad": round(metrics["final_yaw_error_rad"], 3), "replans": metrics.get("replans", 0),
             "sim_time_s": metrics["sim_time_s"], "obstacles": len(data["obstacles"])}
 
 

@@ -52,6 +52,8 @@ class SimBridge(Node):
         self.sync_sensors = d("lockstep_sensors", True, "in lockstep, publish a scan only once localization and "
                               "perception have answered the previous one (/ndt/status, obstacle markers)",
                               read_only=True)
+        self.sensor_timeout = d("sensor_timeout", 0.3, "wall seconds to wait for a scan's consumers (a lost scan "
+                                "is not answered)", low=0.01, high=60.0)
         self.startup_timeout = d("startup_timeout", 120.0, "wall seconds to wait for the first command", low=0.0,
                                  high=3600.0)
         self.step_period = d("step_period", 0.01, "sim step between publications [s]", low=0.001, high=0.1,
@@ -161,7 +163,7 @@ class SimBridge(Node):
         for who in ("localization", "perception"):
             if self.answered[who] == -math.inf:
                 continue
-            if not self._spin_until(executor, lambda: self.answered[who] >= t - 1e-6, self.lockstep_timeout):
+            if not self._spin_until(executor, lambda: self.answered[who] >= t - 1e-6, self.sensor_timeout):
                 self.sensor_timeouts += 1
 
     # -- main loop ------------------------------------------------------------------------

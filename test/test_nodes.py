@@ -159,13 +159,15 @@ def test_bringup_runs_the_stack_and_records_a_bag(tmp_path):
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     assert metrics["success"] and metrics["reached_goal"] and metrics["collisions"] == 0
     assert metrics["localization_rmse_m"] < 0.05 and metrics["path_max_error_m"] < 0.15
+    assert metrics["obstacles_detected"] == metrics["obstacles_total"] == 1     # perception saw the post
     assert metrics["real_time_factor"] > 0
     assert all(code == 0 for code in metrics["exit_codes"].values()), metrics["exit_codes"]
     for name in ("xy.png", "controls.png", "hitch.png"):
         assert (out / name).is_file()
     with Reader(out / "bag") as bag:
         conns = {c.topic: c for c in bag.connections}
-        for topic in ("/ctrl_raw", "/ndt_pose", "/ground_truth/pose", "/joint_states", "/nmpc/status"):
+        for topic in ("/ctrl_raw", "/ndt_pose", "/ground_truth/pose", "/joint_states", "/nmpc/status",
+                      "/detection/lidar_detector/objects", "/local_path"):
             assert conns[topic].msgtype == BY_NAME[topic].type
             assert conns[topic].msgcount > 0, topic
         ticks = conns["/ctrl_raw"].msgcount
