@@ -264,8 +264,9 @@ def _write_params(out: Path, scenario_file: Path, scenario: Scenario, args) -> d
     return paths
 
 
-def _start(name: str, params: Path, logs: Path, env: dict, extra: Sequence[str] = ()) -> subprocess.Popen:
-    log = open(logs / f"{name}.log", "w")
+def _start(name: str, params: Path, logs: Path, env: dict, extra: Sequence[str] = (),
+           mode: str = "w") -> subprocess.Popen:
+    log = open(logs / f"{name}.log", mode)
     cmd = [_script(name), "--ros-args", "--params-file", str(params), *extra]
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
@@ -374,12 +375,14 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                                                     "use_sim_time": True})
                 rfile = out / "params" / "ndt_localizer_restart.yaml"
                 rfile.write_text(yaml.safe_dump(restart, sort_keys=False))
-                procs["ndt_localizer"] = _start("ndt_localizer", rfile, logs, env, remaps.get("ndt_localizer", []))
+                procs["ndt_localizer"] = _start("ndt_localizer", rfile, logs, env, remaps.get("ndt_localizer", []),
+                                                mode="a")
                 print("tt-bringup: fault: ndt_localizer restarted from its last pose", flush=True)
                 kill_at = None
             if sim_wall0 is None and monitor.sim_time > 0.0:
                 sim_wall0 = (time.monotonic(), monitor.sim_time)
-            dead = [n for n, p in procs.items() if p.poll() is not None]
+            dead = [n for n, p in procs.items() if p.poll() is not None
+                    and not (n == "ndt_localizer" and killed is not None and kill_at is not None)]
             if dead:
                 outcome = f"node_died: {', '.join(dead)}"
                 break
@@ -427,7 +430,11 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             "realtime": bool(args.realtime), "exit_codes": codes, "mission": monitor.mission,
             "faults": [dataclasses.asdict(f) for f in faults],
         })
-        metrics["success"] = bool(metrics["success"] and metrics["sim_contacts"] == 0)
+        # the planner's "goal reached" is its belief; success is judged on the ground truth
+        within = (metrics["final_position_error_m"] <= scenario.goal.tolerance + 1e-6
+                  and metrics["final_yaw_error_rad"] <= scenario.goal.yaw_tolerance + 1e-6)
+        metrics["goal_within_tolerance"] = bool(within)
+        metrics["success"] = bool(metrics["success"] and metrics["sim_contacts"] == 0 and within)
         monitor.close()
         rclpy.try_shutdown()
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
