@@ -19,7 +19,8 @@ import numpy as np
 from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
 from nmpc_planner.ocp import NmpcSolver
 from nmpc_planner.path import PathTracker, polyline_distance
-from nmpc_planner.planner import MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector  # noqa: F401
+from nmpc_planner.planner import (MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector,  # noqa: F401
+                                  goal_reached, mission_tracker, relevant_obstacles)
 from nmpc_planner.scenario import Scenario
 
 PHYSICAL_HITCH_STOP = 1.4  # [rad], the jackknife stop of the URDF
@@ -68,26 +69,10 @@ class RunLog:
                 "solve_time_s": np.array(self.solve_time_s), "clearance": np.array(self.clearance)}
 
 
-def goal_reached(scenario: Scenario, state: np.ndarray, tracker: PathTracker | None) -> tuple[float, float, bool]:
-    goal = scenario.goal
-    pos_err = float(np.hypot(state[0] - goal.x, state[1] - goal.y))
-    yaw_err = float(abs(wrap_angle(state[2] - goal.yaw)))
-    ok = pos_err <= goal.tolerance and yaw_err <= goal.yaw_tolerance
-    if tracker is not None:
-        ok = ok and tracker.remaining() <= max(goal.tolerance, 0.5)
-    return pos_err, yaw_err, ok
-
-
 def make_tracker(scenario: Scenario) -> PathTracker | None:
-    """The tracker the planner starts a mission with (scenario path, coarse route or None)."""
-    return LocalPlanner(scenario, solver=_NoSolver()).tracker
-
-
-class _NoSolver:
-    """Stand-in solver for building a planner only for its tracker."""
-
-    def reset(self) -> None:
-        pass
+    """The tracker a mission starts with (scenario path, coarse route or None)."""
+    obstacles = relevant_obstacles(scenario.obstacles, scenario.settings, scenario.vehicle)
+    return mission_tracker(scenario, scenario.start, scenario.path, obstacles)[0]
 
 
 def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,

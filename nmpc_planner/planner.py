@@ -77,6 +77,54 @@ def _new_or_grown(obstacles: np.ndarray, known: np.ndarray, moved: float = 0.3) 
     return obstacles[~same]
 
 
+def goal_reached(scenario: Scenario, state: np.ndarray, tracker: PathTracker | None) -> tuple[float, float, bool]:
+    """``(position error, yaw error, reached)`` of the trailer axle against the scenario's goal; with a
+    tracker, the path must also be run to its end."""
+    goal = scenario.goal
+    pos_err = float(np.hypot(state[0] - goal.x, state[1] - goal.y))
+    yaw_err = float(abs(wrap_angle(state[2] - goal.yaw)))
+    ok = pos_err <= goal.tolerance and yaw_err <= goal.yaw_tolerance
+    if tracker is not None:
+        ok = ok and tracker.remaining() <= max(goal.tolerance, 0.5)
+    return pos_err, yaw_err, ok
+
+
+def relevant_obstacles(obstacles: np.ndarray, settings, vehicle) -> np.ndarray:
+    """The obstacles that can touch the vehicle while its trailer axle stays inside the position box."""
+    obstacles = np.asarray(obstacles, float).reshape(-1, 3)
+    reach = vehicle.trailer_body_length + vehicle.tractor_length + settings.safety_margin
+    (x0, x1), (y0, y1) = settings.x_range, settings.y_range
+    keep = ((obstacles[:, 0] + obstacles[:, 2] > x0 - reach) & (obstacles[:, 0] - obstacles[:, 2] < x1 + reach)
+            & (obstacles[:, 1] + obstacles[:, 2] > y0 - reach) & (obstacles[:, 1] - obstacles[:, 2] < y1 + reach))
+    return obstacles[keep]
+
+
+def needs_route(scenario: Scenario, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
+    """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
+    return path is None and scenario.settings.global_route and len(obstacles) > 0
+
+
+def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath | None,
+                    obstacles: np.ndarray) -> tuple[PathTracker | None, np.ndarray | None]:
+    """``(tracker, route)`` of a mission: the given path, or a coarse route from ``start`` around
+    ``obstacles`` (returned as points), or ``(None, None)`` for the paper's goal-only reference."""
+    s, vehicle = scenario.settings, scenario.vehicle
+    route = None
+    if path is None:
+        if not needs_route(scenario, path, obstacles):
+            return None, None
+        # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
+        kappa = steady_curvature(s.hitch_max, vehicle)
+        points = mission_route(start, scenario.goal.state, scenario.direction_sign(), obstacles,
+                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range),
+                               run_in=s.route_run_in * vehicle.trailer_length)
+        path = ReferencePath.from_waypoints(points, points=max(2000, int(20 * len(points))))
+        route = path.points
+    tracker = PathTracker(path, vehicle, scenario.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
+                          s.lookahead_distance, s.hitch_max)
+    return tracker, route
+
+
 class LocalPlanner:
     """The planner of one mission: scenario settings, goal, optional path, known obstacles."""
 
@@ -106,26 +154,13 @@ class LocalPlanner:
 
     # -- references -----------------------------------------------------------------------
     def uses_route(self) -> bool:
-        """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
-        return self.path is None and self.settings.global_route and len(self.obstacles) > 0
+        return needs_route(self.scenario, self.path, self.obstacles)
 
     def _make_tracker(self, start: np.ndarray) -> PathTracker | None:
-        s = self.settings
-        path = self.path
-        self.route = None
-        if path is None:
-            if not self.uses_route():
-                return None
-            # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
-            kappa = steady_curvature(s.hitch_max, self.vehicle)
-            route = mission_route(start, self.scenario.goal.state, self.scenario.direction_sign(), self.obstacles,
-                                  s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range),
-                                  run_in=s.route_run_in * self.vehicle.trailer_length)
-            path = ReferencePath.from_waypoints(route, points=max(2000, int(20 * len(route))))
-            self.route = path.points
+        tracker, self.route = mission_tracker(self.scenario, start, self.path, self.obstacles)
+        if self.route is not None:
             self._route_obstacles = self.obstacles.copy()
-        return PathTracker(path, self.vehicle, self.scenario.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
-                           s.lookahead_distance, s.hitch_max)
+        return tracker
 
     def set_path(self, path: ReferencePath | None, state: np.ndarray) -> None:
         self.path = path
@@ -147,7 +182,7 @@ class LocalPlanner:
         made lies on the route ahead, so a flickering perception cannot cause a re-plan per
         tick.
         """
-        obstacles = self._relevant(np.asarray(obstacles, float).reshape(-1, 3))
+        obstacles = self._relevant(obstacles)
         had_route = self.uses_route()
         self.obstacles = obstacles
         if not self.uses_route():
@@ -171,12 +206,7 @@ class LocalPlanner:
         return False
 
     def _relevant(self, obstacles: np.ndarray) -> np.ndarray:
-        s, v = self.settings, self.vehicle
-        reach = v.trailer_body_length + v.tractor_length + s.safety_margin
-        (x0, x1), (y0, y1) = s.x_range, s.y_range
-        keep = ((obstacles[:, 0] + obstacles[:, 2] > x0 - reach) & (obstacles[:, 0] - obstacles[:, 2] < x1 + reach)
-                & (obstacles[:, 1] + obstacles[:, 2] > y0 - reach) & (obstacles[:, 1] - obstacles[:, 2] < y1 + reach))
-        return obstacles[keep]
+        return relevant_obstacles(obstacles, self.settings, self.vehicle)
 
     def reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.tracker is not None:
@@ -187,13 +217,7 @@ class LocalPlanner:
         return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
 
     def goal_status(self, state: np.ndarray) -> tuple[float, float, bool]:
-        goal = self.scenario.goal
-        pos_err = float(np.hypot(state[0] - goal.x, state[1] - goal.y))
-        yaw_err = float(abs(wrap_angle(state[2] - goal.yaw)))
-        ok = pos_err <= goal.tolerance and yaw_err <= goal.yaw_tolerance
-        if self.tracker is not None:
-            ok = ok and self.tracker.remaining() <= max(goal.tolerance, 0.5)
-        return pos_err, yaw_err, ok
+        return goal_reached(self.scenario, state, self.tracker)
 
     # -- the step -------------------------------------------------------------------------
     def recovery_reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -262,10 +286,10 @@ class LocalPlanner:
         On no progress for 10 s (a local minimum) the warm start is dropped and the coarse
         route re-planned from here.
         """
-        _, _, reached = self.goal_status(state)
+        pos_err, _, reached = self.goal_status(state)
         replanned = False
         if not reached and not self.recovering:
-            to_go = self.tracker.remaining() if self.tracker is not None else self.goal_status(state)[0]
+            to_go = self.tracker.remaining() if self.tracker is not None else pos_err
             if self.stall.update(to_go):
                 self.replans += 1
                 replanned = True

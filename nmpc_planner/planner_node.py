@@ -149,10 +149,8 @@ class NmpcPlannerNode(Node):
         for p in params:
             if not p.name.startswith("planner."):
                 continue
+            # ranges and read-only flags are enforced by rclpy from the descriptors before this runs
             name = p.name[len("planner."):]
-            lo_hi = RANGES.get(name)
-            if lo_hi and isinstance(p.value, (int, float)) and not (lo_hi[0] <= p.value <= lo_hi[1]):
-                return SetParametersResult(successful=False, reason=f"{p.name}: {p.value} outside {list(lo_hi)}")
             changes[name] = tuple(p.value) if name in ("x_range", "y_range") else p.value
         if not changes:
             return SetParametersResult(successful=True)

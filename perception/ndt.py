@@ -113,7 +113,6 @@ class NdtMatcher:
         self.last_t: float | None = None
         self.velocity = np.eye(4)
         """Motion per second as a transform (constant velocity prediction)."""
-        self.prev_dt = 0.0
 
     def initialise(self, transform: np.ndarray, t: float | None = None) -> None:
         self.last = np.array(transform, dtype=float)

@@ -98,7 +98,7 @@ def _params(node: str, overrides: dict) -> dict:
 class Monitor:
     """In-process rclpy node recording what the metrics need."""
 
-    def __init__(self, scenario: Scenario, faults: list[Fault]):
+    def __init__(self, scenario: Scenario):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -328,7 +328,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
 
     import rclpy
     rclpy.init(args=["tt-bringup"])
-    monitor = Monitor(scenario, [])
+    monitor = Monitor(scenario)
     procs: dict[str, subprocess.Popen] = {}
     outcome = "timeout"
     wall0 = time.monotonic()

@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, Quaternion
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2, PointField
 from visualization_msgs.msg import Marker, MarkerArray
@@ -164,18 +164,6 @@ def declare(node, name: str, default: Any, description: str, *, low: float | Non
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ParamError(f"parameter {name!r}: {detail}" + (f" (given {given})" if given is not None else "")) from None
     return value
-
-
-def range_guard(node, ranges: dict[str, tuple[float, float]]) -> Callable:
-    """An on-set-parameters callback rejecting runtime changes outside ``ranges``."""
-    def check(params) -> SetParametersResult:
-        for p in params:
-            if p.name in ranges and isinstance(p.value, (int, float)) and not isinstance(p.value, bool):
-                lo, hi = ranges[p.name]
-                if not (math.isfinite(float(p.value)) and lo <= p.value <= hi):
-                    return SetParametersResult(successful=False, reason=f"{p.name}: {p.value} outside [{lo}, {hi}]")
-        return SetParametersResult(successful=True)
-    return check
 
 
 def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[str] | None = None,

@@ -92,7 +92,6 @@ class SimWorld:
                  gui: bool = False):
         self.vehicle, self.world, self.physics, self.body = vehicle, world, physics, body
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
-        self._pb = pb
         self.rng = np.random.default_rng(seed)
         self.lidar = Lidar(lidar, seed=seed + 1)
         self._physics_steps = 0
