@@ -3,8 +3,8 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out
 DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
-# the obstacle missions do not succeed yet (README, Status); PAPER_ARGS= runs all four
-PAPER_ARGS ?= --scenarios forward_circle backward_circle
+# all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
+PAPER_ARGS ?=
 
 .PHONY: venv test demo paper bound bench fields faults fullstack localization detection map clean
 

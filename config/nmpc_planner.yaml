@@ -47,6 +47,6 @@ nmpc_planner:
       terminal_tolerance: 0.1  # Radius of the terminal region [m].
       global_route: true  # Point-to-point missions with obstacles follow a coarse visibility-graph route (avoids the local minima of a short horizon); false = the paper's goal-only reference.
       route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m].
-      route_run_in: 0.0  # The coarse route ends on a straight of this many trailer lengths into the goal (0 = none; not yet shown to help, so off).
+      route_optimize: true  # The coarse route is refined by one whole-mission trajectory optimisation into a feasible path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is.
       max_iter: 200  # Iteration cap of the NLP solver per step.
       max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure.

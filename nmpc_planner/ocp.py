@@ -45,6 +45,28 @@ TERMINALS = ("none", "equality", "region")
 FAR_AWAY = 1.0e4  # where unused obstacle slots are parked [m]
 
 
+def circle_list(vehicle: VehicleParams, n_tractor: int, n_trailer: int) -> list[tuple[str, float, float]]:
+    """``(body, offset, radius)`` of each covering circle (see :meth:`VehicleParams.body_circles`)."""
+    t_off, r_off, t_r, r_r = vehicle.body_circles(n_tractor, n_trailer)
+    return [("tractor", float(o), t_r) for o in t_off] + [("trailer", float(o), r_r) for o in r_off]
+
+
+def body_circle_centres(x, vehicle: VehicleParams, circles) -> list[tuple[Any, Any, float]]:
+    """Symbolic centres ``(cx, cy, radius)`` of the covering ``circles`` for state ``x``."""
+    yaw, yaw1 = x[2], x[2] + x[3]
+    hx = x[0] + vehicle.trailer_length * ca.cos(yaw)
+    hy = x[1] + vehicle.trailer_length * ca.sin(yaw)
+    s1x = hx + vehicle.hitch_offset * ca.cos(yaw1)
+    s1y = hy + vehicle.hitch_offset * ca.sin(yaw1)
+    out = []
+    for body, offset, radius in circles:
+        if body == "tractor":
+            out.append((s1x + offset * ca.cos(yaw1), s1y + offset * ca.sin(yaw1), radius))
+        else:
+            out.append((x[0] + offset * ca.cos(yaw), x[1] + offset * ca.sin(yaw), radius))
+    return out
+
+
 @dataclasses.dataclass
 class NmpcSettings:
     """Settings of the NMPC; field names equal the YAML keys of ``planner:``."""
@@ -121,9 +143,9 @@ class NmpcSettings:
     the local minima of a short horizon); false = the paper's goal-only reference."""
     route_clearance: float = 2.0
     """Clearance of the coarse route from obstacle edges [m]."""
-    route_run_in: float = 0.0
-    """The coarse route ends on a straight of this many trailer lengths into the goal (0 = none;
-    not yet shown to help, so off)."""
+    route_optimize: bool = True
+    """The coarse route is refined by one whole-mission trajectory optimisation into a feasible
+    path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is."""
     max_iter: int = 200
     """Iteration cap of the NLP solver per step."""
     max_cpu_time: float = 1.0
@@ -150,7 +172,6 @@ class NmpcSettings:
             positive(name)
         if not (isinstance(self.hitch_margin, (int, float)) and 0.0 <= self.hitch_margin < 0.5 * self.hitch_max):
             raise ConfigError(f"planner.hitch_margin: must be within [0, hitch_max / 2), got {self.hitch_margin!r}")
-        non_negative("route_run_in")
         for name in ("weight_position", "weight_yaw", "weight_hitch", "weight_speed", "weight_steer",
                      "weight_speed_rate", "weight_steer_rate", "safety_margin", "slack_weight"):
             non_negative(name)
@@ -213,26 +234,18 @@ class NmpcSolver:
         self.N = s.horizon
         self.M = s.max_obstacles
         self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
-        t_off, r_off, t_r, r_r = vehicle.body_circles(s.tractor_circles, s.trailer_circles)
-        self._circles = [("tractor", float(o), t_r) for o in t_off] + [("trailer", float(o), r_r) for o in r_off]
+        self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
         self._build()
         self._warm: dict[str, np.ndarray] | None = None
 
     # -- symbolic pieces ------------------------------------------------------------------
+    @property
+    def circles(self) -> list[tuple[str, float, float]]:
+        """The covering circles ``(body, offset, radius)`` used in the obstacle constraints."""
+        return self._circles
+
     def _circle_centres(self, x: ca.SX) -> list[tuple[ca.SX, ca.SX, float]]:
-        veh = self.vehicle
-        yaw, yaw1 = x[2], x[2] + x[3]
-        hx = x[0] + veh.trailer_length * ca.cos(yaw)
-        hy = x[1] + veh.trailer_length * ca.sin(yaw)
-        s1x = hx + veh.hitch_offset * ca.cos(yaw1)
-        s1y = hy + veh.hitch_offset * ca.sin(yaw1)
-        out = []
-        for body, offset, radius in self._circles:
-            if body == "tractor":
-                out.append((s1x + offset * ca.cos(yaw1), s1y + offset * ca.sin(yaw1), radius))
-            else:
-                out.append((x[0] + offset * ca.cos(yaw), x[1] + offset * ca.sin(yaw), radius))
-        return out
+        return body_circle_centres(x, self.vehicle, self._circles)
 
     def _build(self) -> None:
         s, N, M = self.settings, self.N, self.M

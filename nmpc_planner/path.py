@@ -40,6 +40,11 @@ class ReferencePath:
     curvature: np.ndarray
     arc: tuple[float, float, float] | None = None
     """``(center_x, center_y, radius)`` when the path is a circular arc."""
+    hitch: np.ndarray | None = None
+    """(K,) hitch angle along a kinematically feasible path [rad] (see :meth:`from_trajectory`);
+    None: the tracker uses the steady-state hitch of the curvature."""
+    steer: np.ndarray | None = None
+    """(K,) steering along a feasible path [rad], the feed-forward; None: steady state."""
 
     @property
     def length(self) -> float:
@@ -79,6 +84,20 @@ class ReferencePath:
         kernel = np.ones(2 * width + 1) / (2 * width + 1)
         curvature = np.convolve(np.pad(curvature, width, mode="edge"), kernel, mode="valid")
         return cls(pts, s, heading, curvature)
+
+    @classmethod
+    def from_trajectory(cls, states: np.ndarray, steer: np.ndarray, points: int = MIN_POINTS) -> "ReferencePath":
+        """Path of the trailer axle of a feasible trajectory (states (M+1, 4), steering (M,)),
+        resampled to at least ``points`` points, carrying its hitch and steering."""
+        states = np.asarray(states, float)
+        path = cls.from_waypoints(states[:, :2], points)
+        seg = np.hypot(*np.diff(states[:, :2], axis=0).T)
+        s_wp = np.concatenate([[0.0], np.cumsum(seg)])
+        s_wp *= path.length / max(s_wp[-1], 1e-9)
+        steer_wp = np.append(np.asarray(steer, float), float(steer[-1]))
+        path.hitch = np.interp(path.s, s_wp, states[:, 3])
+        path.steer = np.interp(path.s, s_wp, steer_wp)
+        return path
 
     # -- queries ---------------------------------------------------------------------
     def nearest(self, position: np.ndarray, hint: int | None = None, window: float = 5.0) -> int:
@@ -141,11 +160,14 @@ class PathTracker:
         self.index: int | None = None
         self.target_index: int | None = None
         # steady-state hitch/steer per path point, with respect to the vehicle heading
-        kappa_vehicle = self.direction * path.curvature
-        self._hitch = np.array([steady_hitch(k, vehicle) for k in kappa_vehicle])
-        if hitch_max is not None:  # corners tighter than the vehicle can turn: aim at the limit
-            self._hitch = np.clip(self._hitch, -0.95 * hitch_max, 0.95 * hitch_max)
-        self._steer = np.array([steady_steer(h, vehicle) for h in self._hitch])
+        if path.hitch is not None and path.steer is not None:   # a feasible trajectory
+            self._hitch, self._steer = path.hitch, path.steer
+        else:
+            kappa_vehicle = self.direction * path.curvature
+            self._hitch = np.array([steady_hitch(k, vehicle) for k in kappa_vehicle])
+            if hitch_max is not None:  # corners tighter than the vehicle can turn: aim at the limit
+                self._hitch = np.clip(self._hitch, -0.95 * hitch_max, 0.95 * hitch_max)
+            self._steer = np.array([steady_steer(h, vehicle) for h in self._hitch])
         # speed of the trailer axle per unit tractor speed in the steady turn: cos(b) + M t sin(b)
         t = np.tan(self._steer) / vehicle.tractor_wheelbase
         self._speed_ratio = np.cos(self._hitch) + vehicle.hitch_offset * t * np.sin(self._hitch)

@@ -15,10 +15,11 @@ import math
 import numpy as np
 
 from nmpc_planner.model import steady_curvature, wrap_angle
-from nmpc_planner.ocp import NmpcSolver, SolveResult
+from nmpc_planner.ocp import NmpcSolver, SolveResult, body_circle_centres
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route
 from nmpc_planner.scenario import Scenario
+from nmpc_planner.trajopt import RouteRefiner
 
 MAX_CONSECUTIVE_FAILURES = 5
 RECOVERY_ENTER = 0.05
@@ -99,15 +100,40 @@ def relevant_obstacles(obstacles: np.ndarray, settings, vehicle) -> np.ndarray:
     return obstacles[keep]
 
 
+def relax_margins(state: np.ndarray, obstacles: np.ndarray, circles, vehicle, margin: float) -> np.ndarray:
+    """Obstacles with the radius shrunk by how far the vehicle already sits inside its safety
+    margin (at most the margin, plus 2 cm to spare).
+
+    From a start inside the margin, a soft margin constraint is violated at every stage of the
+    horizon whatever the vehicle does, and the NMPC sits still in that local minimum; relaxed,
+    the margin holds at the current state, so the OCP asks only not to get any closer. The true
+    radius is never reduced beyond the margin, and the relaxation shrinks as the vehicle gets out."""
+    obstacles = np.asarray(obstacles, float).reshape(-1, 3)
+    if not len(obstacles):
+        return obstacles
+    centres = np.array([[float(cx), float(cy), r] for cx, cy, r in body_circle_centres(state, vehicle, circles)])
+    d = np.hypot(centres[:, None, 0] - obstacles[None, :, 0], centres[:, None, 1] - obstacles[None, :, 1])
+    deficit = np.max(centres[:, None, 2] + obstacles[None, :, 2] + margin - d, axis=0)
+    relax = np.where(deficit > 0.0, np.minimum(deficit + 0.02, margin), 0.0)
+    out = obstacles.copy()
+    out[:, 2] -= relax
+    return out
+
+
 def needs_route(scenario: Scenario, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
     """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
     return path is None and scenario.settings.global_route and len(obstacles) > 0
 
 
 def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath | None,
-                    obstacles: np.ndarray) -> tuple[PathTracker | None, np.ndarray | None]:
-    """``(tracker, route)`` of a mission: the given path, or a coarse route from ``start`` around
-    ``obstacles`` (returned as points), or ``(None, None)`` for the paper's goal-only reference."""
+                    obstacles: np.ndarray, refiner: RouteRefiner | None = None
+                    ) -> tuple[PathTracker | None, np.ndarray | None]:
+    """``(tracker, route)`` of a mission: the given path, or a route from ``start`` around
+    ``obstacles`` (returned as points), or ``(None, None)`` for the paper's goal-only reference.
+
+    The route is the coarse visibility-graph route, refined by ``refiner`` (when given and
+    ``planner.route_optimize``) into a feasible trajectory that ends on the goal pose; when
+    the refinement fails the coarse route is used."""
     s, vehicle = scenario.settings, scenario.vehicle
     route = None
     if path is None:
@@ -116,9 +142,14 @@ def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath |
         # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
         kappa = steady_curvature(s.hitch_max, vehicle)
         points = mission_route(start, scenario.goal.state, scenario.direction_sign(), obstacles,
-                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range),
-                               run_in=s.route_run_in * vehicle.trailer_length)
-        path = ReferencePath.from_waypoints(points, points=max(2000, int(20 * len(points))))
+                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
+        refined = None
+        if refiner is not None and s.route_optimize:
+            refined = refiner.refine(start, scenario.goal.state[:3], scenario.direction_sign(), points, obstacles)
+        if refined is not None:
+            path = ReferencePath.from_trajectory(refined.states, refined.steer)
+        else:
+            path = ReferencePath.from_waypoints(points, points=max(2000, int(20 * len(points))))
         route = path.points
     tracker = PathTracker(path, vehicle, scenario.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
                           s.lookahead_distance, s.hitch_max)
@@ -149,6 +180,7 @@ class LocalPlanner:
         self.recovering = False
         self.recoveries = 0
         self._route_obstacles = np.zeros((0, 3))
+        self.refiner = RouteRefiner(self.settings, self.vehicle)
         self.obstacles = self._relevant(self.obstacles)
         self.tracker = self._make_tracker(scenario.start)
 
@@ -157,7 +189,7 @@ class LocalPlanner:
         return needs_route(self.scenario, self.path, self.obstacles)
 
     def _make_tracker(self, start: np.ndarray) -> PathTracker | None:
-        tracker, self.route = mission_tracker(self.scenario, start, self.path, self.obstacles)
+        tracker, self.route = mission_tracker(self.scenario, start, self.path, self.obstacles, self.refiner)
         if self.route is not None:
             self._route_obstacles = self.obstacles.copy()
         return tracker
@@ -256,7 +288,8 @@ class LocalPlanner:
             ref, uref = self.recovery_reference(state)
         else:
             ref, uref = self.reference(state)
-        result = self.solver.solve(state, self.u_prev, ref, uref, self.obstacles)
+        obstacles = relax_margins(state, self.obstacles, self.solver.circles, self.vehicle, s.safety_margin)
+        result = self.solver.solve(state, self.u_prev, ref, uref, obstacles)
         if result.success:
             self.plan, self.plan_age, self.consecutive = result.u, 0, 0
             u, mode = result.u[0], "recover" if self.recovering else "track"

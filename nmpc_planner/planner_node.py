@@ -414,7 +414,8 @@ class NmpcPlannerNode(Node):
             values.update({"solver_status": out.result.status, "solve_time_ms": f"{1e3 * out.result.solve_time_s:.2f}",
                            "iterations": str(out.result.iterations), "distance_to_goal": f"{out.pos_err:.3f}",
                            "to_go": f"{out.to_go:.3f}", "solver_failures": str(self.planner.failures),
-                           "replans": str(self.planner.replans)})
+                           "replans": str(self.planner.replans),
+                           "route_optimizations": str(self.planner.refiner.attempts)})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]

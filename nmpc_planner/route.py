@@ -127,16 +127,13 @@ def approach_arc(goal_xy: np.ndarray, goal_heading: float, incoming_heading: flo
 
 def mission_route(start_state: np.ndarray, goal_state: np.ndarray, direction: int, obstacles: np.ndarray,
                   clearance: float, turn_radius: float,
-                  bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
-                  run_in: float = 0.0) -> np.ndarray:
+                  bounds: tuple[tuple[float, float], tuple[float, float]] | None = None) -> np.ndarray:
     """Route (K, 2) of the trailer axle for a point-to-point mission.
 
     ``direction`` +1: the trailer travels along its heading; -1: against it (reversing).
     The route leaves the start on an arc of ``turn_radius`` that turns from the start
     heading towards the goal, runs through the visibility graph, and arrives on an arc
     that ends on the goal heading, so its curvature stays within what the trailer can do.
-    With ``run_in`` > 0 the route ends on a straight of that length into the goal, so that
-    the hitch can straighten and the yaw settle before the goal (parking).
     """
     def travel(yaw: float) -> float:
         return yaw if direction > 0 else yaw + math.pi
@@ -148,15 +145,7 @@ def mission_route(start_state: np.ndarray, goal_state: np.ndarray, direction: in
     dep_end = departure[-1]
     incoming = math.atan2(g0[1] - dep_end[1], g0[0] - dep_end[0])
     heading = travel(goal_state[2])
-    if run_in > 0.0:
-        entry = g0 - run_in * np.array([math.cos(heading), math.sin(heading)])
-        incoming = math.atan2(entry[1] - dep_end[1], entry[0] - dep_end[0])
-        arc = approach_arc(entry, heading, incoming, turn_radius, bounds)
-        n = max(2, int(run_in / 0.1))
-        straight = entry + np.linspace(0.0, 1.0, n)[:, None] * (g0 - entry)
-        arrival = np.vstack([arc[:-1], straight])
-    else:
-        arrival = approach_arc(g0, heading, incoming, turn_radius, bounds)
+    arrival = approach_arc(g0, heading, incoming, turn_radius, bounds)
     middle = visibility_route(dep_end, arrival[0], obstacles, clearance, bounds=bounds)
     middle = chaikin(middle, 4)
     return np.vstack([departure[:-1], middle[:-1], arrival])

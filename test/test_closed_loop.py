@@ -5,7 +5,8 @@ import pytest
 
 from conftest import SCENARIOS
 from nmpc_planner.closed_loop import rectangle_circle_clearance, run_closed_loop
-from nmpc_planner.planner import StallDetector
+from nmpc_planner.ocp import body_circle_centres, circle_list
+from nmpc_planner.planner import StallDetector, relax_margins
 from nmpc_planner.scenario import load_scenario
 
 
@@ -36,17 +37,21 @@ def test_paper_start_error_is_near_the_physical_bound():
     assert 0.9 < m["path_max_error_m"] < 1.2
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["forward_obstacles", "backward_obstacles"])
 def test_obstacle_missions(name):
-    """Known failing (see README, Status): the vehicle stalls at the y = 45 box edge near the goal.
-    Run with ``pytest -m slow``; not part of ``make test`` until it passes."""
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
-    m, _ = run_closed_loop(sc)
+    m, log = run_closed_loop(sc)
     assert m["success"], m
     assert m["collisions"] == 0 and m["min_clearance_m"] > 0.0
-    assert m["final_position_error_m"] <= 0.05
+    assert m["final_position_error_m"] <= 0.05 and m["final_yaw_error_rad"] <= sc.goal.yaw_tolerance
     assert m["max_abs_hitch_rad"] <= sc.settings.hitch_max + 1e-3
+    assert m["route_optimizations"] == 1 and m["route_optimization_failures"] == 0
+    xy = log.arrays()["state"][:, :2]   # the trailer axle stays inside the position box
+    (x0, x1), (y0, y1) = sc.settings.x_range, sc.settings.y_range
+    assert xy[:, 0].min() >= x0 - 0.01 and xy[:, 0].max() <= x1 + 0.01
+    assert xy[:, 1].min() >= y0 - 0.01 and xy[:, 1].max() <= y1 + 0.01
+    speeds = log.arrays()["control"][:, 0]
+    assert (np.all(speeds >= -1e-9) if name.startswith("forward") else np.all(speeds <= 1e-9))
 
 
 def test_lookahead_mode_runs_algorithm_2():
@@ -75,8 +80,21 @@ def test_jackknife_recovery_pulls_forward_then_completes_the_reversing_mission()
     assert speeds[:5].min() > 0.0 and speeds[-20:].max() <= 0.0   # forward first, reversing at the end
 
 
-@pytest.mark.xfail(strict=True, reason="known failure (README, Status): from inside the safety margin the "
-                   "covering circles overlap the post and the NMPC stops in a local minimum")
 def test_start_inside_an_obstacle_margin_reaches_the_goal():
-    metrics, _ = run_closed_loop(load_scenario(SCENARIOS / "backward_margin_start.yaml"), max_steps=400)
+    sc = load_scenario(SCENARIOS / "backward_margin_start.yaml")
+    metrics, _ = run_closed_loop(sc, max_steps=400)
     assert metrics["success"] and metrics["collisions"] == 0
+    assert metrics["max_abs_hitch_rad"] <= sc.settings.hitch_max + 1e-3
+
+
+def test_relax_margins_only_where_the_vehicle_already_is_inside():
+    sc = load_scenario(SCENARIOS / "backward_margin_start.yaml")
+    solver_circles = circle_list(sc.vehicle, sc.settings.tractor_circles, sc.settings.trailer_circles)
+    obstacles = np.array([[1.0, 1.1, 0.4], [-10.0, 5.0, 1.0]])
+    margin = sc.settings.safety_margin
+    out = relax_margins(sc.start, obstacles, solver_circles, sc.vehicle, margin)
+    assert out[1, 2] == 1.0                                       # far: untouched
+    assert obstacles[0, 2] - margin <= out[0, 2] < obstacles[0, 2]  # near: shrunk, never by more than the margin
+    centres = np.array([[float(a), float(b), r] for a, b, r in body_circle_centres(sc.start, sc.vehicle, solver_circles)])
+    d = np.hypot(centres[:, 0] - 1.0, centres[:, 1] - 1.1) - centres[:, 2] - out[0, 2]
+    assert d.min() >= margin - 1e-9                               # the relaxed margin holds at the start
