@@ -31,7 +31,7 @@ bench: venv
 
 # 20 seeded random obstacle fields, forward and backward (issue 7)
 fields: venv
-	$(BIN)/tt-fields --count 20 --out $(OUT)/fields/results.json
+	$(BIN)/tt-fields --count 20 --out $(OUT)/fields/results.json --readme README.md
 
 # the demo scenario under each fault (issue 7), table written into the README
 faults: venv

@@ -133,6 +133,7 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     metrics["recoveries"] = planner.recoveries
     metrics["route_optimizations"] = planner.refiner.attempts
     metrics["route_optimization_failures"] = planner.refiner.failures
+    metrics["route_solve_time_s"] = max(planner.refiner.solve_times, default=None)
     return metrics, log
 
 

@@ -68,11 +68,44 @@ def run_one(job: tuple[int, str]) -> dict:
             "sim_time_s": metrics["sim_time_s"], "obstacles": len(data["obstacles"])}
 
 
+README_START = "<!-- fields:start (written by `make fields`) -->"
+README_END = "<!-- fields:end -->"
+
+
+def summarize(rows: list[dict]) -> dict:
+    summary = {}
+    for d in ("forward", "backward"):
+        sel = [r for r in rows if r["field"].endswith(d)]
+        if not sel:
+            continue
+        summary[d] = {"fields": len(sel), "success_rate": sum(r["success"] for r in sel) / len(sel),
+                      "collisions": sum(r["collisions"] for r in sel),
+                      "hitch_violations": sum(r["hitch_violation"] for r in sel)}
+    return summary
+
+
+def fields_table(rows: list[dict]) -> str:
+    """Markdown table of a ``tt-fields`` run, one row per direction."""
+    lines = ["| direction | fields | succeeded | collisions | hitch violations | final error median / max [cm] "
+             "| final yaw error max [rad] | route re-plans | mission time median / max [s] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for d, s in summarize(rows).items():
+        sel = [r for r in rows if r["field"].endswith(d)]
+        err = np.array([r["final_error_m"] for r in sel]) * 100
+        t = np.array([r["sim_time_s"] for r in sel])
+        lines.append(f"| {d} | {s['fields']} | {sum(r['success'] for r in sel)} ({100 * s['success_rate']:.0f} %) "
+                     f"| {s['collisions']} | {s['hitch_violations']} | {np.median(err):.1f} / {err.max():.1f} "
+                     f"| {max(r['final_yaw_error_rad'] for r in sel):.3f} | {sum(r['replans'] for r in sel)} "
+                     f"| {np.median(t):.0f} / {t.max():.0f} |")
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tt-fields", description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=20, help="fields per direction")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", default="out/fields/results.json")
+    parser.add_argument("--readme", help="README to update between the fields markers")
     args = parser.parse_args(argv)
     if args.count < 1 or args.jobs < 1:
         print("tt-fields: error: --count and --jobs must be >= 1", file=sys.stderr)
@@ -83,16 +116,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         for row in pool.imap(run_one, jobs):
             rows.append(row)
             print(json.dumps(row), flush=True)
-    summary = {}
-    for d in ("forward", "backward"):
-        sel = [r for r in rows if r["field"].endswith(d)]
-        summary[d] = {"fields": len(sel), "success_rate": sum(r["success"] for r in sel) / len(sel),
-                      "collisions": sum(r["collisions"] for r in sel),
-                      "hitch_violations": sum(r["hitch_violation"] for r in sel)}
+    summary = summarize(rows)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"summary": summary, "runs": rows}, indent=2))
     print(json.dumps(summary))
+    print(fields_table(rows))
+    if args.readme:
+        from nmpc_planner.cli import update_readme
+        update_readme(Path(args.readme), fields_table(rows), README_START, README_END)
     ok = all(s["success_rate"] >= 0.95 and s["collisions"] == 0 and s["hitch_violations"] == 0
              for s in summary.values())
     return 0 if ok else 1

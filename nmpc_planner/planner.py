@@ -160,7 +160,7 @@ class LocalPlanner:
     """The planner of one mission: scenario settings, goal, optional path, known obstacles."""
 
     def __init__(self, scenario: Scenario, solver: NmpcSolver | None = None, obstacles: np.ndarray | None = None,
-                 path: ReferencePath | None = None):
+                 path: ReferencePath | None = None, refiner: RouteRefiner | None = None):
         self.scenario = scenario
         self.settings = scenario.settings
         self.vehicle = scenario.vehicle
@@ -180,7 +180,7 @@ class LocalPlanner:
         self.recovering = False
         self.recoveries = 0
         self._route_obstacles = np.zeros((0, 3))
-        self.refiner = RouteRefiner(self.settings, self.vehicle)
+        self.refiner = refiner or RouteRefiner(self.settings, self.vehicle)
         self.obstacles = self._relevant(self.obstacles)
         self.tracker = self._make_tracker(scenario.start)
 

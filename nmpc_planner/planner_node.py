@@ -44,6 +44,7 @@ from nmpc_planner.model import rates_numpy, tractor_axle
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner
+from nmpc_planner.trajopt import RouteRefiner
 from nmpc_planner.scenario import Goal, load_scenario
 from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, ParamError, declare, obstacles_from_markers, pose_stamped, pose_xy_yaw, run_node, seconds_of, stamp_of
 
@@ -98,6 +99,10 @@ class NmpcPlannerNode(Node):
         self.planner: LocalPlanner | None = None
         self.get_logger().info(f"NLP built in {time.perf_counter() - t0:.2f} s: N={settings.horizon}, "
                                f"{settings.shooting} shooting, {settings.solver}; direction {scenario.direction}")
+        # the route optimiser's problems are built now, so that a re-plan costs one solve
+        self.refiner = RouteRefiner(settings, scenario.vehicle)
+        if settings.global_route and settings.route_optimize and scenario.path is None:
+            self.get_logger().info(f"route optimiser built in {self.refiner.prepare():.2f} s")
         self._pending_settings: NmpcSettings | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -335,7 +340,8 @@ class NmpcPlannerNode(Node):
                 self._set_mission(f"stopped: {why.split(' (')[0]}")
             return
         if self.planner is None:
-            self.planner = LocalPlanner(self.scenario, self.solver, obstacles=self.obstacles, path=self.path_msg)
+            self.planner = LocalPlanner(self.scenario, self.solver, obstacles=self.obstacles, path=self.path_msg,
+                                        refiner=self.refiner)
             self.obstacles_dirty = False
             self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
                                    f"{'yes' if self.planner.route is not None else 'no'}")
@@ -368,9 +374,11 @@ class NmpcPlannerNode(Node):
         t0 = time.perf_counter()
         self._pending_settings = None
         self.solver = NmpcSolver(settings, self.scenario.vehicle)
+        self.refiner = RouteRefiner(settings, self.scenario.vehicle)   # built lazily from here on
         self.scenario = dataclasses.replace(self.scenario, settings=settings)
         if self.planner is not None:
-            self.planner = LocalPlanner(self.scenario, self.solver, obstacles=self.obstacles, path=self.path_msg)
+            self.planner = LocalPlanner(self.scenario, self.solver, obstacles=self.obstacles, path=self.path_msg,
+                                        refiner=self.refiner)
         self.get_logger().info(f"settings changed: NLP rebuilt in {time.perf_counter() - t0:.2f} s")
 
     def _send(self, t: float, v: float, steer: float, predicted: np.ndarray | None) -> None:

@@ -114,37 +114,34 @@ class MissionOptimizer:
         p_dir = ca.SX.sym("dir")
         p_obs = ca.SX.sym("obs", 3, K)
         h = T / M
-        g, lbg, ubg = [], [], []
-
-        def add(expr, lo, hi):
-            g.append(expr)
-            lbg.extend([lo] * expr.shape[0])
-            ubg.extend([hi] * expr.shape[0])
-
-        add(X[:, 0] - p_start, 0.0, 0.0)
-        circles = circle_list(veh, s.tractor_circles, s.trailer_circles)
+        # one stage as a CasADi Function, mapped over the horizon (fast to build for long missions)
+        xs, ds, hs, dirs = ca.SX.sym("x", NX), ca.SX.sym("d"), ca.SX.sym("h"), ca.SX.sym("dir")
+        u = ca.vertcat(dirs, ds)
+        k1 = f(xs, u)
+        k2 = f(xs + hs / 2 * k1, u)
+        k3 = f(xs + hs / 2 * k2, u)
+        k4 = f(xs + hs * k3, u)
+        step = ca.Function("step", [xs, ds, hs, dirs], [xs + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        gaps = X[:, 1:] - step.map(M)(X[:, :-1], D.T, h, p_dir)
         rate_per_m = s.steer_rate_max / max(s.speed_max, 1e-6)
-        cost = T
-        for k in range(M):
-            u = ca.vertcat(p_dir, D[k])
-            xk = X[:, k]
-            k1 = f(xk, u)
-            k2 = f(xk + h / 2 * k1, u)
-            k3 = f(xk + h / 2 * k2, u)
-            k4 = f(xk + h * k3, u)
-            add(X[:, k + 1] - (xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)), 0.0, 0.0)
-            if k + 1 < M:
-                dd = D[k + 1] - D[k]
-                add(dd - 0.7 * rate_per_m * h, -ca.inf, 0.0)
-                add(dd + 0.7 * rate_per_m * h, 0.0, ca.inf)
-                cost += steer_weight * dd ** 2 / h
-        add(X[0:3, M] - p_goal, 0.0, 0.0)
-        for k in range(1, M + 1):
-            if K:
-                for cx, cy, radius in body_circle_centres(X[:, k], veh, circles):
-                    for j in range(K):
-                        dist = ca.sqrt((cx - p_obs[0, j]) ** 2 + (cy - p_obs[1, j]) ** 2 + 1e-9)
-                        add(dist - (radius + p_obs[2, j] + self.margin) + S[k], 0.0, ca.inf)
+        dd = D[1:] - D[:-1]
+        g = [ca.vec(X[:, 0] - p_start), ca.vec(gaps), dd - 0.7 * rate_per_m * h, dd + 0.7 * rate_per_m * h,
+             X[0:3, M] - p_goal]
+        lbg = [np.zeros(NX), np.zeros(NX * M), np.full(M - 1, -np.inf), np.zeros(M - 1), np.zeros(3)]
+        ubg = [np.zeros(NX), np.zeros(NX * M), np.zeros(M - 1), np.full(M - 1, np.inf), np.zeros(3)]
+        cost = T + steer_weight * ca.sumsqr(dd) / h
+        if K:
+            circles = circle_list(veh, s.tractor_circles, s.trailer_circles)
+            ss, obs = ca.SX.sym("s"), ca.SX.sym("o", 3, K)
+            rows = []
+            for cx, cy, radius in body_circle_centres(xs, veh, circles):
+                for j in range(K):
+                    dist = ca.sqrt((cx - obs[0, j]) ** 2 + (cy - obs[1, j]) ** 2 + 1e-9)
+                    rows.append(dist - (radius + obs[2, j] + self.margin) + ss)
+            clear = ca.Function("clear", [xs, ss, obs], [ca.vertcat(*rows)])
+            g.append(ca.vec(clear.map(M)(X[:, 1:], S[1:].T, p_obs)))
+            lbg.append(np.zeros(len(rows) * M))
+            ubg.append(np.full(len(rows) * M, np.inf))
         cost += 1.0e3 * ca.sum1(S)
         w = ca.vertcat(ca.vec(X), D, S, T)
         p = ca.vertcat(p_start, p_goal, p_dir, ca.vec(p_obs))
@@ -153,7 +150,7 @@ class MissionOptimizer:
                 "ipopt": {"print_level": 0, "sb": "yes", "max_iter": 400, "tol": 1e-6,
                           "acceptable_tol": 1e-4, "mu_strategy": "adaptive", "linear_solver": "mumps"}}
         self._solver = ca.nlpsol("mission", "ipopt", nlp, opts)
-        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
         # variable bounds
         inf = np.inf
         lx = np.tile([-inf, -inf, -inf, -self.hitch_bound], (M + 1, 1))
@@ -178,9 +175,9 @@ class MissionOptimizer:
         lx, ux = self._lx.copy(), self._ux.copy()
         # the start may sit outside the bounds (a jackknife, a start at the box edge)
         lx[0], ux[0] = np.minimum(lx[0], start), np.maximum(ux[0], start)
-        lbw = np.concatenate([lx.ravel(), np.full(M, -self.steer_bound), np.zeros(M + 1), [0.5 * length]])
+        lbw = np.concatenate([lx.ravel(), np.full(M, -self.steer_bound), np.zeros(M + 1), [max(0.5 * length, 0.5)]])
         ubw = np.concatenate([ux.ravel(), np.full(M, self.steer_bound), np.full(M + 1, np.inf), [4.0 * length + 10.0]])
-        w0 = np.concatenate([np.clip(states, lx, ux).ravel(), steer, np.zeros(M + 1), [length]])
+        w0 = np.concatenate([np.clip(states, lx, ux).ravel(), steer, np.zeros(M + 1), [max(length, 0.5)]])
         p = np.concatenate([start, [goal[0], goal[1], goal_yaw], [float(direction)], obs.T.ravel()])
         t0 = time.perf_counter()
         sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
@@ -196,33 +193,62 @@ class MissionOptimizer:
         return MissionTrajectory(X, D, float(w[-1]), elapsed, int(stats.get("iter_count", -1)), float(np.max(S)))
 
 
+STAGE_BUCKETS = (60, 120, 180, 240)
+"""Stage counts the problem is built for (the travel per stage is a variable, so a route of any
+length fits any count; the bucket keeps a stage near :data:`STAGE_LENGTH`)."""
+
+
 def stages_for(route: np.ndarray) -> int:
-    """Stage count for a route (K, 2): about :data:`STAGE_LENGTH` per stage, bucketed so that
-    re-plans of similar length reuse a built problem."""
+    """Stage count for a route (K, 2): the smallest bucket with stages of at most
+    :data:`STAGE_LENGTH`, the largest for longer routes."""
     length = float(np.sum(np.hypot(*np.diff(np.asarray(route, float)[:, :2], axis=0).T)))
-    n = int(math.ceil(length / STAGE_LENGTH / 10.0)) * 10
-    return int(min(max(n, MIN_STAGES), MAX_STAGES))
+    return next((m for m in STAGE_BUCKETS if length / m <= STAGE_LENGTH), STAGE_BUCKETS[-1])
+
+
+def nearest_to_route(obstacles: np.ndarray, route: np.ndarray, count: int) -> np.ndarray:
+    """The ``count`` obstacles (K, 3) whose edges come closest to the route polyline."""
+    obstacles = np.asarray(obstacles, float).reshape(-1, 3)
+    if len(obstacles) <= count:
+        return obstacles
+    pts = np.asarray(route, float)[:, :2]
+    d = np.array([np.min(np.hypot(pts[:, 0] - ox, pts[:, 1] - oy)) - r for ox, oy, r in obstacles])
+    return obstacles[np.argsort(d)[:count]]
 
 
 class RouteRefiner:
-    """Turns coarse routes into feasible mission trajectories, keeping the built problems
-    (one per stage count and obstacle-slot count) for re-plans."""
+    """Turns coarse routes into feasible mission trajectories. One problem is built per stage
+    bucket (lazily, or all at once by :meth:`prepare`), with ``planner.max_obstacles`` slots
+    filled by the obstacles nearest to the route."""
 
     def __init__(self, settings, vehicle: VehicleParams):
         self.settings, self.vehicle = settings, vehicle
-        self._cache: dict[tuple[int, int], MissionOptimizer] = {}
+        self.slots = max(1, int(settings.max_obstacles))
+        self._cache: dict[int, MissionOptimizer] = {}
         self.last: MissionTrajectory | None = None
         self.attempts = 0
         self.failures = 0
+        self.solve_times: list[float] = []
+
+    def _optimizer(self, stages: int) -> MissionOptimizer:
+        if stages not in self._cache:
+            self._cache[stages] = MissionOptimizer(self.settings, self.vehicle, stages, self.slots)
+        return self._cache[stages]
+
+    def prepare(self) -> float:
+        """Build every bucket's problem now (a node does this at start-up, so that a re-plan costs a
+        solve only). Returns the wall time spent [s]."""
+        t0 = time.perf_counter()
+        for m in STAGE_BUCKETS:
+            self._optimizer(m)
+        return time.perf_counter() - t0
 
     def refine(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
                obstacles: np.ndarray) -> MissionTrajectory | None:
-        obstacles = np.asarray(obstacles, float).reshape(-1, 3)
-        key = (stages_for(route), 4 * int(math.ceil(len(obstacles) / 4)))
-        if key not in self._cache:
-            self._cache[key] = MissionOptimizer(self.settings, self.vehicle, *key)
+        optimizer = self._optimizer(stages_for(route))
         self.attempts += 1
-        self.last = self._cache[key].solve(start, goal, direction, route, obstacles)
+        t0 = time.perf_counter()
+        self.last = optimizer.solve(start, goal, direction, route, nearest_to_route(obstacles, route, self.slots))
+        self.solve_times.append(time.perf_counter() - t0)
         if self.last is None:
             self.failures += 1
         return self.last

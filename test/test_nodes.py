@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Path
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
@@ -82,6 +83,8 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     clock_pub = n.create_publisher(Clock, "/clock", 10)
     pose_pub = n.create_publisher(PoseStamped, "/ndt_pose", 10)
     joint_pub = n.create_publisher(JointState, "/joint_states", 10)
+    path_pub = n.create_publisher(Path, "/global_path", LATCHED)
+    goal_pub = n.create_publisher(PoseStamped, "/goal_pose", 10)
     proc = start("nmpc_planner", dom, "--params-file", str(ROOT / "config" / "nmpc_planner.yaml"),
                  "-p", f"scenario:={SHORT}", "-p", "use_sim_time:=true", "-p", "use_perceived_obstacles:=false",
                  log=tmp_path / "planner.log")
@@ -112,6 +115,19 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
         t1 = sim_t[0]
         advance(t1 + 1.0)
         advance(t1 + 1.6, pose="nan")             # NaN poses are rejected, not used
+        # bad messages of every other kind are rejected too (and the node lives on)
+        pose_pub.publish(pose_stamped("map", t1 - 0.5, 0.0, 0.0, 0.0))              # out of order
+        pose_pub.publish(pose_stamped("odom", sim_t[0], 0.0, 0.0, 0.0))             # wrong frame
+        empty = Path()
+        empty.header.frame_id = "map"
+        path_pub.publish(empty)                                                     # empty path
+        probe.spin_for(0.3)                       # the latched topic keeps one sample: let it go out
+        wrong = Path()
+        wrong.header.frame_id = "odom"
+        wrong.poses = [pose_stamped("odom", 0.0, float(x), 0.0, 0.0) for x in range(5)]
+        path_pub.publish(wrong)                                                     # wrong frame
+        goal_pub.publish(pose_stamped("map", sim_t[0], math.inf, 0.0, 0.0))         # inf goal
+        probe.spin_for(0.3)
         advance(t1 + 3.0, pose="none")            # no pose at all: stale 0.5 s after the last good one
         advance(t1 + 5.0)
         probe.spin_for(1.0)                       # let the last commands arrive
@@ -129,8 +145,9 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     assert stale and max(abs(v) for v in stale) == 0.0, stale
     assert resumed and max(resumed) > 0.05, resumed
     assert any(m.startswith("stopped: pose stale") for m in missions), missions
-    rejected = [kv.value for s in status for kv in s.status[0].values if kv.key == "rejected_pose"]
-    assert int(rejected[-1]) >= 1
+    def rejected(key: str) -> int:
+        return max(int(kv.value) for s in status for kv in s.status[0].values if kv.key == f"rejected_{key}")
+    assert rejected("pose") >= 3 and rejected("path") >= 2 and rejected("goal") >= 1, log
     assert all(math.isfinite(c.twist.linear.x) and abs(c.twist.linear.x) <= 1.0 for c in cmds)
     assert code == 0, log
 
