@@ -10,6 +10,7 @@ from perception.clustering import ClusterConfig, Detection, ObstacleTracker, det
 from perception.filters import crop_range, fit_plane_ransac, ground_by_height, ground_by_plane, remove_box, \
     voxel_downsample
 from perception.ndt import NdtConfig, NdtMatcher, se2, to_cloud, trailer_axle_pose, yaw_of
+from perception.pipeline import process_scan
 from sim_bridge.geometry import Box, Cylinder, World, cast_rays
 from sim_bridge.lidar import Lidar, LidarConfig, xyz
 
@@ -140,3 +141,12 @@ def test_tracker_keeps_ids_stable_and_remembers_obstacles_out_of_range():
     for _ in range(10):
         confirmed = tracker.update([], viewpoint=np.zeros(2), sensing_range=25.0)
     assert confirmed == []
+
+
+def test_an_empty_scan_gives_no_obstacles_and_a_rejected_match():
+    empty = np.zeros((0, 3))
+    out = process_scan(empty, se2(0, 0, 0, 1.8))
+    assert len(out.detections) == 0 and len(out.filtered) == 0
+    matcher = NdtMatcher(to_cloud(np.array([[1.0, 2.0, 0.5], [1.5, 2.0, 0.5], [2.0, 2.5, 1.0]])))
+    result = matcher.match(empty, guess=se2(0, 0, 0, 1.8))
+    assert not result.ok and "points" in result.reason
