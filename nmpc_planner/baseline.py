@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from nmpc_planner.closed_loop import PHYSICAL_HITCH_STOP, RunLog, compute_metrics, goal_reached, make_tracker
-from nmpc_planner.model import make_plant, tractor_axle
+from nmpc_planner.model import make_plant, tractor_axle, wrap_angle
 from nmpc_planner.scenario import Scenario
 
 
@@ -39,8 +39,7 @@ def run_pure_pursuit(scenario: Scenario, lookahead: float = 2.0) -> tuple[dict, 
         hint = path.nearest(s1, hint)
         target = path.points[path.index_at(path.s[hint] + lookahead)]
         heading = yaw1 if direction > 0 else yaw1 + math.pi
-        alpha = math.atan2(target[1] - s1[1], target[0] - s1[0]) - heading
-        alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
+        alpha = float(wrap_angle(math.atan2(target[1] - s1[1], target[0] - s1[0]) - heading))
         steer = math.atan(2.0 * veh.tractor_wheelbase * math.sin(alpha) / lookahead) * direction
         steer = float(np.clip(steer, -s.steering_max, s.steering_max))
         u = np.array([direction * s.speed_max, steer])

@@ -20,6 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
+from nmpc_planner.cli import update_readme
 from nmpc_planner.closed_loop import run_closed_loop
 from nmpc_planner.scenario import parse_scenario
 
@@ -72,16 +73,17 @@ README_START = "<!-- fields:start (written by `make fields`) -->"
 README_END = "<!-- fields:end -->"
 
 
+def by_direction(rows: list[dict]) -> dict[str, list[dict]]:
+    """The run rows of each direction that has any."""
+    groups = {d: [r for r in rows if r["field"].endswith(d)] for d in ("forward", "backward")}
+    return {d: sel for d, sel in groups.items() if sel}
+
+
 def summarize(rows: list[dict]) -> dict:
-    summary = {}
-    for d in ("forward", "backward"):
-        sel = [r for r in rows if r["field"].endswith(d)]
-        if not sel:
-            continue
-        summary[d] = {"fields": len(sel), "success_rate": sum(r["success"] for r in sel) / len(sel),
-                      "collisions": sum(r["collisions"] for r in sel),
-                      "hitch_violations": sum(r["hitch_violation"] for r in sel)}
-    return summary
+    return {d: {"fields": len(sel), "success_rate": sum(r["success"] for r in sel) / len(sel),
+                "collisions": sum(r["collisions"] for r in sel),
+                "hitch_violations": sum(r["hitch_violation"] for r in sel)}
+            for d, sel in by_direction(rows).items()}
 
 
 def fields_table(rows: list[dict]) -> str:
@@ -89,8 +91,9 @@ def fields_table(rows: list[dict]) -> str:
     lines = ["| direction | fields | succeeded | collisions | hitch violations | final error median / max [cm] "
              "| final yaw error max [rad] | route re-plans | mission time median / max [s] |",
              "|---|---|---|---|---|---|---|---|---|"]
-    for d, s in summarize(rows).items():
-        sel = [r for r in rows if r["field"].endswith(d)]
+    summary = summarize(rows)
+    for d, sel in by_direction(rows).items():
+        s = summary[d]
         err = np.array([r["final_error_m"] for r in sel]) * 100
         t = np.array([r["sim_time_s"] for r in sel])
         lines.append(f"| {d} | {s['fields']} | {sum(r['success'] for r in sel)} ({100 * s['success_rate']:.0f} %) "
@@ -123,7 +126,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(json.dumps(summary))
     print(fields_table(rows))
     if args.readme:
-        from nmpc_planner.cli import update_readme
         update_readme(Path(args.readme), fields_table(rows), README_START, README_END)
     ok = all(s["success_rate"] >= 0.95 and s["collisions"] == 0 and s["hitch_violations"] == 0
              for s in summary.values())

@@ -61,6 +61,15 @@ def rates_casadi(vehicle: VehicleParams) -> ca.Function:
                        ["x", "u"], ["x_dot"])
 
 
+def rk4_step(f: ca.Function, x, u, h):
+    """One classical Runge-Kutta step of ``x_dot = f(x, u)`` over ``h`` (symbolic or numeric)."""
+    k1 = f(x, u)
+    k2 = f(x + h / 2 * k1, u)
+    k3 = f(x + h / 2 * k2, u)
+    k4 = f(x + h * k3, u)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def discretize(f: ca.Function, dt: float, method: str = "rk4", substeps: int = 1) -> ca.Function:
     """Discrete model ``F(x, u) -> x_next`` over ``dt`` [s], zero-order hold on ``u``.
 
@@ -74,11 +83,7 @@ def discretize(f: ca.Function, dt: float, method: str = "rk4", substeps: int = 1
         if method == "euler":
             xn = xn + h * f(xn, u)
         elif method == "rk4":
-            k1 = f(xn, u)
-            k2 = f(xn + h / 2 * k1, u)
-            k3 = f(xn + h / 2 * k2, u)
-            k4 = f(xn + h * k3, u)
-            xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            xn = rk4_step(f, xn, u, h)
         else:
             raise ValueError(f"integrator: unknown method {method!r} (euler, rk4)")
     return ca.Function("F", [x, u], [xn], ["x", "u"], ["x_next"])

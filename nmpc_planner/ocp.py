@@ -67,6 +67,18 @@ def body_circle_centres(x, vehicle: VehicleParams, circles) -> list[tuple[Any, A
     return out
 
 
+def obstacle_clearances(x, vehicle: VehicleParams, circles, obstacles, margin: float) -> list:
+    """Clearance [m] of each covering circle (outer loop) from each obstacle column ``(x, y, radius)``
+    of ``obstacles`` (3, K) (inner loop), less ``margin``: >= 0 where the margin holds. Symbolic
+    or numeric, like ``x``."""
+    rows = []
+    for cx, cy, radius in body_circle_centres(x, vehicle, circles):
+        for j in range(obstacles.shape[1]):
+            dist = ca.sqrt((cx - obstacles[0, j]) ** 2 + (cy - obstacles[1, j]) ** 2 + 1e-9)
+            rows.append(dist - (radius + obstacles[2, j] + margin))
+    return rows
+
+
 @dataclasses.dataclass
 class NmpcSettings:
     """Settings of the NMPC; field names equal the YAML keys of ``planner:``."""
@@ -244,9 +256,6 @@ class NmpcSolver:
         """The covering circles ``(body, offset, radius)`` used in the obstacle constraints."""
         return self._circles
 
-    def _circle_centres(self, x: ca.SX) -> list[tuple[ca.SX, ca.SX, float]]:
-        return body_circle_centres(x, self.vehicle, self._circles)
-
     def _build(self) -> None:
         s, N, M = self.settings, self.N, self.M
         soft = s.soft_constraints
@@ -383,13 +392,10 @@ class NmpcSolver:
             ubg.append(inf)
         if self.M == 0:
             return
-        for cx, cy, radius in self._circle_centres(x):
-            for j in range(self.M):
-                ox, oy, orad = p_obs[0, j], p_obs[1, j], p_obs[2, j]
-                clearance = ca.sqrt((cx - ox) ** 2 + (cy - oy) ** 2 + 1e-9) - (radius + orad + s.safety_margin)
-                g.append(clearance + s_obs)
-                lbg.append(0.0)
-                ubg.append(inf)
+        for clearance in obstacle_clearances(x, self.vehicle, self._circles, p_obs, s.safety_margin):
+            g.append(clearance + s_obs)
+            lbg.append(0.0)
+            ubg.append(inf)
 
     def _make_solver(self, nlp: dict) -> ca.Function:
         s = self.settings

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from nmpc_planner.model import steady_hitch, steady_steer
+from nmpc_planner.model import steady_hitch, steady_steer, wrap_angle
 from nmpc_planner.vehicle import VehicleParams
 
 MIN_POINTS = 2000
@@ -66,16 +66,7 @@ class ReferencePath:
     @classmethod
     def from_waypoints(cls, waypoints: np.ndarray, points: int = MIN_POINTS) -> "ReferencePath":
         """Linear interpolation of (K, 2) waypoints, resampled to at least ``points`` points."""
-        wp = np.asarray(waypoints, dtype=float)[:, :2]
-        seg = np.hypot(*np.diff(wp, axis=0).T)
-        keep = np.concatenate([[True], seg > 1e-9])
-        wp = wp[keep]
-        if len(wp) < 2:
-            raise ValueError("path needs at least 2 distinct points")
-        s_wp = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(wp, axis=0).T))])
-        n = max(int(points), MIN_POINTS)
-        s = np.linspace(0.0, s_wp[-1], n)
-        pts = np.column_stack([np.interp(s, s_wp, wp[:, 0]), np.interp(s, s_wp, wp[:, 1])])
+        pts, s = resample_polyline(waypoints, max(int(points), MIN_POINTS))
         d = np.gradient(pts, s, axis=0)
         heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
         curvature = np.gradient(heading, s)
@@ -120,6 +111,19 @@ class ReferencePath:
         return polyline_distance(positions, self.points)
 
 
+def resample_polyline(points: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` points (n, 2) evenly spaced in arc length along a polyline (K, 2), and their arc
+    length ``s`` (n,) [m]. Repeated points are dropped; fewer than 2 distinct ones raise ValueError."""
+    wp = np.asarray(points, dtype=float)[:, :2]
+    keep = np.concatenate([[True], np.hypot(*np.diff(wp, axis=0).T) > 1e-9])
+    wp = wp[keep]
+    if len(wp) < 2:
+        raise ValueError("path needs at least 2 distinct points")
+    s_wp = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(wp, axis=0).T))])
+    s = np.linspace(0.0, s_wp[-1], n)
+    return np.column_stack([np.interp(s, s_wp, wp[:, 0]), np.interp(s, s_wp, wp[:, 1])]), s
+
+
 def polyline_distance(positions: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     """Distance from each of (K, 2) ``positions`` to the (P, 2) ``polyline`` [m]."""
     pos = np.asarray(positions, float).reshape(-1, 2)
@@ -136,7 +140,7 @@ def polyline_distance(positions: np.ndarray, polyline: np.ndarray) -> np.ndarray
 
 def unwrap_to(angle: np.ndarray | float, reference: float) -> np.ndarray:
     """Shift ``angle`` by multiples of 2 pi to lie within pi of ``reference``."""
-    return reference + (np.asarray(angle) - reference + np.pi) % (2.0 * np.pi) - np.pi
+    return reference + wrap_angle(np.asarray(angle) - reference)
 
 
 class PathTracker:

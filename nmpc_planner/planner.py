@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from nmpc_planner.model import steady_curvature, wrap_angle
-from nmpc_planner.ocp import NmpcSolver, SolveResult, body_circle_centres
+from nmpc_planner.ocp import NmpcSolver, SolveResult, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route
 from nmpc_planner.scenario import Scenario
@@ -111,9 +111,8 @@ def relax_margins(state: np.ndarray, obstacles: np.ndarray, circles, vehicle, ma
     obstacles = np.asarray(obstacles, float).reshape(-1, 3)
     if not len(obstacles):
         return obstacles
-    centres = np.array([[float(cx), float(cy), r] for cx, cy, r in body_circle_centres(state, vehicle, circles)])
-    d = np.hypot(centres[:, None, 0] - obstacles[None, :, 0], centres[:, None, 1] - obstacles[None, :, 1])
-    deficit = np.max(centres[:, None, 2] + obstacles[None, :, 2] + margin - d, axis=0)
+    clearance = np.array(obstacle_clearances(state, vehicle, circles, obstacles.T, margin), float)
+    deficit = -np.min(clearance.reshape(len(circles), len(obstacles)), axis=0)
     relax = np.where(deficit > 0.0, np.minimum(deficit + 0.02, margin), 0.0)
     out = obstacles.copy()
     out[:, 2] -= relax

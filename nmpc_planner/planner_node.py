@@ -44,8 +44,8 @@ from nmpc_planner.model import rates_numpy, tractor_axle
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner
-from nmpc_planner.trajopt import RouteRefiner
 from nmpc_planner.scenario import Goal, load_scenario
+from nmpc_planner.trajopt import RouteRefiner
 from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, ParamError, declare, obstacles_from_markers, pose_stamped, pose_xy_yaw, run_node, seconds_of, stamp_of
 
 STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",

@@ -35,15 +35,13 @@ import time
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.model import NX, rates_casadi, steady_hitch, steady_steer
-from nmpc_planner.ocp import body_circle_centres, circle_list
-from nmpc_planner.path import unwrap_to
+from nmpc_planner.model import NX, rates_casadi, rk4_step, steady_hitch, steady_steer
+from nmpc_planner.ocp import circle_list, obstacle_clearances
+from nmpc_planner.path import resample_polyline, unwrap_to
 from nmpc_planner.vehicle import VehicleParams
 
 STAGE_LENGTH = 0.4
 """Target travel per stage [m]."""
-MIN_STAGES = 30
-MAX_STAGES = 240
 
 
 @dataclasses.dataclass
@@ -54,26 +52,15 @@ class MissionTrajectory:
     steer: np.ndarray
     travel: float
     """Tractor travel over the mission [m]."""
-    solve_time_s: float
     iterations: int
     max_slack: float
     """Largest obstacle-margin violation the solution needed [m] (0 when the margin holds)."""
 
 
-def _resample(points: np.ndarray, n: int) -> np.ndarray:
-    pts = np.asarray(points, float)[:, :2]
-    seg = np.hypot(*np.diff(pts, axis=0).T)
-    keep = np.concatenate([[True], seg > 1e-9])
-    pts = pts[keep]
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
-    t = np.linspace(0.0, s[-1], n)
-    return np.column_stack([np.interp(t, s, pts[:, 0]), np.interp(t, s, pts[:, 1])])
-
-
 def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np.ndarray, stages: int,
                   vehicle: VehicleParams, hitch_bound: float, steer_bound: float) -> tuple[np.ndarray, np.ndarray]:
     """States (M+1, 4) and steering (M,) from the coarse route: tangent yaw, steady hitch."""
-    pts = _resample(route, stages + 1)
+    pts, _ = resample_polyline(route, stages + 1)
     d = np.gradient(pts, axis=0)
     travel_heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
     ds = np.maximum(np.hypot(*d.T), 1e-9)
@@ -116,12 +103,7 @@ class MissionOptimizer:
         h = T / M
         # one stage as a CasADi Function, mapped over the horizon (fast to build for long missions)
         xs, ds, hs, dirs = ca.SX.sym("x", NX), ca.SX.sym("d"), ca.SX.sym("h"), ca.SX.sym("dir")
-        u = ca.vertcat(dirs, ds)
-        k1 = f(xs, u)
-        k2 = f(xs + hs / 2 * k1, u)
-        k3 = f(xs + hs / 2 * k2, u)
-        k4 = f(xs + hs * k3, u)
-        step = ca.Function("step", [xs, ds, hs, dirs], [xs + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        step = ca.Function("step", [xs, ds, hs, dirs], [rk4_step(f, xs, ca.vertcat(dirs, ds), hs)])
         gaps = X[:, 1:] - step.map(M)(X[:, :-1], D.T, h, p_dir)
         rate_per_m = s.steer_rate_max / max(s.speed_max, 1e-6)
         dd = D[1:] - D[:-1]
@@ -133,11 +115,7 @@ class MissionOptimizer:
         if K:
             circles = circle_list(veh, s.tractor_circles, s.trailer_circles)
             ss, obs = ca.SX.sym("s"), ca.SX.sym("o", 3, K)
-            rows = []
-            for cx, cy, radius in body_circle_centres(xs, veh, circles):
-                for j in range(K):
-                    dist = ca.sqrt((cx - obs[0, j]) ** 2 + (cy - obs[1, j]) ** 2 + 1e-9)
-                    rows.append(dist - (radius + obs[2, j] + self.margin) + ss)
+            rows = [c + ss for c in obstacle_clearances(xs, veh, circles, obs, self.margin)]
             clear = ca.Function("clear", [xs, ss, obs], [ca.vertcat(*rows)])
             g.append(ca.vec(clear.map(M)(X[:, 1:], S[1:].T, p_obs)))
             lbg.append(np.zeros(len(rows) * M))
@@ -179,9 +157,7 @@ class MissionOptimizer:
         ubw = np.concatenate([ux.ravel(), np.full(M, self.steer_bound), np.full(M + 1, np.inf), [4.0 * length + 10.0]])
         w0 = np.concatenate([np.clip(states, lx, ux).ravel(), steer, np.zeros(M + 1), [max(length, 0.5)]])
         p = np.concatenate([start, [goal[0], goal[1], goal_yaw], [float(direction)], obs.T.ravel()])
-        t0 = time.perf_counter()
         sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
-        elapsed = time.perf_counter() - t0
         stats = self._solver.stats()
         if not stats.get("success", False):
             return None
@@ -190,7 +166,7 @@ class MissionOptimizer:
         X = w[:nx].reshape(M + 1, NX)
         D = w[nx:nx + M]
         S = w[nx + M:nx + M + M + 1]
-        return MissionTrajectory(X, D, float(w[-1]), elapsed, int(stats.get("iter_count", -1)), float(np.max(S)))
+        return MissionTrajectory(X, D, float(w[-1]), int(stats.get("iter_count", -1)), float(np.max(S)))
 
 
 STAGE_BUCKETS = (60, 120, 180, 240)
@@ -224,7 +200,6 @@ class RouteRefiner:
         self.settings, self.vehicle = settings, vehicle
         self.slots = max(1, int(settings.max_obstacles))
         self._cache: dict[int, MissionOptimizer] = {}
-        self.last: MissionTrajectory | None = None
         self.attempts = 0
         self.failures = 0
         self.solve_times: list[float] = []
@@ -247,8 +222,8 @@ class RouteRefiner:
         optimizer = self._optimizer(stages_for(route))
         self.attempts += 1
         t0 = time.perf_counter()
-        self.last = optimizer.solve(start, goal, direction, route, nearest_to_route(obstacles, route, self.slots))
+        trajectory = optimizer.solve(start, goal, direction, route, nearest_to_route(obstacles, route, self.slots))
         self.solve_times.append(time.perf_counter() - t0)
-        if self.last is None:
+        if trajectory is None:
             self.failures += 1
-        return self.last
+        return trajectory

@@ -70,10 +70,6 @@ def _sim(world: World, vehicle: VehicleParams, seed: int = 0) -> SimWorld:
     return SimWorld(vehicle, world, lidar=LidarConfig(), seed=seed)
 
 
-def _mapping_config(cells):
-    return NdtConfig(min_fitness=0.3, cells=cells)
-
-
 def mapping_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tt-ndt-mapping", description="NDT mapping of a world's static structures")
     parser.add_argument("--world", default="yard")

@@ -263,10 +263,6 @@ class SimWorld:
             self.collision_events += 1
         self._contact_active = touching
 
-    @property
-    def in_contact(self) -> bool:
-        return self._contact_active
-
     # -- sensors --------------------------------------------------------------------------
     def scan(self, backend: str = "analytic") -> np.ndarray:
         """One lidar revolution in the ``velodyne`` frame (structured points)."""

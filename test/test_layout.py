@@ -40,3 +40,14 @@ def test_setup_cfg_puts_scripts_where_ros2_run_looks():
     cfg = (ROOT / "setup.cfg").read_text()
     assert "script_dir=$base/lib/tractor_trailer_nmpc" in cfg.replace(" ", "")
     assert (ROOT / "resource" / "tractor_trailer_nmpc").is_file()
+
+
+def test_shipped_yard_loop_waypoints_are_the_generated_lane_loop():
+    import numpy as np
+
+    from nmpc_planner.scenario import read_waypoint_file
+    from perception.bench import lane_waypoints
+    shipped = read_waypoint_file(ROOT / "config" / "waypoints" / "yard_loop.csv", "yard_loop.csv")
+    generated = lane_waypoints()
+    assert shipped.shape[0] == generated.shape[0]
+    assert np.abs(shipped[:, :2] - generated).max() < 1e-3   # written with 3 decimals
