@@ -72,6 +72,44 @@ def test_sim_bridge_publishes_the_documented_topics(tmp_path):
     assert 2.5 < last.x < 4.5 and abs(last.y) < 0.1
 
 
+def test_sim_bridge_brakes_when_the_commands_stop(tmp_path):
+    dom = domain_id()
+    probe = Probe(dom)
+    n = probe.node
+    gt = []
+    n.create_subscription(PoseStamped, "/ground_truth/pose", gt.append, 100)
+    cmd_pub = n.create_publisher(TwistStamped, "/ctrl_raw", 10)
+
+    def on_clock(msg):   # drive at 1 m/s until t = 2 s, then fall silent
+        t = seconds_of(msg.clock)
+        if t < 2.0 - 1e-6 and abs(t / 0.2 - round(t / 0.2)) < 1e-6:
+            cmd = TwistStamped()
+            cmd.header.stamp = msg.clock
+            cmd.twist.linear.x = 1.0
+            cmd_pub.publish(cmd)
+    n.create_subscription(Clock, "/clock", on_clock, 100)
+    proc = start("sim_bridge", dom, "--params-file", str(ROOT / "config" / "sim_bridge.yaml"),
+                 "-p", f"scenario:={SHORT}", "-p", "max_sim_time:=5.0", "-p", "lockstep_timeout:=0.05",
+                 log=tmp_path / "sim.log")
+    try:
+        assert probe.spin_until(lambda: proc.poll() is not None, 90.0), "sim_bridge did not finish 5 s of sim time"
+        probe.spin_for(0.5)
+    finally:
+        code = stop(proc)
+        probe.close()
+    log = (tmp_path / "sim.log").read_text()
+    assert code == 0, log
+    t = _stamps(gt)
+    x = np.array([m.pose.position.x for m in gt])
+
+    def speed(t0: float, t1: float) -> float:
+        sel = (t >= t0) & (t <= t1)
+        return float((x[sel][-1] - x[sel][0]) / (t[sel][-1] - t[sel][0]))
+    assert speed(1.0, 2.0) > 0.7                        # it drove while commanded
+    assert abs(speed(4.0, 5.0)) < 0.02                  # and stands still once the commands went stale
+    assert "/ctrl_raw stale" in log
+
+
 def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     dom = domain_id()
     probe = Probe(dom)
