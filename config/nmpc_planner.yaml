@@ -2,7 +2,7 @@
 #
 # Precedence: a planner.* value in this file > the scenario's planner:/limits: block > the
 # defaults below (NmpcSettings). tt-bringup leaves planner.* out so that the scenario rules.
-# Read-only (structural) parameters: dt, horizon, shooting, solver, integrator, integrator_substeps, max_obstacles, tractor_circles, trailer_circles, soft_constraints, terminal_constraint, mode.
+# Read-only (structural) parameters: dt, horizon, shooting, solver, integrator, integrator_substeps, max_obstacles, tractor_circles, trailer_circles, soft_constraints, terminal_constraint, mode, rti_qp, codegen.
 # The others may be changed at run time (ros2 param set); a change is validated and the NLP
 # rebuilt at the next control tick.
 nmpc_planner:
@@ -16,7 +16,7 @@ nmpc_planner:
       dt: 0.2  # Sampling time [s].
       horizon: 60  # Prediction horizon N [steps].
       shooting: multiple  # Transcription: multiple (default) or single shooting.
-      solver: ipopt  # NLP solver: ipopt (the paper's), fatrop or sqp (SQP with a QP per iteration).
+      solver: ipopt  # NLP solver: ipopt (the paper's), fatrop, sqp, sqp_rti or rti (Gauss-Newton real-time iteration, the fastest).
       integrator: rk4  # Discretisation of the model over one dt: rk4 or euler (the paper's).
       integrator_substeps: 1  # Integrator steps per dt.
       mode: preview  # Path following: preview (reference over the whole horizon) or lookahead (Algorithm 2).
@@ -50,3 +50,7 @@ nmpc_planner:
       route_optimize: true  # The coarse route is refined by one whole-mission trajectory optimisation into a feasible path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is.
       max_iter: 200  # Iteration cap of the NLP solver per step.
       max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure.
+      rti_max_qps: 3  # rti: at most this many QPs (Gauss-Newton steps) per control step.
+      rti_tolerance: 0.1  # rti: no further QP once the largest step of the variables is below this.
+      rti_qp: auto  # rti: QP solver, qrqp, hpipm or auto (hpipm when there are obstacle slots, qrqp otherwise).
+      codegen: false  # rti with qrqp: compile the step function to C once, cached under $XDG_CACHE_HOME/tractor_trailer_nmpc.

@@ -1,9 +1,11 @@
 """``tt-bench``: the solver backends side by side, in one run, on the same machine.
 
-Closed-loop runs (headless plant) of the paper's circle scenarios, from the steady state and
-from the paper's start, with each backend: per-step solve time median / p95 / p99 / max,
-solver failures, path max error and success. Then solve time versus horizon N for IPOPT and
-the fastest backend (a PNG). ``make bench`` writes the table into the README.
+Closed-loop runs (headless plant) of the four paper scenarios (circles forward and backward,
+obstacle missions forward and backward) and of the circles from the paper's start, with each
+backend: per-step solve time median / p95 / p99 / max, solver failures, tracking error and
+success. A backend is a solver name, or ``rti/qrqp`` / ``rti/hpipm`` for the real-time iteration
+with a given QP solver (plain ``rti`` picks one itself). Then solve time versus horizon N for
+IPOPT and the RTI variants (a PNG). ``make bench`` writes the tables into the README.
 """
 
 from __future__ import annotations
@@ -24,10 +26,19 @@ from nmpc_planner.planner import LocalPlanner
 from nmpc_planner.scenario import load_scenario
 from nmpc_planner.vehicle import package_share
 
-SCENARIOS = ("forward_circle", "backward_circle", "forward_circle_paper_start", "backward_circle_paper_start")
+SCENARIOS = ("forward_circle", "backward_circle", "forward_obstacles", "backward_obstacles",
+             "forward_circle_paper_start", "backward_circle_paper_start")
+BACKENDS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti/qrqp", "rti/hpipm")
+CHOICES = tuple(SOLVERS) + ("rti/qrqp", "rti/hpipm")
 HORIZONS = (20, 40, 60, 100, 200)
 START = "<!-- solver-bench:start (written by `make bench`) -->"
 END = "<!-- solver-bench:end -->"
+
+
+def configured(settings, backend: str):
+    """``settings`` with the backend ``solver`` or ``solver/qp`` applied."""
+    solver, _, qp = backend.partition("/")
+    return dataclasses.replace(settings, solver=solver, **({"rti_qp": qp} if qp else {}))
 
 
 def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str]) -> list[dict]:
@@ -35,11 +46,13 @@ def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str]) -> list[d
     for name in scenarios:
         for solver in solvers:
             sc = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
-            sc.settings = dataclasses.replace(sc.settings, solver=solver)
+            sc.settings = configured(sc.settings, solver)
             t0 = time.perf_counter()
             metrics, _ = run_closed_loop(sc)
             rows.append({"scenario": name, "solver": solver, "success": metrics["success"],
-                         "path_max_error_m": metrics["path_max_error_m"], "solver_failures": metrics["solver_failures"],
+                         "path_max_error_m": metrics["path_max_error_m"],
+                         "final_position_error_m": metrics["final_position_error_m"],
+                         "min_clearance_m": metrics["min_clearance_m"], "solver_failures": metrics["solver_failures"],
                          "steps": metrics["steps"], "solve_time_ms": metrics["solve_time_ms"],
                          "wall_s": time.perf_counter() - t0})
             st = metrics["solve_time_ms"]
@@ -54,7 +67,7 @@ def horizon_rows(solvers: Sequence[str], steps: int = 60) -> list[dict]:
     for solver in solvers:
         for n in HORIZONS:
             sc = load_scenario(package_share("config", "scenarios", "forward_circle.yaml"))
-            sc.settings = dataclasses.replace(sc.settings, solver=solver, horizon=n)
+            sc.settings = dataclasses.replace(configured(sc.settings, solver), horizon=n)
             planner = LocalPlanner(sc, NmpcSolver(sc.settings, sc.vehicle))
             plant = make_plant(sc.vehicle, sc.settings.dt)
             x = sc.start.copy()
@@ -71,14 +84,16 @@ def horizon_rows(solvers: Sequence[str], steps: int = 60) -> list[dict]:
 
 def table(rows: list[dict]) -> str:
     base = {r["scenario"]: r["solve_time_ms"]["median"] for r in rows if r["solver"] == "ipopt"}
-    lines = ["| scenario | solver | success | path max [cm] | solve median / p95 / p99 / max [ms] | speed-up vs IPOPT "
-             "(median) | failures |", "|---|---|---|---|---|---|---|"]
+    lines = ["| scenario | solver | success | path max / final [cm] | clearance [m] | solve median / p95 / p99 / max [ms] "
+             "| speed-up vs IPOPT (median) | failures |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         st = r["solve_time_ms"]
         speed = base.get(r["scenario"], float("nan")) / st["median"] if st["median"] else float("nan")
+        path = "-" if r["path_max_error_m"] is None else f"{100 * r['path_max_error_m']:.1f}"
+        clear = "-" if r["min_clearance_m"] is None else f"{r['min_clearance_m']:.2f}"
         lines.append(f"| {r['scenario']} | {r['solver']} | {'yes' if r['success'] else 'NO'} | "
-                     f"{100 * r['path_max_error_m']:.1f} | {st['median']:.2f} / {st['p95']:.2f} / {st['p99']:.2f} / "
-                     f"{st['max']:.1f} | {speed:.1f}x | {r['solver_failures']} |")
+                     f"{path} / {100 * r['final_position_error_m']:.1f} | {clear} | {st['median']:.2f} / {st['p95']:.2f} / "
+                     f"{st['p99']:.2f} / {st['max']:.1f} | {speed:.1f}x | {r['solver_failures']} |")
     return "\n".join(lines)
 
 
@@ -102,7 +117,7 @@ def horizon_plot(rows: list[dict], path: Path) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tt-bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--solvers", nargs="+", default=list(SOLVERS), choices=SOLVERS)
+    parser.add_argument("--solvers", nargs="+", default=list(BACKENDS), choices=CHOICES)
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--plot", default="docs/solve_time_vs_horizon.png")
     parser.add_argument("--readme", help="README to update between the solver-bench markers")
@@ -112,7 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for r in rows:
         medians.setdefault(r["solver"], []).append(r["solve_time_ms"]["median"])
     fastest = min(medians, key=lambda k: float(np.median(medians[k])))
-    hrows = horizon_rows(sorted({"ipopt", fastest}))
+    hrows = horizon_rows(sorted({"ipopt", fastest} | ({"rti/qrqp", "rti/hpipm"} & set(medians))))
     horizon_plot(hrows, Path(args.plot))
     text = table(rows)
     htext = ["| N | " + " | ".join(sorted({r["solver"] for r in hrows})) + " |",

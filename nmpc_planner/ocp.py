@@ -37,12 +37,14 @@ from nmpc_planner.errors import ConfigError
 from nmpc_planner.model import NU, NX, discretize, rates_casadi
 from nmpc_planner.vehicle import VehicleParams
 
-SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti")
+SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti")
 SHOOTINGS = ("multiple", "single")
 INTEGRATORS = ("rk4", "euler")
 TERMINALS = ("none", "equality", "region")
 
 FAR_AWAY = 1.0e4  # where unused obstacle slots are parked [m]
+RTI_QP_INFEASIBILITY = 1.0e-3  # a QP step violating its linearised constraints by more has failed [m, rad]
+QRQP_MAX_ITER = 1000  # rti: active-set changes of one qrqp QP (a warm one takes 1-20, a cold one a few hundred)
 
 
 def circle_list(vehicle: VehicleParams, n_tractor: int, n_trailer: int) -> list[tuple[str, float, float]]:
@@ -91,8 +93,9 @@ class NmpcSettings:
     """Transcription: ``multiple`` (default) or ``single`` shooting."""
     solver: str = "ipopt"
     """NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp``
-    (CasADi sqpmethod + qrqp, to convergence) or ``sqp_rti`` (real-time iteration: one warm-started
-    QP per step)."""
+    (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian
+    QP per step) or ``rti`` (Gauss-Newton real-time iteration: a constant Hessian, one to ``rti_max_qps``
+    warm-started qrqp QPs per step, each one call of a single CasADi function)."""
     integrator: str = "rk4"
     """Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's)."""
     integrator_substeps: int = 1
@@ -162,6 +165,17 @@ class NmpcSettings:
     """Iteration cap of the NLP solver per step."""
     max_cpu_time: float = 1.0
     """Wall-time budget of one solve [s]; a late solve counts as a failure."""
+    rti_max_qps: int = 3
+    """``rti``: at most this many QPs (Gauss-Newton steps) per control step."""
+    rti_tolerance: float = 0.1
+    """``rti``: no further QP once the largest step of the variables is below this."""
+    rti_qp: str = "auto"
+    """``rti``: QP solver, ``qrqp`` (active set), ``hpipm`` (Riccati interior point) or ``auto``
+    (hpipm when there are obstacle slots, qrqp otherwise)."""
+    codegen: bool = False
+    """``rti``: generate C for the step function, compile it with the system compiler (``cc``) and
+    cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the
+    CasADi virtual machine is used (logged once)."""
 
     def validate(self) -> "NmpcSettings":
         def positive(name: str) -> None:
@@ -187,13 +201,17 @@ class NmpcSettings:
         for name in ("weight_position", "weight_yaw", "weight_hitch", "weight_speed", "weight_steer",
                      "weight_speed_rate", "weight_steer_rate", "safety_margin", "slack_weight"):
             non_negative(name)
-        for name in ("horizon", "integrator_substeps", "max_obstacles", "tractor_circles", "trailer_circles", "max_iter"):
+        positive("rti_tolerance")
+        if not isinstance(self.codegen, bool):
+            raise ConfigError(f"planner.codegen: must be true or false, got {self.codegen!r}")
+        for name in ("horizon", "integrator_substeps", "max_obstacles", "tractor_circles", "trailer_circles", "max_iter",
+                     "rti_max_qps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"planner.{name}: must be an integer, got {value!r}")
         if self.horizon < 2:
             raise ConfigError(f"planner.horizon: must be >= 2, got {self.horizon}")
-        for name in ("integrator_substeps", "tractor_circles", "trailer_circles", "max_iter"):
+        for name in ("integrator_substeps", "tractor_circles", "trailer_circles", "max_iter", "rti_max_qps"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"planner.{name}: must be >= 1, got {getattr(self, name)}")
         if self.max_obstacles < 0:
@@ -209,13 +227,14 @@ class NmpcSettings:
         choice("integrator", INTEGRATORS)
         choice("terminal_constraint", TERMINALS)
         choice("mode", ("preview", "lookahead"))
+        choice("rti_qp", ("auto", "qrqp", "hpipm"))
         for name in ("x_range", "y_range"):
             rng = getattr(self, name)
             if (not isinstance(rng, (list, tuple)) or len(rng) != 2
                     or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in rng)
                     or rng[0] >= rng[1]):
                 raise ConfigError(f"limits.{name}: must be [min, max] with min < max, got {rng!r}")
-        if self.solver in ("fatrop", "sqp_rti") and self.shooting != "multiple":
+        if self.solver in ("fatrop", "sqp_rti", "rti") and self.shooting != "multiple":
             raise ConfigError(f"planner.solver: {self.solver} needs shooting: multiple")
         return self
 
@@ -247,6 +266,14 @@ class NmpcSolver:
         self.M = s.max_obstacles
         self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
+        self._rti: ca.Function | None = None
+        self._qp_choice = ""
+        if s.solver == "rti":
+            self._qp_choice = s.rti_qp if s.rti_qp != "auto" else ("hpipm" if self.M > 0 else "qrqp")
+        self.qp_solver = ""
+        """The QP solver ``rti`` uses (``qrqp`` or ``hpipm``); empty for the other backends."""
+        self.codegen_note = ""
+        """How the ``rti`` step function runs when ``codegen`` is set: compiled, or why not."""
         self._build()
         self._warm: dict[str, np.ndarray] | None = None
 
@@ -259,6 +286,7 @@ class NmpcSolver:
     def _build(self) -> None:
         s, N, M = self.settings, self.N, self.M
         soft = s.soft_constraints
+        terminal_in_last_stage = self._qp_choice == "hpipm"
         n_slack = 2 if soft else 0  # [state-constraint slack, obstacle slack] per stage
 
         # parameters
@@ -305,10 +333,14 @@ class NmpcSolver:
         for k in range(N):
             u_k = ca.SX.sym(f"U{k}", NU)
             add_var(u_k, [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max], "u")
-            s_k = None
+            s_k = s_N = None
             if soft:
                 s_k = ca.SX.sym(f"S{k}", n_slack)
                 add_var(s_k, [0.0] * n_slack, [inf] * n_slack, "s")
+                if k == N - 1 and terminal_in_last_stage:   # x_N's slack, a control of the last stage
+                    s_N = ca.SX.sym("SN", n_slack)
+                    add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
+                    cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
             x_next = self._F(x_k, u_k)
             e = x_k - p_ref[:, k]
             eu = u_k - p_uref[:, k]
@@ -339,14 +371,18 @@ class NmpcSolver:
             # state constraints on x_k for k >= 1 (x_0 is given)
             if k >= 1:
                 self._state_constraints(x_cur, s_k, p_obs, g, lbg, ubg)
+            if k == N - 1 and terminal_in_last_stage:
+                # x_N's constraints, stated on F(x_{N-1}, u_{N-1}) (= x_N by the dynamics) so that they
+                # and their slack belong to the last stage, as hpipm's stage structure needs
+                self._state_constraints(x_next, s_N, p_obs, g, lbg, ubg)
         # terminal stage
-        if soft:
-            s_N = ca.SX.sym("SN", n_slack)
-            add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
-            cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
-        else:
-            s_N = None
-        self._state_constraints(x_k, s_N, p_obs, g, lbg, ubg)
+        if not terminal_in_last_stage:
+            # x_N's slack after x_N (fatrop detects this; qrqp is markedly more reliable with it)
+            if soft:
+                s_N = ca.SX.sym("SN", n_slack)
+                add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
+                cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
+            self._state_constraints(x_k, s_N, p_obs, g, lbg, ubg)
         e_N = x_k - p_ref[:, N]
         cost += ca.mtimes([e_N.T, P, e_N])
         if s.terminal_constraint == "equality":
@@ -400,6 +436,9 @@ class NmpcSolver:
     def _make_solver(self, nlp: dict) -> ca.Function:
         s = self.settings
         common = {"expand": True, "print_time": False, "error_on_fail": False}
+        if s.solver == "rti":
+            self._rti = self._make_rti(nlp)
+            return self._rti
         if s.solver == "ipopt":
             opts = dict(common)
             opts["ipopt"] = {
@@ -423,6 +462,77 @@ class NmpcSolver:
                      "print_status": False, "tol_pr": 1e-6, "tol_du": 1e-4, "hessian_approximation": "exact",
                      "convexify_strategy": "regularize", "convexify_margin": 1e-6})
         return ca.nlpsol("nmpc", "sqpmethod", nlp, opts)
+
+    def _make_rti(self, nlp: dict) -> ca.Function:
+        """One Gauss-Newton real-time iteration as a single CasADi function
+
+            (w, p, lam_x, lam_g) -> (w + dw, lam_x+, lam_g+, f(w), infeasibility, max |dw|)
+
+        With multiple shooting the cost is quadratic in the variables, so its Hessian is constant:
+        the Gauss-Newton Hessian (the constraints' curvature is left out, which keeps the QP convex).
+        The constraints are linearised at ``w``; the QP is warm-started from the previous multipliers;
+        ``infeasibility`` is the largest violation of the linearised constraints by ``dw`` (a failed QP
+        shows there)."""
+        w, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        hess = ca.hessian(f, w)[0]
+        if ca.depends_on(hess, ca.vertcat(w, p)):
+            raise ConfigError("planner.solver: rti needs a cost quadratic in the variables (multiple shooting)")
+        n = w.shape[0]
+        H = ca.DM(ca.evalf(hess)) + 1e-8 * ca.DM.eye(n)    # the tiny diagonal keeps zero weights solvable
+        lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f])
+        W, P = ca.MX.sym("w", n), ca.MX.sym("p", p.shape[0])
+        LX, LG = ca.MX.sym("lam_x", n), ca.MX.sym("lam_g", g.shape[0])
+        grad, gv, jac, fv = lin(W, P)
+        lbg, ubg = ca.DM(self._lbg), ca.DM(self._ubg)
+        name = self._qp_choice
+        qp = self._rti_qp(name, H, lin.sparsity_out(2))
+        sol = qp(h=H, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=ca.DM(self._lbw) - W,
+                 ubx=ca.DM(self._ubw) - W, lam_x0=LX, lam_a0=LG)
+        dw = sol["x"]
+        g_lin = gv + ca.mtimes(jac, dw)
+        infeasibility = ca.mmax(ca.vertcat(ca.fmax(lbg - g_lin, 0), ca.fmax(g_lin - ubg, 0)))
+        step = ca.Function(f"rti_step_{name}", [W, P, LX, LG],
+                           [W + dw, sol["lam_x"], sol["lam_a"], fv, infeasibility, ca.mmax(ca.fabs(dw))],
+                           ["w", "p", "lam_x", "lam_g"],
+                           ["w_next", "lam_x_next", "lam_g_next", "f", "infeasibility", "step"])
+        if self.settings.codegen and name == "qrqp":
+            from nmpc_planner.codegen import compiled
+            step, self.codegen_note = compiled(step)
+        elif self.settings.codegen:
+            self.codegen_note = "codegen: not for the hpipm QP (it links hpipm/blasfeo), using the CasADi virtual machine"
+        self.qp_solver = name
+        return step
+
+    @staticmethod
+    def _rti_qp(name: str, H: ca.DM, a_sparsity: ca.Sparsity) -> ca.Function:
+        """qrqp (sparse active set: one factorisation per step when warm) or hpipm (Riccati interior
+        point; the stage structure is detected from the order of variables and constraints)."""
+        if name == "hpipm":
+            return ca.conic("rti_qp_hpipm", "hpipm", {"h": H.sparsity(), "a": a_sparsity},
+                            {"error_on_fail": False, "hpipm": {"mode": "speed_abs", "warm_start": 1}})
+        return ca.conic("rti_qp_qrqp", "qrqp", {"h": H.sparsity(), "a": a_sparsity},
+                        {"print_iter": False, "print_header": False, "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
+
+    def _solve_rti(self, w: np.ndarray, p: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray, t0: float):
+        """Up to ``rti_max_qps`` Gauss-Newton steps; the next is skipped once the step is below
+        ``rti_tolerance`` or when it would not fit in ``max_cpu_time``. A failed first QP fails the
+        solve; a failed later one leaves the iterate before it."""
+        s = self.settings
+        cost, qps, status, ok = float("nan"), 0, "rti:no_step", False
+        while qps < s.rti_max_qps:
+            out = [np.asarray(v).ravel() for v in self._rti(w, p, lam_x, lam_g)]
+            qps += 1
+            w_next, infeasible, step = out[0], float(out[4][0]), float(out[5][0])
+            if not (np.all(np.isfinite(w_next)) and infeasible <= RTI_QP_INFEASIBILITY and step < 1e3):
+                if not ok:
+                    status = f"rti:qp_failed ({self.qp_solver}, infeasibility {infeasible:.2g})"
+                break
+            w, lam_x, lam_g, cost, ok = w_next, out[1], out[2], float(out[3][0]), True
+            status = f"rti:{'converged' if step < s.rti_tolerance else 'step'} ({self.qp_solver})"
+            spent = time.perf_counter() - t0
+            if step < s.rti_tolerance or spent * (qps + 1) / qps > s.max_cpu_time:
+                break
+        return w, lam_x, lam_g, cost, status, ok, qps
 
     # -- numeric ---------------------------------------------------------------------
     def pack_params(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
@@ -474,31 +584,39 @@ class NmpcSolver:
                 w0 = w0.copy()
                 w0[a:b] = np.concatenate([x0, u_prev])
         t0 = time.perf_counter()
-        sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg,
-                           lam_x0=lam_x0, lam_g0=lam_g0)
-        elapsed = time.perf_counter() - t0
-        stats = self._solver.stats()
-        status = stats.get("return_status", "unknown")
-        status = f"{self.settings.solver}:{status}" if isinstance(status, int) else str(status)
-        ok = bool(stats.get("success", False))
-        if status in ("Solved_To_Acceptable_Level",):
-            ok = True
-        if self.settings.solver == "sqp_rti" and status == "Maximum_Iterations_Exceeded":
-            ok = True          # one QP per step is the scheme, not a failure
+        if self._rti is not None:
+            w, lam_x, lam_g, cost, status, ok, iterations = self._solve_rti(w0, p, lam_x0, lam_g0, t0)
+            elapsed = time.perf_counter() - t0
+        else:
+            sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg,
+                               lam_x0=lam_x0, lam_g0=lam_g0)
+            elapsed = time.perf_counter() - t0
+            stats = self._solver.stats()
+            status = stats.get("return_status", "unknown")
+            status = f"{self.settings.solver}:{status}" if isinstance(status, int) else str(status)
+            ok = bool(stats.get("success", False))
+            if status in ("Solved_To_Acceptable_Level",):
+                ok = True
+            if self.settings.solver == "sqp_rti" and status == "Maximum_Iterations_Exceeded":
+                ok = True          # one QP per step is the scheme, not a failure
+            w, cost, iterations = np.asarray(sol["x"]).ravel(), float(sol["f"]), int(stats.get("iter_count", -1))
+            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
         if elapsed > self.settings.max_cpu_time:
             ok, status = False, f"late ({status})"
-        w = np.asarray(sol["x"]).ravel()
         u = np.array([w[a:b] for a, b in self._idx["u"]])
         x = np.asarray(self._traj(w, p)).T
         slack = max((float(np.max(w[a:b])) for a, b in self._idx["s"]), default=0.0)
         finite = np.all(np.isfinite(w))
         if ok and finite:
-            self._warm = {"w": self._shift(w), "lam_x": np.asarray(sol["lam_x"]).ravel(),
-                          "lam_g": np.asarray(sol["lam_g"]).ravel()}
+            self._warm = {"w": self._shift(w), "lam_x": lam_x, "lam_g": lam_g}
+        elif self._rti is not None and self._warm is not None:
+            # a failed QP: start the next one from the last good plan, shifted once more, rather than
+            # from a cold roll-out (the QP's active set from scratch is what tends to fail again)
+            self._warm["w"] = self._shift(self._warm["w"])
         else:
             self._warm = None
         return SolveResult(success=ok and finite, status=status, u=u, x=x, solve_time_s=elapsed,
-                           iterations=int(stats.get("iter_count", -1)), cost=float(sol["f"]), max_slack=slack)
+                           iterations=iterations, cost=cost, max_slack=slack)
 
     def _shift(self, w: np.ndarray) -> np.ndarray:
         """Shift a solution one stage ahead, repeating the last stage."""

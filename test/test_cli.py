@@ -20,7 +20,7 @@ def run(*args, timeout=300):
 
 def test_help_lists_choices():
     out = run("headless_main", "--help").stdout
-    assert "{ipopt,fatrop,sqp,sqp_rti}" in out and "{multiple,single}" in out
+    assert "{ipopt,fatrop,sqp,sqp_rti,rti}" in out and "{multiple,single}" in out
 
 
 def test_backward_circle_run_writes_metrics_and_plots(tmp_path):

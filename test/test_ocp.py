@@ -69,6 +69,61 @@ def test_real_time_iteration_follows_the_backward_circle():
     assert metrics["success"] and metrics["path_max_error_m"] <= 0.05 and metrics["solver_failures"] == 0
 
 
+def test_gauss_newton_rti_iterated_reaches_the_ipopt_optimum():
+    """Iterated to convergence from a cold start, the RTI (hpipm QPs) lands on IPOPT's optimum and
+    within the constraints: it solves the same OCP, not an approximation of it."""
+    obstacles = np.array([[7.2, 0.6, 0.8], [8.0, -3.0, 0.5]])
+    x0 = np.array([0.0, 0.0, 0.0, 0.2])
+    goal = [12.0, 0.0, 0.0, 0.0]
+    s = NmpcSettings(horizon=30, solver="rti", rti_qp="hpipm", max_obstacles=2, rti_max_qps=100,
+                     rti_tolerance=1e-8, max_cpu_time=30.0)
+    solver, res = solve(s, x0, goal, obstacles)
+    assert solver.qp_solver == "hpipm" and res.iterations > 1
+    check_constraints(s, res, x0, np.zeros(2), obstacles)
+    _, ref = solve(NmpcSettings(horizon=30, max_obstacles=2), x0, goal, obstacles)
+    assert res.cost == pytest.approx(ref.cost, rel=1e-4)
+
+
+@pytest.mark.parametrize("name, qp", [("backward_circle", "qrqp"), ("forward_obstacles", "hpipm")])
+def test_gauss_newton_rti_closed_loop(name, qp):
+    """``rti`` with its automatic QP choice (qrqp without obstacle slots, hpipm with) completes a
+    paper mission without a failed solve, as accurately as IPOPT does (README: 1.4 cm, 4.5 cm)."""
+    from conftest import SCENARIOS
+    from nmpc_planner.closed_loop import run_closed_loop
+    from nmpc_planner.scenario import load_scenario
+    sc = load_scenario(SCENARIOS / f"{name}.yaml")
+    sc.settings.solver = "rti"
+    metrics, _ = run_closed_loop(sc)
+    assert metrics["success"] and metrics["solver_failures"] == 0
+    if metrics["path_max_error_m"] is not None:
+        assert metrics["path_max_error_m"] <= 0.025
+    else:
+        assert metrics["final_position_error_m"] <= 0.05 and metrics["collisions"] == 0
+
+
+def test_codegen_compiles_once_and_matches_the_virtual_machine(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    x0 = np.array([0.0, 0.0, 0.0, 0.1])
+    goal = [3.0, 0.3, 0.0, 0.0]
+    base = dict(horizon=10, solver="rti", rti_qp="qrqp")
+    _, plain = solve(NmpcSettings(**base), x0, goal)
+    solver, compiled = solve(NmpcSettings(**base, codegen=True), x0, goal)
+    assert solver.codegen_note.startswith("codegen: compiled"), solver.codegen_note
+    assert len(list((tmp_path / "tractor_trailer_nmpc").glob("*.so"))) == 1
+    assert np.allclose(compiled.u, plain.u, atol=1e-9) and compiled.success
+    again, _ = solve(NmpcSettings(**base, codegen=True), x0, goal)
+    assert again.codegen_note.startswith("codegen: loaded")      # the cache, no second compile
+
+
+def test_codegen_without_a_compiler_falls_back(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    solver, res = solve(NmpcSettings(horizon=10, solver="rti", rti_qp="qrqp", codegen=True),
+                        np.array([0.0, 0.0, 0.0, 0.1]), [3.0, 0.3, 0.0, 0.0])
+    assert "no C compiler" in solver.codegen_note and res.success
+    assert not (tmp_path / "tractor_trailer_nmpc").exists()
+
+
 def test_reverse_ocp_keeps_hitch_bound():
     s = NmpcSettings(horizon=40, hitch_max=0.3, soft_constraints=False)
     x0 = np.array([0.0, 0.0, 0.0, 0.25])
@@ -106,6 +161,8 @@ def test_warm_start_cuts_iterations():
 def test_settings_validate_rejects_nonsense():
     from nmpc_planner.errors import ConfigError
     for kw in ({"horizon": 1}, {"dt": 0.0}, {"solver": "nope"}, {"steering_max": 2.0},
-               {"lookahead_distance": 0.5}, {"solver": "fatrop", "shooting": "single"}):
-        with pytest.raises(ConfigError):
+               {"lookahead_distance": 0.5}, {"solver": "fatrop", "shooting": "single"},
+               {"solver": "rti", "shooting": "single"}, {"rti_qp": "osqp"}, {"rti_max_qps": 0},
+               {"rti_tolerance": -1.0}, {"codegen": "yes"}):
+        with pytest.raises(ConfigError, match=f"planner.{next(iter(kw))}"):
             NmpcSettings(**kw).validate()
