@@ -155,6 +155,25 @@ def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath |
     return tracker, route
 
 
+@dataclasses.dataclass
+class RouteJob:
+    """A route (re-)plan with its inputs frozen, so that it can run off the control thread:
+    :meth:`run` is pure, and :meth:`LocalPlanner.install` puts the result in place."""
+
+    scenario: Scenario
+    start: np.ndarray
+    path: ReferencePath | None
+    obstacles: np.ndarray
+    refiner: RouteRefiner | None
+    replan: bool
+    """Counts as a re-plan (a route around new obstacles), not only a route dropped or a new goal."""
+    reset: bool = False
+    """Drop the solver's warm start when installed (a new goal)."""
+
+    def run(self) -> tuple[PathTracker | None, np.ndarray | None]:
+        return mission_tracker(self.scenario, self.start, self.path, self.obstacles, self.refiner)
+
+
 class LocalPlanner:
     """The planner of one mission: scenario settings, goal, optional path, known obstacles."""
 
@@ -171,6 +190,8 @@ class LocalPlanner:
         self.route: np.ndarray | None = None
         self.u_prev = np.zeros(2)
         self.plan: np.ndarray | None = None
+        self.last_prediction: np.ndarray | None = None
+        """Predicted states (N+1, 4) of the last successful solve."""
         self.plan_age = 0
         self.failures = 0
         self.consecutive = 0
@@ -200,41 +221,65 @@ class LocalPlanner:
 
     def set_goal(self, goal, state: np.ndarray) -> None:
         """A new goal (:class:`nmpc_planner.scenario.Goal`): the route is re-planned from ``state``."""
+        job = self.goal_job(goal, state)
+        self.install(job, job.run())
+
+    def goal_job(self, goal, state: np.ndarray, start: np.ndarray | None = None) -> RouteJob:
+        """Take the new goal now; the route to it is the returned job (from ``start``, default ``state``).
+        Until it is installed the vehicle keeps to the current route."""
         self.scenario = dataclasses.replace(self.scenario, goal=goal)
-        self.tracker = self._make_tracker(state)
         self.stall = StallDetector(self.settings.dt)
-        self.solver.reset()
+        return self._job(state if start is None else start, replan=False, reset=True)
 
     def set_obstacles(self, obstacles: np.ndarray, state: np.ndarray) -> bool:
-        """Update the known obstacles (e.g. perceived ones); True if the coarse route was re-planned.
+        """Update the known obstacles (e.g. perceived ones); True if the coarse route was re-planned."""
+        job = self.obstacle_job(obstacles, state)
+        if job is None:
+            return False
+        self.install(job, job.run())
+        return job.replan
+
+    def obstacle_job(self, obstacles: np.ndarray, state: np.ndarray, start: np.ndarray | None = None
+                     ) -> RouteJob | None:
+        """Take the obstacles now (the OCP avoids them from the next step on); a :class:`RouteJob`
+        when the route must change, from ``start`` (default ``state``).
 
         Obstacles that cannot touch the vehicle inside its position box are dropped. The
         route is re-planned only when an obstacle that is new (or grew) since the route was
         made lies on the route ahead, so a flickering perception cannot cause a re-plan per
         tick.
         """
+        start = state if start is None else start
         obstacles = self._relevant(obstacles)
         had_route = self.uses_route()
         self.obstacles = obstacles
         if not self.uses_route():
-            if had_route:
-                self.tracker = self._make_tracker(state)
-            return False
+            return self._job(start, replan=False) if had_route else None
         if not had_route or self.tracker is None or self.route is None:
-            self.tracker = self._make_tracker(state)
-            self.replans += 1
-            return True
+            return self._job(start, replan=True)
         changed = _new_or_grown(obstacles, self._route_obstacles)
         if len(changed) == 0:
-            return False
+            return None
         ahead = self.tracker.path.points[self.tracker.index or 0:]
         near = np.hypot(ahead[:, 0] - state[0], ahead[:, 1] - state[1])
         ahead = ahead[near > 1.0]
         if route_blocked(ahead, changed, 0.5 * self.settings.route_clearance):
-            self.tracker = self._make_tracker(state)
+            return self._job(start, replan=True)
+        return None
+
+    def _job(self, start: np.ndarray, replan: bool, reset: bool = False) -> RouteJob:
+        return RouteJob(self.scenario, np.asarray(start, float).copy(), self.path, self.obstacles.copy(),
+                        self.refiner, replan, reset)
+
+    def install(self, job: RouteJob, result: tuple[PathTracker | None, np.ndarray | None]) -> None:
+        """Put the result of ``job.run()`` in place (on the control thread)."""
+        self.tracker, self.route = result
+        if self.route is not None:
+            self._route_obstacles = job.obstacles.copy()
+        if job.replan:
             self.replans += 1
-            return True
-        return False
+        if job.reset:
+            self.solver.reset()
 
     def _relevant(self, obstacles: np.ndarray) -> np.ndarray:
         return relevant_obstacles(obstacles, self.settings, self.vehicle)
@@ -291,6 +336,7 @@ class LocalPlanner:
         result = self.solver.solve(state, self.u_prev, ref, uref, obstacles)
         if result.success:
             self.plan, self.plan_age, self.consecutive = result.u, 0, 0
+            self.last_prediction = result.x
             u, mode = result.u[0], "recover" if self.recovering else "track"
         else:
             self.failures += 1

@@ -26,6 +26,7 @@ import dataclasses
 import math
 import threading
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Sequence
 
 import numpy as np
@@ -43,13 +44,13 @@ from nmpc_planner.errors import ConfigError
 from nmpc_planner.model import rates_numpy, tractor_axle
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
-from nmpc_planner.planner import LocalPlanner
+from nmpc_planner.planner import LocalPlanner, RouteJob
 from nmpc_planner.scenario import Goal, load_scenario
 from nmpc_planner.trajopt import RouteRefiner
 from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, ParamError, declare, obstacles_from_markers, pose_stamped, pose_xy_yaw, run_node, seconds_of, stamp_of
 
 STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
-              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode")
+              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp", "codegen")
 """NmpcSettings fields fixed at start-up (read-only parameters); the others may change at run time."""
 RANGES = {"weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
           "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
@@ -59,7 +60,7 @@ RANGES = {"weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch
           "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0), "lookahead_distance": (1.01, 50.0),
           "max_iter": (1, 10000), "max_cpu_time": (0.001, 10.0), "dt": (0.01, 2.0), "horizon": (2, 1000),
           "integrator_substeps": (1, 100), "max_obstacles": (0, 64), "tractor_circles": (1, 10),
-          "trailer_circles": (1, 10)}
+          "trailer_circles": (1, 10), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0)}
 
 
 class NmpcPlannerNode(Node):
@@ -144,6 +145,13 @@ class NmpcPlannerNode(Node):
         self.ticks = 0
         self.stale_ticks = 0
         self._set_mission("waiting")
+        # route (re-)plans (the whole-mission optimisation, ~1 s) run here, off the control thread:
+        # the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile
+        self._routes = ThreadPoolExecutor(max_workers=1, thread_name_prefix="route")
+        self._start_future: Future | None = None
+        self._route_future: Future | None = None
+        self._route_job: tuple[RouteJob, LocalPlanner, float] | None = None
+        self._queued_job: RouteJob | None = None
         self._thread = threading.Thread(target=self._worker, name="nmpc_solver", daemon=True)
         self._thread.start()
 
@@ -283,6 +291,7 @@ class NmpcPlannerNode(Node):
             self._stopping = True
             self._cv.notify()
         self._thread.join(timeout=5.0)
+        self._routes.shutdown(wait=False, cancel_futures=True)
 
     def _set_mission(self, text: str) -> None:
         if text != self.mission:
@@ -339,22 +348,20 @@ class NmpcPlannerNode(Node):
             if self.planner is not None and "stale" in why:
                 self._set_mission(f"stopped: {why.split(' (')[0]}")
             return
-        if self.planner is None:
-            self.planner = LocalPlanner(self.scenario, self.solver, obstacles=self.obstacles, path=self.path_msg,
-                                        refiner=self.refiner)
-            self.obstacles_dirty = False
-            self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
-                                   f"{'yes' if self.planner.route is not None else 'no'}")
+        if self.planner is None and not self._start_planner(t, state):
+            return
+        self._poll_route()
         if self.path_msg is not None and self.planner.path is not self.path_msg:
             self.planner.set_path(self.path_msg, state)
         if self.goal_msg is not None:
-            self.planner.set_goal(self.goal_msg, state)
+            self._submit_route(self.planner.goal_job(self.goal_msg, state, start=self._lead_state(state)))
             self.goal_msg = None
             self._set_mission("running")
         if self.obstacles_dirty:
             self.obstacles_dirty = False
-            if self.planner.set_obstacles(self.obstacles, state):
-                self.get_logger().info(f"route re-planned around {len(self.obstacles)} obstacles")
+            job = self.planner.obstacle_job(self.obstacles, state, start=self._lead_state(state))
+            if job is not None:
+                self._submit_route(job)
         _, _, reached = self.planner.goal_status(state)
         if reached and self.stop_on_goal:
             self._send(t, 0.0, 0.0, None)
@@ -370,15 +377,70 @@ class NmpcPlannerNode(Node):
         self._send(t, float(out.u[0]), float(out.u[1]), out.result.x)
         self._status(t, out.mode, out.result.status, out, state)
 
+    # -- routes, off the control thread -----------------------------------------------------
+    def _start_planner(self, t: float, state: np.ndarray) -> bool:
+        """Make the mission's planner (and its first route) on the route thread; the vehicle stands
+        still meanwhile. True once the planner is there."""
+        if self._start_future is None:
+            scenario = dataclasses.replace(self.scenario, start=state.copy())   # plan from where it stands
+            self._start_future = self._routes.submit(LocalPlanner, scenario, self.solver, obstacles=self.obstacles,
+                                                     path=self.path_msg, refiner=self.refiner)
+            self.obstacles_dirty = False
+        if not self._start_future.done():
+            self._send(t, 0.0, 0.0, None)
+            self._status(t, "wait", "planning the route", None, state)
+            return False
+        future, self._start_future = self._start_future, None
+        self.planner = future.result()      # an error here is logged by _worker, which stops the vehicle
+        self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
+                               f"{'yes' if self.planner.route is not None else 'no'}")
+        return True
+
+    def _lead_state(self, state: np.ndarray) -> np.ndarray:
+        """Where the current plan puts the vehicle once a route solve (median so far, else 1 s) is
+        done: the new route starts there, so it is ready before the vehicle gets there."""
+        plan = self.planner.last_prediction if self.planner is not None else None
+        if plan is None:
+            return state
+        times = self.planner.refiner.solve_times
+        lead = (float(np.median(times)) if times else 1.0) + self.dt
+        return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.dt))].copy()
+
+    def _submit_route(self, job: RouteJob) -> None:
+        if self._route_future is not None:
+            self._queued_job = job          # the latest request wins; it runs when this one is done
+            return
+        self._route_job = (job, self.planner, time.perf_counter())
+        self._route_future = self._routes.submit(job.run)
+
+    def _poll_route(self) -> None:
+        """Install a finished route (unless the planner was replaced meanwhile); start the queued one."""
+        if self._route_future is None or not self._route_future.done():
+            return
+        future, (job, owner, t0) = self._route_future, self._route_job
+        self._route_future = self._route_job = None
+        if owner is self.planner:
+            try:
+                self.planner.install(job, future.result())
+                if job.replan:
+                    self.get_logger().info(f"route re-planned around {len(job.obstacles)} obstacles "
+                                           f"in {time.perf_counter() - t0:.2f} s")
+            except Exception as exc:   # keep the current route; the vehicle is still tracking it
+                self.get_logger().error(f"route planning failed: {exc!r}; keeping the current route")
+        if self._queued_job is not None:
+            job, self._queued_job = self._queued_job, None
+            self._submit_route(job)
+
     def _rebuild(self, settings: NmpcSettings) -> None:
         t0 = time.perf_counter()
         self._pending_settings = None
         self.solver = NmpcSolver(settings, self.scenario.vehicle)
         self.refiner = RouteRefiner(settings, self.scenario.vehicle)   # built lazily from here on
         self.scenario = dataclasses.replace(self.scenario, settings=settings)
-        if self.planner is not None:
-            self.planner = LocalPlanner(self.scenario, self.solver, obstacles=self.obstacles, path=self.path_msg,
-                                        refiner=self.refiner)
+        # the mission restarts from where the vehicle is (next tick, route on the route thread); a
+        # running route job belongs to the old planner and is dropped when it ends
+        self._queued_job = self._start_future = None
+        self.planner = None
         self.get_logger().info(f"settings changed: NLP rebuilt in {time.perf_counter() - t0:.2f} s")
 
     def _send(self, t: float, v: float, steer: float, predicted: np.ndarray | None) -> None:
@@ -423,7 +485,8 @@ class NmpcPlannerNode(Node):
                            "iterations": str(out.result.iterations), "distance_to_goal": f"{out.pos_err:.3f}",
                            "to_go": f"{out.to_go:.3f}", "solver_failures": str(self.planner.failures),
                            "replans": str(self.planner.replans),
-                           "route_optimizations": str(self.planner.refiner.attempts)})
+                           "route_optimizations": str(self.planner.refiner.attempts),
+                           "route_pending": "yes" if self._route_future is not None else "no"})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]

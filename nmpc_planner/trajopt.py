@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 
 import casadi as ca
@@ -203,6 +204,7 @@ class RouteRefiner:
         self.attempts = 0
         self.failures = 0
         self.solve_times: list[float] = []
+        self._lock = threading.Lock()
 
     def _optimizer(self, stages: int) -> MissionOptimizer:
         if stages not in self._cache:
@@ -213,17 +215,21 @@ class RouteRefiner:
         """Build every bucket's problem now (a node does this at start-up, so that a re-plan costs a
         solve only). Returns the wall time spent [s]."""
         t0 = time.perf_counter()
-        for m in STAGE_BUCKETS:
-            self._optimizer(m)
+        with self._lock:
+            for m in STAGE_BUCKETS:
+                self._optimizer(m)
         return time.perf_counter() - t0
 
     def refine(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
                obstacles: np.ndarray) -> MissionTrajectory | None:
-        optimizer = self._optimizer(stages_for(route))
-        self.attempts += 1
-        t0 = time.perf_counter()
-        trajectory = optimizer.solve(start, goal, direction, route, nearest_to_route(obstacles, route, self.slots))
-        self.solve_times.append(time.perf_counter() - t0)
-        if trajectory is None:
-            self.failures += 1
-        return trajectory
+        """The refined trajectory, or None. Thread-safe: one solve at a time (a planner node runs
+        re-plans on a worker thread while a stall re-plan may come from the control thread)."""
+        with self._lock:
+            optimizer = self._optimizer(stages_for(route))
+            self.attempts += 1
+            t0 = time.perf_counter()
+            trajectory = optimizer.solve(start, goal, direction, route, nearest_to_route(obstacles, route, self.slots))
+            self.solve_times.append(time.perf_counter() - t0)
+            if trajectory is None:
+                self.failures += 1
+            return trajectory

@@ -98,3 +98,29 @@ def test_relax_margins_only_where_the_vehicle_already_is_inside():
     centres = np.array([[float(a), float(b), r] for a, b, r in body_circle_centres(sc.start, sc.vehicle, solver_circles)])
     d = np.hypot(centres[:, 0] - 1.0, centres[:, 1] - 1.1) - centres[:, 2] - out[0, 2]
     assert d.min() >= margin - 1e-9                               # the relaxed margin holds at the start
+
+
+def test_obstacle_jobs_replan_off_thread_only_for_new_obstacles_on_the_route():
+    """The planner node's re-plan path: a new obstacle on the route ahead gives a RouteJob, the
+    OCP sees the obstacle at once, the old route stays until the job (run on another thread) is
+    installed; known obstacles give no job."""
+    import threading
+    from nmpc_planner.planner import LocalPlanner
+    sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
+    sc.settings.route_optimize = False          # the coarse route: quick
+    planner = LocalPlanner(sc)
+    state, route = sc.start, planner.route.copy()
+    assert planner.obstacle_job(sc.obstacles, state) is None
+    p = route[len(route) // 2]
+    new = np.vstack([sc.obstacles, [p[0], p[1], 1.0]])
+    job = planner.obstacle_job(new, state)
+    assert job is not None and job.replan
+    assert len(planner.obstacles) == len(new) and np.array_equal(planner.route, route)
+    out = []
+    worker = threading.Thread(target=lambda: out.append(job.run()))
+    worker.start()
+    worker.join()
+    planner.install(job, out[0])
+    assert planner.replans == 1 and planner.route.shape != route.shape or not np.allclose(planner.route, route)
+    assert np.min(np.hypot(planner.route[:, 0] - p[0], planner.route[:, 1] - p[1])) > 1.0 + 0.5 * sc.settings.route_clearance
+    assert planner.obstacle_job(new, state) is None          # now known: no second re-plan
