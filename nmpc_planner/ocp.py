@@ -480,6 +480,7 @@ class NmpcSolver:
         n = w.shape[0]
         H = ca.DM(ca.evalf(hess)) + 1e-8 * ca.DM.eye(n)    # the tiny diagonal keeps zero weights solvable
         lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f])
+        self._lin = lin
         W, P = ca.MX.sym("w", n), ca.MX.sym("p", p.shape[0])
         LX, LG = ca.MX.sym("lam_x", n), ca.MX.sym("lam_g", g.shape[0])
         grad, gv, jac, fv = lin(W, P)
@@ -580,8 +581,14 @@ class NmpcSolver:
         else:
             w0, lam_x0, lam_g0 = self._warm["w"], self._warm["lam_x"], self._warm["lam_g"]
             if self._idx["x"]:
-                a, b = self._idx["x"][0]
                 w0 = w0.copy()
+                # a measured yaw wrapped to (-pi, pi] (a pose topic) against a plan that went on past
+                # pi: move the plan by whole turns, or the first gap is 2 pi (fatal for an RTI step)
+                yaws = np.array([a + 2 for a, _ in self._idx["x"]])
+                turns = round((float(x0[2]) - w0[yaws[0]]) / (2 * math.pi))
+                if turns:
+                    w0[yaws] += 2 * math.pi * turns
+                a, b = self._idx["x"][0]
                 w0[a:b] = np.concatenate([x0, u_prev])
         t0 = time.perf_counter()
         if self._rti is not None:

@@ -369,6 +369,9 @@ class NmpcPlannerNode(Node):
             self._status(t, "goal", "goal reached", None, state)
             return
         out = self.planner.step(state)
+        if not out.result.success:
+            self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
+                                   f"{out.mode}", throttle_duration_sec=1.0)
         self.planner.after_move(state)
         if self.planner.failed:
             self._set_mission("failed: solver")

@@ -1,5 +1,7 @@
 """Solved OCPs satisfy their constraints; the transcriptions agree."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -99,6 +101,32 @@ def test_gauss_newton_rti_closed_loop(name, qp):
         assert metrics["path_max_error_m"] <= 0.025
     else:
         assert metrics["final_position_error_m"] <= 0.05 and metrics["collisions"] == 0
+
+
+@pytest.mark.parametrize("qp", ["qrqp", "hpipm"])
+def test_rti_takes_a_measured_yaw_wrapped_past_pi(qp):
+    """A pose topic wraps yaw to (-pi, pi]; the warm start may sit a whole turn away. The solver
+    moves its warm start by whole turns (an RTI step across a 2 pi gap fails)."""
+    s = NmpcSettings(horizon=20, solver="rti", rti_qp=qp)
+    N = s.horizon
+    solver = NmpcSolver(s, VEH)
+
+    def ref_from(x0):      # straight ahead along the trailer's heading, 0.2 m per stage
+        k = np.arange(N + 1)[:, None]
+        return np.hstack([x0[:2] + 0.2 * k * np.array([math.cos(x0[2]), math.sin(x0[2])]),
+                          np.full((N + 1, 1), x0[2]), np.zeros((N + 1, 1))])
+
+    x0 = np.array([0.0, 0.0, math.pi - 0.01, 0.0])
+    u = np.array([0.2, 0.0])
+    first = solver.solve(x0, u, ref_from(x0), np.tile(u, (N, 1)))
+    assert first.success, first.status
+    x1 = first.x[1].copy()
+    x1[2] += 0.03 - 2 * math.pi             # the same pose, a little off, its yaw a turn lower
+    assert x1[2] < -math.pi + 0.05
+    second = solver.solve(x1, first.u[0], ref_from(x1), np.tile(u, (N, 1)))
+    assert second.success, second.status
+    assert np.all(np.abs(second.x[:, 2] - x1[2]) < 0.1)      # the plan around the measured yaw
+    assert second.iterations == 1 and "converged" in second.status   # no 2 pi step to take
 
 
 def test_codegen_compiles_once_and_matches_the_virtual_machine(tmp_path, monkeypatch):

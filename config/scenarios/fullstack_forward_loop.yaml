@@ -7,7 +7,7 @@ description: >
 direction: forward
 world: yard
 limits: {speed_max: 1.0, steering_max: 0.5, hitch_max: 0.7, x_range: [-10.0, 50.0], y_range: [-10.0, 50.0]}
-planner: {dt: 0.2, horizon: 40, shooting: multiple, solver: ipopt, hitch_margin: 0.03}
+planner: {dt: 0.2, horizon: 40, shooting: multiple, solver: rti, hitch_margin: 0.03}
 start: {x: 20.243, y: -2.0, yaw: 0.0, hitch: 0.0}
 goal: {x: 14.243, y: -2.0, yaw: 0.0, hitch: 0.0, tolerance: 0.2, yaw_tolerance: 0.1}
 path: {type: waypoints, file: ../waypoints/yard_loop.csv}
