@@ -6,7 +6,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test demo paper bound bench fields faults fullstack localization detection map clean
+.PHONY: venv test demo paper bound bench fields faults fullstack fullstack-realtime localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -24,6 +24,10 @@ demo: venv
 # the four full-stack scenarios, one after the other, and their table in the README
 fullstack: venv
 	$(BIN)/python -m sim_bridge.fullstack_table --out $(OUT)/fullstack --readme README.md
+
+# the same, paced at wall-clock time (--realtime): real-time factor 1 and missed control deadlines
+fullstack-realtime: venv
+	$(BIN)/python -m sim_bridge.fullstack_table --realtime --out $(OUT)/fullstack_realtime --readme README.md
 
 # the solver backends side by side (issue 6), table written into the README
 bench: venv

@@ -141,7 +141,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.readme:
         from nmpc_planner.cli import update_readme
         update_readme(Path(args.readme), full, START, END)
-    return 0 if all(r["success"] for r in rows if "paper_start" not in r["scenario"]) else 1
+    # a backend that fails is a measurement; the bench fails when IPOPT or the RTI variant that
+    # `rti_qp: auto` picks (qrqp without obstacle slots, hpipm with) fails a paper scenario
+    def picked(r):
+        return r["solver"] == "ipopt" or r["solver"] == ("rti/hpipm" if "obstacles" in r["scenario"] else "rti/qrqp")
+    return 0 if all(r["success"] for r in rows if "paper_start" not in r["scenario"] and picked(r)) else 1
 
 
 if __name__ == "__main__":

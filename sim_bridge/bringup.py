@@ -271,6 +271,20 @@ def _start(name: str, params: Path, logs: Path, env: dict, extra: Sequence[str] 
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
 
+def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> dict[str, float]:
+    """CPU time (user + system) each running process has used so far [s], from /proc (Linux);
+    processes that cannot be read are left out."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for name, p in procs.items():
+        try:
+            fields = Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            out[name] = (int(fields[11]) + int(fields[12])) / tick    # utime, stime (fields 14, 15)
+        except (OSError, IndexError, ValueError):
+            pass
+    return out
+
+
 def _stop(procs: dict[str, subprocess.Popen], grace: float = 10.0) -> dict[str, int | None]:
     for p in reversed(list(procs.values())):
         if p.poll() is None:
@@ -333,6 +347,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     outcome = "timeout"
     wall0 = time.monotonic()
     sim_wall0 = None
+    cpu0: dict[str, float] = {}
     try:
         if args.record:
             rec = out / "params" / "tt_record.yaml"
@@ -381,6 +396,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                 kill_at = None
             if sim_wall0 is None and monitor.sim_time > 0.0:
                 sim_wall0 = (time.monotonic(), monitor.sim_time)
+                cpu0 = {**_cpu_seconds(procs), "tt-bringup": time.process_time()}
             dead = [n for n, p in procs.items() if p.poll() is not None
                     and not (n == "ndt_localizer" and killed is not None and kill_at is not None)]
             if dead:
@@ -411,6 +427,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         sim_span = monitor.sim_time - (sim_wall0[1] if sim_wall0 else 0.0)
         for _ in range(10):          # drain what is in flight
             monitor.spin(0.01)
+        cpu1 = {**_cpu_seconds(procs), "tt-bringup": time.process_time()}
         codes = _stop(procs)
         log = monitor.run_log()
         metrics = compute_metrics(scenario, log, outcome, int(float(
@@ -427,6 +444,9 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             "stale_ticks": int(monitor.status[-1].get("stale_ticks", 0)) if monitor.status else None,
             "replans": int(monitor.status[-1].get("replans", 0)) if monitor.status and
             "replans" in monitor.status[-1] else 0,
+            # CPU per sim second of each process while the sim ran (start-up builds excluded)
+            "cpu_s_per_sim_s": {n: round((cpu1[n] - cpu0[n]) / sim_span, 4) for n in cpu1
+                                if n in cpu0 and cpu1[n] >= cpu0[n] and sim_span > 0},
             "realtime": bool(args.realtime), "exit_codes": codes, "mission": monitor.mission,
             "faults": [dataclasses.asdict(f) for f in faults],
         })

@@ -17,6 +17,9 @@ SCENARIOS = ("fullstack_forward_loop", "fullstack_backward_loop", "fullstack_for
              "fullstack_backward_obstacles")
 START = "<!-- fullstack-results:start (written by `make fullstack`) -->"
 END = "<!-- fullstack-results:end -->"
+RT_START = "<!-- fullstack-realtime:start (written by `make fullstack-realtime`) -->"
+RT_END = "<!-- fullstack-realtime:end -->"
+PROCESSES = ("sim_bridge", "ndt_localizer", "perception", "nmpc_planner", "tt-bringup")
 
 
 def _cm(v):
@@ -42,6 +45,17 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def cpu_table(rows: list[dict]) -> str:
+    """CPU seconds each process spends per sim second (measured by tt-bringup from /proc): what
+    bounds the real-time factor on this machine's two cores."""
+    lines = ["| scenario | " + " | ".join(PROCESSES) + " | total |", "|---|" + "---|" * (len(PROCESSES) + 1)]
+    for m in rows:
+        cpu = m.get("cpu_s_per_sim_s") or {}
+        cells = [f"{cpu[p]:.3f}" if p in cpu else "-" for p in PROCESSES]
+        lines.append(f"| {m['scenario']} | " + " | ".join(cells) + f" | {sum(cpu.values()):.3f} |")
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sim_bridge.fullstack_table", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/fullstack")
@@ -64,11 +78,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{name}: no metrics.json written", file=sys.stderr)
             return 1
         rows.append(json.loads(metrics.read_text()))
-    text = table(rows)
+    text = (table(rows) + f"\n\n(`make fullstack{'-realtime' if args.realtime else ''}`, "
+            f"{'paced at wall-clock time' if args.realtime else 'as fast as possible'}, lockstep; this machine, "
+            "2 cores.) CPU seconds per sim second of each process while the sim ran (from /proc):\n\n"
+            + cpu_table(rows))
     print(text)
     if args.readme:
-        update_readme(Path(args.readme), text + f"\n\n(`make fullstack`, {'real time' if args.realtime else 'as fast as possible'}"
-                      ", lockstep; this machine, 2 cores.)", START, END)
+        start, end = (RT_START, RT_END) if args.realtime else (START, END)
+        update_readme(Path(args.readme), text, start, end)
     return 0 if all(r["success"] for r in rows) else 1
 
 
