@@ -43,7 +43,8 @@ INTEGRATORS = ("rk4", "euler")
 TERMINALS = ("none", "equality", "region")
 
 FAR_AWAY = 1.0e4  # where unused obstacle slots are parked [m]
-RTI_QP_INFEASIBILITY = 1.0e-3  # a QP step violating its linearised constraints by more has failed [m, rad]
+RTI_QP_INFEASIBILITY = 0.02  # a QP step violating its linearised constraints by more has failed [m, rad];
+# seen: failed QPs 0.19-7.3, steps of a not quite converged hpipm 1e-4-5e-3 (usable, the next QP corrects)
 QRQP_MAX_ITER = 1000  # rti: active-set changes of one qrqp QP (a warm one takes 1-20, a cold one a few hundred)
 
 
@@ -480,7 +481,6 @@ class NmpcSolver:
         n = w.shape[0]
         H = ca.DM(ca.evalf(hess)) + 1e-8 * ca.DM.eye(n)    # the tiny diagonal keeps zero weights solvable
         lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f])
-        self._lin = lin
         W, P = ca.MX.sym("w", n), ca.MX.sym("p", p.shape[0])
         LX, LG = ca.MX.sym("lam_x", n), ca.MX.sym("lam_g", g.shape[0])
         grad, gv, jac, fv = lin(W, P)

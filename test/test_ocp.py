@@ -1,6 +1,7 @@
 """Solved OCPs satisfy their constraints; the transcriptions agree."""
 
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -129,6 +130,7 @@ def test_rti_takes_a_measured_yaw_wrapped_past_pi(qp):
     assert second.iterations == 1 and "converged" in second.status   # no 2 pi step to take
 
 
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (the fallback is tested below)")
 def test_codegen_compiles_once_and_matches_the_virtual_machine(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     x0 = np.array([0.0, 0.0, 0.0, 0.1])
