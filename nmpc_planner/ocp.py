@@ -96,7 +96,7 @@ class NmpcSettings:
     """NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp``
     (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian
     QP per step) or ``rti`` (Gauss-Newton real-time iteration: a constant Hessian, one to ``rti_max_qps``
-    warm-started qrqp QPs per step, each one call of a single CasADi function)."""
+    warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function)."""
     integrator: str = "rk4"
     """Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's)."""
     integrator_substeps: int = 1
@@ -268,11 +268,10 @@ class NmpcSolver:
         self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
         self._rti: ca.Function | None = None
-        self._qp_choice = ""
-        if s.solver == "rti":
-            self._qp_choice = s.rti_qp if s.rti_qp != "auto" else ("hpipm" if self.M > 0 else "qrqp")
         self.qp_solver = ""
         """The QP solver ``rti`` uses (``qrqp`` or ``hpipm``); empty for the other backends."""
+        if s.solver == "rti":
+            self.qp_solver = s.rti_qp if s.rti_qp != "auto" else ("hpipm" if self.M > 0 else "qrqp")
         self.codegen_note = ""
         """How the ``rti`` step function runs when ``codegen`` is set: compiled, or why not."""
         self._build()
@@ -287,7 +286,7 @@ class NmpcSolver:
     def _build(self) -> None:
         s, N, M = self.settings, self.N, self.M
         soft = s.soft_constraints
-        terminal_in_last_stage = self._qp_choice == "hpipm"
+        terminal_in_last_stage = self.qp_solver == "hpipm"
         n_slack = 2 if soft else 0  # [state-constraint slack, obstacle slack] per stage
 
         # parameters
@@ -396,6 +395,7 @@ class NmpcSolver:
             ubg.append(s.terminal_tolerance ** 2)
 
         self._w = ca.vertcat(*w)
+        self._yaw_idx = np.array([a + 2 for a, _ in self._idx["x"]], dtype=int)   # yaw of each stage state
         self._lbw = np.array(lbw, dtype=float)
         self._ubw = np.array(ubw, dtype=float)
         self._lbg = np.array(lbg, dtype=float)
@@ -485,7 +485,7 @@ class NmpcSolver:
         LX, LG = ca.MX.sym("lam_x", n), ca.MX.sym("lam_g", g.shape[0])
         grad, gv, jac, fv = lin(W, P)
         lbg, ubg = ca.DM(self._lbg), ca.DM(self._ubg)
-        name = self._qp_choice
+        name = self.qp_solver
         qp = self._rti_qp(name, H, lin.sparsity_out(2))
         sol = qp(h=H, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=ca.DM(self._lbw) - W,
                  ubx=ca.DM(self._ubw) - W, lam_x0=LX, lam_a0=LG)
@@ -501,7 +501,6 @@ class NmpcSolver:
             step, self.codegen_note = compiled(step)
         elif self.settings.codegen:
             self.codegen_note = "codegen: not for the hpipm QP (it links hpipm/blasfeo), using the CasADi virtual machine"
-        self.qp_solver = name
         return step
 
     @staticmethod
@@ -584,10 +583,9 @@ class NmpcSolver:
                 w0 = w0.copy()
                 # a measured yaw wrapped to (-pi, pi] (a pose topic) against a plan that went on past
                 # pi: move the plan by whole turns, or the first gap is 2 pi (fatal for an RTI step)
-                yaws = np.array([a + 2 for a, _ in self._idx["x"]])
-                turns = round((float(x0[2]) - w0[yaws[0]]) / (2 * math.pi))
+                turns = round((float(x0[2]) - w0[self._yaw_idx[0]]) / (2 * math.pi))
                 if turns:
-                    w0[yaws] += 2 * math.pi * turns
+                    w0[self._yaw_idx] += 2 * math.pi * turns
                 a, b = self._idx["x"][0]
                 w0[a:b] = np.concatenate([x0, u_prev])
         t0 = time.perf_counter()

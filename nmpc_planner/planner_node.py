@@ -147,10 +147,10 @@ class NmpcPlannerNode(Node):
         self._set_mission("waiting")
         # route (re-)plans (the whole-mission optimisation, ~1 s) run here, off the control thread:
         # the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile
-        self._routes = ThreadPoolExecutor(max_workers=1, thread_name_prefix="route")
+        self._route_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="route")
         self._start_future: Future | None = None
-        self._route_future: Future | None = None
-        self._route_job: tuple[RouteJob, LocalPlanner, float] | None = None
+        self._route: tuple[Future, RouteJob, LocalPlanner, float] | None = None
+        """The running route job: its future, the job, the planner it is for, when it started."""
         self._queued_job: RouteJob | None = None
         self._thread = threading.Thread(target=self._worker, name="nmpc_solver", daemon=True)
         self._thread.start()
@@ -291,7 +291,7 @@ class NmpcPlannerNode(Node):
             self._stopping = True
             self._cv.notify()
         self._thread.join(timeout=5.0)
-        self._routes.shutdown(wait=False, cancel_futures=True)
+        self._route_pool.shutdown(wait=False, cancel_futures=True)
 
     def _set_mission(self, text: str) -> None:
         if text != self.mission:
@@ -386,7 +386,7 @@ class NmpcPlannerNode(Node):
         still meanwhile. True once the planner is there."""
         if self._start_future is None:
             scenario = dataclasses.replace(self.scenario, start=state.copy())   # plan from where it stands
-            self._start_future = self._routes.submit(LocalPlanner, scenario, self.solver, obstacles=self.obstacles,
+            self._start_future = self._route_pool.submit(LocalPlanner, scenario, self.solver, obstacles=self.obstacles,
                                                      path=self.path_msg, refiner=self.refiner)
             self.obstacles_dirty = False
         if not self._start_future.done():
@@ -410,18 +410,16 @@ class NmpcPlannerNode(Node):
         return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.dt))].copy()
 
     def _submit_route(self, job: RouteJob) -> None:
-        if self._route_future is not None:
+        if self._route is not None:
             self._queued_job = job          # the latest request wins; it runs when this one is done
             return
-        self._route_job = (job, self.planner, time.perf_counter())
-        self._route_future = self._routes.submit(job.run)
+        self._route = (self._route_pool.submit(job.run), job, self.planner, time.perf_counter())
 
     def _poll_route(self) -> None:
         """Install a finished route (unless the planner was replaced meanwhile); start the queued one."""
-        if self._route_future is None or not self._route_future.done():
+        if self._route is None or not self._route[0].done():
             return
-        future, (job, owner, t0) = self._route_future, self._route_job
-        self._route_future = self._route_job = None
+        (future, job, owner, t0), self._route = self._route, None
         if owner is self.planner:
             try:
                 self.planner.install(job, future.result())
@@ -489,7 +487,7 @@ class NmpcPlannerNode(Node):
                            "to_go": f"{out.to_go:.3f}", "solver_failures": str(self.planner.failures),
                            "replans": str(self.planner.replans),
                            "route_optimizations": str(self.planner.refiner.attempts),
-                           "route_pending": "yes" if self._route_future is not None else "no"})
+                           "route_pending": "yes" if self._route is not None else "no"})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]

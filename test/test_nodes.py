@@ -26,10 +26,35 @@ def _stamps(msgs):
     return np.array([seconds_of(m.header.stamp) for m in msgs])
 
 
+def _drive_sim(probe, dom, tmp_path, sim_time: float, until: float = math.inf, extra=()) -> int:
+    """Play the planner: 1 m/s straight on every control tick (k * 0.2 s) before ``until``; run
+    sim_bridge on SHORT for ``sim_time`` sim seconds. Returns its exit code; closes ``probe``."""
+    cmd_pub = probe.node.create_publisher(TwistStamped, "/ctrl_raw", 10)
+
+    def on_clock(msg):
+        t = seconds_of(msg.clock)
+        if t < until - 1e-6 and abs(t / 0.2 - round(t / 0.2)) < 1e-6:
+            cmd = TwistStamped()
+            cmd.header.stamp = msg.clock
+            cmd.twist.linear.x, cmd.twist.angular.z = 1.0, 0.0
+            cmd_pub.publish(cmd)
+    probe.node.create_subscription(Clock, "/clock", on_clock, 100)
+    proc = start("sim_bridge", dom, "--params-file", str(ROOT / "config" / "sim_bridge.yaml"),
+                 "-p", f"scenario:={SHORT}", "-p", f"max_sim_time:={sim_time}", *extra, log=tmp_path / "sim.log")
+    try:
+        assert probe.spin_until(lambda: proc.poll() is not None, 90.0), \
+            f"sim_bridge did not finish {sim_time} s of sim time"
+        probe.spin_for(0.5)
+    finally:
+        code = stop(proc)
+        probe.close()
+    return code
+
+
 def test_sim_bridge_publishes_the_documented_topics(tmp_path):
     dom = domain_id()
     probe = Probe(dom)
-    got = {k: [] for k in ("points", "imu", "joints", "gt", "tractor", "collisions", "clock")}
+    got = {k: [] for k in ("points", "imu", "joints", "gt", "tractor", "collisions")}
     n = probe.node
     n.create_subscription(PointCloud2, "/points_raw", got["points"].append, qos_profile_sensor_data)
     n.create_subscription(Imu, "/imu_raw", got["imu"].append, qos_profile_sensor_data)
@@ -37,25 +62,7 @@ def test_sim_bridge_publishes_the_documented_topics(tmp_path):
     n.create_subscription(PoseStamped, "/ground_truth/pose", got["gt"].append, 100)
     n.create_subscription(PoseStamped, "/ground_truth/tractor_pose", got["tractor"].append, 100)
     n.create_subscription(UInt32, "/sim/collisions", got["collisions"].append, LATCHED)
-    cmd_pub = n.create_publisher(TwistStamped, "/ctrl_raw", 10)
-
-    def on_clock(msg):   # play the planner: a command on every control tick
-        got["clock"].append(msg)
-        t = seconds_of(msg.clock)
-        if abs(t / 0.2 - round(t / 0.2)) < 1e-6:
-            cmd = TwistStamped()
-            cmd.header.stamp = msg.clock
-            cmd.twist.linear.x, cmd.twist.angular.z = 1.0, 0.0
-            cmd_pub.publish(cmd)
-    n.create_subscription(Clock, "/clock", on_clock, 100)
-    proc = start("sim_bridge", dom, "--params-file", str(ROOT / "config" / "sim_bridge.yaml"),
-                 "-p", f"scenario:={SHORT}", "-p", "max_sim_time:=4.0", log=tmp_path / "sim.log")
-    try:
-        assert probe.spin_until(lambda: proc.poll() is not None, 90.0), "sim_bridge did not finish 4 s of sim time"
-        probe.spin_for(0.5)
-    finally:
-        code = stop(proc)
-        probe.close()
+    code = _drive_sim(probe, dom, tmp_path, 4.0)
     assert code == 0, (tmp_path / "sim.log").read_text()
     cloud = got["points"][-1]
     assert cloud.header.frame_id == "velodyne" == BY_NAME["/points_raw"].frame
@@ -78,25 +85,8 @@ def test_sim_bridge_brakes_when_the_commands_stop(tmp_path):
     n = probe.node
     gt = []
     n.create_subscription(PoseStamped, "/ground_truth/pose", gt.append, 100)
-    cmd_pub = n.create_publisher(TwistStamped, "/ctrl_raw", 10)
-
-    def on_clock(msg):   # drive at 1 m/s until t = 2 s, then fall silent
-        t = seconds_of(msg.clock)
-        if t < 2.0 - 1e-6 and abs(t / 0.2 - round(t / 0.2)) < 1e-6:
-            cmd = TwistStamped()
-            cmd.header.stamp = msg.clock
-            cmd.twist.linear.x = 1.0
-            cmd_pub.publish(cmd)
-    n.create_subscription(Clock, "/clock", on_clock, 100)
-    proc = start("sim_bridge", dom, "--params-file", str(ROOT / "config" / "sim_bridge.yaml"),
-                 "-p", f"scenario:={SHORT}", "-p", "max_sim_time:=5.0", "-p", "lockstep_timeout:=0.05",
-                 log=tmp_path / "sim.log")
-    try:
-        assert probe.spin_until(lambda: proc.poll() is not None, 90.0), "sim_bridge did not finish 5 s of sim time"
-        probe.spin_for(0.5)
-    finally:
-        code = stop(proc)
-        probe.close()
+    # drive at 1 m/s until t = 2 s, then fall silent
+    code = _drive_sim(probe, dom, tmp_path, 5.0, until=2.0, extra=("-p", "lockstep_timeout:=0.05"))
     log = (tmp_path / "sim.log").read_text()
     assert code == 0, log
     t = _stamps(gt)
