@@ -9,6 +9,7 @@ ndt_localizer:
       cells: [2.0, 1.0]      # NDT cell sizes, coarse to fine [m]
       scan_voxel: 0.4        # [m]
       max_iterations: 30
+      tracking_gap: 0.15     # while scans match this close in time, only the finest cell is used; 0 = always all [s]
       min_fitness: 0.6       # reject a match below this
       max_correction: 1.0    # reject a match that moves the prediction further [m]
-      max_range: 60.0        # [m]
+      max_range: 30.0        # [m]; 60 m: 2.1 mm RMSE at 19 ms a scan, 30 m: 3.0 mm at 11 ms (tt-localization-eval)

@@ -423,9 +423,9 @@ class NmpcPlannerNode(Node):
         if owner is self.planner:
             try:
                 self.planner.install(job, future.result())
-                if job.replan:
-                    self.get_logger().info(f"route re-planned around {len(job.obstacles)} obstacles "
-                                           f"in {time.perf_counter() - t0:.2f} s")
+                what = (f"re-planned around {len(job.obstacles)} obstacles" if job.replan else
+                        "to the new goal" if job.reset else "updated")
+                self.get_logger().info(f"route {what} in {time.perf_counter() - t0:.2f} s (off the control thread)")
             except Exception as exc:   # keep the current route; the vehicle is still tracking it
                 self.get_logger().error(f"route planning failed: {exc!r}; keeping the current route")
         if self._queued_job is not None:

@@ -88,7 +88,10 @@ def _geometric_refine(xy: np.ndarray, centre: np.ndarray, radius: float, iterati
             break
         jac = np.column_stack([-diff / dist[:, None], -np.ones(len(xy))])
         res = dist - r
-        step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+        try:   # normal equations: a 3x3 solve, several times cheaper than lstsq per iteration
+            step = np.linalg.solve(jac.T @ jac, -(jac.T @ res))
+        except np.linalg.LinAlgError:
+            break
         c, r = c + step[:2], r + step[2]
         if np.linalg.norm(step) < 1e-6:
             break

@@ -30,20 +30,30 @@ class NdtConfig:
     cells: tuple[float, ...] = (2.0, 1.0)
     """NDT cell sizes of the coarse-to-fine passes [m]."""
     max_iterations: int = 30
+    tracking_gap: float = 0.15
+    """While each scan follows a matched one within this time, only the finest cell is used: the
+    constant-velocity guess is then centimetres off. After a gap, a rejected match or a
+    (re-)initialisation, all the passes run [s]; 0 = always all."""
     min_fitness: float = 0.6
     """Below this fraction of scan points with an NDT cell, the match is rejected."""
     max_correction: float = 1.0
     """A match moving the prediction by more than this is rejected [m]."""
-    max_range: float = 60.0
+    max_range: float = 30.0
     """Scan points beyond this are ignored [m]."""
+    map_margin: float = 5.0
+    """The map is cropped to a square of half-side ``max_range + map_margin`` around the guess
+    (open3d rebuilds its NDT grid from the target on every call, so a smaller target is a
+    cheaper match); the crop is redone when the guess has moved ``map_margin / 2`` from its centre [m]."""
     min_points: int = 200
 
     def __post_init__(self) -> None:
         if not self.cells or any(c <= 0 for c in self.cells):
             raise ValueError(f"ndt.cells: expected positive cell sizes, got {self.cells}")
-        for name in ("scan_voxel", "max_correction", "max_range"):
+        for name in ("scan_voxel", "max_correction", "max_range", "map_margin"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ndt.{name}: must be > 0, got {getattr(self, name)}")
+        if self.tracking_gap < 0:
+            raise ValueError(f"ndt.tracking_gap: must be >= 0, got {self.tracking_gap}")
         if not 0.0 <= self.min_fitness <= 1.0:
             raise ValueError(f"ndt.min_fitness: must be within [0, 1], got {self.min_fitness}")
         if self.max_iterations < 1:
@@ -109,15 +119,33 @@ class NdtMatcher:
     def __init__(self, map_cloud: o3d.geometry.PointCloud, config: NdtConfig = NdtConfig()):
         self.map = map_cloud
         self.config = config
+        self._map_xyz = np.asarray(map_cloud.points)
+        self._target: o3d.geometry.PointCloud | None = None
+        self._target_centre = np.full(2, np.inf)
         self.last: np.ndarray | None = None
         self.last_t: float | None = None
         self.velocity = np.eye(4)
         """Motion per second as a transform (constant velocity prediction)."""
+        self.tracking = False
+        """The last scan matched and its velocity is known: the next guess is good."""
 
     def initialise(self, transform: np.ndarray, t: float | None = None) -> None:
         self.last = np.array(transform, dtype=float)
         self.last_t = t
         self.velocity = np.eye(4)
+        self.tracking = False
+
+    def target(self, guess: np.ndarray) -> o3d.geometry.PointCloud:
+        """The map cropped around ``guess``: every map point within ``max_range + map_margin / 2``
+        (Chebyshev) of it, so no point a scan cell could use is left out."""
+        c = self.config
+        centre = guess[:2, 3]
+        if self._target is None or np.max(np.abs(centre - self._target_centre)) > c.map_margin / 2.0:
+            half = c.max_range + c.map_margin
+            keep = np.max(np.abs(self._map_xyz[:, :2] - centre), axis=1) <= half
+            self._target = to_cloud(self._map_xyz[keep])
+            self._target_centre = centre.copy()
+        return self._target
 
     def predict(self, t: float | None) -> np.ndarray:
         if self.last is None:
@@ -135,6 +163,9 @@ class NdtMatcher:
         """Register one sensor-frame scan ``(n, 3)``; the state advances only on a good match."""
         c = self.config
         start = time.perf_counter()
+        tracking = (guess is None and self.tracking and t is not None and self.last_t is not None
+                    and 0.0 < t - self.last_t <= c.tracking_gap)
+        self.tracking = False        # until this match succeeds
         guess = self.predict(t) if guess is None else np.asarray(guess, dtype=float)
         r = np.hypot(scan[:, 0], scan[:, 1]) if len(scan) else np.zeros(0)
         pts = voxel_downsample(scan[(r <= c.max_range) & (r > 0.5)], c.scan_voxel)
@@ -142,11 +173,12 @@ class NdtMatcher:
             return MatchResult(guess, 0.0, math.inf, False, f"only {len(pts)} points after filtering",
                                time.perf_counter() - start, len(pts))
         source = to_cloud(pts)
+        target = self.target(guess)
         transform = guess
         result = None
-        for voxel in c.cells:
+        for voxel in (c.cells[-1:] if tracking else c.cells):
             option = _REG.NormalDistributionsTransformOption(voxel_size=voxel, max_iteration=c.max_iterations)
-            result = _REG.registration_ndt(source, self.map, option, transform)
+            result = _REG.registration_ndt(source, target, option, transform)
             transform = np.asarray(result.transformation)
         seconds = time.perf_counter() - start
         jump = float(np.linalg.norm(transform[:2, 3] - guess[:2, 3]))
@@ -162,6 +194,7 @@ class NdtMatcher:
             delta = np.linalg.inv(self.last) @ transform
             dt = t - self.last_t
             self.velocity = se2(delta[0, 3] / dt, delta[1, 3] / dt, yaw_of(delta) / dt)
+            self.tracking = True
         self.last, self.last_t = transform, t
         return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok", seconds, len(pts))
 

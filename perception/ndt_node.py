@@ -30,22 +30,24 @@ SCAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, histor
 class NdtLocalizer(Node):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("ndt_localizer")
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd", read_only=True)
-        vehicle_file = d("vehicle_file", "", "vehicle YAML; empty = the package's", read_only=True)
-        initial = d("initial_pose", [0.0], "trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose",
-                    read_only=True)
-        cells = d("ndt.cells", [2.0, 1.0], "NDT cell sizes, coarse to fine [m]", read_only=True)
+        # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
+        d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
+        map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd")
+        vehicle_file = d("vehicle_file", "", "vehicle YAML; empty = the package's")
+        initial = d("initial_pose", [0.0], "trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose")
+        cells = d("ndt.cells", [2.0, 1.0], "NDT cell sizes, coarse to fine [m]")
         self.config = NdtConfig(
-            scan_voxel=d("ndt.scan_voxel", 0.4, "scan voxel filter [m]", low=0.05, high=5.0, read_only=True),
+            scan_voxel=d("ndt.scan_voxel", 0.4, "scan voxel filter [m]", low=0.05, high=5.0),
             cells=tuple(float(c) for c in cells),
             max_iterations=d("ndt.max_iterations", 30, "iterations per pass", low=1, high=500),
+            tracking_gap=d("ndt.tracking_gap", 0.15, "while scans match this close in time, only the finest "
+                           "cell is used; 0 = always all [s]", low=0.0, high=10.0),
             min_fitness=d("ndt.min_fitness", 0.6, "reject matches below this fitness", low=0.0, high=1.0),
             max_correction=d("ndt.max_correction", 1.0, "reject matches moving the prediction more [m]", low=0.01,
                              high=100.0),
-            max_range=d("ndt.max_range", 60.0, "ignore points beyond [m]", low=1.0, high=300.0))
+            max_range=d("ndt.max_range", 30.0, "ignore points beyond [m]", low=1.0, high=300.0))
         self.lidar_height = d("lidar_height", -1.0, "lidar height for the initial pose; < 0 = vehicle config",
-                              low=-1.0, high=10.0, read_only=True)
+                              low=-1.0, high=10.0)
         self.vehicle = VehicleParams.load(vehicle_file or None)
         if self.lidar_height < 0:
             self.lidar_height = self.vehicle.lidar_height

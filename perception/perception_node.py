@@ -29,8 +29,9 @@ from sim_bridge.ros_conv import OBJECTS_TOPIC, cloud_xyz, declare, run_node, sec
 class Perception(Node):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("perception")
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        vehicle = VehicleParams.load(d("vehicle_file", "", "vehicle YAML; empty = the package's", read_only=True)
+        # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
+        d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
+        vehicle = VehicleParams.load(d("vehicle_file", "", "vehicle YAML; empty = the package's")
                                      or None)
         self.config = PerceptionConfig(
             voxel=d("voxel", 0.15, "voxel filter [m]", low=0.0, high=2.0),

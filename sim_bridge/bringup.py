@@ -109,8 +109,12 @@ class Monitor:
 
         from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, obstacles_from_markers, pose_xy_yaw, seconds_of
 
-        self.rclpy = rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
         self.node = rclpy.create_node("tt_bringup_monitor")
+        # one executor for the whole run: rclpy.spin_once(node) adds and removes the node on every call
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
         self.scenario = scenario
         self.sim_time = 0.0
         self.gt: dict[int, tuple[float, float, float]] = {}
@@ -171,7 +175,7 @@ class Monitor:
             self.markers.append(obs)
 
     def spin(self, seconds: float) -> None:
-        self.rclpy.spin_once(self.node, timeout_sec=seconds)
+        self.executor.spin_once(timeout_sec=seconds)
 
     # -- metrics ----------------------------------------------------------------------------
     def run_log(self) -> RunLog:
@@ -234,6 +238,7 @@ class Monitor:
         return len(seen)
 
     def close(self) -> None:
+        self.executor.shutdown()
         self.node.destroy_node()
 
 
@@ -304,6 +309,10 @@ def _stop(procs: dict[str, subprocess.Popen], grace: float = 10.0) -> dict[str, 
     return {name: p.returncode for name, p in procs.items()}
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def bringup_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tt-bringup", description=__doc__.splitlines()[0])
     parser.add_argument("scenario", help="scenario YAML")
@@ -342,6 +351,9 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
 
     import rclpy
     rclpy.init(args=["tt-bringup"])
+    # SIGTERM (a CI timeout, `kill`, systemd) shuts the stack down as Ctrl-C does: the nodes run in
+    # sessions of their own, so without this they outlived a terminated bringup
+    signal.signal(signal.SIGTERM, _interrupt)
     monitor = Monitor(scenario)
     procs: dict[str, subprocess.Popen] = {}
     outcome = "timeout"

@@ -22,8 +22,9 @@ from sim_bridge.topics import BY_NAME
 class FaultRelay(Node):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("tt_fault_relay")
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        self.topic = d("topic", "", "topic to disturb: its producer publishes on <topic>/raw", read_only=True)
+        # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
+        d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
+        self.topic = d("topic", "", "topic to disturb: its producer publishes on <topic>/raw")
         if self.topic not in BY_NAME:
             raise ParamError(f"parameter 'topic': unknown topic {self.topic!r}")
         self.drop = d("drop", 0.0, "fraction of messages dropped", low=0.0, high=1.0)

@@ -37,62 +37,53 @@ from sim_bridge.world import PhysicsConfig, SimWorld
 class SimBridge(Node):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("sim_bridge", cli_args=None)
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        self.scenario_file = d("scenario", "", "scenario YAML: start pose, obstacles, vehicle, world", read_only=True)
+        # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
+        d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
+        self.scenario_file = d("scenario", "", "scenario YAML: start pose, obstacles, vehicle, world")
         if not self.scenario_file:
             raise ParamError("parameter 'scenario': required (a scenario YAML path)")
-        world_name = d("world", "", "world name or YAML; empty = the scenario's", read_only=True)
-        self.realtime = d("realtime", False, "pace the simulation at wall-clock speed", read_only=True)
-        self.lockstep = d("lockstep", True, "when not real time, wait at each control tick for its command",
-                          read_only=True)
+        world_name = d("world", "", "world name or YAML; empty = the scenario's")
+        self.realtime = d("realtime", False, "pace the simulation at wall-clock speed")
+        self.lockstep = d("lockstep", True, "when not real time, wait at each control tick for its command")
         self.control_period = d("control_period", 0.2, "planner period the lockstep waits on [s]", low=0.01,
-                                high=1.0, read_only=True)
+                                high=1.0)
         self.lockstep_timeout = d("lockstep_timeout", 2.0, "wall seconds to wait for a tick's command", low=0.01,
                                   high=60.0)
         self.sync_sensors = d("lockstep_sensors", True, "in lockstep, publish a scan only once localization and "
-                              "perception have answered the previous one (/ndt/status, obstacle markers)",
-                              read_only=True)
+                              "perception have answered the previous one (/ndt/status, obstacle markers)")
         self.sensor_timeout = d("sensor_timeout", 0.3, "wall seconds to wait for a scan's consumers (a lost scan "
                                 "is not answered)", low=0.01, high=60.0)
         self.startup_timeout = d("startup_timeout", 120.0, "wall seconds to wait for the first command", low=0.0,
                                  high=3600.0)
-        self.step_period = d("step_period", 0.01, "sim step between publications [s]", low=0.001, high=0.1,
-                             read_only=True)
-        physics_dt = d("physics_dt", 0.005, "fixed physics step [s]", low=1e-4, high=0.05, read_only=True)
+        self.step_period = d("step_period", 0.01, "sim step between publications [s]", low=0.001, high=0.1)
+        physics_dt = d("physics_dt", 0.005, "fixed physics step [s]", low=1e-4, high=0.05)
         self.cmd_timeout = d("cmd_timeout", 0.5, "a command older than this (sim time) brakes [s]", low=0.01,
                              high=10.0)
         self.max_sim_time = d("max_sim_time", 0.0, "stop after this sim time, 0 = never [s]", low=0.0, high=1e6)
-        seed = d("seed", 0, "seed of all sensor noise", low=0, high=2**31 - 1, read_only=True)
-        gui = d("gui", False, "open the PyBullet GUI", read_only=True)
-        self.lidar_backend = d("lidar.backend", "analytic", "analytic (NumPy) or pybullet (rayTestBatch)",
-                               read_only=True)
+        seed = d("seed", 0, "seed of all sensor noise", low=0, high=2**31 - 1)
+        gui = d("gui", False, "open the PyBullet GUI")
+        self.lidar_backend = d("lidar.backend", "analytic", "analytic (NumPy) or pybullet (rayTestBatch)")
         if self.lidar_backend not in ("analytic", "pybullet"):
             raise ParamError(f"parameter 'lidar.backend': must be analytic or pybullet, got {self.lidar_backend!r}")
         lidar = LidarConfig(
-            channels=d("lidar.channels", 16, "beams", low=1, high=128, read_only=True),
-            resolution_deg=d("lidar.resolution_deg", 0.2, "azimuth step [deg]", low=0.01, high=10.0, read_only=True),
-            max_range=d("lidar.max_range", 100.0, "[m]", low=1.0, high=300.0, read_only=True),
-            rate_hz=d("lidar.rate_hz", 10.0, "scan rate [Hz]", low=0.1, high=50.0, read_only=True),
-            range_noise=d("lidar.range_noise", 0.01, "range noise std [m]", low=0.0, high=1.0, read_only=True),
-            dropout=d("lidar.dropout", 0.0, "return dropout probability", low=0.0, high=0.99, read_only=True))
-        self.imu_rate = d("imu_rate_hz", 100.0, "IMU rate [Hz]", low=1.0, high=1000.0, read_only=True)
-        self.state_rate = d("state_rate_hz", 20.0, "joint state and ground truth rate [Hz]", low=1.0, high=1000.0,
-                            read_only=True)
+            channels=d("lidar.channels", 16, "beams", low=1, high=128),
+            resolution_deg=d("lidar.resolution_deg", 0.2, "azimuth step [deg]", low=0.01, high=10.0),
+            max_range=d("lidar.max_range", 100.0, "[m]", low=1.0, high=300.0),
+            rate_hz=d("lidar.rate_hz", 10.0, "scan rate [Hz]", low=0.1, high=50.0),
+            range_noise=d("lidar.range_noise", 0.01, "range noise std [m]", low=0.0, high=1.0),
+            dropout=d("lidar.dropout", 0.0, "return dropout probability", low=0.0, high=0.99))
+        self.imu_rate = d("imu_rate_hz", 100.0, "IMU rate [Hz]", low=1.0, high=1000.0)
+        self.state_rate = d("state_rate_hz", 20.0, "joint state and ground truth rate [Hz]", low=1.0, high=1000.0)
         self.clock_rate = d("clock_rate_hz", 20.0, "/clock rate [Hz]; control ticks are always published",
-                            low=1.0, high=1000.0, read_only=True)
+                            low=1.0, high=1000.0)
         physics = PhysicsConfig(
             physics_dt=physics_dt,
-            friction=d("physics.friction", 1.0, "wheel-ground friction", low=0.05, high=5.0, read_only=True),
-            steer_position_gain=d("pid.steer_position_gain", 0.5, "steering PD position gain", low=0.0, high=10.0,
-                                  read_only=True),
-            steer_velocity_gain=d("pid.steer_velocity_gain", 1.0, "steering PD velocity gain", low=0.0, high=10.0,
-                                  read_only=True),
-            steer_max_force=d("pid.steer_max_force", 2000.0, "steering torque limit [N m]", low=1.0, high=1e5,
-                              read_only=True),
-            wheel_velocity_gain=d("pid.wheel_velocity_gain", 1.0, "wheel velocity gain", low=0.0, high=10.0,
-                                  read_only=True),
-            wheel_max_torque=d("pid.wheel_max_torque", 800.0, "drive torque limit [N m]", low=1.0, high=1e5,
-                               read_only=True))
+            friction=d("physics.friction", 1.0, "wheel-ground friction", low=0.05, high=5.0),
+            steer_position_gain=d("pid.steer_position_gain", 0.5, "steering PD position gain", low=0.0, high=10.0),
+            steer_velocity_gain=d("pid.steer_velocity_gain", 1.0, "steering PD velocity gain", low=0.0, high=10.0),
+            steer_max_force=d("pid.steer_max_force", 2000.0, "steering torque limit [N m]", low=1.0, high=1e5),
+            wheel_velocity_gain=d("pid.wheel_velocity_gain", 1.0, "wheel velocity gain", low=0.0, high=10.0),
+            wheel_max_torque=d("pid.wheel_max_torque", 800.0, "drive torque limit [N m]", low=1.0, high=1e5))
         steps = self.step_period / physics_dt
         if abs(steps - round(steps)) > 1e-6:
             raise ParamError(f"parameter 'step_period': {self.step_period} is not a whole number of physics_dt "

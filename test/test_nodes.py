@@ -100,6 +100,37 @@ def test_sim_bridge_brakes_when_the_commands_stop(tmp_path):
     assert "/ctrl_raw stale" in log
 
 
+class _StandIn:
+    """Plays sim_bridge and the localizer for a planner under test: /clock every 0.05 s sim (about
+    real time), /joint_states with it, /ndt_pose at 10 Hz of a vehicle standing at the origin."""
+
+    def __init__(self, probe):
+        self.probe = probe
+        self.t = 0.0
+        self.clock_pub = probe.node.create_publisher(Clock, "/clock", 10)
+        self.pose_pub = probe.node.create_publisher(PoseStamped, "/ndt_pose", 10)
+        self.joint_pub = probe.node.create_publisher(JointState, "/joint_states", 10)
+
+    def advance(self, until: float, pose: str = "fresh") -> None:
+        """To sim time ``until``; ``pose``: fresh, nan (bad poses) or none (no pose: it goes stale)."""
+        while self.t < until - 1e-9:
+            self.t = t = round(self.t + 0.05, 6)
+            self.clock_pub.publish(Clock(clock=stamp_of(t)))
+            js = JointState(name=["hitch_joint"], position=[0.0])
+            js.header.stamp = stamp_of(t)
+            self.joint_pub.publish(js)
+            if abs(t * 10 - round(t * 10)) < 1e-6:
+                if pose == "fresh":
+                    self.pose_pub.publish(pose_stamped("map", t, 0.0, 0.0, 0.0))
+                elif pose == "nan":
+                    self.pose_pub.publish(pose_stamped("map", t, math.nan, 0.0, 0.0))
+            self.probe.spin_for(0.05)
+
+
+def _values(status: DiagnosticArray) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.status[0].values}
+
+
 def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     dom = domain_id()
     probe = Probe(dom)
@@ -108,44 +139,28 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     n.create_subscription(TwistStamped, "/ctrl_raw", cmds.append, 100)
     n.create_subscription(String, "/nmpc/mission", lambda m: missions.append(m.data), LATCHED)
     n.create_subscription(DiagnosticArray, "/nmpc/status", status.append, 100)
-    clock_pub = n.create_publisher(Clock, "/clock", 10)
-    pose_pub = n.create_publisher(PoseStamped, "/ndt_pose", 10)
-    joint_pub = n.create_publisher(JointState, "/joint_states", 10)
+    stand_in = _StandIn(probe)
     path_pub = n.create_publisher(Path, "/global_path", LATCHED)
     goal_pub = n.create_publisher(PoseStamped, "/goal_pose", 10)
     proc = start("nmpc_planner", dom, "--params-file", str(ROOT / "config" / "nmpc_planner.yaml"),
                  "-p", f"scenario:={SHORT}", "-p", "use_sim_time:=true", "-p", "use_perceived_obstacles:=false",
                  log=tmp_path / "planner.log")
-    sim_t = [0.0]
+    advance, pose_pub = stand_in.advance, stand_in.pose_pub
 
-    def advance(until: float, pose: str = "fresh") -> None:
-        while sim_t[0] < until - 1e-9:
-            sim_t[0] = round(sim_t[0] + 0.05, 6)
-            t = sim_t[0]
-            clock_pub.publish(Clock(clock=stamp_of(t)))
-            js = JointState(name=["hitch_joint"], position=[0.0])
-            js.header.stamp = stamp_of(t)
-            joint_pub.publish(js)
-            if abs(t * 10 - round(t * 10)) < 1e-6:
-                if pose == "fresh":
-                    pose_pub.publish(pose_stamped("map", t, 0.0, 0.0, 0.0))
-                elif pose == "nan":
-                    pose_pub.publish(pose_stamped("map", t, math.nan, 0.0, 0.0))
-            probe.spin_for(0.05)
     def window(t0: float, t1: float) -> list[float]:
         return [c.twist.linear.x for c in cmds if t0 < seconds_of(c.header.stamp) <= t1]
 
     try:
         assert probe.spin_until(lambda: missions and missions[-1] == "waiting", 60.0), "planner did not start"
         while not window(0.0, 1e9) or max(window(0.0, 1e9)) <= 0.05:   # until it drives
-            advance(sim_t[0] + 0.5)
-            assert sim_t[0] < 30.0, "the planner never commanded a speed"
-        t1 = sim_t[0]
+            advance(stand_in.t + 0.5)
+            assert stand_in.t < 30.0, "the planner never commanded a speed"
+        t1 = stand_in.t
         advance(t1 + 1.0)
         advance(t1 + 1.6, pose="nan")             # NaN poses are rejected, not used
         # bad messages of every other kind are rejected too (and the node lives on)
         pose_pub.publish(pose_stamped("map", t1 - 0.5, 0.0, 0.0, 0.0))              # out of order
-        pose_pub.publish(pose_stamped("odom", sim_t[0], 0.0, 0.0, 0.0))             # wrong frame
+        pose_pub.publish(pose_stamped("odom", stand_in.t, 0.0, 0.0, 0.0))           # wrong frame
         empty = Path()
         empty.header.frame_id = "map"
         path_pub.publish(empty)                                                     # empty path
@@ -154,7 +169,7 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
         wrong.header.frame_id = "odom"
         wrong.poses = [pose_stamped("odom", 0.0, float(x), 0.0, 0.0) for x in range(5)]
         path_pub.publish(wrong)                                                     # wrong frame
-        goal_pub.publish(pose_stamped("map", sim_t[0], math.inf, 0.0, 0.0))         # inf goal
+        goal_pub.publish(pose_stamped("map", stand_in.t, math.inf, 0.0, 0.0))       # inf goal
         probe.spin_for(0.3)
         advance(t1 + 3.0, pose="none")            # no pose at all: stale 0.5 s after the last good one
         advance(t1 + 5.0)
@@ -174,9 +189,52 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     assert resumed and max(resumed) > 0.05, resumed
     assert any(m.startswith("stopped: pose stale") for m in missions), missions
     def rejected(key: str) -> int:
-        return max(int(kv.value) for s in status for kv in s.status[0].values if kv.key == f"rejected_{key}")
+        return max(int(_values(s)[f"rejected_{key}"]) for s in status)
     assert rejected("pose") >= 3 and rejected("path") >= 2 and rejected("goal") >= 1, log
     assert all(math.isfinite(c.twist.linear.x) and abs(c.twist.linear.x) <= 1.0 for c in cmds)
+    assert code == 0, log
+
+
+def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
+    import re
+
+    dom = domain_id()
+    probe = Probe(dom)
+    cmds, status = [], []
+    probe.node.create_subscription(TwistStamped, "/ctrl_raw", cmds.append, 100)
+    probe.node.create_subscription(DiagnosticArray, "/nmpc/status", lambda m: status.append(_values(m)), 100)
+    goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
+    stand_in = _StandIn(probe)
+    proc = start("nmpc_planner", dom, "--params-file", str(ROOT / "config" / "nmpc_planner.yaml"),
+                 "-p", f"scenario:={ROOT / 'test' / 'data' / 'short_goal.yaml'}", "-p", "use_sim_time:=true",
+                 "-p", "use_perceived_obstacles:=false", log=tmp_path / "planner.log")
+    try:
+        while not any(s.get("mode") == "track" for s in status):   # the first route, then tracking
+            stand_in.advance(stand_in.t + 0.5)
+            assert stand_in.t < 60.0, "the planner never started tracking"
+        before, t_goal = len(status), stand_in.t
+        goal_pub.publish(pose_stamped("map", stand_in.t, 30.0, -5.0, 0.0))   # a longer route: a longer solve
+        while not any(s.get("route_pending") == "yes" for s in status[before:]) or status[-1].get(
+                "route_pending") != "no":
+            stand_in.advance(stand_in.t + 0.2)
+            assert stand_in.t < 120.0, "the new route was never installed"
+        stand_in.advance(stand_in.t + 0.6)
+        probe.spin_for(0.5)
+    finally:
+        code = stop(proc)
+        probe.close()
+    log = (tmp_path / "planner.log").read_text()
+    after = status[before:]
+    pending = [s for s in after if s.get("route_pending") == "yes"]
+    # while the route solve ran, every tick was still a full solve on the control thread
+    assert pending and all(s["mode"] == "track" and s["solver_status"] for s in pending), after
+    assert int(after[-1]["missed_deadlines"]) == 0, after[-1]
+    assert float(after[-1]["distance_to_goal"]) == pytest.approx(math.hypot(30.0, 5.0), abs=0.05)
+    solve = re.search(r"route to the new goal in ([0-9.]+) s \(off the control thread\)", log)
+    assert solve, log
+    ticks = {round(seconds_of(c.header.stamp), 2) for c in cmds}
+    expected = [round(0.2 * k, 2) for k in range(math.ceil(5 * t_goal), int(5 * stand_in.t) - 1)]
+    assert set(expected) <= ticks, sorted(set(expected) - ticks)      # a command for every tick
     assert code == 0, log
 
 
@@ -241,3 +299,40 @@ def test_bringup_rejects_a_bad_fault_before_writing_anything(tmp_path):
                          capture_output=True, text=True, timeout=120, env=env_for(domain_id()))
     assert res.returncode == 2 and "drop_pose" in res.stderr and "Traceback" not in res.stderr
     assert not out.exists()
+
+
+def test_bringup_stops_every_node_on_sigterm(tmp_path):
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "term"
+    proc = subprocess.Popen([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--wall-timeout", "300",
+                             "--domain-id", str(domain_id())], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env=env_for(0))
+
+    def ours():   # the stack's processes: their command lines name params files under out
+        found = []
+        for pid in filter(str.isdigit, os.listdir("/proc")):
+            try:
+                cmdline = open(f"/proc/{pid}/cmdline", "rb").read().decode(errors="replace")
+            except OSError:
+                continue
+            if str(out / "params") in cmdline and int(pid) != proc.pid:
+                found.append(int(pid))
+        return found
+    try:
+        deadline = time.monotonic() + 120
+        while len(ours()) < 4 and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert len(ours()) >= 4, "the nodes did not start"
+        time.sleep(3.0)
+        proc.send_signal(signal.SIGTERM)
+        text, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert ours() == [], text[-2000:]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["outcome"] == "interrupted" and not metrics["success"]
+    assert proc.returncode == 1

@@ -150,3 +150,18 @@ def test_an_empty_scan_gives_no_obstacles_and_a_rejected_match():
     matcher = NdtMatcher(to_cloud(np.array([[1.0, 2.0, 0.5], [1.5, 2.0, 0.5], [2.0, 2.5, 1.0]])))
     result = matcher.match(empty, guess=se2(0, 0, 0, 1.8))
     assert not result.ok and "points" in result.reason
+
+
+def test_ndt_target_is_the_map_cropped_around_the_guess_and_follows_it():
+    grid = np.stack(np.meshgrid(np.arange(-100.0, 101.0, 1.0), np.arange(-100.0, 101.0, 1.0)), -1).reshape(-1, 2)
+    map_pts = np.column_stack([grid, np.full(len(grid), 0.5)])
+    config = NdtConfig(max_range=30.0, map_margin=4.0)
+    matcher = NdtMatcher(to_cloud(map_pts), config)
+    target = np.asarray(matcher.target(se2(10.0, 0.0, 0.0)).points)
+    # everything a scan from within map_margin / 2 of the crop centre could reach is kept, nothing beyond
+    reach = np.max(np.abs(map_pts[:, :2] - [10.0, 0.0]), axis=1)
+    assert len(target) == np.count_nonzero(reach <= 34.0)
+    assert np.max(np.abs(target[:, :2] - [10.0, 0.0])) <= 34.0
+    assert matcher.target(se2(11.9, 1.9, 0.3)) is matcher.target(se2(10.0, 0.0, 0.0))   # within margin / 2: reused
+    moved = np.asarray(matcher.target(se2(12.5, 0.0, 0.0)).points)
+    assert np.min(moved[:, 0]) == pytest.approx(12.5 - 34.0, abs=1.0) and np.max(moved[:, 0]) == 46.0
