@@ -200,6 +200,10 @@ class LocalPlanner:
         self.recovering = False
         self.recoveries = 0
         self._route_obstacles = np.zeros((0, 3))
+        self.defer_routes = False
+        """With True, the re-plans of a stall or of a recovery's end are not run in place but left in
+        :attr:`deferred` for the caller's route thread (the planner node); the current route is kept meanwhile."""
+        self.deferred: list[RouteJob] = []
         self.refiner = refiner or RouteRefiner(self.settings, self.vehicle)
         self.obstacles = self._relevant(self.obstacles)
         self.tracker = self._make_tracker(scenario.start)
@@ -322,8 +326,16 @@ class LocalPlanner:
             self.recovering = False
             self.solver.reset()
             self.stall = StallDetector(s.dt)
-            self.tracker = self._make_tracker(state)     # resume the mission from here
+            self._replan_from(state)                     # resume the mission from here
         return self.recovering
+
+    def _replan_from(self, state: np.ndarray) -> None:
+        """A new route from ``state``: in place, or left in :attr:`deferred` (``defer_routes``)."""
+        job = self._job(state, replan=False)
+        if self.defer_routes:
+            self.deferred.append(job)
+        else:
+            self.install(job, job.run())
 
     def step(self, state: np.ndarray) -> StepOutput:
         s = self.settings
@@ -373,7 +385,7 @@ class LocalPlanner:
                 replanned = True
                 self.solver.reset()
                 if self.uses_route() and self.tracker.remaining() > 2.0 * self.scenario.goal.tolerance + 1.0:
-                    self.tracker = self._make_tracker(state)
+                    self._replan_from(state)
         return reached, replanned
 
     @property

@@ -373,6 +373,8 @@ class NmpcPlannerNode(Node):
             self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
                                    f"{out.mode}", throttle_duration_sec=1.0)
         self.planner.after_move(state)
+        while self.planner.deferred:       # a stall's or a recovery's re-plan: on the route thread too
+            self._submit_route(self.planner.deferred.pop(0))
         if self.planner.failed:
             self._set_mission("failed: solver")
         elif self.mission != "goal_reached":
@@ -395,6 +397,7 @@ class NmpcPlannerNode(Node):
             return False
         future, self._start_future = self._start_future, None
         self.planner = future.result()      # an error here is logged by _worker, which stops the vehicle
+        self.planner.defer_routes = True
         self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
                                f"{'yes' if self.planner.route is not None else 'no'}")
         return True

@@ -454,8 +454,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             "sim_contacts": int(monitor.collisions),
             "missed_deadlines": int(sum(1 for s in solve if s > 1e3 * scenario.settings.dt)),
             "stale_ticks": int(monitor.status[-1].get("stale_ticks", 0)) if monitor.status else None,
-            "replans": int(monitor.status[-1].get("replans", 0)) if monitor.status and
-            "replans" in monitor.status[-1] else 0,
+            # the last status (goal reached, stopped) may carry no solve and so no counters: the largest seen
+            "replans": max((int(s["replans"]) for s in monitor.status if "replans" in s), default=0),
             # CPU per sim second of each process while the sim ran (start-up builds excluded)
             "cpu_s_per_sim_s": {n: round((cpu1[n] - cpu0[n]) / sim_span, 4) for n in cpu1
                                 if n in cpu0 and cpu1[n] >= cpu0[n] and sim_span > 0},

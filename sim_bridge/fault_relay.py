@@ -1,7 +1,7 @@
 """``tt-fault-relay``: a topic relay that injects faults (issue 7), placed by ``tt-bringup --fault``.
 
 The producer's output is remapped to ``<topic>/raw``; this node republishes it on ``<topic>``
-after dropping a fraction of the messages, delaying them (sim time), adding position noise
+after dropping a fraction of the messages, delaying them (sim time, once it runs), adding position noise
 (poses), or stalling entirely during a window. Seeded, so a faulty run repeats.
 """
 
@@ -56,7 +56,9 @@ class FaultRelay(Node):
             if self.is_pose and self.noise > 0:
                 msg.pose.position.x += float(self.rng.normal(0.0, self.noise))
                 msg.pose.position.y += float(self.rng.normal(0.0, self.noise))
-            if self.delay > 0:
+            # a lockstep sim stands at t = 0 until the planner's first command, and the planner waits for
+            # a pose: a pose held for sim time then is a deadlock (until the sim's startup_timeout)
+            if self.delay > 0 and self.now > 0.0:
                 self.held.append((self.now + self.delay, msg))
                 return
         self._out(msg)

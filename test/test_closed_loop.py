@@ -124,3 +124,22 @@ def test_obstacle_jobs_replan_off_thread_only_for_new_obstacles_on_the_route():
     assert planner.replans == 1 and planner.route.shape != route.shape or not np.allclose(planner.route, route)
     assert np.min(np.hypot(planner.route[:, 0] - p[0], planner.route[:, 1] - p[1])) > 1.0 + 0.5 * sc.settings.route_clearance
     assert planner.obstacle_job(new, state) is None          # now known: no second re-plan
+
+
+def test_a_stall_replan_is_left_for_the_route_thread_when_deferred():
+    """The planner node sets defer_routes: a stall's re-plan becomes a RouteJob for its route
+    thread, and the current route is kept until the job is installed."""
+    from nmpc_planner.planner import LocalPlanner
+    sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
+    sc.settings.route_optimize = False          # the coarse route: quick
+    planner = LocalPlanner(sc)
+    planner.defer_routes = True
+    tracker, state = planner.tracker, sc.start.copy()
+    planner.reference(state)                                        # as a step does: the tracker finds its place
+    stalled = [planner.after_move(state)[1] for _ in range(80)]    # standing still: no progress
+    assert any(stalled) and planner.replans == sum(stalled)
+    assert planner.tracker is tracker and len(planner.deferred) == sum(stalled)
+    job = planner.deferred.pop(0)
+    assert np.array_equal(job.start, state) and not job.replan     # counted once, by the stall
+    planner.install(job, job.run())
+    assert planner.tracker is not tracker and planner.replans == sum(stalled)

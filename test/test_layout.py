@@ -51,3 +51,37 @@ def test_shipped_yard_loop_waypoints_are_the_generated_lane_loop():
     generated = lane_waypoints()
     assert shipped.shape[0] == generated.shape[0]
     assert np.abs(shipped[:, :2] - generated).max() < 1e-3   # written with 3 decimals
+
+
+RVIZ_TYPES = {"rviz_default_plugins/MarkerArray": "visualization_msgs/msg/MarkerArray",
+              "rviz_default_plugins/Path": "nav_msgs/msg/Path",
+              "rviz_default_plugins/Pose": "geometry_msgs/msg/PoseStamped",
+              "rviz_default_plugins/PointCloud2": "sensor_msgs/msg/PointCloud2",
+              "rviz_default_plugins/SetGoal": "geometry_msgs/msg/PoseStamped",
+              "rviz_default_plugins/SetInitialPose": "geometry_msgs/msg/PoseWithCovarianceStamped"}
+"""The message type each RViz2 display or tool of ours subscribes or publishes."""
+
+
+def test_rviz_config_matches_the_topic_table():
+    # no rviz2 here: check what RViz would need, against the one topic table
+    import yaml
+
+    from sim_bridge.topics import BY_NAME
+    rviz = yaml.safe_load((ROOT / "config" / "tractor_trailer.rviz").read_text())
+    manager = rviz["Visualization Manager"]
+    assert manager["Global Options"]["Fixed Frame"] == "map"
+    shown = set()
+    for item in manager["Displays"] + manager["Tools"]:
+        if "Topic" not in item:
+            continue
+        topic = item["Topic"]
+        name = topic["Value"]
+        assert name in BY_NAME, f"{name} is not a topic of the stack"
+        assert RVIZ_TYPES[item["Class"]] == BY_NAME[name].type, (item["Class"], name)
+        qos = BY_NAME[name].qos
+        # a reliable subscriber gets nothing from a best-effort publisher; a volatile one misses a latched message
+        assert topic.get("Reliability Policy", "Reliable") == ("Best Effort" if qos == "sensor" else "Reliable"), name
+        assert (topic.get("Durability Policy", "Volatile") == "Transient Local") == (qos == "latched"), name
+        shown.add(name)
+    wanted = {t.name for t in TOPICS if "RViz" in t.consumers or "RViz" in t.producer}
+    assert wanted <= shown, wanted - shown
