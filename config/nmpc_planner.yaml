@@ -12,6 +12,7 @@ nmpc_planner:
     pose_timeout: 0.5              # brake when /ndt_pose or /joint_states is older [s]
     latency_compensation: true     # propagate the pose to the control tick
     stop_on_goal: true             # hold zero speed once the goal is reached
+    route_lockstep: false          # a tick waits for a running route (re-)plan: true with a lockstep sim (tt-bringup sets it)
     planner:
       dt: 0.2  # Sampling time [s].
       horizon: 60  # Prediction horizon N [steps].

@@ -26,7 +26,7 @@ import dataclasses
 import math
 import threading
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from typing import Sequence
 
 import numpy as np
@@ -63,6 +63,11 @@ RANGES = {"weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch
           "trailer_circles": (1, 10), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0)}
 
 
+ROUTE_LOCKSTEP_TIMEOUT = 8.0
+"""With ``route_lockstep``, the longest a tick waits for a route job [wall s] (route solves take
+0.2-5 s here; tt-bringup gives the sim's tick wait, ``lockstep_timeout``, 10 s)."""
+
+
 class NmpcPlannerNode(Node):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("nmpc_planner")
@@ -77,6 +82,8 @@ class NmpcPlannerNode(Node):
         self.pose_timeout = d("pose_timeout", 0.5, "brake when the pose or hitch is older [s]", low=0.01, high=10.0)
         self.compensate = d("latency_compensation", True, "propagate the pose to the control tick")
         self.stop_on_goal = d("stop_on_goal", True, "hold zero speed once the goal is reached")
+        self.route_lockstep = d("route_lockstep", False, "a tick waits for a running route (re-)plan: true with "
+                                "a lockstep sim (tt-bringup sets it)", read_only=True)
         # every NmpcSettings field is a parameter, defaulting to the scenario's value
         values = {}
         for f in dataclasses.fields(NmpcSettings):
@@ -350,6 +357,8 @@ class NmpcPlannerNode(Node):
             return
         if self.planner is None and not self._start_planner(t, state):
             return
+        if self.route_lockstep and self._route is not None:
+            self._wait_for_route()
         self._poll_route()
         if self.path_msg is not None and self.planner.path is not self.path_msg:
             self.planner.set_path(self.path_msg, state)
@@ -391,6 +400,8 @@ class NmpcPlannerNode(Node):
             self._start_future = self._route_pool.submit(LocalPlanner, scenario, self.solver, obstacles=self.obstacles,
                                                      path=self.path_msg, refiner=self.refiner)
             self.obstacles_dirty = False
+        if self.route_lockstep:
+            wait([self._start_future], timeout=ROUTE_LOCKSTEP_TIMEOUT)
         if not self._start_future.done():
             self._send(t, 0.0, 0.0, None)
             self._status(t, "wait", "planning the route", None, state)
@@ -409,8 +420,16 @@ class NmpcPlannerNode(Node):
         if plan is None:
             return state
         times = self.planner.refiner.solve_times
-        lead = (float(np.median(times)) if times else 1.0) + self.dt
+        # in route lockstep the route is in place at the next tick; else after about a median solve
+        lead = (0.0 if self.route_lockstep else float(np.median(times)) if times else 1.0) + self.dt
         return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.dt))].copy()
+
+    def _wait_for_route(self) -> None:
+        """Lockstep: hold this tick (and so the sim) until the running route job is done, so that a
+        route solve takes no sim time, as the control solve does not; routes then do not depend on
+        how fast the machine runs the sim. Real time: never called (the vehicle drives on meanwhile)."""
+        if not wait([self._route[0]], timeout=ROUTE_LOCKSTEP_TIMEOUT).done:
+            self.get_logger().warn(f"route job still running after {ROUTE_LOCKSTEP_TIMEOUT} s; not waiting for it")
 
     def _submit_route(self, job: RouteJob) -> None:
         if self._route is not None:

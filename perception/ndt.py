@@ -69,6 +69,8 @@ class MatchResult:
     reason: str
     seconds: float
     points: int
+    passes: int = 0
+    """NDT passes run (1 while tracking, ``len(cells)`` otherwise, 0 when there was too little to match)."""
 
 
 def to_cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
@@ -136,8 +138,9 @@ class NdtMatcher:
         self.tracking = False
 
     def target(self, guess: np.ndarray) -> o3d.geometry.PointCloud:
-        """The map cropped around ``guess``: every map point within ``max_range + map_margin / 2``
-        (Chebyshev) of it, so no point a scan cell could use is left out."""
+        """The map cropped around ``guess``: the map points within ``max_range + map_margin``
+        (Chebyshev) of the crop's centre, which is within ``map_margin / 2`` of ``guess``, so every
+        point within ``max_range + map_margin / 2`` of the guess is kept."""
         c = self.config
         centre = guess[:2, 3]
         if self._target is None or np.max(np.abs(centre - self._target_centre)) > c.map_margin / 2.0:
@@ -176,27 +179,28 @@ class NdtMatcher:
         target = self.target(guess)
         transform = guess
         result = None
-        for voxel in (c.cells[-1:] if tracking else c.cells):
+        cells = c.cells[-1:] if tracking else c.cells
+        for voxel in cells:
             option = _REG.NormalDistributionsTransformOption(voxel_size=voxel, max_iteration=c.max_iterations)
             result = _REG.registration_ndt(source, target, option, transform)
             transform = np.asarray(result.transformation)
         seconds = time.perf_counter() - start
         jump = float(np.linalg.norm(transform[:2, 3] - guess[:2, 3]))
         if not np.all(np.isfinite(transform)):
-            return MatchResult(guess, 0.0, math.inf, False, "non-finite transform", seconds, len(pts))
+            return MatchResult(guess, 0.0, math.inf, False, "non-finite transform", seconds, len(pts), len(cells))
         if result.fitness < c.min_fitness:
             return MatchResult(transform, result.fitness, result.inlier_rmse, False,
-                               f"fitness {result.fitness:.2f} < {c.min_fitness}", seconds, len(pts))
+                               f"fitness {result.fitness:.2f} < {c.min_fitness}", seconds, len(pts), len(cells))
         if jump > c.max_correction:
             return MatchResult(transform, result.fitness, result.inlier_rmse, False,
-                               f"correction {jump:.2f} m > {c.max_correction} m", seconds, len(pts))
+                               f"correction {jump:.2f} m > {c.max_correction} m", seconds, len(pts), len(cells))
         if self.last is not None and t is not None and self.last_t is not None and t > self.last_t:
             delta = np.linalg.inv(self.last) @ transform
             dt = t - self.last_t
             self.velocity = se2(delta[0, 3] / dt, delta[1, 3] / dt, yaw_of(delta) / dt)
             self.tracking = True
         self.last, self.last_t = transform, t
-        return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok", seconds, len(pts))
+        return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok", seconds, len(pts), len(cells))
 
 
 def build_map(scans, config: NdtConfig = NdtConfig(), map_voxel: float = 0.2,

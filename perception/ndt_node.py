@@ -120,7 +120,8 @@ class NdtLocalizer(Node):
             self._publish_pose(msg.header.stamp, result)
         self._status(msg.header.stamp, DiagnosticStatus.OK if result.ok else DiagnosticStatus.WARN, result.reason,
                      {"fitness": f"{result.fitness:.3f}", "rmse": f"{result.rmse:.4f}",
-                      "latency_ms": f"{1000 * result.seconds:.1f}", "points": str(result.points)})
+                      "latency_ms": f"{1000 * result.seconds:.1f}", "points": str(result.points),
+                      "passes": str(result.passes)})
 
     def _status(self, stamp, level, message: str, values: dict) -> None:
         """One /ndt/status per scan received, matched or not (the sim's lockstep waits on it)."""

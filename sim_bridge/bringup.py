@@ -247,13 +247,17 @@ def _write_params(out: Path, scenario_file: Path, scenario: Scenario, args) -> d
     pdir.mkdir(parents=True, exist_ok=True)
     x, y, yaw = (float(v) for v in scenario.start[:3])
     sim_over = {"scenario": str(scenario_file), "realtime": bool(args.realtime), "gui": bool(args.gui),
-                "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0)}
+                "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
+                # longer than the planner's wait for a route job in route lockstep (8 s)
+                "lockstep_timeout": 10.0}
     files = {
         "sim_bridge": _params("sim_bridge", sim_over),
         "ndt_localizer": _params("ndt_localizer", {"initial_pose": [x, y, yaw], "use_sim_time": True}),
         "perception": _params("perception", {"use_sim_time": True}),
+        # in lockstep, route solves take no sim time, as control solves do not (the sim waits for both)
         "nmpc_planner": _params("nmpc_planner", {"scenario": str(scenario_file), "use_sim_time": True,
-                                                 "use_perceived_obstacles": not args.known_obstacles}),
+                                                 "use_perceived_obstacles": not args.known_obstacles,
+                                                 "route_lockstep": not args.realtime}),
     }
     if scenario.path is not None:
         csv = pdir / "waypoints.csv"

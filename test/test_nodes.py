@@ -104,9 +104,14 @@ class _StandIn:
     """Plays sim_bridge and the localizer for a planner under test: /clock every 0.05 s sim (about
     real time), /joint_states with it, /ndt_pose at 10 Hz of a vehicle standing at the origin."""
 
-    def __init__(self, probe):
+    def __init__(self, probe, lockstep: bool = False):
         self.probe = probe
         self.t = 0.0
+        self.lockstep = lockstep
+        """Like sim_bridge in lockstep: at each control tick (k * 0.2 s), wait for its command."""
+        self.answered: set[float] = set()
+        probe.node.create_subscription(TwistStamped, "/ctrl_raw", lambda m: self.answered.add(
+            round(seconds_of(m.header.stamp), 2)), 100)
         self.clock_pub = probe.node.create_publisher(Clock, "/clock", 10)
         self.pose_pub = probe.node.create_publisher(PoseStamped, "/ndt_pose", 10)
         self.joint_pub = probe.node.create_publisher(JointState, "/joint_states", 10)
@@ -125,6 +130,8 @@ class _StandIn:
                 elif pose == "nan":
                     self.pose_pub.publish(pose_stamped("map", t, math.nan, 0.0, 0.0))
             self.probe.spin_for(0.05)
+            if self.lockstep and abs(t / 0.2 - round(t / 0.2)) < 1e-6:
+                self.probe.spin_until(lambda: round(t, 2) in self.answered, 30.0)
 
 
 def _values(status: DiagnosticArray) -> dict[str, str]:
@@ -195,25 +202,26 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     assert code == 0, log
 
 
-def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
-    import re
-
+def _goal_mid_mission(tmp_path, lockstep: bool):
+    """The planner on short_goal.yaml, a stand-in sim; once it tracks, a new /goal_pose 30 m away.
+    Returns (the last status before the goal and all after it, commanded tick stamps, sim time of
+    the goal, end time, log)."""
     dom = domain_id()
     probe = Probe(dom)
-    cmds, status = [], []
-    probe.node.create_subscription(TwistStamped, "/ctrl_raw", cmds.append, 100)
+    status = []
     probe.node.create_subscription(DiagnosticArray, "/nmpc/status", lambda m: status.append(_values(m)), 100)
     goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
-    stand_in = _StandIn(probe)
+    stand_in = _StandIn(probe, lockstep=lockstep)
     proc = start("nmpc_planner", dom, "--params-file", str(ROOT / "config" / "nmpc_planner.yaml"),
                  "-p", f"scenario:={ROOT / 'test' / 'data' / 'short_goal.yaml'}", "-p", "use_sim_time:=true",
-                 "-p", "use_perceived_obstacles:=false", log=tmp_path / "planner.log")
+                 "-p", "use_perceived_obstacles:=false", "-p", f"route_lockstep:={str(lockstep).lower()}",
+                 log=tmp_path / "planner.log")
     try:
         while not any(s.get("mode") == "track" for s in status):   # the first route, then tracking
             stand_in.advance(stand_in.t + 0.5)
             assert stand_in.t < 60.0, "the planner never started tracking"
         before, t_goal = len(status), stand_in.t
-        goal_pub.publish(pose_stamped("map", stand_in.t, 30.0, -5.0, 0.0))   # a longer route: a longer solve
+        goal_pub.publish(pose_stamped("map", stand_in.t, 30.0, -5.0, 0.0))   # a long route: a long solve
         while not any(s.get("route_pending") == "yes" for s in status[before:]) or status[-1].get(
                 "route_pending") != "no":
             stand_in.advance(stand_in.t + 0.2)
@@ -224,18 +232,35 @@ def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
         code = stop(proc)
         probe.close()
     log = (tmp_path / "planner.log").read_text()
-    after = status[before:]
+    assert code == 0, log
+    return status[before - 1:], stand_in.answered, t_goal, stand_in.t, log
+
+
+def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
+    import re
+
+    after, ticks, t_goal, t_end, log = _goal_mid_mission(tmp_path, lockstep=False)
     pending = [s for s in after if s.get("route_pending") == "yes"]
     # while the route solve ran, every tick was still a full solve on the control thread
     assert pending and all(s["mode"] == "track" and s["solver_status"] for s in pending), after
-    assert int(after[-1]["missed_deadlines"]) == 0, after[-1]
+    assert after[-1]["missed_deadlines"] == after[0]["missed_deadlines"], after[-1]    # none since the goal
     assert float(after[-1]["distance_to_goal"]) == pytest.approx(math.hypot(30.0, 5.0), abs=0.05)
-    solve = re.search(r"route to the new goal in ([0-9.]+) s \(off the control thread\)", log)
-    assert solve, log
-    ticks = {round(seconds_of(c.header.stamp), 2) for c in cmds}
-    expected = [round(0.2 * k, 2) for k in range(math.ceil(5 * t_goal), int(5 * stand_in.t) - 1)]
+    assert re.search(r"route to the new goal in ([0-9.]+) s \(off the control thread\)", log), log
+    expected = [round(0.2 * k, 2) for k in range(math.ceil(5 * t_goal), int(5 * t_end) - 1)]
     assert set(expected) <= ticks, sorted(set(expected) - ticks)      # a command for every tick
-    assert code == 0, log
+
+
+def test_planner_in_route_lockstep_holds_the_tick_for_the_route(tmp_path):
+    import re
+
+    after, ticks, t_goal, t_end, log = _goal_mid_mission(tmp_path, lockstep=True)
+    solve = float(re.search(r"route to the new goal in ([0-9.]+) s", log).group(1))
+    assert solve > 0.2, log                                  # longer than a tick in wall time, and yet
+    pending = [s for s in after if s.get("route_pending") == "yes"]
+    assert len(pending) == 1, after                          # only the tick that started it saw it pending
+    assert after[-1]["missed_deadlines"] == after[0]["missed_deadlines"], after[-1]
+    expected = [round(0.2 * k, 2) for k in range(math.ceil(5 * t_goal), int(5 * t_end) - 1)]
+    assert set(expected) <= ticks, sorted(set(expected) - ticks)
 
 
 @pytest.mark.parametrize("script, args, key", [

@@ -165,3 +165,16 @@ def test_ndt_target_is_the_map_cropped_around_the_guess_and_follows_it():
     assert matcher.target(se2(11.9, 1.9, 0.3)) is matcher.target(se2(10.0, 0.0, 0.0))   # within margin / 2: reused
     moved = np.asarray(matcher.target(se2(12.5, 0.0, 0.0)).points)
     assert np.min(moved[:, 0]) == pytest.approx(12.5 - 34.0, abs=1.0) and np.max(moved[:, 0]) == 46.0
+
+
+def test_ndt_runs_one_pass_only_while_tracking():
+    truth = se2(0.0, 0.0, 0.0, 1.8)
+    scan = _scene_scan(truth)
+    matcher = NdtMatcher(to_cloud(voxel_downsample(scan @ truth[:3, :3].T + truth[:3, 3], 0.2)),
+                         NdtConfig(cells=(2.0, 1.0), tracking_gap=0.15))
+    matcher.initialise(truth @ se2(0.2, -0.1, 0.02), 0.0)          # a clicked initial pose: both passes
+    passes = [matcher.match(scan, t).passes for t in (0.1, 0.2, 0.3, 0.6, 0.7)]
+    assert passes == [2, 1, 1, 2, 1]                                  # 0.3 -> 0.6 is a gap: both again
+    assert np.linalg.norm(matcher.last[:2, 3] - truth[:2, 3]) < 0.05
+    matcher.initialise(truth, 0.7)                                   # re-initialised: both passes
+    assert matcher.match(scan, 0.8).passes == 2
