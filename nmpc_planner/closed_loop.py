@@ -131,6 +131,7 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     metrics = compute_metrics(scenario, log, outcome, planner.failures)
     metrics["replans"] = planner.replans
     metrics["recoveries"] = planner.recoveries
+    metrics["reapproaches"] = planner.reapproaches
     metrics["route_optimizations"] = planner.refiner.attempts
     metrics["route_optimization_failures"] = planner.refiner.failures
     metrics["route_solve_time_s"] = max(planner.refiner.solve_times, default=None)

@@ -26,6 +26,12 @@ RECOVERY_ENTER = 0.05
 """Reversing with |hitch| above hitch_max + this [rad] starts a jackknife recovery."""
 RECOVERY_EXIT = 0.8
 """The recovery ends once |hitch| is below this fraction of hitch_max."""
+REAPPROACH_RADIUS = 1.0
+"""A reversing mission that stalls within this of the goal, outside its tolerance, re-approaches [m]."""
+REAPPROACH_DISTANCE = 1.5
+"""A re-approach pulls forward this many trailer lengths before reversing in again."""
+REAPPROACH_MAX_TIME = 30.0
+"""... or for at most this long (something in the way) [s]."""
 
 
 @dataclasses.dataclass
@@ -125,10 +131,11 @@ def needs_route(scenario: Scenario, path: ReferencePath | None, obstacles: np.nd
 
 
 def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath | None,
-                    obstacles: np.ndarray, refiner: RouteRefiner | None = None
+                    obstacles: np.ndarray, refiner: RouteRefiner | None = None, force_route: bool = False
                     ) -> tuple[PathTracker | None, np.ndarray | None]:
     """``(tracker, route)`` of a mission: the given path, or a route from ``start`` around
     ``obstacles`` (returned as points), or ``(None, None)`` for the paper's goal-only reference.
+    ``force_route``: a route even without obstacles (the final approach after a re-approach).
 
     The route is the coarse visibility-graph route, refined by ``refiner`` (when given and
     ``planner.route_optimize``) into a feasible trajectory that ends on the goal pose; when
@@ -136,7 +143,7 @@ def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath |
     s, vehicle = scenario.settings, scenario.vehicle
     route = None
     if path is None:
-        if not needs_route(scenario, path, obstacles):
+        if not (needs_route(scenario, path, obstacles) or (force_route and scenario.settings.global_route)):
             return None, None
         # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
         kappa = steady_curvature(s.hitch_max, vehicle)
@@ -169,9 +176,11 @@ class RouteJob:
     """Counts as a re-plan (a route around new obstacles), not only a route dropped or a new goal."""
     reset: bool = False
     """Drop the solver's warm start when installed (a new goal)."""
+    force_route: bool = False
+    """A route even without obstacles (see :func:`mission_tracker`)."""
 
     def run(self) -> tuple[PathTracker | None, np.ndarray | None]:
-        return mission_tracker(self.scenario, self.start, self.path, self.obstacles, self.refiner)
+        return mission_tracker(self.scenario, self.start, self.path, self.obstacles, self.refiner, self.force_route)
 
 
 class LocalPlanner:
@@ -199,6 +208,10 @@ class LocalPlanner:
         self.stall = StallDetector(self.settings.dt)
         self.recovering = False
         self.recoveries = 0
+        self.reapproach_from: np.ndarray | None = None
+        """Where the running re-approach started (trailer axle x, y); None when there is none."""
+        self._reapproach_steps = 0
+        self.reapproaches = 0
         self._route_obstacles = np.zeros((0, 3))
         self.defer_routes = False
         """With True, the re-plans of a stall or of a recovery's end are not run in place but left in
@@ -271,9 +284,9 @@ class LocalPlanner:
             return self._job(start, replan=True)
         return None
 
-    def _job(self, start: np.ndarray, replan: bool, reset: bool = False) -> RouteJob:
+    def _job(self, start: np.ndarray, replan: bool, reset: bool = False, force_route: bool = False) -> RouteJob:
         return RouteJob(self.scenario, np.asarray(start, float).copy(), self.path, self.obstacles.copy(),
-                        self.refiner, replan, reset)
+                        self.refiner, replan, reset, force_route)
 
     def install(self, job: RouteJob, result: tuple[PathTracker | None, np.ndarray | None]) -> None:
         """Put the result of ``job.run()`` in place (on the control thread)."""
@@ -329,18 +342,36 @@ class LocalPlanner:
             self._replan_from(state)                     # resume the mission from here
         return self.recovering
 
-    def _replan_from(self, state: np.ndarray) -> None:
+    def _replan_from(self, state: np.ndarray, force_route: bool = False) -> None:
         """A new route from ``state``: in place, or left in :attr:`deferred` (``defer_routes``)."""
-        job = self._job(state, replan=False)
+        job = self._job(state, replan=False, force_route=force_route)
         if self.defer_routes:
             self.deferred.append(job)
         else:
             self.install(job, job.run())
 
+    def _reapproach_update(self, state: np.ndarray) -> bool:
+        """A re-approach (see :meth:`after_move`) pulls forward as a recovery does; once the trailer
+        is ``REAPPROACH_DISTANCE`` trailer lengths on (or after ``REAPPROACH_MAX_TIME``), the
+        mission resumes from there on a new route to the goal, obstacles or not."""
+        if self.reapproach_from is None:
+            return False
+        self._reapproach_steps += 1
+        gone = float(np.hypot(*(state[:2] - self.reapproach_from)))
+        if (gone < REAPPROACH_DISTANCE * self.vehicle.trailer_length
+                and self._reapproach_steps * self.settings.dt < REAPPROACH_MAX_TIME):
+            return True
+        self.reapproach_from = None
+        self.solver.reset()
+        self.stall = StallDetector(self.settings.dt)
+        self._replan_from(state, force_route=True)
+        return False
+
     def step(self, state: np.ndarray) -> StepOutput:
         s = self.settings
         state = np.asarray(state, dtype=float)
-        if self._recovery_update(state):
+        reapproach = self._reapproach_update(state)
+        if self._recovery_update(state) or reapproach:
             ref, uref = self.recovery_reference(state)
         else:
             ref, uref = self.reference(state)
@@ -349,7 +380,7 @@ class LocalPlanner:
         if result.success:
             self.plan, self.plan_age, self.consecutive = result.u, 0, 0
             self.last_prediction = result.x
-            u, mode = result.u[0], "recover" if self.recovering else "track"
+            u, mode = result.u[0], "recover" if self.recovering else "reapproach" if reapproach else "track"
         else:
             self.failures += 1
             self.consecutive += 1
@@ -374,11 +405,13 @@ class LocalPlanner:
         """Call with the state reached after applying a step's command. Returns ``(reached, replanned)``.
 
         On no progress for 10 s (a local minimum) the warm start is dropped and the coarse
-        route re-planned from here.
+        route re-planned from here. A reversing mission stalled within ``REAPPROACH_RADIUS`` of the
+        goal but outside its tolerance (centimetres sideways, or a little yaw, which a reversing
+        trailer cannot take out where it stands) pulls forward and reverses in again.
         """
         pos_err, _, reached = self.goal_status(state)
         replanned = False
-        if not reached and not self.recovering:
+        if not reached and not self.recovering and self.reapproach_from is None:
             to_go = self.tracker.remaining() if self.tracker is not None else pos_err
             if self.stall.update(to_go):
                 self.replans += 1
@@ -386,6 +419,10 @@ class LocalPlanner:
                 self.solver.reset()
                 if self.uses_route() and self.tracker.remaining() > 2.0 * self.scenario.goal.tolerance + 1.0:
                     self._replan_from(state)
+                elif self.scenario.direction_sign() < 0 and pos_err <= REAPPROACH_RADIUS:
+                    self.reapproach_from = np.array(state[:2], dtype=float)
+                    self._reapproach_steps = 0
+                    self.reapproaches += 1
         return reached, replanned
 
     @property

@@ -143,3 +143,18 @@ def test_a_stall_replan_is_left_for_the_route_thread_when_deferred():
     assert np.array_equal(job.start, state) and not job.replan     # counted once, by the stall
     planner.install(job, job.run())
     assert planner.tracker is not tracker and planner.replans == sum(stalled)
+
+
+@pytest.mark.parametrize("dy, dyaw", [(0.11, 0.0), (0.0, 0.105)])
+def test_a_reversing_mission_stalled_just_outside_the_goal_reapproaches(dy, dyaw):
+    """11 cm sideways or 0.105 rad off the goal (tolerances 0.1 m / 0.1 rad), reversing: the NMPC
+    cannot take that out where it stands (without the re-approach it never moves, 300 steps).
+    It pulls forward 1.5 trailer lengths and reverses in again on a route."""
+    import dataclasses
+    sc = load_scenario(SCENARIOS / "fullstack_backward_obstacles.yaml")
+    sc = dataclasses.replace(sc, start=np.array([sc.goal.x, sc.goal.y + dy, sc.goal.yaw + dyaw, 0.0]),
+                             obstacles=np.zeros((0, 3)), max_time=150.0)
+    metrics, log = run_closed_loop(sc)
+    assert metrics["success"] and metrics["reapproaches"] == 1, metrics
+    speeds = log.arrays()["control"][:, 0]
+    assert speeds.max() > 0.1 and speeds[-10:].max() <= 0.0     # forward out, then reversing in
