@@ -13,3 +13,4 @@ ndt_localizer:
       min_fitness: 0.6       # reject a match below this
       max_correction: 1.0    # reject a match that moves the prediction further [m]
       max_range: 30.0        # [m]; 60 m: 2.1 mm RMSE at 19 ms a scan, 30 m: 3.0 mm at 11 ms (tt-localization-eval)
+      map_voxel: 0.35        # the map thinned for matching (a 1 m NDT cell needs 6 points); 0 = as loaded [m]

@@ -20,7 +20,7 @@ sim_bridge:
     gui: false
     imu_rate_hz: 100.0
     state_rate_hz: 20.0      # joint states and ground truth
-    clock_rate_hz: 20.0      # /clock (control ticks are always published)
+    clock_rate_hz: 10.0      # /clock, with the scans (control ticks are always published)
     lidar:
       backend: analytic     # analytic (NumPy, ~3 ms/scan) or pybullet (rayTestBatch, ~45 ms/scan)
       channels: 16

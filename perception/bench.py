@@ -108,7 +108,7 @@ def mapping_main(argv: Sequence[str] | None = None) -> int:
             prev = pose
 
     t0 = time.perf_counter()
-    cloud, poses = build_map(with_odometry(), NdtConfig(min_fitness=0.3), map_voxel=0.25)
+    cloud, poses = build_map(with_odometry(), NdtConfig(min_fitness=0.3, map_voxel=0.0), map_voxel=0.25)
     sim.close()
     err = np.array([np.linalg.norm(p[:2, 3] - t[:2, 3]) for p, t in zip(poses, truth)])
     save_map(cloud, args.out)

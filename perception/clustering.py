@@ -79,25 +79,37 @@ def fit_circle(xy: np.ndarray, viewpoint: np.ndarray | None = None) -> tuple[np.
 
 def _geometric_refine(xy: np.ndarray, centre: np.ndarray, radius: float, iterations: int = 10
                       ) -> tuple[np.ndarray, float]:
-    """Gauss-Newton on the geometric distances |p - c| - r: removes Kasa's short-arc bias."""
-    c, r = centre.astype(float), float(radius)
+    """Gauss-Newton on the geometric distances |p - c| - r: removes Kasa's short-arc bias.
+
+    The 3x3 normal equations are summed with dot products and solved by Cramer's rule in
+    plain floats: a cluster has tens of points, so NumPy's per-call overhead is the cost."""
+    x, y = np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1])
+    n = float(len(x))
+    cx, cy, r = float(centre[0]), float(centre[1]), float(radius)
     for _ in range(iterations):
-        diff = xy - c
-        dist = np.linalg.norm(diff, axis=1)
-        if np.any(dist < 1e-9):
+        dx, dy = x - cx, y - cy
+        dist = np.sqrt(dx * dx + dy * dy)
+        if dist.min() < 1e-9:
             break
-        jac = np.column_stack([-diff / dist[:, None], -np.ones(len(xy))])
+        ux, uy = dx / dist, dy / dist
         res = dist - r
-        try:   # normal equations: a 3x3 solve, several times cheaper than lstsq per iteration
-            step = np.linalg.solve(jac.T @ jac, -(jac.T @ res))
-        except np.linalg.LinAlgError:
+        # J = [-ux, -uy, -1]: J^T J and -J^T res
+        a11, a12, a13 = float(ux @ ux), float(ux @ uy), float(ux.sum())
+        a22, a23, a33 = float(uy @ uy), float(uy.sum()), n
+        b1, b2, b3 = float(ux @ res), float(uy @ res), float(res.sum())
+        m11, m12, m13 = a22 * a33 - a23 * a23, a13 * a23 - a12 * a33, a12 * a23 - a13 * a22
+        det = a11 * m11 + a12 * m12 + a13 * m13
+        if abs(det) < 1e-12:
             break
-        c, r = c + step[:2], r + step[2]
-        if np.linalg.norm(step) < 1e-6:
+        m22, m23, m33 = a11 * a33 - a13 * a13, a12 * a13 - a11 * a23, a11 * a22 - a12 * a12
+        step = ((m11 * b1 + m12 * b2 + m13 * b3) / det, (m12 * b1 + m22 * b2 + m23 * b3) / det,
+                (m13 * b1 + m23 * b2 + m33 * b3) / det)
+        cx, cy, r = cx + step[0], cy + step[1], r + step[2]
+        if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < 1e-6:
             break
-    if not (np.all(np.isfinite(c)) and math.isfinite(r) and r > 0):
+    if not (math.isfinite(cx) and math.isfinite(cy) and math.isfinite(r) and r > 0):
         return centre, radius
-    return c, r
+    return np.array([cx, cy]), r
 
 
 def is_straight(xy: np.ndarray, tolerance: float = 0.05, min_length: float = 1.0) -> bool:
@@ -127,8 +139,18 @@ def detect_obstacles(points_map: np.ndarray, viewpoint: np.ndarray,
 
     Returns the detections and the number of clusters rejected as too large (structures).
     """
+    return classify_clusters(points_map, euclidean_clusters(points_map, config), viewpoint, config)
+
+
+def classify_clusters(points_map: np.ndarray, clusters: list[np.ndarray], viewpoint: np.ndarray,
+                      config: ClusterConfig = ClusterConfig()) -> tuple[list[Detection], int]:
+    """Circles fitted to the ``clusters`` (index arrays into ``points_map``) that are not structures.
+
+    Euclidean clusters do not change under a rigid motion, so they can be found in the sensor
+    frame before the scan's pose is known; only this step needs the map frame.
+    """
     detections, structures = [], 0
-    for idx in euclidean_clusters(points_map, config):
+    for idx in clusters:
         xy = points_map[idx, :2]
         span = np.ptp(xy, axis=0)
         if float(np.hypot(*span)) > config.max_diameter or is_straight(xy):

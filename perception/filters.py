@@ -12,23 +12,22 @@ import numpy as np
 def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     """One point per occupied voxel: the centroid of its points, in voxel (x, y, z) order.
 
-    The voxel index is packed into one int64 key, so the grouping is a 1-D sort
-    (``np.unique(axis=0)`` on the index rows took 10 ms on a 17k-point scan, this 1 ms).
+    The voxel index is packed into one int64 key, so the grouping is one 1-D sort
+    (``np.unique(axis=0)`` on the index rows took 10 ms on a 17k-point scan, ``np.unique`` of the
+    keys 1 ms, this 0.3 ms: an unstable sort, then sums over the runs of equal keys).
     """
     if len(points) == 0 or voxel <= 0.0:
         return points
-    keys = np.floor(points / voxel).astype(np.int64)
-    keys -= keys.min(axis=0)
-    span = keys.max(axis=0) + 1
-    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
-    _, inverse = np.unique(flat, return_inverse=True)
-    inverse = inverse.ravel()
-    n = int(inverse.max()) + 1
-    counts = np.bincount(inverse, minlength=n)
-    out = np.empty((n, 3))
-    for d in range(3):
-        out[:, d] = np.bincount(inverse, weights=points[:, d], minlength=n)
-    return out / counts[:, None]
+    # (3, n), C order: NumPy's axis-0 min of an (n, 3) array is 40x slower than these row reductions
+    keys = np.floor(points.T / voxel, order="C").astype(np.int64)
+    lo, hi = keys.min(axis=1), keys.max(axis=1)
+    span = hi - lo + 1
+    flat = ((keys[0] - lo[0]) * span[1] + (keys[1] - lo[1])) * span[2] + (keys[2] - lo[2])
+    order = np.argsort(flat)
+    sorted_keys = flat[order]
+    starts = np.concatenate([[0], np.flatnonzero(sorted_keys[1:] != sorted_keys[:-1]) + 1])
+    counts = np.diff(np.append(starts, len(points)))
+    return np.add.reduceat(points[order], starts, axis=0) / counts[:, None]
 
 
 def crop_range(points: np.ndarray, min_range: float, max_range: float, z_min: float = -np.inf,
@@ -40,7 +39,9 @@ def crop_range(points: np.ndarray, min_range: float, max_range: float, z_min: fl
 
 def remove_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Drop the points inside an axis-aligned box (the own vehicle's footprint in the sensor frame)."""
-    inside = np.all((points >= lo) & (points <= hi), axis=1)
+    inside = np.ones(len(points), dtype=bool)
+    for d in range(3):   # column by column: an axis-1 reduction of an (n, 3) array is several times slower
+        inside &= (points[:, d] >= lo[d]) & (points[:, d] <= hi[d])
     return points[~inside]
 
 

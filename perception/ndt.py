@@ -40,18 +40,28 @@ class NdtConfig:
     """A match moving the prediction by more than this is rejected [m]."""
     max_range: float = 30.0
     """Scan points beyond this are ignored [m]."""
-    map_margin: float = 5.0
-    """The map is cropped to a square of half-side ``max_range + map_margin`` around the guess
-    (open3d rebuilds its NDT grid from the target on every call, so a smaller target is a
-    cheaper match); the crop is redone when the guess has moved ``map_margin / 2`` from its centre [m]."""
+    map_voxel: float = 0.35
+    """For matching, the map is thinned to one point per voxel of this size [m]: the NDT grid is
+    built from every target point on each call, and a 1 m cell needs only a handful (open3d
+    drops cells under 6; flat ground keeps about 8 at 0.35 m). 0 = the map as loaded."""
+    target_margin: float = 1.0
+    """The NDT target is the map near the scan: the map points within ``2 x cell + target_margin``
+    (the coarsest cell of the passes run) of some scan point placed at the guess. open3d rebuilds
+    its NDT grid from the whole target on every call, so the grid costs what the target holds;
+    cells farther from every scan point than that are never looked up (the margin covers the
+    guess's error) [m]."""
     min_points: int = 200
 
     def __post_init__(self) -> None:
         if not self.cells or any(c <= 0 for c in self.cells):
             raise ValueError(f"ndt.cells: expected positive cell sizes, got {self.cells}")
-        for name in ("scan_voxel", "max_correction", "max_range", "map_margin"):
+        for name in ("scan_voxel", "max_correction", "max_range"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ndt.{name}: must be > 0, got {getattr(self, name)}")
+        if self.map_voxel < 0:
+            raise ValueError(f"ndt.map_voxel: must be >= 0, got {self.map_voxel}")
+        if self.target_margin < 0:
+            raise ValueError(f"ndt.target_margin: must be >= 0, got {self.target_margin}")
         if self.tracking_gap < 0:
             raise ValueError(f"ndt.tracking_gap: must be >= 0, got {self.tracking_gap}")
         if not 0.0 <= self.min_fitness <= 1.0:
@@ -115,15 +125,61 @@ def trailer_axle_pose(lidar: np.ndarray, trailer_length: float) -> tuple[float, 
             yaw)
 
 
+class MapIndex:
+    """The map's points bucketed by (x, y) cell: the points near a set of (x, y) positions come
+    out in one gather, with no per-query search tree."""
+
+    def __init__(self, xyz: np.ndarray, cell: float = 1.0):
+        xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+        self.cell = cell
+        self.lo = xyz[:, :2].min(axis=0) if len(xyz) else np.zeros(2)
+        ij = np.floor((xyz[:, :2] - self.lo) / cell).astype(np.int64)
+        self.shape = (ij.max(axis=0) + 1) if len(xyz) else np.ones(2, dtype=np.int64)
+        key = ij[:, 0] * self.shape[1] + ij[:, 1]
+        order = np.argsort(key, kind="stable")
+        self.points = xyz[order]
+        self.starts = np.concatenate([[0], np.cumsum(np.bincount(key, minlength=int(np.prod(self.shape))))])
+
+    def near(self, xy: np.ndarray, reach: float) -> np.ndarray:
+        """Every map point within ``reach`` (per axis, so also in distance) of some row of ``xy``;
+        none farther than ``reach + 2 cell`` per axis."""
+        if len(xy) == 0 or len(self.points) == 0:
+            return np.zeros((0, 3))
+        r = int(math.ceil(reach / self.cell))
+        ij = np.floor((np.asarray(xy, dtype=float) - self.lo) / self.cell).astype(np.int64)
+        ij_lo = np.array([ij[:, 0].min(), ij[:, 1].min()])          # per column: axis-0 reductions are slow
+        ij_hi = np.array([ij[:, 0].max(), ij[:, 1].max()])
+        w0 = ij_lo - r                                               # the window around xy, in cells
+        occupied = np.zeros(tuple(ij_hi + r + 1 - w0), dtype=bool)
+        occupied[ij[:, 0] - w0[0], ij[:, 1] - w0[1]] = True
+        # square dilation by r cells, separably, from cumulative counts
+        for axis in (0, 1):
+            n = occupied.shape[axis]
+            c = np.cumsum(occupied, axis=axis, dtype=np.int32)
+            c = np.concatenate([np.zeros_like(c.take([0], axis=axis)), c], axis=axis)
+            occupied = c.take(np.minimum(np.arange(n) + r + 1, n), axis=axis) > c.take(
+                np.maximum(np.arange(n) - r, 0), axis=axis)
+        lo, hi = np.maximum(w0, 0), np.minimum(w0 + occupied.shape, self.shape)   # clipped to the map
+        if np.any(hi <= lo):
+            return np.zeros((0, 3))
+        window = occupied[lo[0] - w0[0]:hi[0] - w0[0], lo[1] - w0[1]:hi[1] - w0[1]]
+        ci, cj = np.nonzero(window)
+        keys = (ci + lo[0]) * self.shape[1] + (cj + lo[1])
+        first, count = self.starts[keys], self.starts[keys + 1] - self.starts[keys]
+        total = int(count.sum())
+        if total == 0:
+            return np.zeros((0, 3))
+        offsets = np.repeat(first - np.concatenate([[0], np.cumsum(count)[:-1]]), count)
+        return self.points[offsets + np.arange(total)]
+
+
 class NdtMatcher:
     """Register scans against a fixed map, predicting each guess from the last two poses."""
 
     def __init__(self, map_cloud: o3d.geometry.PointCloud, config: NdtConfig = NdtConfig()):
         self.map = map_cloud
         self.config = config
-        self._map_xyz = np.asarray(map_cloud.points)
-        self._target: o3d.geometry.PointCloud | None = None
-        self._target_centre = np.full(2, np.inf)
+        self._index = MapIndex(voxel_downsample(np.asarray(map_cloud.points), config.map_voxel))
         self.last: np.ndarray | None = None
         self.last_t: float | None = None
         self.velocity = np.eye(4)
@@ -137,18 +193,11 @@ class NdtMatcher:
         self.velocity = np.eye(4)
         self.tracking = False
 
-    def target(self, guess: np.ndarray) -> o3d.geometry.PointCloud:
-        """The map cropped around ``guess``: the map points within ``max_range + map_margin``
-        (Chebyshev) of the crop's centre, which is within ``map_margin / 2`` of ``guess``, so every
-        point within ``max_range + map_margin / 2`` of the guess is kept."""
-        c = self.config
-        centre = guess[:2, 3]
-        if self._target is None or np.max(np.abs(centre - self._target_centre)) > c.map_margin / 2.0:
-            half = c.max_range + c.map_margin
-            keep = np.max(np.abs(self._map_xyz[:, :2] - centre), axis=1) <= half
-            self._target = to_cloud(self._map_xyz[keep])
-            self._target_centre = centre.copy()
-        return self._target
+    def target(self, guess: np.ndarray, scan: np.ndarray, reach: float) -> o3d.geometry.PointCloud:
+        """The map points within ``reach`` (in x, y) of some point of the sensor-frame ``scan``
+        placed at ``guess`` (and a few more: whole cells of the map index)."""
+        placed = scan[:, :2] @ guess[:2, :2].T + guess[:2, 3]
+        return to_cloud(self._index.near(placed, reach))
 
     def predict(self, t: float | None) -> np.ndarray:
         if self.last is None:
@@ -176,10 +225,10 @@ class NdtMatcher:
             return MatchResult(guess, 0.0, math.inf, False, f"only {len(pts)} points after filtering",
                                time.perf_counter() - start, len(pts))
         source = to_cloud(pts)
-        target = self.target(guess)
+        cells = c.cells[-1:] if tracking else c.cells
+        target = self.target(guess, pts, 2.0 * max(cells) + c.target_margin)
         transform = guess
         result = None
-        cells = c.cells[-1:] if tracking else c.cells
         for voxel in cells:
             option = _REG.NormalDistributionsTransformOption(voxel_size=voxel, max_iteration=c.max_iterations)
             result = _REG.registration_ndt(source, target, option, transform)

@@ -45,7 +45,9 @@ class NdtLocalizer(Node):
             min_fitness=d("ndt.min_fitness", 0.6, "reject matches below this fitness", low=0.0, high=1.0),
             max_correction=d("ndt.max_correction", 1.0, "reject matches moving the prediction more [m]", low=0.01,
                              high=100.0),
-            max_range=d("ndt.max_range", 30.0, "ignore points beyond [m]", low=1.0, high=300.0))
+            max_range=d("ndt.max_range", 30.0, "ignore points beyond [m]", low=1.0, high=300.0),
+            map_voxel=d("ndt.map_voxel", 0.35, "the map is thinned to one point per voxel for matching; "
+                        "0 = as loaded [m]", low=0.0, high=2.0))
         self.lidar_height = d("lidar_height", -1.0, "lidar height for the initial pose; < 0 = vehicle config",
                               low=-1.0, high=10.0)
         self.vehicle = VehicleParams.load(vehicle_file or None)

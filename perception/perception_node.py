@@ -5,6 +5,10 @@ Publishes ``/filtered_points`` and ``/points_no_ground`` (PointCloud2, ``velodyn
 CYLINDER per confirmed obstacle track, pose = centre, scale.x = scale.y = diameter,
 id = track id). Obstacles go on the map with the lidar pose of ``/ndt/lidar_pose``
 matched to the scan by stamp.
+
+Everything that needs no pose (filters, ground removal, clustering) runs when the scan
+arrives, while the localizer matches the same scan; the filtered clouds go out then. Only
+the circle fits, the tracker and the markers wait for the scan's pose.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from nmpc_planner.vehicle import VehicleParams
 from perception.clustering import ClusterConfig, ObstacleTracker
 from perception.ndt_node import SCAN_QOS, matrix_from_pose
-from perception.pipeline import PerceptionConfig, process_scan
+from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles, prepare_scan
 from sim_bridge.ros_conv import OBJECTS_TOPIC, cloud_xyz, declare, run_node, seconds_of, xyz_cloud_msg
 
 
@@ -67,7 +71,10 @@ class Perception(Node):
         except ValueError as exc:
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
             return
-        self.scans.append((seconds_of(msg.header.stamp), msg.header.stamp, xyz))
+        prepared = prepare_scan(xyz, self.config)
+        self.pub_filtered.publish(xyz_cloud_msg(prepared.filtered, "velodyne", msg.header.stamp))
+        self.pub_no_ground.publish(xyz_cloud_msg(prepared.no_ground, "velodyne", msg.header.stamp))
+        self.scans.append((seconds_of(msg.header.stamp), msg.header.stamp, prepared))
         self._drain()
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -81,7 +88,7 @@ class Perception(Node):
     def _drain(self) -> None:
         """Process each buffered scan once the pose of its stamp (or a close one) has arrived."""
         while self.scans and self.poses:
-            t, stamp, xyz = self.scans[0]
+            t, stamp, prepared = self.scans[0]
             gaps = [abs(pt - t) for pt, _ in self.poses]
             best = int(np.argmin(gaps))
             if gaps[best] > self.pose_tolerance:
@@ -92,13 +99,11 @@ class Perception(Node):
             if gaps[best] > 1e-3 and self.poses[-1][0] < t:       # an exact pose may still come
                 return
             self.scans.popleft()
-            self._process(stamp, xyz, self.poses[best][1])
+            self._process(stamp, prepared, self.poses[best][1])
 
-    def _process(self, stamp, xyz: np.ndarray, pose: np.ndarray) -> None:
-        out = process_scan(xyz, pose, self.config)
-        self.pub_filtered.publish(xyz_cloud_msg(out.filtered, "velodyne", stamp))
-        self.pub_no_ground.publish(xyz_cloud_msg(out.no_ground, "velodyne", stamp))
-        tracks = self.tracker.update(out.detections, pose[:2, 3], self.config.max_range)
+    def _process(self, stamp, prepared: PreparedScan, pose: np.ndarray) -> None:
+        detections, _ = locate_obstacles(prepared, pose, self.config)
+        tracks = self.tracker.update(detections, pose[:2, 3], self.config.max_range)
         markers = MarkerArray()
         clear = Marker()
         clear.header.frame_id = "map"

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from perception.clustering import ClusterConfig, Detection, detect_obstacles
+from perception.clustering import ClusterConfig, Detection, classify_clusters, euclidean_clusters
 from perception.filters import crop_range, ground_by_height, ground_by_plane, remove_box, voxel_downsample
 
 
@@ -46,9 +46,19 @@ class PerceptionOutput:
     structures: int
 
 
-def process_scan(scan: np.ndarray, lidar_pose: np.ndarray, config: PerceptionConfig = PerceptionConfig()
-                 ) -> PerceptionOutput:
-    """Sensor-frame scan + lidar pose in ``map`` -> filtered clouds (sensor frame) and map-frame obstacles."""
+@dataclasses.dataclass
+class PreparedScan:
+    """The part of the pipeline that needs no pose, in the sensor frame."""
+    filtered: np.ndarray
+    no_ground: np.ndarray
+    clusters: list[np.ndarray]
+    """Index arrays into ``no_ground``."""
+
+
+def prepare_scan(scan: np.ndarray, config: PerceptionConfig = PerceptionConfig()) -> PreparedScan:
+    """Crop, self-filter, voxel filter, ground removal and Euclidean clustering of a sensor-frame scan.
+
+    Needs no pose, so a node runs it while the scan is still being localized."""
     c = config
     pts = crop_range(scan, c.min_range, c.max_range, z_max=c.z_max)
     pts = remove_box(pts, np.array(c.self_box_lo), np.array(c.self_box_hi))
@@ -58,7 +68,20 @@ def process_scan(scan: np.ndarray, lidar_pose: np.ndarray, config: PerceptionCon
     else:
         ground = ground_by_plane(filtered, c.ground_threshold, candidate_height=0.5, sensor_height=c.sensor_height)
     no_ground = filtered[~ground]
+    return PreparedScan(filtered, no_ground, euclidean_clusters(no_ground, c.cluster))
+
+
+def locate_obstacles(prepared: PreparedScan, lidar_pose: np.ndarray,
+                     config: PerceptionConfig = PerceptionConfig()) -> tuple[list[Detection], int]:
+    """Map-frame obstacles (and the count of structures) of a prepared scan, given its lidar pose in ``map``."""
     rot, origin = lidar_pose[:3, :3], lidar_pose[:3, 3]
-    in_map = no_ground @ rot.T + origin
-    detections, structures = detect_obstacles(in_map, origin, c.cluster)
-    return PerceptionOutput(filtered, no_ground, detections, structures)
+    in_map = prepared.no_ground @ rot.T + origin
+    return classify_clusters(in_map, prepared.clusters, origin, config.cluster)
+
+
+def process_scan(scan: np.ndarray, lidar_pose: np.ndarray, config: PerceptionConfig = PerceptionConfig()
+                 ) -> PerceptionOutput:
+    """Sensor-frame scan + lidar pose in ``map`` -> filtered clouds (sensor frame) and map-frame obstacles."""
+    prepared = prepare_scan(scan, config)
+    detections, structures = locate_obstacles(prepared, lidar_pose, config)
+    return PerceptionOutput(prepared.filtered, prepared.no_ground, detections, structures)

@@ -351,6 +351,10 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else 1 + os.getpid() % 200)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    # one BLAS thread per node: with several node processes on a few cores, OpenBLAS's own threads
+    # only compete with the other nodes (a (28800, 3) x (3, 3) product took twice the CPU time
+    # with two threads, and no less wall time)
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH")})
 
     import rclpy

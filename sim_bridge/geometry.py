@@ -159,14 +159,40 @@ def _ray_box(origin: np.ndarray, dirs: np.ndarray, b: Box) -> np.ndarray:
     return np.where(hit, tmin, np.inf)
 
 
+def _azimuth_span(obj: Cylinder | Box, origin: np.ndarray) -> tuple[float, float, float] | None:
+    """Azimuth interval ``(lo, hi)`` [rad, lo in [-pi - 2 pi, pi]] covering ``obj`` seen from ``origin``,
+    and a lower bound of its horizontal distance; None when the sensor is over or touching it."""
+    cx, cy = obj.x - origin[0], obj.y - origin[1]
+    rng = math.hypot(cx, cy)
+    centre = math.atan2(cy, cx)
+    if isinstance(obj, Cylinder):
+        if rng <= obj.radius * 1.05:
+            return None
+        half = math.asin(min(1.0, obj.radius / rng)) + 1e-3
+        return centre - half, centre + half, rng - obj.radius
+    # a box: the corners of its footprint, in its own frame and around the sensor
+    c, s = math.cos(obj.yaw), math.sin(obj.yaw)
+    hx, hy = obj.size[0] / 2.0, obj.size[1] / 2.0
+    lx, ly = c * -cx + s * -cy, -s * -cx + c * -cy            # the sensor in the box frame
+    gap_x, gap_y = max(abs(lx) - hx, 0.0), max(abs(ly) - hy, 0.0)
+    near = math.hypot(gap_x, gap_y)
+    if near <= 0.05 * max(hx, hy, 1e-3):
+        return None
+    rel = []
+    for sx, sy in ((hx, hy), (hx, -hy), (-hx, hy), (-hx, -hy)):
+        px, py = cx + c * sx - s * sy, cy + s * sx + c * sy
+        rel.append(math.remainder(math.atan2(py, px) - centre, 2.0 * math.pi))
+    return centre + min(rel) - 1e-3, centre + max(rel) + 1e-3, near
+
+
 def cast_rays(world: World, origin: np.ndarray, dirs: np.ndarray, max_range: float,
               with_ground: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Nearest hit of unit rays from ``origin`` (map frame).
 
     Returns ``(distance, kind)``: distance [m] (inf when nothing within ``max_range``) and an
     int code per ray (0 none, 1 ground, 2 structure, 3 obstacle). Only rays whose azimuth
-    falls within an object's angular extent are tested against it, which keeps a
-    28,800-ray scan of a yard at a few milliseconds.
+    falls within an object's angular extent, and that do not climb above its top first, are
+    tested against it, which keeps a 28,800-ray scan of a yard at a few milliseconds.
     """
     origin = np.asarray(origin, dtype=float)
     n = len(dirs)
@@ -182,17 +208,14 @@ def cast_rays(world: World, origin: np.ndarray, dirs: np.ndarray, max_range: flo
     order = np.argsort(az)
     az_sorted = az[order]
     for obj in (*world.cylinders, *world.boxes):
-        cx, cy = obj.x - origin[0], obj.y - origin[1]
-        rng = math.hypot(cx, cy)
-        reach = obj.bound_radius
-        if rng - reach > max_range:
-            continue
-        if rng <= reach * 1.05:
-            idx = np.arange(n)          # sensor inside or touching the bounding circle: test all
+        span = _azimuth_span(obj, origin)
+        if span is None:
+            idx = np.arange(n)          # sensor over the footprint or touching its bound: test all
+            near = 0.0
         else:
-            centre = math.atan2(cy, cx)
-            half = math.asin(min(1.0, reach / rng)) + 1e-3
-            lo, hi = centre - half, centre + half
+            lo, hi, near = span
+            if near > max_range:
+                continue
             spans = [(lo, hi)]
             if lo < -math.pi:
                 spans = [(lo + 2 * math.pi, math.pi), (-math.pi, hi)]
@@ -201,7 +224,11 @@ def cast_rays(world: World, origin: np.ndarray, dirs: np.ndarray, max_range: flo
             parts = [order[np.searchsorted(az_sorted, a):np.searchsorted(az_sorted, b_, side="right")]
                      for a, b_ in spans]
             idx = np.concatenate(parts)
-        idx = idx[dist[idx] > rng - reach]   # rays already stopped (mostly by the ground) short of it
+        idx = idx[dist[idx] > near]   # rays already stopped (mostly by the ground) short of it
+        # rays climbing above its top before they come near it cannot hit it
+        top = obj.height if isinstance(obj, Cylinder) else obj.size[2]
+        up = dirs[idx, 2]
+        idx = idx[(up <= 0.0) | (origin[2] + near * up <= top)]
         if idx.size == 0:
             continue
         sub = dirs[idx]

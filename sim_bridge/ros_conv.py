@@ -108,9 +108,13 @@ def cloud_xyz(msg: PointCloud2) -> np.ndarray:
         raise ValueError(f"point cloud data holds {len(msg.data)} bytes, fewer than {n} x {msg.point_step}")
     dtype = np.dtype({"names": ["x", "y", "z"], "formats": ["<f4"] * 3,
                       "offsets": [fields[k].offset for k in ("x", "y", "z")], "itemsize": msg.point_step})
-    raw = np.frombuffer(bytes(msg.data[:n * msg.point_step]), dtype=dtype, count=n)
-    xyz = np.stack([raw["x"], raw["y"], raw["z"]], axis=1).astype(float)
-    return xyz[np.isfinite(xyz).all(axis=1)]
+    try:   # rclpy hands uint8[] over as array.array: read it in place
+        data = np.frombuffer(msg.data, dtype=np.uint8, count=n * msg.point_step)
+    except TypeError:
+        data = np.asarray(msg.data[:n * msg.point_step], dtype=np.uint8)
+    raw = data.view(dtype) if n else np.zeros(0, dtype=dtype)
+    finite = np.isfinite(raw["x"]) & np.isfinite(raw["y"]) & np.isfinite(raw["z"])
+    return np.stack([raw["x"][finite], raw["y"][finite], raw["z"][finite]], axis=1).astype(float)
 
 
 def xyz_cloud_msg(xyz: np.ndarray, frame: str, stamp: Time) -> PointCloud2:

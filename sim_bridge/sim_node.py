@@ -74,7 +74,7 @@ class SimBridge(Node):
             dropout=d("lidar.dropout", 0.0, "return dropout probability", low=0.0, high=0.99))
         self.imu_rate = d("imu_rate_hz", 100.0, "IMU rate [Hz]", low=1.0, high=1000.0)
         self.state_rate = d("state_rate_hz", 20.0, "joint state and ground truth rate [Hz]", low=1.0, high=1000.0)
-        self.clock_rate = d("clock_rate_hz", 20.0, "/clock rate [Hz]; control ticks are always published",
+        self.clock_rate = d("clock_rate_hz", 10.0, "/clock rate [Hz]; control ticks are always published",
                             low=1.0, high=1000.0)
         physics = PhysicsConfig(
             physics_dt=physics_dt,
@@ -189,9 +189,11 @@ class SimBridge(Node):
             imu.linear_acceleration_covariance[0::4] = [p.imu_accel_noise ** 2] * 3
             self.pub_imu.publish(imu)
         if k % per(sim.lidar.config.rate_hz) == 0:
+            cloud = cloud_msg(sim.scan(self.lidar_backend), "velodyne", t)
+            # the scan is cast first: in lockstep that overlaps the consumers' work on the last one
             if self._executor is not None and self.sync_sensors and self.lockstep and not self.realtime:
                 self._wait_for_sensors(self._executor)
-            self.pub_points.publish(cloud_msg(sim.scan(self.lidar_backend), "velodyne", t))
+            self.pub_points.publish(cloud)
             self.last_scan = t
         if sim.collision_events != self._published_collisions:
             self.pub_collisions.publish(UInt32(data=sim.collision_events))

@@ -152,26 +152,28 @@ def test_an_empty_scan_gives_no_obstacles_and_a_rejected_match():
     assert not result.ok and "points" in result.reason
 
 
-def test_ndt_target_is_the_map_cropped_around_the_guess_and_follows_it():
-    grid = np.stack(np.meshgrid(np.arange(-100.0, 101.0, 1.0), np.arange(-100.0, 101.0, 1.0)), -1).reshape(-1, 2)
+def test_ndt_target_is_the_map_near_the_scan_placed_at_the_guess():
+    grid = np.stack(np.meshgrid(np.arange(-100.0, 101.0, 0.5), np.arange(-100.0, 101.0, 0.5)), -1).reshape(-1, 2)
     map_pts = np.column_stack([grid, np.full(len(grid), 0.5)])
-    config = NdtConfig(max_range=30.0, map_margin=4.0)
-    matcher = NdtMatcher(to_cloud(map_pts), config)
-    target = np.asarray(matcher.target(se2(10.0, 0.0, 0.0)).points)
-    # everything a scan from within map_margin / 2 of the crop centre could reach is kept, nothing beyond
-    reach = np.max(np.abs(map_pts[:, :2] - [10.0, 0.0]), axis=1)
-    assert len(target) == np.count_nonzero(reach <= 34.0)
-    assert np.max(np.abs(target[:, :2] - [10.0, 0.0])) <= 34.0
-    assert matcher.target(se2(11.9, 1.9, 0.3)) is matcher.target(se2(10.0, 0.0, 0.0))   # within margin / 2: reused
-    moved = np.asarray(matcher.target(se2(12.5, 0.0, 0.0)).points)
-    assert np.min(moved[:, 0]) == pytest.approx(12.5 - 34.0, abs=1.0) and np.max(moved[:, 0]) == 46.0
+    matcher = NdtMatcher(to_cloud(map_pts), NdtConfig())
+    scan = np.array([[5.0, 0.0, -1.0], [20.0, 3.0, 0.0], [-7.0, -12.0, 2.0]])   # sensor frame
+    guess = se2(10.0, -4.0, 0.7)
+    reach = 3.0
+    target = np.asarray(matcher.target(guess, scan, reach).points)
+    placed = scan[:, :2] @ guess[:2, :2].T + guess[:2, 3]
+    gap = np.max(np.abs(map_pts[:, None, :2] - placed[None]), axis=2).min(axis=1)   # Chebyshev, to the nearest
+    kept = np.max(np.abs(target[:, None, :2] - placed[None]), axis=2).min(axis=1)
+    assert len(target) >= np.count_nonzero(gap <= reach)            # everything within reach is in
+    assert np.max(kept) <= reach + 2.0 * matcher._index.cell          # and no far cells
+    assert len(np.unique(target, axis=0)) == len(target)              # each map point once
+    assert len(matcher.target(se2(500.0, 500.0, 0.0), scan, reach).points) == 0   # off the map: nothing
 
 
 def test_ndt_runs_one_pass_only_while_tracking():
     truth = se2(0.0, 0.0, 0.0, 1.8)
     scan = _scene_scan(truth)
     matcher = NdtMatcher(to_cloud(voxel_downsample(scan @ truth[:3, :3].T + truth[:3, 3], 0.2)),
-                         NdtConfig(cells=(2.0, 1.0), tracking_gap=0.15))
+                         NdtConfig(cells=(2.0, 1.0), tracking_gap=0.15, map_voxel=0.0))   # a one-scan map: keep it all
     matcher.initialise(truth @ se2(0.2, -0.1, 0.02), 0.0)          # a clicked initial pose: both passes
     passes = [matcher.match(scan, t).passes for t in (0.1, 0.2, 0.3, 0.6, 0.7)]
     assert passes == [2, 1, 1, 2, 1]                                  # 0.3 -> 0.6 is a gap: both again
