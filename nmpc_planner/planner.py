@@ -32,6 +32,12 @@ REAPPROACH_DISTANCE = 1.5
 """A re-approach pulls forward this many trailer lengths before reversing in again."""
 REAPPROACH_MAX_TIME = 30.0
 """... or for at most this long (something in the way) [s]."""
+SETTLE_FRACTION = 0.5
+"""Inside the goal tolerance, a mission that is still closing in runs on until it is within this
+fraction of the tolerance or stops getting closer. Stopping at the first tick inside left the
+vehicle on the tolerance's edge, where a few millimetres of localization error decided success."""
+SETTLE_PROGRESS = 0.002
+"""Closing in = at least this much nearer the goal than at the last tick [m]."""
 
 
 @dataclasses.dataclass
@@ -212,6 +218,8 @@ class LocalPlanner:
         """Where the running re-approach started (trailer axle x, y); None when there is none."""
         self._reapproach_steps = 0
         self.reapproaches = 0
+        self._goal_memo: tuple[tuple, tuple[float, float, bool]] | None = None
+        self._last_goal_err: tuple[tuple, float] | None = None
         self._route_obstacles = np.zeros((0, 3))
         self.defer_routes = False
         """With True, the re-plans of a stall or of a recovery's end are not run in place but left in
@@ -310,7 +318,21 @@ class LocalPlanner:
         return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
 
     def goal_status(self, state: np.ndarray) -> tuple[float, float, bool]:
-        return goal_reached(self.scenario, state, self.tracker)
+        """``(position error, yaw error, reached)``: within the tolerance (and at the path's end), and
+        settled (see ``SETTLE_FRACTION``). Asking again about the same state gives the same answer."""
+        goal = self.scenario.goal
+        target = (goal.x, goal.y, goal.yaw)
+        key = (target, tuple(float(v) for v in state[:4]))
+        if self._goal_memo is not None and self._goal_memo[0] == key:
+            return self._goal_memo[1]
+        pos_err, yaw_err, ok = goal_reached(self.scenario, state, self.tracker)
+        last = self._last_goal_err[1] if self._last_goal_err and self._last_goal_err[0] == target else None
+        if ok and pos_err > SETTLE_FRACTION * goal.tolerance and last is not None \
+                and pos_err < last - SETTLE_PROGRESS:
+            ok = False                  # still closing in: run on towards the goal itself
+        self._last_goal_err = (target, pos_err)
+        self._goal_memo = (key, (pos_err, yaw_err, ok))
+        return pos_err, yaw_err, ok
 
     # -- the step -------------------------------------------------------------------------
     def recovery_reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -158,3 +158,26 @@ def test_a_reversing_mission_stalled_just_outside_the_goal_reapproaches(dy, dyaw
     assert metrics["success"] and metrics["reapproaches"] == 1, metrics
     speeds = log.arrays()["control"][:, 0]
     assert speeds.max() > 0.1 and speeds[-10:].max() <= 0.0     # forward out, then reversing in
+
+
+def test_the_goal_counts_as_reached_once_settled_not_at_the_tolerance_edge():
+    """Inside the tolerance but still closing in, the mission runs on: stopping at the first tick
+    inside left the PyBullet vehicle 19-20 cm from a 20 cm goal, where localization decided success.
+    A state asked about twice gets the same answer (the node asks before and after the step)."""
+    import dataclasses
+    from nmpc_planner.planner import SETTLE_FRACTION, LocalPlanner
+    sc = load_scenario(SCENARIOS / "fullstack_backward_obstacles.yaml")
+    sc = dataclasses.replace(sc, obstacles=np.zeros((0, 3)))
+    planner = LocalPlanner(sc)
+    planner.tracker = None                        # judge the goal alone, not the route's end
+    g, tol = sc.goal, sc.goal.tolerance
+    at = lambda d: np.array([g.x + d, g.y, g.yaw, 0.0])  # noqa: E731
+    assert not planner.goal_status(at(1.5 * tol))[2]                          # outside
+    assert not planner.goal_status(at(0.9 * tol))[2]                          # inside, closing in
+    assert not planner.goal_status(at(0.9 * tol))[2]                          # the same state again
+    assert planner.goal_status(at(0.6 * tol))[2] is False                     # still closing in
+    assert planner.goal_status(at(0.6 * tol - 0.001))[2]                      # no longer closing: settled
+    planner = LocalPlanner(sc)
+    planner.tracker = None
+    planner.goal_status(at(1.5 * tol))
+    assert planner.goal_status(at(0.99 * SETTLE_FRACTION * tol))[2]           # near enough at once
