@@ -227,22 +227,17 @@ class LocalPlanner:
         self.deferred: list[RouteJob] = []
         self.refiner = refiner or RouteRefiner(self.settings, self.vehicle)
         self.obstacles = self._relevant(self.obstacles)
-        self.tracker = self._make_tracker(scenario.start)
+        job = self._job(scenario.start, replan=False)
+        self.install(job, job.run())
 
     # -- references -----------------------------------------------------------------------
     def uses_route(self) -> bool:
         return needs_route(self.scenario, self.path, self.obstacles)
 
-    def _make_tracker(self, start: np.ndarray) -> PathTracker | None:
-        tracker, self.route = mission_tracker(self.scenario, start, self.path, self.obstacles, self.refiner)
-        if self.route is not None:
-            self._route_obstacles = self.obstacles.copy()
-        return tracker
-
     def set_path(self, path: ReferencePath | None, state: np.ndarray) -> None:
         self.path = path
-        self.tracker = self._make_tracker(state)
-        self.solver.reset()
+        job = self._job(state, replan=False, reset=True)
+        self.install(job, job.run())
 
     def set_goal(self, goal, state: np.ndarray) -> None:
         """A new goal (:class:`nmpc_planner.scenario.Goal`): the route is re-planned from ``state``."""

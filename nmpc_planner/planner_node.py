@@ -358,7 +358,7 @@ class NmpcPlannerNode(Node):
         if self.planner is None and not self._start_planner(t, state):
             return
         if self.route_lockstep and self._route is not None:
-            self._wait_for_route()
+            self._wait_for_route(self._route[0])
         self._poll_route()
         if self.path_msg is not None and self.planner.path is not self.path_msg:
             self.planner.set_path(self.path_msg, state)
@@ -401,7 +401,7 @@ class NmpcPlannerNode(Node):
                                                      path=self.path_msg, refiner=self.refiner)
             self.obstacles_dirty = False
         if self.route_lockstep:
-            wait([self._start_future], timeout=ROUTE_LOCKSTEP_TIMEOUT)
+            self._wait_for_route(self._start_future)
         if not self._start_future.done():
             self._send(t, 0.0, 0.0, None)
             self._status(t, "wait", "planning the route", None, state)
@@ -424,11 +424,12 @@ class NmpcPlannerNode(Node):
         lead = (0.0 if self.route_lockstep else float(np.median(times)) if times else 1.0) + self.dt
         return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.dt))].copy()
 
-    def _wait_for_route(self) -> None:
-        """Lockstep: hold this tick (and so the sim) until the running route job is done, so that a
-        route solve takes no sim time, as the control solve does not; routes then do not depend on
-        how fast the machine runs the sim. Real time: never called (the vehicle drives on meanwhile)."""
-        if not wait([self._route[0]], timeout=ROUTE_LOCKSTEP_TIMEOUT).done:
+    def _wait_for_route(self, future: Future) -> None:
+        """Lockstep: hold this tick (and so the sim) until a route job (the start's or a running one)
+        is done, so that a route solve takes no sim time, as the control solve does not; routes then
+        do not depend on how fast the machine runs the sim. Real time: never called (the vehicle
+        drives on meanwhile)."""
+        if not wait([future], timeout=ROUTE_LOCKSTEP_TIMEOUT).done:
             self.get_logger().warn(f"route job still running after {ROUTE_LOCKSTEP_TIMEOUT} s; not waiting for it")
 
     def _submit_route(self, job: RouteJob) -> None:
