@@ -81,6 +81,8 @@ class MatchResult:
     points: int
     passes: int = 0
     """NDT passes run (1 while tracking, ``len(cells)`` otherwise, 0 when there was too little to match)."""
+    source: np.ndarray | None = None
+    """The filtered scan points that were matched (sensor frame)."""
 
 
 def to_cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
@@ -249,7 +251,8 @@ class NdtMatcher:
             self.velocity = se2(delta[0, 3] / dt, delta[1, 3] / dt, yaw_of(delta) / dt)
             self.tracking = True
         self.last, self.last_t = transform, t
-        return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok", seconds, len(pts), len(cells))
+        return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok", seconds, len(pts), len(cells),
+                           pts)
 
 
 def build_map(scans, config: NdtConfig = NdtConfig(), map_voxel: float = 0.2,

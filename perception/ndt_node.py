@@ -4,7 +4,9 @@
 ``/ndt/lidar_pose`` is the matched 6-DoF lidar (kingpin) pose that perception uses to put
 obstacles on the map; ``/ndt/status`` (DiagnosticArray) carries fitness, RMSE, latency
 and the reason of every rejected match. A rejected match publishes no pose, so consumers
-see the pose go stale rather than a wrong one.
+see the pose go stale rather than a wrong one. ``/ndt/points_aligned`` (PointCloud2, ``map``)
+is the matched, filtered scan put on the map by the match, published only while someone
+listens (RViz, without a transform tree).
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from sensor_msgs.msg import PointCloud2
 
 from nmpc_planner.vehicle import VehicleParams, package_share
 from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_pose
-from sim_bridge.ros_conv import (ParamError, cloud_xyz, declare, pose_stamped, pose_xy_yaw, run_node, seconds_of)
+from sim_bridge.ros_conv import (ParamError, cloud_xyz, declare, pose_stamped, pose_xy_yaw, run_node, seconds_of,
+                                 xyz_cloud_msg)
 
 SCAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 """Sensor-data QoS that keeps only the newest scan: a slow match skips scans, never lags."""
@@ -63,6 +66,7 @@ class NdtLocalizer(Node):
         self.pub_pose = self.create_publisher(PoseStamped, "/ndt_pose", 10)
         self.pub_lidar = self.create_publisher(PoseStamped, "/ndt/lidar_pose", 10)
         self.pub_status = self.create_publisher(DiagnosticArray, "/ndt/status", 10)
+        self.pub_aligned = self.create_publisher(PointCloud2, "/ndt/points_aligned", 5)
         self.create_subscription(PointCloud2, "/points_raw", self._on_scan, SCAN_QOS)
         self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initialpose, 10)
         self.last_stamp = -math.inf
@@ -150,6 +154,10 @@ class NdtLocalizer(Node):
         lidar.pose.orientation.z, lidar.pose.orientation.w = qz, qw
         self.pub_lidar.publish(lidar)
         self._last_published = (pose, lidar)
+        if result.source is not None and self.pub_aligned.get_subscription_count() > 0:
+            # the matched scan in map: RViz shows it without a map -> velodyne transform
+            aligned = result.source @ tr[:3, :3].T + tr[:3, 3]
+            self.pub_aligned.publish(xyz_cloud_msg(aligned, "map", stamp))
 
 
 def _quat_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:

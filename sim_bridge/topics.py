@@ -22,7 +22,7 @@ class Topic:
 
 
 TOPICS = (
-    Topic("/clock", "rosgraph_msgs/msg/Clock", "-", "20 Hz (sim)", "reliable", "sim_bridge", "all nodes"),
+    Topic("/clock", "rosgraph_msgs/msg/Clock", "-", "10 Hz (sim)", "reliable", "sim_bridge", "all nodes"),
     Topic("/points_raw", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz", "sensor", "sim_bridge",
           "perception, ndt_localizer"),
     Topic("/imu_raw", "sensor_msgs/msg/Imu", "imu_link", "100 Hz", "sensor", "sim_bridge", "(recorded)"),
@@ -52,6 +52,8 @@ TOPICS = (
           "perception"),
     Topic("/ndt/status", "diagnostic_msgs/msg/DiagnosticArray", "-", "10 Hz", "reliable", "ndt_localizer",
           "tt-bringup"),
+    Topic("/ndt/points_aligned", "sensor_msgs/msg/PointCloud2", "map", "10 Hz, while subscribed", "reliable",
+          "ndt_localizer", "RViz"),
     Topic("/initialpose", "geometry_msgs/msg/PoseWithCovarianceStamped", "map", "on demand", "reliable",
           "RViz / user", "ndt_localizer"),
     Topic("/filtered_points", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz", "reliable", "perception", "RViz"),
@@ -62,7 +64,7 @@ TOPICS = (
 )
 BY_NAME = {t.name: t for t in TOPICS}
 DEFAULT_RECORD = tuple(t.name for t in TOPICS if t.name not in ("/points_raw", "/filtered_points",
-                                                                "/points_no_ground"))
+                                                                "/points_no_ground", "/ndt/points_aligned"))
 """Recorded by default: everything but the point clouds (about 0.3 MB each); add them with --topics."""
 
 

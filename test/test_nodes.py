@@ -79,6 +79,42 @@ def test_sim_bridge_publishes_the_documented_topics(tmp_path):
     assert 2.5 < last.x < 4.5 and abs(last.y) < 0.1
 
 
+
+def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
+    """The localizer on the sim's scans: /ndt_pose within 5 cm of the truth at the scan's stamp, and,
+    while someone listens, /ndt/points_aligned: the matched scan in map, lying on the map."""
+    from perception.ndt import load_map, to_cloud
+    from nmpc_planner.vehicle import package_share
+    from sim_bridge.ros_conv import cloud_xyz
+    dom = domain_id()
+    ndt = start("ndt_localizer", dom, "--params-file", str(ROOT / "config" / "ndt_localizer.yaml"),
+                "-p", "initial_pose:=[0.0, 0.0, 0.0]", "-p", "use_sim_time:=true", log=tmp_path / "ndt.log")
+    probe = Probe(dom)
+    got = {k: [] for k in ("aligned", "pose", "gt")}
+    n = probe.node
+    n.create_subscription(PointCloud2, "/ndt/points_aligned", got["aligned"].append, 10)
+    n.create_subscription(PoseStamped, "/ndt_pose", got["pose"].append, 100)
+    n.create_subscription(PoseStamped, "/ground_truth/pose", got["gt"].append, 100)
+    try:
+        assert probe.spin_until(lambda: n.count_publishers("/ndt/points_aligned") > 0, 30.0)
+        code = _drive_sim(probe, dom, tmp_path, 3.0)
+    finally:
+        stop(ndt)
+    assert code == 0, (tmp_path / "sim.log").read_text()
+    assert len(got["aligned"]) >= 10 and len(got["pose"]) >= 10, (tmp_path / "ndt.log").read_text()
+    assert all(m.header.frame_id == "map" == BY_NAME["/ndt/points_aligned"].frame for m in got["aligned"])
+    stamps = _stamps(got["aligned"])
+    assert np.allclose(stamps / 0.1, np.round(stamps / 0.1), atol=1e-6)     # scan stamps (10 Hz)
+    assert set(stamps) <= set(_stamps(got["pose"]))                          # one per matched scan
+    truth = {round(seconds_of(m.header.stamp), 3): m.pose.position for m in got["gt"]}
+    errors = [math.hypot(m.pose.position.x - truth[t].x, m.pose.position.y - truth[t].y)
+              for m in got["pose"] if (t := round(seconds_of(m.header.stamp), 3)) in truth]
+    assert len(errors) >= 5 and max(errors) < 0.05
+    the_map = load_map(package_share("config", "maps", "yard.pcd"))
+    aligned = to_cloud(cloud_xyz(got["aligned"][-1]))
+    assert len(aligned.points) > 1000
+    assert np.median(np.asarray(aligned.compute_point_cloud_distance(the_map))) < 0.15
+
 def test_sim_bridge_brakes_when_the_commands_stop(tmp_path):
     dom = domain_id()
     probe = Probe(dom)

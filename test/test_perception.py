@@ -180,3 +180,20 @@ def test_ndt_runs_one_pass_only_while_tracking():
     assert np.linalg.norm(matcher.last[:2, 3] - truth[:2, 3]) < 0.05
     matcher.initialise(truth, 0.7)                                   # re-initialised: both passes
     assert matcher.match(scan, 0.8).passes == 2
+
+
+def test_clusters_found_before_the_pose_give_the_map_frame_detections():
+    """perception clusters a scan in the sensor frame while NDT localizes it: the obstacles, once
+    the pose is there, are those of clustering the same points in the map frame."""
+    from perception.pipeline import PerceptionConfig, locate_obstacles, prepare_scan
+    pose = se2(3.0, -2.0, 0.8, 1.8)
+    scan = _scene_scan(pose)
+    config = PerceptionConfig()
+    prepared = prepare_scan(scan, config)
+    early, _ = locate_obstacles(prepared, pose, config)
+    in_map = prepared.no_ground @ pose[:3, :3].T + pose[:3, 3]
+    late, _ = detect_obstacles(in_map, pose[:3, 3], config.cluster)
+    assert len(early) >= 2
+    rows = lambda dets: np.array([(d.x, d.y, d.radius, d.points) for d in dets])  # noqa: E731
+    assert rows(early).shape == rows(late).shape
+    assert np.allclose(rows(early), rows(late), rtol=0, atol=1e-9)

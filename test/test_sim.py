@@ -138,6 +138,33 @@ def test_lidar_ranges_to_a_known_wall_with_both_backends():
         sim.close()
 
 
+
+def test_ray_culling_changes_no_range():
+    """The analytic caster tests an object only with the rays in its azimuth span (a box: its
+    footprint's corners) that do not climb above it first: the ranges equal testing every ray
+    against every object. Long walls, a sensor inside a wall's bounding circle and beside a box."""
+    from sim_bridge.geometry import _ray_box, _ray_cylinder
+    world = World("culling", cylinders=(Cylinder(6.0, 2.0, 0.5, 2.0, "obstacle"), Cylinder(-20.0, 5.0, 3.0, 8.0)),
+                  boxes=(Box(0.0, 15.0, 0.1, (60.0, 0.4, 3.0)), Box(25.0, 0.0, 1.2, (0.5, 40.0, 6.0)),
+                         Box(-8.0, -6.0, 0.7, (4.0, 3.0, 1.0))))
+    dirs = Lidar(LidarConfig()).directions()
+    rng = np.random.default_rng(4)
+    for origin in [np.array([0.0, 14.0, 1.8]), np.array([-8.0, -3.4, 0.5]), np.array([-8.0, -6.0, 2.0]),
+                   *(np.array([*rng.uniform(-30, 30, 2), rng.uniform(0.3, 4.0)]) for _ in range(8))]:
+        yaw = rng.uniform(-math.pi, math.pi)
+        rot = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+        d = dirs @ rot.T
+        dist, kind = cast_rays(world, origin, d, 100.0)
+        ref = np.full(len(d), np.inf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tg = -origin[2] / d[:, 2]
+        ref[(d[:, 2] < 0) & (tg <= 100.0)] = tg[(d[:, 2] < 0) & (tg <= 100.0)]
+        for obj in (*world.cylinders, *world.boxes):
+            t = _ray_cylinder(origin, d, obj) if isinstance(obj, Cylinder) else _ray_box(origin, d, obj)
+            ref = np.minimum(ref, np.where(t <= 100.0, t, np.inf))
+        assert np.array_equal(np.isfinite(dist), np.isfinite(ref)), origin
+        assert np.allclose(dist[np.isfinite(dist)], ref[np.isfinite(ref)], rtol=0, atol=1e-9), origin
+
 @pytest.mark.parametrize("backend", ["analytic", "pybullet"])
 def test_lidar_sees_no_point_on_the_own_vehicle(backend):
     sim = SimWorld(VEH, World("empty", cylinders=(Cylinder(8.0, 3.0, 1.0, 2.0, "obstacle"),)))
