@@ -34,7 +34,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -47,7 +46,8 @@ from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
 from nmpc_planner.scenario import Goal, load_scenario
 from nmpc_planner.trajopt import RouteRefiner
-from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, ParamError, declare, obstacles_from_markers, pose_stamped, pose_xy_yaw, run_node, seconds_of, stamp_of
+from sim_bridge.ros_conv import (LATCHED, LeanNode, OBJECTS_TOPIC, ParamError, declare, obstacles_from_markers,
+                                 pose_stamped, pose_xy_yaw, run_node, seconds_of, stamp_of)
 
 STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
               "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp", "codegen")
@@ -68,7 +68,7 @@ ROUTE_LOCKSTEP_TIMEOUT = 8.0
 0.2-5 s here; tt-bringup gives the sim's tick wait, ``lockstep_timeout``, 10 s)."""
 
 
-class NmpcPlannerNode(Node):
+class NmpcPlannerNode(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("nmpc_planner")
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731

@@ -12,13 +12,12 @@ from typing import Sequence
 
 import numpy as np
 from nav_msgs.msg import Path
-from rclpy.node import Node
 
 from nmpc_planner.scenario import read_waypoint_file
-from sim_bridge.ros_conv import LATCHED, ParamError, declare, pose_stamped, run_node
+from sim_bridge.ros_conv import LeanNode, LATCHED, ParamError, declare, pose_stamped, run_node
 
 
-class WaypointLoader(Node):
+class WaypointLoader(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("waypoint_loader")
         file = declare(self, "waypoints_file", "", "CSV of x, y[, yaw, direction] rows", read_only=True)

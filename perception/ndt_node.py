@@ -17,20 +17,19 @@ from typing import Sequence
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import PointCloud2
 
 from nmpc_planner.vehicle import VehicleParams, package_share
 from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_pose
-from sim_bridge.ros_conv import (ParamError, cloud_xyz, declare, pose_stamped, pose_xy_yaw, run_node, seconds_of,
-                                 xyz_cloud_msg)
+from sim_bridge.ros_conv import (LeanNode, ParamError, cloud_xyz, declare, pose_stamped, pose_xy_yaw, run_node,
+                                 seconds_of, xyz_cloud_msg)
 
 SCAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 """Sensor-data QoS that keeps only the newest scan: a slow match skips scans, never lags."""
 
 
-class NdtLocalizer(Node):
+class NdtLocalizer(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("ndt_localizer")
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored

@@ -18,7 +18,6 @@ from typing import Sequence
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -26,11 +25,11 @@ from nmpc_planner.vehicle import VehicleParams
 from perception.clustering import ClusterConfig, ObstacleTracker
 from perception.ndt_node import SCAN_QOS, matrix_from_pose
 from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles, prepare_scan
-from sim_bridge.ros_conv import OBJECTS_TOPIC, cloud_xyz, declare, run_node, seconds_of, xyz_cloud_msg
+from sim_bridge.ros_conv import LeanNode, OBJECTS_TOPIC, cloud_xyz, declare, run_node, seconds_of, xyz_cloud_msg
 
 
 
-class Perception(Node):
+class Perception(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("perception")
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored

@@ -111,7 +111,9 @@ class Monitor:
 
         from rclpy.executors import SingleThreadedExecutor
 
-        self.node = rclpy.create_node("tt_bringup_monitor")
+        from sim_bridge.ros_conv import LeanNode
+
+        self.node = LeanNode("tt_bringup_monitor")
         # one executor for the whole run: rclpy.spin_once(node) adds and removes the node on every call
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)

@@ -11,15 +11,14 @@ import collections
 from typing import Sequence
 
 import numpy as np
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from sim_bridge.recorder import get_message
-from sim_bridge.ros_conv import QOS, ParamError, declare, run_node, seconds_of
+from sim_bridge.ros_conv import LeanNode, QOS, ParamError, declare, run_node, seconds_of
 from sim_bridge.topics import BY_NAME
 
 
-class FaultRelay(Node):
+class FaultRelay(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("tt_fault_relay")
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored

@@ -13,12 +13,11 @@ import threading
 from pathlib import Path
 from typing import Sequence
 
-from rclpy.node import Node
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from sim_bridge.ros_conv import QOS, ParamError, declare, run_node
+from sim_bridge.ros_conv import LeanNode, QOS, ParamError, declare, run_node
 from sim_bridge.topics import BY_NAME, DEFAULT_RECORD
 
 _INF = QosTime(sec=2147483647, nsec=4294967295)
@@ -38,7 +37,7 @@ def _bag_qos(kind: str) -> Qos:
                avoid_ros_namespace_conventions=False)
 
 
-class Recorder(Node):
+class Recorder(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("tt_record")
         out = declare(self, "output", "", "bag directory to create (must not exist)", read_only=True)

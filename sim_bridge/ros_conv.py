@@ -1,6 +1,6 @@
 """NumPy <-> ROS 2 message conversions, QoS profiles and parameter helpers shared by every node.
 
-Only message types and rclpy's QoS/parameter classes are imported here; the algorithms
+Only message types and rclpy's QoS/parameter/node classes are imported here; the algorithms
 stay in the pure modules.
 """
 
@@ -15,6 +15,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, Quaternion
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import PointCloud2, PointField
 from visualization_msgs.msg import Marker, MarkerArray
@@ -26,6 +28,27 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=Hi
 """Transient local: late subscribers get the last message (paths, mission state, counters)."""
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
 QOS = {"sensor": qos_profile_sensor_data, "reliable": RELIABLE, "latched": LATCHED}
+
+
+
+class LeanNode(Node):
+    """A Node whose publishers and subscriptions get no QoS-event handlers unless asked for.
+
+    rclpy gives every publisher and subscription default handlers (incompatible QoS and type
+    warnings); each is a waitable that the Python executor puts into every wait again. A node
+    with 21 subscriptions spent 0.67 ms of CPU per message received with them and 0.37 ms
+    without (scratch measurement, 3,700 messages). The endpoint on the other side, RViz or
+    ``ros2 topic echo``, still warns of an incompatible QoS.
+    """
+
+    def create_publisher(self, *args, **kwargs):
+        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        kwargs.setdefault("event_callbacks", SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)
+
 
 OBJECTS_TOPIC = "/detection/lidar_detector/objects"
 """Obstacle markers of perception, read by the planner (Autoware.ai's topic name)."""

@@ -19,7 +19,6 @@ from typing import Sequence
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
@@ -29,12 +28,13 @@ from visualization_msgs.msg import MarkerArray
 from nmpc_planner.scenario import load_scenario
 from sim_bridge.geometry import load_world
 from sim_bridge.lidar import LidarConfig
-from sim_bridge.ros_conv import LATCHED, OBJECTS_TOPIC, ParamError, cloud_msg, declare, pose_stamped, run_node, seconds_of, stamp_of
+from sim_bridge.ros_conv import (LATCHED, LeanNode, OBJECTS_TOPIC, ParamError, cloud_msg, declare, pose_stamped,
+                                 run_node, seconds_of, stamp_of)
 from sim_bridge.world import PhysicsConfig, SimWorld
 
 
 
-class SimBridge(Node):
+class SimBridge(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("sim_bridge", cli_args=None)
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored

@@ -397,3 +397,31 @@ def test_bringup_stops_every_node_on_sigterm(tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["outcome"] == "interrupted" and not metrics["success"]
     assert proc.returncode == 1
+
+
+def test_every_node_is_a_lean_node_without_default_qos_event_handlers():
+    """rclpy's default QoS-event handlers are waitables in every wait: with them, a node with 21
+    subscriptions spent 0.67 ms of CPU per message received, without 0.37 ms. The nodes use LeanNode."""
+    import rclpy
+    from rclpy.context import Context
+    from std_msgs.msg import String as Str
+    from nmpc_planner.planner_node import NmpcPlannerNode
+    from nmpc_planner.waypoint_node import WaypointLoader
+    from perception.ndt_node import NdtLocalizer
+    from perception.perception_node import Perception
+    from sim_bridge.fault_relay import FaultRelay
+    from sim_bridge.recorder import Recorder
+    from sim_bridge.ros_conv import LeanNode
+    from sim_bridge.sim_node import SimBridge
+    for cls in (NmpcPlannerNode, WaypointLoader, NdtLocalizer, Perception, FaultRelay, Recorder, SimBridge):
+        assert issubclass(cls, LeanNode), cls
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id())
+    try:
+        node = LeanNode("lean", context=context)
+        sub = node.create_subscription(Str, "/lean", lambda m: None, 10)
+        pub = node.create_publisher(Str, "/lean", 10)
+        assert sub.event_handlers == [] and pub.event_handlers == [] and not list(node.waitables)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
