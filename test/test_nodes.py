@@ -97,7 +97,9 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
     n.create_subscription(PoseStamped, "/ground_truth/pose", got["gt"].append, 100)
     try:
         assert probe.spin_until(lambda: n.count_publishers("/ndt/points_aligned") > 0, 30.0)
-        code = _drive_sim(probe, dom, tmp_path, 3.0)
+        # paced at wall-clock time: as fast as possible, 3 s of sim time can be over before the
+        # localizer has discovered the sim's scan topic (a loaded machine, once)
+        code = _drive_sim(probe, dom, tmp_path, 4.0, extra=("-p", "realtime:=true"))
     finally:
         stop(ndt)
     assert code == 0, (tmp_path / "sim.log").read_text()
