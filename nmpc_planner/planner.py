@@ -219,7 +219,7 @@ class LocalPlanner:
         self._reapproach_steps = 0
         self.reapproaches = 0
         self._goal_memo: tuple[tuple, tuple[float, float, bool]] | None = None
-        self._last_goal_err: tuple[tuple, float] | None = None
+        """The last state asked about, ``((goal, state), answer)``: also the last tick's distance."""
         self._route_obstacles = np.zeros((0, 3))
         self.defer_routes = False
         """With True, the re-plans of a stall or of a recovery's end are not run in place but left in
@@ -318,14 +318,14 @@ class LocalPlanner:
         goal = self.scenario.goal
         target = (goal.x, goal.y, goal.yaw)
         key = (target, tuple(float(v) for v in state[:4]))
-        if self._goal_memo is not None and self._goal_memo[0] == key:
-            return self._goal_memo[1]
+        memo = self._goal_memo
+        if memo is not None and memo[0] == key:
+            return memo[1]
         pos_err, yaw_err, ok = goal_reached(self.scenario, state, self.tracker)
-        last = self._last_goal_err[1] if self._last_goal_err and self._last_goal_err[0] == target else None
+        last = memo[1][0] if memo is not None and memo[0][0] == target else None
         if ok and pos_err > SETTLE_FRACTION * goal.tolerance and last is not None \
                 and pos_err < last - SETTLE_PROGRESS:
             ok = False                  # still closing in: run on towards the goal itself
-        self._last_goal_err = (target, pos_err)
         self._goal_memo = (key, (pos_err, yaw_err, ok))
         return pos_err, yaw_err, ok
 

@@ -30,7 +30,6 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=
 QOS = {"sensor": qos_profile_sensor_data, "reliable": RELIABLE, "latched": LATCHED}
 
 
-
 class LeanNode(Node):
     """A Node whose publishers and subscriptions get no QoS-event handlers unless asked for.
 
