@@ -216,6 +216,15 @@ def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
+    except Exception as exc:
+        if rclpy.ok():
+            raise
+        # SIGINT shut the context down while the executor was taking a message: rclpy then raises
+        # from inside the take (a RuntimeError from pybind11, seen under load in CI). That is the
+        # shutdown we were asked for, not a failure of the node.
+        print(f"{prog}: {type(exc).__name__} from rclpy while shutting down, ignored: "
+              f"{str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
+        return 0
     finally:
         if node is not None:
             try:

@@ -427,3 +427,28 @@ def test_every_node_is_a_lean_node_without_default_qos_event_handlers():
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+_RUN_NODE_SCRIPT = """
+import sys, rclpy
+from sim_bridge.ros_conv import run_node
+def spin(node):
+    if sys.argv[1] == "shutdown":
+        rclpy.shutdown()          # what rclpy's SIGINT handler does, here at a known moment
+    raise RuntimeError("Unable to convert call argument '0' to Python object")
+sys.exit(run_node("probe", lambda args: object(), ["probe"], spin=spin))
+"""
+
+
+@pytest.mark.parametrize("when, code", [("shutdown", 0), ("running", 1)])
+def test_run_node_exits_cleanly_only_when_the_error_comes_after_shutdown(when, code):
+    """Under load, SIGINT can shut the context down while the executor takes a message; rclpy then
+    raises from the take (CI saw sim_bridge exit 1 so). That is a clean stop; the same error while
+    the context still runs is a real failure and keeps its traceback."""
+    import sys
+    res = subprocess.run([sys.executable, "-c", _RUN_NODE_SCRIPT, when], env=env_for(domain_id()),
+                         capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert res.returncode == code, res.stderr
+    assert ("Traceback" in res.stderr) == (code != 0), res.stderr
+    if code == 0:
+        assert "RuntimeError from rclpy while shutting down, ignored" in res.stderr
