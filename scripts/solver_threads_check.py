@@ -6,6 +6,7 @@ a 10 ms sleep (is the GIL free?), a 20-variable IPOPT solve, and a 200-variable 
 
 Run: OPENBLAS_NUM_THREADS=1 .venv/bin/python scripts/solver_threads_check.py"""
 import multiprocessing as mp
+import statistics
 import threading
 import time
 
@@ -14,11 +15,10 @@ import casadi as ca
 BIG = 3000
 
 
-def rosenbrock(n: int, linear_solver: str = "mumps") -> ca.Function:
+def rosenbrock(n: int) -> ca.Function:
     x = ca.MX.sym("x", n)
     f = ca.sum1(100 * (x[1:] - x[:-1] ** 2) ** 2) + ca.sum1((1 - x[:-1]) ** 2)
-    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12,
-            "ipopt.linear_solver": linear_solver}
+    opts = {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12}
     return ca.nlpsol(f"rosenbrock{n}", "ipopt", {"x": x, "f": f}, opts)
 
 
@@ -43,13 +43,12 @@ def timed(fn) -> float:
 
 
 def main() -> None:
-    median = lambda a: sorted(a)[len(a) // 2]  # noqa: E731
     print("median [ms] of each probe: alone | while the big IPOPT solve runs in a thread | in another process")
     for name, fn in probes().items():
         offset = 10.0 if name.startswith("sleep") else 0.0
         for _ in range(3):
             fn()
-        row = [median([timed(fn) for _ in range(30)]) - offset]
+        row = [statistics.median([timed(fn) for _ in range(30)]) - offset]
         for background in (threading.Thread(target=big_solve), mp.Process(target=big_solve)):
             background.start()
             time.sleep(0.3)               # past the big problem's set-up
@@ -57,7 +56,7 @@ def main() -> None:
             while background.is_alive():
                 times.append(timed(fn))
             background.join()
-            row.append(median(times) - offset)
+            row.append(statistics.median(times) - offset)
         print(f"  {name:24s} {row[0]:7.2f} | {row[1]:7.2f} | {row[2]:7.2f}")
 
 
