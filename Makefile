@@ -23,11 +23,11 @@ demo: venv
 
 # the four full-stack scenarios, one after the other, and their table in the README
 fullstack: venv
-	$(BIN)/python -m sim_bridge.fullstack_table --out $(OUT)/fullstack --readme README.md
+	$(BIN)/python -m evaluation.fullstack_table --out $(OUT)/fullstack --readme README.md
 
 # the same, paced at wall-clock time (--realtime): real-time factor 1 and missed control deadlines
 fullstack-realtime: venv
-	$(BIN)/python -m sim_bridge.fullstack_table --realtime --out $(OUT)/fullstack_realtime --readme README.md
+	$(BIN)/python -m evaluation.fullstack_table --realtime --out $(OUT)/fullstack_realtime --readme README.md
 
 # the solver backends side by side (issue 6), table written into the README
 bench: venv
@@ -39,7 +39,7 @@ fields: venv
 
 # the demo scenario under each fault (issue 7), table written into the README
 faults: venv
-	$(BIN)/python -m sim_bridge.fault_table --readme README.md
+	$(BIN)/python -m evaluation.fault_table --readme README.md
 
 localization: venv
 	$(BIN)/tt-localization-eval

@@ -32,7 +32,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams
 
 NX = 4
 NU = 2

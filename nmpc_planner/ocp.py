@@ -33,9 +33,9 @@ from typing import Any, Sequence
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.errors import ConfigError
+from tt_common.errors import ConfigError
 from nmpc_planner.model import NU, NX, discretize, rates_casadi
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams
 
 SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti")
 SHOOTINGS = ("multiple", "single")

@@ -14,13 +14,17 @@ Two ways of turning a path into an NMPC reference:
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import math
 
 import numpy as np
 
+from pathlib import Path
+
 from nmpc_planner.model import steady_hitch, steady_steer, wrap_angle
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.errors import ConfigError
+from tt_common.vehicle import VehicleParams
 
 MIN_POINTS = 2000
 
@@ -259,3 +263,36 @@ def rounded_rectangle(x0: float, y0: float, x1: float, y1: float, radius: float,
     k = int(np.argmin(np.hypot(*(pts - mid).T)))
     pts = np.roll(pts, -k, axis=0)
     return np.vstack([pts, pts[:1]])
+
+
+def read_waypoint_file(path: Path, where: str) -> np.ndarray:
+    """CSV of ``x, y[, yaw, direction]`` rows (a header row is allowed) -> (K, 2) points."""
+    if not path.is_file():
+        raise ConfigError(f"{where}: no such file {str(path)!r}")
+    rows = []
+    with path.open(newline="", encoding="utf-8") as fh:
+        for line_no, row in enumerate(csv.reader(fh), start=1):
+            if not row or row[0].strip().startswith("#"):
+                continue
+            try:
+                values = [float(v) for v in row[:2]]
+            except ValueError:
+                if line_no == 1:
+                    continue  # header
+                raise ConfigError(f"{path}:{line_no}: expected numbers x, y, got {row!r}") from None
+            if len(values) < 2:
+                raise ConfigError(f"{path}:{line_no}: expected x, y, got {row!r}")
+            if not all(math.isfinite(v) for v in values):
+                raise ConfigError(f"{path}:{line_no}: waypoint is not finite: {row!r}")
+            rows.append(values)
+    return _check_waypoints(np.array(rows, dtype=float).reshape(-1, 2), str(path))
+
+
+def _check_waypoints(points: np.ndarray, where: str) -> np.ndarray:
+    if len(points) < 2:
+        raise ConfigError(f"{where}: a path needs at least 2 waypoints, got {len(points)}")
+    if not np.all(np.isfinite(points)):
+        raise ConfigError(f"{where}: waypoints must be finite")
+    if np.all(np.hypot(*(points - points[0]).T) < 1e-9):
+        raise ConfigError(f"{where}: waypoints must not all be the same point")
+    return points

@@ -1,10 +1,20 @@
 """One receding-horizon step of the local planner (Algorithm 1), shared by every loop.
 
-:class:`LocalPlanner` owns the solver, the path tracker (scenario path, ``/global_path``
+:class:`LocalPlanner` owns the solver, the path tracker (the mission's path, ``/global_path``
 or the coarse route around obstacles), the fallback on failed solves and the
-no-progress detector. The headless closed loop and the ROS planner node both call
-:meth:`LocalPlanner.step` with a measured state and apply what it returns, so the two
+no-progress detector. The headless closed loop, the ROS planner node and a user's own simulation loop all
+call :meth:`LocalPlanner.step` with a measured state and apply what it returns, so they
 cannot drift apart. Pure Python: no rclpy.
+
+Example::
+
+    planner = LocalPlanner(VehicleParams.load(), NmpcSettings(solver="rti"),
+                           Mission(Goal(20.0, 0.0, 0.0)), start=state)
+    while True:
+        out = planner.step(state)          # out.u = (speed [m/s], steering [rad])
+        state = my_vehicle.apply(out.u)    # for dt seconds
+        if planner.after_move(state)[0]:   # goal reached
+            break
 """
 
 from __future__ import annotations
@@ -15,11 +25,12 @@ import math
 import numpy as np
 
 from nmpc_planner.model import steady_curvature, wrap_angle
-from nmpc_planner.ocp import NmpcSolver, SolveResult, obstacle_clearances
+from nmpc_planner.ocp import NmpcSettings, NmpcSolver, SolveResult, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route
-from nmpc_planner.scenario import Scenario
+from nmpc_planner.mission import Goal, Mission
 from nmpc_planner.trajopt import RouteRefiner
+from tt_common.vehicle import VehicleParams
 
 MAX_CONSECUTIVE_FAILURES = 5
 RECOVERY_ENTER = 0.05
@@ -90,10 +101,9 @@ def _new_or_grown(obstacles: np.ndarray, known: np.ndarray, moved: float = 0.3) 
     return obstacles[~same]
 
 
-def goal_reached(scenario: Scenario, state: np.ndarray, tracker: PathTracker | None) -> tuple[float, float, bool]:
-    """``(position error, yaw error, reached)`` of the trailer axle against the scenario's goal; with a
+def goal_reached(goal: Goal, state: np.ndarray, tracker: PathTracker | None) -> tuple[float, float, bool]:
+    """``(position error, yaw error, reached)`` of the trailer axle against ``goal``; with a
     tracker, the path must also be run to its end."""
-    goal = scenario.goal
     pos_err = float(np.hypot(state[0] - goal.x, state[1] - goal.y))
     yaw_err = float(abs(wrap_angle(state[2] - goal.yaw)))
     ok = pos_err <= goal.tolerance and yaw_err <= goal.yaw_tolerance
@@ -131,12 +141,13 @@ def relax_margins(state: np.ndarray, obstacles: np.ndarray, circles, vehicle, ma
     return out
 
 
-def needs_route(scenario: Scenario, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
+def needs_route(settings: NmpcSettings, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
     """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
-    return path is None and scenario.settings.global_route and len(obstacles) > 0
+    return path is None and settings.global_route and len(obstacles) > 0
 
 
-def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath | None,
+def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission, start: np.ndarray,
+                    path: ReferencePath | None,
                     obstacles: np.ndarray, refiner: RouteRefiner | None = None, force_route: bool = False
                     ) -> tuple[PathTracker | None, np.ndarray | None]:
     """``(tracker, route)`` of a mission: the given path, or a route from ``start`` around
@@ -146,24 +157,24 @@ def mission_tracker(scenario: Scenario, start: np.ndarray, path: ReferencePath |
     The route is the coarse visibility-graph route, refined by ``refiner`` (when given and
     ``planner.route_optimize``) into a feasible trajectory that ends on the goal pose; when
     the refinement fails the coarse route is used."""
-    s, vehicle = scenario.settings, scenario.vehicle
+    s = settings
     route = None
     if path is None:
-        if not (needs_route(scenario, path, obstacles) or (force_route and scenario.settings.global_route)):
+        if not (needs_route(s, path, obstacles) or (force_route and s.global_route)):
             return None, None
         # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
         kappa = steady_curvature(s.hitch_max, vehicle)
-        points = mission_route(start, scenario.goal.state, scenario.direction_sign(), obstacles,
+        points = mission_route(start, mission.goal.state, mission.direction_sign(), obstacles,
                                s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
         refined = None
         if refiner is not None and s.route_optimize:
-            refined = refiner.refine(start, scenario.goal.state[:3], scenario.direction_sign(), points, obstacles)
+            refined = refiner.refine(start, mission.goal.state[:3], mission.direction_sign(), points, obstacles)
         if refined is not None:
             path = ReferencePath.from_trajectory(refined.states, refined.steer)
         else:
             path = ReferencePath.from_waypoints(points, points=max(2000, int(20 * len(points))))
         route = path.points
-    tracker = PathTracker(path, vehicle, scenario.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
+    tracker = PathTracker(path, vehicle, mission.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
                           s.lookahead_distance, s.hitch_max)
     return tracker, route
 
@@ -173,7 +184,9 @@ class RouteJob:
     """A route (re-)plan with its inputs frozen, so that it can run off the control thread:
     :meth:`run` is pure, and :meth:`LocalPlanner.install` puts the result in place."""
 
-    scenario: Scenario
+    settings: NmpcSettings
+    vehicle: VehicleParams
+    mission: Mission
     start: np.ndarray
     path: ReferencePath | None
     obstacles: np.ndarray
@@ -186,21 +199,28 @@ class RouteJob:
     """A route even without obstacles (see :func:`mission_tracker`)."""
 
     def run(self) -> tuple[PathTracker | None, np.ndarray | None]:
-        return mission_tracker(self.scenario, self.start, self.path, self.obstacles, self.refiner, self.force_route)
+        return mission_tracker(self.settings, self.vehicle, self.mission, self.start, self.path, self.obstacles,
+                               self.refiner, self.force_route)
 
 
 class LocalPlanner:
-    """The planner of one mission: scenario settings, goal, optional path, known obstacles."""
+    """The planner of one mission: the vehicle, the NMPC settings, the mission (goal, direction,
+    optional path, known obstacles) and the state it starts from.
 
-    def __init__(self, scenario: Scenario, solver: NmpcSolver | None = None, obstacles: np.ndarray | None = None,
+    ``solver`` and ``refiner`` may be passed in to reuse ones already built for the same vehicle
+    and settings (building the NLP takes seconds); ``obstacles`` and ``path`` override the
+    mission's."""
+
+    def __init__(self, vehicle: VehicleParams, settings: NmpcSettings, mission: Mission, start: np.ndarray,
+                 solver: NmpcSolver | None = None, obstacles: np.ndarray | None = None,
                  path: ReferencePath | None = None, refiner: RouteRefiner | None = None):
-        self.scenario = scenario
-        self.settings = scenario.settings
-        self.vehicle = scenario.vehicle
+        self.mission = mission
+        self.settings = settings
+        self.vehicle = vehicle
         self.solver = solver or NmpcSolver(self.settings, self.vehicle)
         self.solver.reset()
-        self.obstacles = np.asarray(scenario.obstacles if obstacles is None else obstacles, float).reshape(-1, 3)
-        self.path = scenario.path if path is None else path
+        self.obstacles = np.asarray(mission.obstacles if obstacles is None else obstacles, float).reshape(-1, 3)
+        self.path = mission.path if path is None else path
         self.tracker: PathTracker | None = None
         self.route: np.ndarray | None = None
         self.u_prev = np.zeros(2)
@@ -227,12 +247,12 @@ class LocalPlanner:
         self.deferred: list[RouteJob] = []
         self.refiner = refiner or RouteRefiner(self.settings, self.vehicle)
         self.obstacles = self._relevant(self.obstacles)
-        job = self._job(scenario.start, replan=False)
+        job = self._job(np.asarray(start, float), replan=False)
         self.install(job, job.run())
 
     # -- references -----------------------------------------------------------------------
     def uses_route(self) -> bool:
-        return needs_route(self.scenario, self.path, self.obstacles)
+        return needs_route(self.settings, self.path, self.obstacles)
 
     def set_path(self, path: ReferencePath | None, state: np.ndarray) -> None:
         self.path = path
@@ -240,14 +260,14 @@ class LocalPlanner:
         self.install(job, job.run())
 
     def set_goal(self, goal, state: np.ndarray) -> None:
-        """A new goal (:class:`nmpc_planner.scenario.Goal`): the route is re-planned from ``state``."""
+        """A new goal (:class:`nmpc_planner.mission.Goal`): the route is re-planned from ``state``."""
         job = self.goal_job(goal, state)
         self.install(job, job.run())
 
     def goal_job(self, goal, state: np.ndarray, start: np.ndarray | None = None) -> RouteJob:
         """Take the new goal now; the route to it is the returned job (from ``start``, default ``state``).
         Until it is installed the vehicle keeps to the current route."""
-        self.scenario = dataclasses.replace(self.scenario, goal=goal)
+        self.mission = dataclasses.replace(self.mission, goal=goal)
         self.stall = StallDetector(self.settings.dt)
         return self._job(state if start is None else start, replan=False, reset=True)
 
@@ -288,7 +308,7 @@ class LocalPlanner:
         return None
 
     def _job(self, start: np.ndarray, replan: bool, reset: bool = False, force_route: bool = False) -> RouteJob:
-        return RouteJob(self.scenario, np.asarray(start, float).copy(), self.path, self.obstacles.copy(),
+        return RouteJob(self.settings, self.vehicle, self.mission, np.asarray(start, float).copy(), self.path, self.obstacles.copy(),
                         self.refiner, replan, reset, force_route)
 
     def install(self, job: RouteJob, result: tuple[PathTracker | None, np.ndarray | None]) -> None:
@@ -308,20 +328,20 @@ class LocalPlanner:
         if self.tracker is not None:
             return self.tracker.reference(state)
         N = self.settings.horizon
-        goal = self.scenario.goal.state.copy()
+        goal = self.mission.goal.state.copy()
         goal[2] = state[2] + float(wrap_angle(goal[2] - state[2]))
         return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
 
     def goal_status(self, state: np.ndarray) -> tuple[float, float, bool]:
         """``(position error, yaw error, reached)``: within the tolerance (and at the path's end), and
         settled (see ``SETTLE_FRACTION``). Asking again about the same state gives the same answer."""
-        goal = self.scenario.goal
+        goal = self.mission.goal
         target = (goal.x, goal.y, goal.yaw)
         key = (target, tuple(float(v) for v in state[:4]))
         memo = self._goal_memo
         if memo is not None and memo[0] == key:
             return memo[1]
-        pos_err, yaw_err, ok = goal_reached(self.scenario, state, self.tracker)
+        pos_err, yaw_err, ok = goal_reached(goal, state, self.tracker)
         last = memo[1][0] if memo is not None and memo[0][0] == target else None
         if ok and pos_err > SETTLE_FRACTION * goal.tolerance and last is not None \
                 and pos_err < last - SETTLE_PROGRESS:
@@ -348,7 +368,7 @@ class LocalPlanner:
         """Enter recovery when reversing beyond the hitch limit; leave it once well inside."""
         s = self.settings
         hitch = abs(float(state[3]))
-        if not self.recovering and self.scenario.direction_sign() < 0 and hitch > s.hitch_max + RECOVERY_ENTER:
+        if not self.recovering and self.mission.direction_sign() < 0 and hitch > s.hitch_max + RECOVERY_ENTER:
             self.recovering = True
             self.recoveries += 1
             self.solver.reset()
@@ -434,9 +454,9 @@ class LocalPlanner:
                 self.replans += 1
                 replanned = True
                 self.solver.reset()
-                if self.uses_route() and self.tracker.remaining() > 2.0 * self.scenario.goal.tolerance + 1.0:
+                if self.uses_route() and self.tracker.remaining() > 2.0 * self.mission.goal.tolerance + 1.0:
                     self._replan_from(state)
-                elif self.scenario.direction_sign() < 0 and pos_err <= REAPPROACH_RADIUS:
+                elif self.mission.direction_sign() < 0 and pos_err <= REAPPROACH_RADIUS:
                     self.reapproach_from = np.array(state[:2], dtype=float)
                     self._reapproach_steps = 0
                     self.reapproaches += 1
@@ -447,4 +467,4 @@ class LocalPlanner:
         return self.consecutive >= MAX_CONSECUTIVE_FAILURES
 
     def distance_to_goal(self, state: np.ndarray) -> float:
-        return math.hypot(state[0] - self.scenario.goal.x, state[1] - self.scenario.goal.y)
+        return math.hypot(state[0] - self.mission.goal.x, state[1] - self.mission.goal.y)

@@ -39,7 +39,7 @@ import numpy as np
 from nmpc_planner.model import NX, rates_casadi, rk4_step, steady_hitch, steady_steer
 from nmpc_planner.ocp import circle_list, obstacle_clearances
 from nmpc_planner.path import resample_polyline, unwrap_to
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams
 
 STAGE_LENGTH = 0.4
 """Target travel per stage [m]."""

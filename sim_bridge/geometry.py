@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-from nmpc_planner.errors import ConfigError, check_keys, read_yaml_mapping
-from nmpc_planner.vehicle import package_share
+from tt_common.errors import ConfigError, check_keys, read_yaml_mapping
+from tt_common.resources import package_share
 
 OBSTACLE_HEIGHT = 2.0
 """Height of a scenario obstacle cylinder [m]."""

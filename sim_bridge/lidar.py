@@ -17,9 +17,8 @@ import math
 
 import numpy as np
 
-POINT_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<f4"), ("ring", "<u2"),
-                        ("pad", "<u2")])
-"""20-byte point: the PointCloud2 layout published on ``/points_raw``."""
+from tt_common.points import POINT_DTYPE
+
 
 INTENSITY = {1: 10.0, 2: 60.0, 3: 100.0}
 """Return intensity per hit kind (ground, structure, obstacle): a crude reflectivity."""

@@ -25,8 +25,9 @@ from pathlib import Path
 from typing import Sequence
 from xml.sax.saxutils import quoteattr
 
-from nmpc_planner.errors import ConfigError
-from nmpc_planner.vehicle import VehicleParams, package_share
+from tt_common.errors import ConfigError
+from tt_common.vehicle import VehicleParams
+from tt_common.resources import package_share
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams
 from sim_bridge.geometry import Box, Cylinder, World, cast_rays
 from sim_bridge.lidar import Lidar, LidarConfig
 from sim_bridge.urdf_gen import BodyParams, vehicle_urdf

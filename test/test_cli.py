@@ -14,7 +14,7 @@ METRIC_KEYS = {"scenario", "success", "reached_goal", "final_position_error_m", 
 
 
 def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-c", "import sys; from nmpc_planner.cli import %s as m; sys.exit(m())" % args[0],
+    return subprocess.run([sys.executable, "-c", "import sys; from evaluation.cli import %s as m; sys.exit(m())" % args[0],
                            *args[1:]], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
 
 

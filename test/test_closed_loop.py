@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from nmpc_planner.closed_loop import rectangle_circle_clearance, run_closed_loop
+from evaluation.closed_loop import rectangle_circle_clearance, run_closed_loop
 from nmpc_planner.ocp import body_circle_centres, circle_list
 from nmpc_planner.planner import StallDetector, relax_margins
-from nmpc_planner.scenario import load_scenario
+from evaluation.scenario import load_scenario
 
 
 def test_rectangle_circle_clearance():
@@ -108,7 +108,7 @@ def test_obstacle_jobs_replan_off_thread_only_for_new_obstacles_on_the_route():
     from nmpc_planner.planner import LocalPlanner
     sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
     sc.settings.route_optimize = False          # the coarse route: quick
-    planner = LocalPlanner(sc)
+    planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start)
     state, route = sc.start, planner.route.copy()
     assert planner.obstacle_job(sc.obstacles, state) is None
     p = route[len(route) // 2]
@@ -132,7 +132,7 @@ def test_a_stall_replan_is_left_for_the_route_thread_when_deferred():
     from nmpc_planner.planner import LocalPlanner
     sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
     sc.settings.route_optimize = False          # the coarse route: quick
-    planner = LocalPlanner(sc)
+    planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start)
     planner.defer_routes = True
     tracker, state = planner.tracker, sc.start.copy()
     planner.reference(state)                                        # as a step does: the tracker finds its place
@@ -168,7 +168,7 @@ def test_the_goal_counts_as_reached_once_settled_not_at_the_tolerance_edge():
     from nmpc_planner.planner import SETTLE_FRACTION, LocalPlanner
     sc = load_scenario(SCENARIOS / "fullstack_backward_obstacles.yaml")
     sc = dataclasses.replace(sc, obstacles=np.zeros((0, 3)))
-    planner = LocalPlanner(sc)
+    planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start)
     planner.tracker = None                        # judge the goal alone, not the route's end
     g, tol = sc.goal, sc.goal.tolerance
     at = lambda d: np.array([g.x + d, g.y, g.yaw, 0.0])  # noqa: E731
@@ -177,7 +177,7 @@ def test_the_goal_counts_as_reached_once_settled_not_at_the_tolerance_edge():
     assert not planner.goal_status(at(0.9 * tol))[2]                          # the same state again
     assert planner.goal_status(at(0.6 * tol))[2] is False                     # still closing in
     assert planner.goal_status(at(0.6 * tol - 0.001))[2]                      # no longer closing: settled
-    planner = LocalPlanner(sc)
+    planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start)
     planner.tracker = None
     planner.goal_status(at(1.5 * tol))
     assert planner.goal_status(at(0.99 * SETTLE_FRACTION * tol))[2]           # near enough at once

@@ -2,7 +2,7 @@
 
 import math
 
-from nmpc_planner.fields import GOAL_X, field, fields_table, run_one
+from evaluation.fields import GOAL_X, field, fields_table, run_one
 
 
 def test_fields_are_seeded_and_block_the_straight_line():

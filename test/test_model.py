@@ -7,7 +7,7 @@ import pytest
 
 from nmpc_planner.model import (discretize, from_paper_pose, make_plant, rates_casadi, rates_numpy, steady_curvature,
                                 steady_hitch, steady_steer, tractor_axle, wrap_angle)
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams
 
 VEH = VehicleParams()
 

@@ -6,10 +6,10 @@ import shutil
 import numpy as np
 import pytest
 
-from nmpc_planner.closed_loop import vehicle_clearance
+from evaluation.closed_loop import vehicle_clearance
 from nmpc_planner.model import discretize, rates_casadi
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams
 
 VEH = VehicleParams()
 
@@ -64,8 +64,8 @@ def test_other_backends_solve_the_same_ocp_within_its_constraints(solver):
 
 def test_real_time_iteration_follows_the_backward_circle():
     from conftest import SCENARIOS
-    from nmpc_planner.closed_loop import run_closed_loop
-    from nmpc_planner.scenario import load_scenario
+    from evaluation.closed_loop import run_closed_loop
+    from evaluation.scenario import load_scenario
     sc = load_scenario(SCENARIOS / "backward_circle.yaml")
     sc.settings.solver = "sqp_rti"
     metrics, _ = run_closed_loop(sc)
@@ -92,8 +92,8 @@ def test_gauss_newton_rti_closed_loop(name, qp):
     """``rti`` with its automatic QP choice (qrqp without obstacle slots, hpipm with) completes a
     paper mission without a failed solve, as accurately as IPOPT does (README: 1.4 cm, 4.5 cm)."""
     from conftest import SCENARIOS
-    from nmpc_planner.closed_loop import run_closed_loop
-    from nmpc_planner.scenario import load_scenario
+    from evaluation.closed_loop import run_closed_loop
+    from evaluation.scenario import load_scenario
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
     sc.settings.solver = "rti"
     metrics, _ = run_closed_loop(sc)
@@ -189,7 +189,7 @@ def test_warm_start_cuts_iterations():
 
 
 def test_settings_validate_rejects_nonsense():
-    from nmpc_planner.errors import ConfigError
+    from tt_common.errors import ConfigError
     for kw in ({"horizon": 1}, {"dt": 0.0}, {"solver": "nope"}, {"steering_max": 2.0},
                {"lookahead_distance": 0.5}, {"solver": "fatrop", "shooting": "single"},
                {"solver": "rti", "shooting": "single"}, {"rti_qp": "osqp"}, {"rti_max_qps": 0},

@@ -8,9 +8,9 @@ import pytest
 import yaml
 
 from conftest import SCENARIOS
-from nmpc_planner.errors import ConfigError
+from tt_common.errors import ConfigError
 from nmpc_planner.model import steady_hitch
-from nmpc_planner.scenario import load_scenario, parse_scenario
+from evaluation.scenario import load_scenario, parse_scenario
 
 BASE = yaml.safe_load((SCENARIOS / "forward_circle.yaml").read_text())
 

@@ -8,7 +8,7 @@ import pytest
 
 from conftest import ROOT
 from nmpc_planner.model import make_plant, steady_hitch, steady_steer
-from nmpc_planner.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams
 from sim_bridge.geometry import Box, Cylinder, World, cast_rays, load_world
 from sim_bridge.lidar import Lidar, LidarConfig, xyz
 from sim_bridge.urdf_gen import BodyParams, vehicle_urdf
@@ -89,7 +89,7 @@ FIDELITY_BOUND = 0.02
 
 def test_open_loop_fidelity_against_the_kinematic_model():
     # the same function prints the README's figures (tt-sim-bench)
-    from sim_bridge.bench import fidelity
+    from evaluation.sim_bench import fidelity
     rows = {r["case"]: r for r in fidelity()}
     assert set(rows) == {"forward_turn", "reverse_turn", "reverse_s"}
     for row in rows.values():

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from nmpc_planner.closed_loop import rectangle_circle_clearance
+from evaluation.closed_loop import rectangle_circle_clearance
 from nmpc_planner.model import make_plant, steady_curvature
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route
-from nmpc_planner.scenario import load_scenario
+from evaluation.scenario import load_scenario
 from nmpc_planner.trajopt import MissionOptimizer, stages_for
 
 

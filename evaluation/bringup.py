@@ -1,0 +1,493 @@
+"""``tt-bringup``: start the full stack as separate processes, watch the mission, write metrics.
+
+Each node runs as its own OS process through its console script with ``--ros-args
+--params-file`` (what ``ros2 run`` / a launch file would do), on an isolated ROS domain
+with localhost-only discovery. The bringup's own monitor node records ground truth,
+localization, commands and solver status, ends the run on goal / failure / timeout / a
+dead node, shuts every process down with SIGINT (then SIGTERM, SIGKILL), and writes
+``DIR/metrics.json`` (the headless keys plus full-stack ones), the plots and each node's
+log under ``DIR/logs``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import yaml
+
+from evaluation.closed_loop import RunLog, _stats_ms, compute_metrics, vehicle_clearance
+from tt_common.errors import ConfigError, read_yaml_mapping
+from evaluation.scenario import Scenario, load_scenario
+from tt_common.resources import package_share
+
+NODES = ("sim_bridge", "ndt_localizer", "perception", "waypoint_loader", "nmpc_planner")
+FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer")
+FAULT_HELP = ("KIND:VALUE[@START[+DURATION]]: drop_pose:FRACTION, drop_points:FRACTION, delay_pose:SECONDS, "
+              "pose_noise:STD_M, stall_localizer:SECONDS (from START), kill_localizer:SIM_TIME (killed, restarted "
+              "2 s later from its last pose)")
+
+
+@dataclasses.dataclass
+class Fault:
+    kind: str
+    value: float = 0.0
+    start: float = 0.0
+    """Sim time the fault begins [s]."""
+    duration: float = 1e6
+
+
+def parse_fault(text: str) -> Fault:
+    """``drop_pose:0.3@5+10`` -> Fault(drop_pose, 0.3, start 5, duration 10)."""
+    kind, _, rest = text.partition(":")
+    if kind not in FAULTS:
+        raise ConfigError(f"--fault {text!r}: unknown kind {kind!r}; one of {', '.join(FAULTS)}")
+    value, _, when = rest.partition("@")
+    start, _, duration = when.partition("+")
+    try:
+        f = Fault(kind, float(value), float(start or 0.0), float(duration or 1e6))
+    except ValueError:
+        raise ConfigError(f"--fault {text!r}: expected {FAULT_HELP}") from None
+    if not all(math.isfinite(v) and v >= 0 for v in (f.value, f.start, f.duration)):
+        raise ConfigError(f"--fault {text!r}: values must be finite and >= 0")
+    if kind in ("drop_pose", "drop_points") and f.value > 1.0:
+        raise ConfigError(f"--fault {text!r}: a drop fraction must be within [0, 1]")
+    if kind == "stall_localizer":
+        f.duration = f.value
+    return f
+
+
+def _script(name: str) -> str:
+    here = Path(sys.executable).parent / name
+    if here.exists():
+        return str(here)
+    found = shutil.which(name)
+    if not found:
+        raise ConfigError(f"console script {name!r} not found next to {sys.executable} or on PATH")
+    return found
+
+
+def _params(node: str, overrides: dict) -> dict:
+    defaults = package_share("config", f"{node}.yaml")
+    data = dict(read_yaml_mapping(defaults)) if defaults.exists() else {node: {"ros__parameters": {}}}
+    params = dict(data.get(node, {}).get("ros__parameters", {}))
+    params.pop("planner", None)     # the scenario's planner settings rule a bringup run
+
+    def merge(dst: dict, src: dict) -> dict:
+        for k, v in src.items():
+            if isinstance(v, dict) and isinstance(dst.get(k), dict):
+                merge(dst[k], v)
+            else:
+                dst[k] = v
+        return dst
+
+    return {node: {"ros__parameters": merge(params, overrides)}}
+
+
+class Monitor:
+    """In-process rclpy node recording what the metrics need."""
+
+    def __init__(self, scenario: Scenario):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String, UInt32
+        from visualization_msgs.msg import MarkerArray
+
+        from tt_common.ros.qos import LATCHED
+        from tt_common.topics import OBJECTS_TOPIC
+        from tt_common.ros.conversions import obstacles_from_markers, pose_xy_yaw, seconds_of
+
+        from rclpy.executors import SingleThreadedExecutor
+
+        from tt_common.ros.node import LeanNode
+
+        self.node = LeanNode("tt_bringup_monitor")
+        # one executor for the whole run: rclpy.spin_once(node) adds and removes the node on every call
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.scenario = scenario
+        self.sim_time = 0.0
+        self.gt: dict[int, tuple[float, float, float]] = {}
+        self.hitch: dict[int, float] = {}
+        self.ndt: list[tuple[float, float, float, float]] = []
+        self.cmds: list[tuple[float, float, float]] = []
+        self.status: list[dict] = []
+        self.mission = ""
+        self.collisions = 0
+        self.sim_status: dict = {}
+        self.markers: list[np.ndarray] = []
+        self._seconds = seconds_of
+        self._xy = pose_xy_yaw
+        key = lambda t: int(round(t * 1000))  # noqa: E731  milliseconds as dict keys
+        self._key = key
+        n = self.node
+        n.create_subscription(Clock, "/clock", lambda m: setattr(self, "sim_time", seconds_of(m.clock)), 10)
+        n.create_subscription(PoseStamped, "/ground_truth/pose", self._on_gt, 50)
+        n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
+        n.create_subscription(PoseStamped, "/ndt_pose", self._on_ndt, 50)
+        n.create_subscription(TwistStamped, "/ctrl_raw", lambda m: self.cmds.append(
+            (seconds_of(m.header.stamp), m.twist.linear.x, m.twist.angular.z)), 50)
+        n.create_subscription(DiagnosticArray, "/nmpc/status", self._on_status, 50)
+        n.create_subscription(DiagnosticArray, "/sim/status", self._on_sim_status, 10)
+        n.create_subscription(String, "/nmpc/mission", lambda m: setattr(self, "mission", m.data), LATCHED)
+        n.create_subscription(UInt32, "/sim/collisions", lambda m: setattr(self, "collisions", m.data), LATCHED)
+        n.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_markers, 10)
+        self._obstacles_from = obstacles_from_markers
+
+    def _on_gt(self, m) -> None:
+        p = self._xy(m)
+        if p is not None:
+            self.gt[self._key(self._seconds(m.header.stamp))] = p
+
+    def _on_joints(self, m) -> None:
+        if "hitch_joint" in m.name:
+            self.hitch[self._key(self._seconds(m.header.stamp))] = m.position[m.name.index("hitch_joint")]
+
+    def _on_ndt(self, m) -> None:
+        p = self._xy(m)
+        if p is not None:
+            self.ndt.append((self._seconds(m.header.stamp), *p))
+
+    def _on_status(self, m) -> None:
+        if m.status:
+            values = {kv.key: kv.value for kv in m.status[0].values}
+            values["t"] = self._seconds(m.header.stamp)
+            values["message"] = m.status[0].message
+            self.status.append(values)
+
+    def _on_sim_status(self, m) -> None:
+        if m.status:
+            self.sim_status = {kv.key: kv.value for kv in m.status[0].values}
+
+    def _on_markers(self, m) -> None:
+        obs = self._obstacles_from(m)
+        if obs is not None:
+            self.markers.append(obs)
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    # -- metrics ----------------------------------------------------------------------------
+    def run_log(self) -> RunLog:
+        """Ground truth sampled at the control ticks, in the headless RunLog shape."""
+        sc = self.scenario
+        log = RunLog()
+        cmds = sorted(self.cmds)
+        status_by_t = {self._key(s["t"]): s for s in self.status}
+        gt_keys = sorted(self.gt)
+        if not gt_keys:
+            log.state.append(sc.start.copy())
+            return log
+
+        def state_at(key: int) -> np.ndarray:
+            i = min(np.searchsorted(gt_keys, key), len(gt_keys) - 1)
+            k = gt_keys[i]
+            x, y, yaw = self.gt[k]
+            hitch = self.hitch.get(k, self.hitch[min(self.hitch, key=lambda h: abs(h - k))] if self.hitch else 0.0)
+            return np.array([x, y, yaw, hitch])
+
+        log.state.append(state_at(gt_keys[0]))
+        dt = sc.settings.dt
+        for t, v, steer in cmds:
+            key = self._key(t + dt)
+            if key > gt_keys[-1]:
+                break
+            state = state_at(key)
+            log.t.append(t + dt)
+            log.state.append(state)
+            log.control.append(np.array([v, steer]))
+            st = status_by_t.get(self._key(t), {})
+            log.solve_time_s.append(float(st.get("solve_time_ms", "nan")) / 1e3)
+            log.solver_ok.append(st.get("mode") == "track")
+            log.status.append(st.get("solver_status", st.get("message", "")))
+            log.clearance.append(vehicle_clearance(sc.vehicle, state, sc.obstacles))
+        return log
+
+    def localization(self) -> tuple[float | None, float | None, int]:
+        errs = []
+        for t, x, y, _ in self.ndt:
+            truth = self.gt.get(self._key(t))
+            if truth is not None:
+                errs.append(math.hypot(x - truth[0], y - truth[1]))
+        if not errs:
+            return None, None, 0
+        e = np.array(errs)
+        return float(np.sqrt(np.mean(e ** 2))), float(e.max()), len(e)
+
+    def obstacles_detected(self) -> int:
+        truth = self.scenario.obstacles
+        seen: set[int] = set()
+        if len(truth) == 0:
+            return 0
+        for obs in self.markers:
+            for o in obs:
+                d = np.hypot(truth[:, 0] - o[0], truth[:, 1] - o[1]) if len(truth) else np.array([np.inf])
+                j = int(np.argmin(d))
+                if d[j] < truth[j, 2]:
+                    seen.add(j)
+        return len(seen)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _write_params(out: Path, scenario_file: Path, scenario: Scenario, args) -> dict[str, Path]:
+    pdir = out / "params"
+    pdir.mkdir(parents=True, exist_ok=True)
+    x, y, yaw = (float(v) for v in scenario.start[:3])
+    sim_over = {"scenario": str(scenario_file), "realtime": bool(args.realtime), "gui": bool(args.gui),
+                "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
+                # longer than the planner's wait for a route job in route lockstep (8 s)
+                "lockstep_timeout": 10.0}
+    files = {
+        "sim_bridge": _params("sim_bridge", sim_over),
+        "ndt_localizer": _params("ndt_localizer", {"initial_pose": [x, y, yaw], "use_sim_time": True}),
+        "perception": _params("perception", {"use_sim_time": True}),
+        # in lockstep, route solves take no sim time, as control solves do not (the sim waits for both)
+        "nmpc_planner": _params("nmpc_planner", {"scenario": str(scenario_file), "use_sim_time": True,
+                                                 "use_perceived_obstacles": not args.known_obstacles,
+                                                 "route_lockstep": not args.realtime}),
+    }
+    if scenario.path is not None:
+        csv = pdir / "waypoints.csv"
+        pts = scenario.path.points[::max(1, len(scenario.path.points) // 400)]
+        if not np.allclose(pts[-1], scenario.path.points[-1]):
+            pts = np.vstack([pts, scenario.path.points[-1]])
+        csv.write_text("x,y\n" + "".join(f"{p[0]:.4f},{p[1]:.4f}\n" for p in pts))
+        files["waypoint_loader"] = _params("waypoint_loader", {"waypoints_file": str(csv), "use_sim_time": True})
+    paths = {}
+    for node, data in files.items():
+        paths[node] = pdir / f"{node}.yaml"
+        paths[node].write_text(yaml.safe_dump(data, sort_keys=False))
+    return paths
+
+
+def _start(name: str, params: Path, logs: Path, env: dict, extra: Sequence[str] = (),
+           mode: str = "w") -> subprocess.Popen:
+    log = open(logs / f"{name}.log", mode)
+    cmd = [_script(name), "--ros-args", "--params-file", str(params), *extra]
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+
+def _cpu_seconds(procs: dict[str, subprocess.Popen]) -> dict[str, float]:
+    """CPU time (user + system) each running process has used so far [s], from /proc (Linux);
+    processes that cannot be read are left out."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for name, p in procs.items():
+        try:
+            fields = Path(f"/proc/{p.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            out[name] = (int(fields[11]) + int(fields[12])) / tick    # utime, stime (fields 14, 15)
+        except (OSError, IndexError, ValueError):
+            pass
+    return out
+
+
+def _stop(procs: dict[str, subprocess.Popen], grace: float = 10.0) -> dict[str, int | None]:
+    for p in reversed(list(procs.values())):
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + grace
+    for p in procs.values():
+        while p.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+    for p in procs.values():
+        if p.poll() is None:
+            p.terminate()
+            try:
+                p.wait(3.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    return {name: p.returncode for name, p in procs.items()}
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def bringup_main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="tt-bringup", description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", help="scenario YAML")
+    parser.add_argument("--out", required=True, help="output folder (metrics.json, plots, logs, bag)")
+    parser.add_argument("--record", action="store_true", help="record a rosbag2 (MCAP) into OUT/bag")
+    parser.add_argument("--realtime", action="store_true", help="pace the simulation at wall-clock speed")
+    parser.add_argument("--gui", action="store_true", help="open the PyBullet GUI")
+    parser.add_argument("--known-obstacles", action="store_true",
+                        help="give the planner the scenario's obstacles instead of perception's")
+    parser.add_argument("--wall-timeout", type=float, default=None, help="abort after this many wall seconds")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
+    parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
+    args = parser.parse_args(argv)
+    scenario_file = Path(args.scenario).resolve()
+    try:
+        faults = [parse_fault(f) for f in args.fault]
+        scenario = load_scenario(scenario_file)
+        for name in NODES + ("tt-record", "tt-fault-relay"):
+            _script(name)
+    except ConfigError as exc:
+        print(f"tt-bringup: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    logs = out / "logs"
+    logs.mkdir(exist_ok=True)
+    bag = out / "bag"
+    if args.record and bag.exists():
+        shutil.rmtree(bag)
+    params = _write_params(out, scenario_file, scenario, args)
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else 1 + os.getpid() % 200)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    # one BLAS thread per node: with several node processes on a few cores, OpenBLAS's own threads
+    # only compete with the other nodes (a (28800, 3) x (3, 3) product took twice the CPU time
+    # with two threads, and no less wall time)
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "AMENT_PREFIX_PATH")})
+
+    import rclpy
+    rclpy.init(args=["tt-bringup"])
+    # SIGTERM (a CI timeout, `kill`, systemd) shuts the stack down as Ctrl-C does: the nodes run in
+    # sessions of their own, so without this they outlived a terminated bringup
+    signal.signal(signal.SIGTERM, _interrupt)
+    monitor = Monitor(scenario)
+    procs: dict[str, subprocess.Popen] = {}
+    outcome = "timeout"
+    wall0 = time.monotonic()
+    sim_wall0 = None
+    cpu0: dict[str, float] = {}
+    try:
+        if args.record:
+            rec = out / "params" / "tt_record.yaml"
+            rec.write_text(yaml.safe_dump({"tt_record": {"ros__parameters": {"output": str(bag),
+                                                                           "use_sim_time": True}}}))
+            procs["tt-record"] = _start("tt-record", rec, logs, env)
+        remaps: dict[str, list[str]] = {}
+        kill_at = None
+        for i, f in enumerate(faults):
+            if f.kind == "kill_localizer":
+                kill_at = f.value
+                continue
+            topic = "/points_raw" if f.kind == "drop_points" else "/ndt_pose"
+            producer = "sim_bridge" if topic == "/points_raw" else "ndt_localizer"
+            remaps.setdefault(producer, ["-r", f"{topic}:={topic}/raw"])
+            relay = {"topic": topic, "start": f.start, "duration": f.duration, "use_sim_time": True, "seed": i,
+                     "drop": f.value if f.kind.startswith("drop") else 0.0,
+                     "delay": f.value if f.kind == "delay_pose" else 0.0,
+                     "noise": f.value if f.kind == "pose_noise" else 0.0,
+                     "stall": f.kind == "stall_localizer"}
+            pfile = out / "params" / f"fault_{i}.yaml"
+            pfile.write_text(yaml.safe_dump({"/**": {"ros__parameters": relay}}))
+            procs[f"fault_{i}"] = _start("tt-fault-relay", pfile, logs, env, ["-r", f"__node:=tt_fault_relay_{i}"])
+        for name in ("nmpc_planner", "ndt_localizer", "perception", "waypoint_loader", "sim_bridge"):
+            if name in params:
+                procs[name] = _start(name, params[name], logs, env, remaps.get(name, []))
+        print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
+        last_print = 0.0
+        killed = None
+        while True:
+            monitor.spin(0.05)
+            if kill_at is not None and killed is None and monitor.sim_time >= kill_at:
+                procs["ndt_localizer"].kill()
+                procs["ndt_localizer"].wait()
+                killed = time.monotonic()
+                print(f"tt-bringup: fault: ndt_localizer killed at sim {monitor.sim_time:.1f} s", flush=True)
+            if killed is not None and kill_at is not None and time.monotonic() - killed > 2.0:
+                last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
+                restart = _params("ndt_localizer", {"initial_pose": [float(v) for v in last[1:4]],
+                                                    "use_sim_time": True})
+                rfile = out / "params" / "ndt_localizer_restart.yaml"
+                rfile.write_text(yaml.safe_dump(restart, sort_keys=False))
+                procs["ndt_localizer"] = _start("ndt_localizer", rfile, logs, env, remaps.get("ndt_localizer", []),
+                                                mode="a")
+                print("tt-bringup: fault: ndt_localizer restarted from its last pose", flush=True)
+                kill_at = None
+            if sim_wall0 is None and monitor.sim_time > 0.0:
+                sim_wall0 = (time.monotonic(), monitor.sim_time)
+                cpu0 = {**_cpu_seconds(procs), "tt-bringup": time.process_time()}
+            dead = [n for n, p in procs.items() if p.poll() is not None
+                    and not (n == "ndt_localizer" and killed is not None and kill_at is not None)]
+            if dead:
+                outcome = f"node_died: {', '.join(dead)}"
+                break
+            if monitor.mission == "goal_reached":
+                outcome = "goal"
+                break
+            if monitor.mission.startswith("failed"):
+                outcome = "solver_failure"
+                break
+            if monitor.sim_time >= scenario.max_time:
+                outcome = "timeout"
+                break
+            if args.wall_timeout and time.monotonic() - wall0 > args.wall_timeout:
+                outcome = "wall_timeout"
+                break
+            if time.monotonic() - last_print > 5.0:
+                last_print = time.monotonic()
+                st = monitor.status[-1] if monitor.status else {}
+                print(f"  sim {monitor.sim_time:7.1f} s  rtf {monitor.sim_status.get('real_time_factor', '-'):>6}  "
+                      f"to goal {st.get('distance_to_goal', '-'):>7} m  mode {st.get('mode', '-')}  "
+                      f"{monitor.mission}", flush=True)
+    except KeyboardInterrupt:
+        outcome = "interrupted"
+    finally:
+        wall = time.monotonic() - (sim_wall0[0] if sim_wall0 else wall0)
+        sim_span = monitor.sim_time - (sim_wall0[1] if sim_wall0 else 0.0)
+        for _ in range(10):          # drain what is in flight
+            monitor.spin(0.01)
+        cpu1 = {**_cpu_seconds(procs), "tt-bringup": time.process_time()}
+        codes = _stop(procs)
+        log = monitor.run_log()
+        metrics = compute_metrics(scenario, log, outcome, int(float(
+            monitor.status[-1].get("solver_failures", 0)) if monitor.status else 0))
+        rmse, lmax, matched = monitor.localization()
+        solve = [float(s["solve_time_ms"]) for s in monitor.status if "solve_time_ms" in s]
+        metrics["solve_time_ms"] = _stats_ms(np.array(solve) / 1e3)
+        metrics.update({
+            "localization_rmse_m": rmse, "localization_max_m": lmax, "localization_samples": matched,
+            "obstacles_detected": monitor.obstacles_detected(), "obstacles_total": int(len(scenario.obstacles)),
+            "real_time_factor": float(sim_span / wall) if wall > 0 else None,
+            "sim_contacts": int(monitor.collisions),
+            "missed_deadlines": int(sum(1 for s in solve if s > 1e3 * scenario.settings.dt)),
+            "stale_ticks": int(monitor.status[-1].get("stale_ticks", 0)) if monitor.status else None,
+            # the last status (goal reached, stopped) may carry no solve and so no counters: the largest seen
+            "replans": max((int(s["replans"]) for s in monitor.status if "replans" in s), default=0),
+            # CPU per sim second of each process while the sim ran (start-up builds excluded)
+            "cpu_s_per_sim_s": {n: round((cpu1[n] - cpu0[n]) / sim_span, 4) for n in cpu1
+                                if n in cpu0 and cpu1[n] >= cpu0[n] and sim_span > 0},
+            "realtime": bool(args.realtime), "exit_codes": codes, "mission": monitor.mission,
+            "faults": [dataclasses.asdict(f) for f in faults],
+        })
+        # the planner's "goal reached" is its belief; success is judged on the ground truth
+        within = (metrics["final_position_error_m"] <= scenario.goal.tolerance + 1e-6
+                  and metrics["final_yaw_error_rad"] <= scenario.goal.yaw_tolerance + 1e-6)
+        metrics["goal_within_tolerance"] = bool(within)
+        metrics["success"] = bool(metrics["success"] and metrics["sim_contacts"] == 0 and within)
+        monitor.close()
+        rclpy.try_shutdown()
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        if len(log.state) > 1:
+            from evaluation.plots import save_plots
+            save_plots(scenario, log, out)
+    print(json.dumps({k: metrics[k] for k in ("success", "outcome", "final_position_error_m", "path_max_error_m",
+                                              "collisions", "max_abs_hitch_rad", "localization_rmse_m",
+                                              "real_time_factor")}))
+    print(f"tt-bringup: metrics {out / 'metrics.json'}; plots {out}/*.png; logs {logs}"
+          + (f"; bag {bag}" if args.record else ""))
+    return 0 if metrics["success"] else 1

@@ -1,0 +1,207 @@
+"""Headless closed loop (Algorithm 1, receding horizon) on the finely integrated kinematic plant.
+
+Each step: measure the state (optional seeded noise), build the reference (goal pose
+for point-to-point missions, :class:`PathTracker` for paths), solve the NMPC, apply the
+first input for ``dt`` to the plant. On a failed or late solve the shifted previous
+plan is applied; after ``MAX_CONSECUTIVE_FAILURES`` the vehicle stops and the mission
+fails. The loop ends on goal reached, collision, a hitch beyond the physical stop or
+``max_time``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import numpy as np
+
+from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
+from nmpc_planner.ocp import NmpcSolver
+from nmpc_planner.path import PathTracker, polyline_distance
+from nmpc_planner.planner import (MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector,  # noqa: F401
+                                  goal_reached, mission_tracker, relevant_obstacles)
+from evaluation.scenario import Scenario
+
+PHYSICAL_HITCH_STOP = 1.4  # [rad], the jackknife stop of the URDF
+
+
+def rectangle_circle_clearance(corners: np.ndarray, center: np.ndarray, radius: float) -> float:
+    """Signed clearance [m] between a convex polygon (4, 2) and a circle; < 0 means overlap."""
+    inside = True
+    best = math.inf
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        ab = b - a
+        t = float(np.clip(np.dot(center - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+        best = min(best, float(np.hypot(*(center - (a + t * ab)))))
+        cross = ab[0] * (center[1] - a[1]) - ab[1] * (center[0] - a[0])
+        if cross < 0:
+            inside = False
+    return (-best if inside else best) - radius
+
+
+def vehicle_clearance(vehicle, state: np.ndarray, obstacles: np.ndarray) -> float:
+    """Smallest clearance [m] between the true tractor/trailer rectangles and the obstacles."""
+    if len(obstacles) == 0:
+        return math.inf
+    rects = vehicle.rectangles(state)
+    return min(rectangle_circle_clearance(r, ob[:2], ob[2]) for r in rects for ob in obstacles)
+
+
+@dataclasses.dataclass
+class RunLog:
+    """Per-step records of a closed-loop run (arrays of length ``steps``, states ``steps + 1``)."""
+
+    t: list = dataclasses.field(default_factory=list)
+    state: list = dataclasses.field(default_factory=list)
+    control: list = dataclasses.field(default_factory=list)
+    solve_time_s: list = dataclasses.field(default_factory=list)
+    solver_ok: list = dataclasses.field(default_factory=list)
+    status: list = dataclasses.field(default_factory=list)
+    clearance: list = dataclasses.field(default_factory=list)
+    predicted: list = dataclasses.field(default_factory=list)
+    route: np.ndarray | None = None
+    """The coarse route followed by a point-to-point mission, (K, 2), if any."""
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"t": np.array(self.t), "state": np.array(self.state), "control": np.array(self.control).reshape(-1, 2),
+                "solve_time_s": np.array(self.solve_time_s), "clearance": np.array(self.clearance)}
+
+
+def make_tracker(scenario: Scenario) -> PathTracker | None:
+    """The tracker a mission starts with (scenario path, coarse route or None)."""
+    obstacles = relevant_obstacles(scenario.obstacles, scenario.settings, scenario.vehicle)
+    return mission_tracker(scenario.settings, scenario.vehicle, scenario.mission, scenario.start, scenario.path,
+                           obstacles)[0]
+
+
+def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
+                    progress: Callable[[int, float, np.ndarray, dict], None] | None = None,
+                    max_steps: int | None = None) -> tuple[dict, RunLog]:
+    """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys."""
+    s = scenario.settings
+    vehicle = scenario.vehicle
+    planner = LocalPlanner(scenario.vehicle, s, scenario.mission, scenario.start, solver)
+    plant = make_plant(vehicle, s.dt, scenario.plant.substeps)
+    rng = np.random.default_rng(scenario.plant.seed)
+    noise = np.array([scenario.plant.noise_position, scenario.plant.noise_position,
+                      scenario.plant.noise_yaw, scenario.plant.noise_hitch])
+
+    state = scenario.start.astype(float).copy()
+    log = RunLog()
+    log.state.append(state.copy())
+    log.route = planner.route
+    steps_limit = int(math.ceil(scenario.max_time / s.dt))
+    if max_steps is not None:
+        steps_limit = min(steps_limit, max_steps)
+    outcome = "timeout"
+    for step in range(steps_limit):
+        measured = state + noise * rng.standard_normal(4) if noise.any() else state
+        out = planner.step(measured)
+        u, result = out.u, out.result
+        state = plant(state, u)
+        clearance = vehicle_clearance(vehicle, state, scenario.obstacles)
+        log.t.append((step + 1) * s.dt)
+        log.state.append(state.copy())
+        log.control.append(u.copy())
+        log.solve_time_s.append(result.solve_time_s)
+        log.solver_ok.append(result.success)
+        log.status.append(result.status)
+        log.clearance.append(clearance)
+        if step % 10 == 0:
+            log.predicted.append(result.x.copy())
+        reached, replanned = planner.after_move(state)
+        if replanned and planner.route is not None:
+            log.route = planner.route
+        if progress is not None:
+            progress(step, (step + 1) * s.dt, state, {"pos_err": planner.distance_to_goal(state),
+                                                       "solve_ms": result.solve_time_s * 1e3, "status": result.status})
+        if clearance < 0.0:
+            outcome = "collision"
+            break
+        if abs(state[3]) > PHYSICAL_HITCH_STOP:
+            outcome = "jackknife"
+            break
+        if planner.failed:
+            outcome = "solver_failure"
+            break
+        if reached:
+            outcome = "goal"
+            break
+    metrics = compute_metrics(scenario, log, outcome, planner.failures)
+    metrics["replans"] = planner.replans
+    metrics["recoveries"] = planner.recoveries
+    metrics["reapproaches"] = planner.reapproaches
+    metrics["route_optimizations"] = planner.refiner.attempts
+    metrics["route_optimization_failures"] = planner.refiner.failures
+    metrics["route_solve_time_s"] = max(planner.refiner.solve_times, default=None)
+    return metrics, log
+
+
+def _stats_ms(times_s: np.ndarray) -> dict[str, float | None]:
+    if len(times_s) == 0:
+        return {"median": None, "p95": None, "p99": None, "max": None}
+    ms = np.asarray(times_s) * 1e3
+    return {"median": float(np.median(ms)), "p95": float(np.percentile(ms, 95)),
+            "p99": float(np.percentile(ms, 99)), "max": float(np.max(ms))}
+
+
+def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failures: int) -> dict:
+    """Mission metrics (the keys of ``metrics.json``)."""
+    arr = log.arrays()
+    states = arr["state"]
+    final = states[-1]
+    goal = scenario.goal
+    hitch_limit = scenario.settings.hitch_max
+    max_hitch = float(np.max(np.abs(states[:, 3])))
+    # a mission that starts beyond the hitch limit (jackknife recovery) is judged from the moment
+    # the hitch is back within the limit
+    hitch_abs = np.abs(states[:, 3])
+    judged = hitch_abs
+    if hitch_abs[0] > hitch_limit:
+        inside = np.nonzero(hitch_abs <= hitch_limit)[0]
+        judged = hitch_abs[inside[0]:] if len(inside) else hitch_abs
+    max_judged = float(np.max(judged))
+    path_max = path_rmse = None
+    if scenario.path is not None:
+        err = polyline_distance(states[:, :2], scenario.path.points)
+        path_max = float(np.max(err))
+        path_rmse = float(np.sqrt(np.mean(err ** 2)))
+    clearance = arr["clearance"]
+    min_clear = float(np.min(clearance)) if len(clearance) and np.isfinite(clearance).any() else None
+    collisions = int(np.sum(np.diff(np.concatenate([[0], (clearance < 0).astype(int)])) == 1)) if len(clearance) else 0
+    reached = outcome == "goal"
+    success = reached and collisions == 0 and max_judged <= hitch_limit + 1e-3
+    return {
+        "scenario": scenario.name,
+        "direction": scenario.direction,
+        "shooting": scenario.settings.shooting,
+        "solver": scenario.settings.solver,
+        "mode": scenario.settings.mode if scenario.path is not None else "point",
+        "success": bool(success),
+        "outcome": outcome,
+        "reached_goal": bool(reached),
+        "final_position_error_m": float(np.hypot(final[0] - goal.x, final[1] - goal.y)),
+        "final_yaw_error_rad": float(abs(wrap_angle(final[2] - goal.yaw))),
+        "collisions": collisions,
+        "min_clearance_m": min_clear,
+        "max_abs_hitch_rad": max_hitch,
+        "max_abs_hitch_after_start_rad": max_judged,
+        "hitch_limit_rad": hitch_limit,
+        "path_max_error_m": path_max,
+        "path_rmse_m": path_rmse,
+        "steps": len(log.t),
+        "sim_time_s": float(log.t[-1]) if log.t else 0.0,
+        "solver_failures": int(solver_failures),
+        "solve_time_ms": _stats_ms(arr["solve_time_s"]),
+    }
+
+
+def tractor_track(vehicle, states: np.ndarray) -> np.ndarray:
+    """Tractor rear-axle positions (K, 2) for trailer states (K, 4)."""
+    return np.array([tractor_axle(x, vehicle) for x in states])
+
+
+def hitch_track(vehicle, states: np.ndarray) -> np.ndarray:
+    return np.array([hitch_point(x, vehicle) for x in states])

@@ -1,0 +1,93 @@
+"""Run the four full-stack scenarios through ``tt-bringup`` one after the other; print and
+(optionally) write their table into the README. ``make fullstack``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from evaluation.cli import update_readme
+from tt_common.resources import package_share
+
+SCENARIOS = ("fullstack_forward_loop", "fullstack_backward_loop", "fullstack_forward_obstacles",
+             "fullstack_backward_obstacles")
+START = "<!-- fullstack-results:start (written by `make fullstack`) -->"
+END = "<!-- fullstack-results:end -->"
+RT_START = "<!-- fullstack-realtime:start (written by `make fullstack-realtime`) -->"
+RT_END = "<!-- fullstack-realtime:end -->"
+PROCESSES = ("sim_bridge", "ndt_localizer", "perception", "nmpc_planner", "tt-bringup")
+
+
+def _cm(v):
+    return "-" if v is None else f"{100 * v:.1f}"
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| scenario | success | final err [cm] | path max [cm] | min clearance [m] | max hitch [rad] | "
+             "localization RMSE / max [cm] | obstacles seen | solve median / p95 [ms] | missed deadlines | "
+             "real-time factor |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for m in rows:
+        st = m.get("solve_time_ms") or {}
+        clear = m.get("min_clearance_m")
+        lines.append(
+            f"| {m['scenario']} | {'yes' if m['success'] else 'NO (' + m['outcome'] + ')'} | "
+            f"{_cm(m['final_position_error_m'])} | {_cm(m['path_max_error_m'])} | "
+            f"{'-' if clear is None else f'{clear:.2f}'} | {m['max_abs_hitch_rad']:.3f} / {m['hitch_limit_rad']} | "
+            f"{_cm(m['localization_rmse_m'])} / {_cm(m['localization_max_m'])} | "
+            f"{m['obstacles_detected']} / {m['obstacles_total']} | "
+            f"{st.get('median') or float('nan'):.0f} / {st.get('p95') or float('nan'):.0f} | "
+            f"{m['missed_deadlines']} | {m['real_time_factor']:.2f} |")
+    return "\n".join(lines)
+
+
+def cpu_table(rows: list[dict]) -> str:
+    """CPU seconds each process spends per sim second (measured by tt-bringup from /proc): what
+    bounds the real-time factor on this machine's two cores."""
+    lines = ["| scenario | " + " | ".join(PROCESSES) + " | total |", "|---|" + "---|" * (len(PROCESSES) + 1)]
+    for m in rows:
+        cpu = m.get("cpu_s_per_sim_s") or {}
+        cells = [f"{cpu[p]:.3f}" if p in cpu else "-" for p in PROCESSES]
+        lines.append(f"| {m['scenario']} | " + " | ".join(cells) + f" | {sum(cpu.values()):.3f} |")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m evaluation.fullstack_table", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="out/fullstack")
+    parser.add_argument("--readme", help="README to update between the fullstack-results markers")
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    parser.add_argument("--realtime", action="store_true")
+    args = parser.parse_args(argv)
+    rows = []
+    bringup = str(Path(sys.executable).parent / "tt-bringup")
+    for name in args.scenarios:
+        scenario = package_share("config", "scenarios", f"{name}.yaml")
+        out = Path(args.out) / name
+        cmd = [bringup, str(scenario), "--out", str(out), "--wall-timeout", "1800"]
+        if args.realtime:
+            cmd.append("--realtime")
+        print(f"== {name}", flush=True)
+        subprocess.run(cmd, check=False)
+        metrics = out / "metrics.json"
+        if not metrics.is_file():
+            print(f"{name}: no metrics.json written", file=sys.stderr)
+            return 1
+        rows.append(json.loads(metrics.read_text()))
+    text = (table(rows) + f"\n\n(`make fullstack{'-realtime' if args.realtime else ''}`, "
+            f"{'paced at wall-clock time' if args.realtime else 'as fast as possible'}, lockstep; this machine, "
+            "2 cores.) CPU seconds per sim second of each process while the sim ran (from /proc):\n\n"
+            + cpu_table(rows))
+    print(text)
+    if args.readme:
+        start, end = (RT_START, RT_END) if args.realtime else (START, END)
+        update_readme(Path(args.readme), text, start, end)
+    return 0 if all(r["success"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

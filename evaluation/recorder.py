@@ -1,0 +1,95 @@
+"""``tt-record``: a rosbag2 recorder node on ``rosbags`` (MCAP by default, sqlite3 optional).
+
+Raw (still serialized) subscriptions go straight into the bag, with each topic's offered
+QoS in the metadata so ``ros2 bag info/play`` and Foxglove Studio open it. Time stamps are
+the node clock at reception (sim time when ``use_sim_time`` is true). The bag is finalised
+(metadata.yaml written) on shutdown, Ctrl-C included.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+from pathlib import Path
+from typing import Sequence
+
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.qos import QOS
+from tt_common.topics import BY_NAME, DEFAULT_RECORD
+
+_INF = QosTime(sec=2147483647, nsec=4294967295)
+
+
+def get_message(type_name: str):
+    """The message class of ``pkg/msg/Type`` (rosidl_runtime_py is not on PyPI)."""
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def _bag_qos(kind: str) -> Qos:
+    return Qos(history=QosHistory.KEEP_LAST, depth=5 if kind == "sensor" else (1 if kind == "latched" else 10),
+               reliability=QosReliability.BEST_EFFORT if kind == "sensor" else QosReliability.RELIABLE,
+               durability=QosDurability.TRANSIENT_LOCAL if kind == "latched" else QosDurability.VOLATILE,
+               deadline=_INF, lifespan=_INF, liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_INF,
+               avoid_ros_namespace_conventions=False)
+
+
+class Recorder(LeanNode):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("tt_record")
+        out = declare(self, "output", "", "bag directory to create (must not exist)", read_only=True)
+        topics = declare(self, "topics", list(DEFAULT_RECORD), "topics to record", read_only=True)
+        storage = declare(self, "storage", "mcap", "mcap or sqlite3", read_only=True)
+        if not out:
+            raise ParamError("parameter 'output': required (the bag directory)")
+        if Path(out).exists():
+            raise ParamError(f"parameter 'output': {out!r} already exists")
+        if storage not in ("mcap", "sqlite3"):
+            raise ParamError(f"parameter 'storage': must be mcap or sqlite3, got {storage!r}")
+        unknown = [t for t in topics if t not in BY_NAME]
+        if unknown:
+            raise ParamError(f"parameter 'topics': unknown topic(s) {unknown}; known: {sorted(BY_NAME)}")
+        store = get_typestore(Stores.ROS2_JAZZY)
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self.writer = Writer(Path(out), version=9, storage_plugin=plugin)
+        self.writer.open()
+        self.lock = threading.Lock()
+        self.counts: dict[str, int] = {}
+        self.closed = False
+        for name in topics:
+            topic = BY_NAME[name]
+            conn = self.writer.add_connection(name, topic.type, typestore=store,
+                                              offered_qos_profiles=[_bag_qos(topic.qos)])
+            msg_type = get_message(topic.type)
+            self.counts[name] = 0
+            self.create_subscription(msg_type, name, self._writer_for(name, conn), QOS[topic.qos], raw=True)
+        self.get_logger().info(f"recording {len(topics)} topics to {out} ({storage})")
+
+    def _writer_for(self, name, conn):
+        def write(data: bytes) -> None:
+            t = self.get_clock().now().nanoseconds
+            with self.lock:
+                if not self.closed:
+                    self.writer.write(conn, t, data)
+                    self.counts[name] += 1
+        return write
+
+    def shutdown(self) -> None:
+        with self.lock:
+            if not self.closed:
+                self.closed = True
+                self.writer.close()
+        total = sum(self.counts.values())
+        self.get_logger().info(f"bag closed: {total} messages")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node("tt-record", lambda args: Recorder(args), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

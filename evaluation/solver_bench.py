@@ -1,0 +1,152 @@
+"""``tt-bench``: the solver backends side by side, in one run, on the same machine.
+
+Closed-loop runs (headless plant) of the four paper scenarios (circles forward and backward,
+obstacle missions forward and backward) and of the circles from the paper's start, with each
+backend: per-step solve time median / p95 / p99 / max, solver failures, tracking error and
+success. A backend is a solver name, or ``rti/qrqp`` / ``rti/hpipm`` for the real-time iteration
+with a given QP solver (plain ``rti`` picks one itself). Then solve time versus horizon N for
+IPOPT and the RTI variants (a PNG). ``make bench`` writes the tables into the README.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from evaluation.closed_loop import run_closed_loop
+from nmpc_planner.model import make_plant
+from nmpc_planner.ocp import SOLVERS, NmpcSolver
+from nmpc_planner.planner import LocalPlanner
+from evaluation.scenario import load_scenario
+from tt_common.resources import package_share
+
+SCENARIOS = ("forward_circle", "backward_circle", "forward_obstacles", "backward_obstacles",
+             "forward_circle_paper_start", "backward_circle_paper_start")
+BACKENDS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti/qrqp", "rti/hpipm")
+CHOICES = tuple(SOLVERS) + ("rti/qrqp", "rti/hpipm")
+HORIZONS = (20, 40, 60, 100, 200)
+START = "<!-- solver-bench:start (written by `make bench`) -->"
+END = "<!-- solver-bench:end -->"
+
+
+def configured(settings, backend: str):
+    """``settings`` with the backend ``solver`` or ``solver/qp`` applied."""
+    solver, _, qp = backend.partition("/")
+    return dataclasses.replace(settings, solver=solver, **({"rti_qp": qp} if qp else {}))
+
+
+def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str]) -> list[dict]:
+    rows = []
+    for name in scenarios:
+        for solver in solvers:
+            sc = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
+            sc.settings = configured(sc.settings, solver)
+            t0 = time.perf_counter()
+            metrics, _ = run_closed_loop(sc)
+            rows.append({"scenario": name, "solver": solver, "success": metrics["success"],
+                         "path_max_error_m": metrics["path_max_error_m"],
+                         "final_position_error_m": metrics["final_position_error_m"],
+                         "min_clearance_m": metrics["min_clearance_m"], "solver_failures": metrics["solver_failures"],
+                         "steps": metrics["steps"], "solve_time_ms": metrics["solve_time_ms"],
+                         "wall_s": time.perf_counter() - t0})
+            st = metrics["solve_time_ms"]
+            print(f"{name:30s} {solver:8s} success={metrics['success']} median={st['median']:.2f} ms "
+                  f"p99={st['p99']:.2f} ms", flush=True)
+    return rows
+
+
+def horizon_rows(solvers: Sequence[str], steps: int = 60) -> list[dict]:
+    """Median solve time over ``steps`` closed-loop steps of forward_circle for each N."""
+    rows = []
+    for solver in solvers:
+        for n in HORIZONS:
+            sc = load_scenario(package_share("config", "scenarios", "forward_circle.yaml"))
+            sc.settings = dataclasses.replace(configured(sc.settings, solver), horizon=n)
+            planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start, NmpcSolver(sc.settings, sc.vehicle))
+            plant = make_plant(sc.vehicle, sc.settings.dt)
+            x = sc.start.copy()
+            times = []
+            for _ in range(steps):
+                out = planner.step(x)
+                times.append(out.result.solve_time_s)
+                x = plant(x, out.u)
+            rows.append({"solver": solver, "horizon": n, "median_ms": 1e3 * float(np.median(times[5:])),
+                         "p95_ms": 1e3 * float(np.percentile(times[5:], 95))})
+            print(f"N={n:4d} {solver:8s} median={rows[-1]['median_ms']:.2f} ms", flush=True)
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    base = {r["scenario"]: r["solve_time_ms"]["median"] for r in rows if r["solver"] == "ipopt"}
+    lines = ["| scenario | solver | success | path max / final [cm] | clearance [m] | solve median / p95 / p99 / max [ms] "
+             "| speed-up vs IPOPT (median) | failures |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        st = r["solve_time_ms"]
+        speed = base.get(r["scenario"], float("nan")) / st["median"] if st["median"] else float("nan")
+        path = "-" if r["path_max_error_m"] is None else f"{100 * r['path_max_error_m']:.1f}"
+        clear = "-" if r["min_clearance_m"] is None else f"{r['min_clearance_m']:.2f}"
+        lines.append(f"| {r['scenario']} | {r['solver']} | {'yes' if r['success'] else 'NO'} | "
+                     f"{path} / {100 * r['final_position_error_m']:.1f} | {clear} | {st['median']:.2f} / {st['p95']:.2f} / "
+                     f"{st['p99']:.2f} / {st['max']:.1f} | {speed:.1f}x | {r['solver_failures']} |")
+    return "\n".join(lines)
+
+
+def horizon_plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for solver in sorted({r["solver"] for r in rows}):
+        pts = [(r["horizon"], r["median_ms"]) for r in rows if r["solver"] == solver]
+        ax.plot(*zip(*pts), "o-", label=solver)
+    ax.set_xlabel("horizon N")
+    ax.set_ylabel("median solve time [ms]")
+    ax.set_title("forward_circle, closed loop: solve time vs horizon")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="tt-bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--solvers", nargs="+", default=list(BACKENDS), choices=CHOICES)
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    parser.add_argument("--plot", default="docs/solve_time_vs_horizon.png")
+    parser.add_argument("--readme", help="README to update between the solver-bench markers")
+    args = parser.parse_args(argv)
+    rows = closed_loop_rows(args.solvers, args.scenarios)
+    medians = {}
+    for r in rows:
+        medians.setdefault(r["solver"], []).append(r["solve_time_ms"]["median"])
+    fastest = min(medians, key=lambda k: float(np.median(medians[k])))
+    hrows = horizon_rows(sorted({"ipopt", fastest} | ({"rti/qrqp", "rti/hpipm"} & set(medians))))
+    horizon_plot(hrows, Path(args.plot))
+    text = table(rows)
+    htext = ["| N | " + " | ".join(sorted({r["solver"] for r in hrows})) + " |",
+             "|---|" + "---|" * len({r["solver"] for r in hrows})]
+    for n in HORIZONS:
+        cells = [f"{r['median_ms']:.2f}" for r in sorted(hrows, key=lambda r: r["solver"]) if r["horizon"] == n]
+        htext.append(f"| {n} | " + " | ".join(cells) + " |")
+    full = (text + "\n\nMedian solve time [ms] against the horizon (forward_circle, 60 closed-loop steps, "
+            f"`{args.plot}`):\n\n" + "\n".join(htext))
+    print(full)
+    if args.readme:
+        from evaluation.cli import update_readme
+        update_readme(Path(args.readme), full, START, END)
+    # a backend that fails is a measurement; the bench fails when IPOPT or the RTI variant that
+    # `rti_qp: auto` picks (qrqp without obstacle slots, hpipm with) fails a paper scenario
+    def picked(r):
+        return r["solver"] == "ipopt" or r["solver"] == ("rti/hpipm" if "obstacles" in r["scenario"] else "rti/qrqp")
+    return 0 if all(r["success"] for r in rows if "paper_start" not in r["scenario"] and picked(r)) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,531 @@
+"""The ``nmpc_planner`` node: poses, hitch, obstacles and a path in; ``/ctrl_raw`` out.
+
+Subscribes ``/ndt_pose`` (trailer axle PoseStamped in ``map``), ``/joint_states`` (the
+``hitch_joint`` position), ``/detection/lidar_detector/objects`` (MarkerArray),
+``/global_path`` (nav_msgs/Path) and ``/goal_pose`` (PoseStamped, as RViz sends it).
+Publishes at 1/dt ``/ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s, signed],
+angular.z = front steering angle [rad]), ``/twist_raw`` (angular.z = the tractor's yaw
+rate), ``/local_path`` and ``/local_path/tractor`` (predicted paths), ``/nmpc/status``
+(DiagnosticArray) and ``/nmpc/mission`` (latched std_msgs/String: running, goal_reached,
+failed: ..., stopped: ...).
+
+Safety: a pose or hitch older than ``pose_timeout`` (or NaN) brakes to a stop until fresh
+data returns; every command is finite and inside the limits. The solve runs on its own
+thread, fed by the control tick; the executor thread only stores messages, so sensor
+callbacks never wait for a solve. A tick that finds the previous solve still running is a
+missed deadline: the shifted previous plan is applied at once. (rclpy's multi-threaded
+executor was measured to starve the solve of the GIL here: 3-7 s per tick.) Latency
+compensation: the pose is propagated from its stamp to the control tick with the commands
+sent since.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import math
+import threading
+import time
+from concurrent.futures import Future, ThreadPoolExecutor, wait
+from typing import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from nav_msgs.msg import Path
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from tt_common.errors import ConfigError
+from nmpc_planner.model import rates_numpy, tractor_axle
+from nmpc_planner.ocp import NmpcSettings, NmpcSolver
+from nmpc_planner.path import ReferencePath
+from nmpc_planner.planner import LocalPlanner, RouteJob
+from evaluation.scenario import Goal, load_scenario
+from nmpc_planner.trajopt import RouteRefiner
+from tt_common.ros.qos import LATCHED
+from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.topics import OBJECTS_TOPIC
+from tt_common.ros.conversions import obstacles_from_markers, pose_stamped, pose_xy_yaw, seconds_of, stamp_of
+
+STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
+              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp", "codegen")
+"""NmpcSettings fields fixed at start-up (read-only parameters); the others may change at run time."""
+RANGES = {"weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
+          "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
+          "weight_steer_rate": (0.0, 1e6), "terminal_weight_scale": (0.0, 1e6), "speed_max": (0.01, 5.0),
+          "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "accel_max": (0.01, 10.0),
+          "steer_rate_max": (0.01, 10.0), "safety_margin": (0.0, 5.0), "slack_weight": (0.0, 1e9),
+          "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0), "lookahead_distance": (1.01, 50.0),
+          "max_iter": (1, 10000), "max_cpu_time": (0.001, 10.0), "dt": (0.01, 2.0), "horizon": (2, 1000),
+          "integrator_substeps": (1, 100), "max_obstacles": (0, 64), "tractor_circles": (1, 10),
+          "trailer_circles": (1, 10), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0)}
+
+
+ROUTE_LOCKSTEP_TIMEOUT = 8.0
+"""With ``route_lockstep``, the longest a tick waits for a route job [wall s] (route solves take
+0.2-5 s here; tt-bringup gives the sim's tick wait, ``lockstep_timeout``, 10 s)."""
+
+
+class NmpcPlannerNode(LeanNode):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("nmpc_planner")
+        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        scenario_file = d("scenario", "", "scenario YAML: goal, limits, planner settings, optional path",
+                          read_only=True)
+        if not scenario_file:
+            raise ParamError("parameter 'scenario': required (a scenario YAML path)")
+        scenario = load_scenario(scenario_file)
+        self.perceived = d("use_perceived_obstacles", True, "obstacles from perception (else the scenario's)",
+                           read_only=True)
+        self.pose_timeout = d("pose_timeout", 0.5, "brake when the pose or hitch is older [s]", low=0.01, high=10.0)
+        self.compensate = d("latency_compensation", True, "propagate the pose to the control tick")
+        self.stop_on_goal = d("stop_on_goal", True, "hold zero speed once the goal is reached")
+        self.route_lockstep = d("route_lockstep", False, "a tick waits for a running route (re-)plan: true with "
+                                "a lockstep sim (tt-bringup sets it)", read_only=True)
+        # every NmpcSettings field is a parameter, defaulting to the scenario's value
+        values = {}
+        for f in dataclasses.fields(NmpcSettings):
+            default = getattr(scenario.settings, f.name)
+            if f.name == "max_obstacles" and self.perceived:
+                default = NmpcSettings().max_obstacles
+            if isinstance(default, tuple):
+                default = [float(v) for v in default]
+            lo, hi = RANGES.get(f.name, (None, None))
+            values[f.name] = d(f"planner.{f.name}", default, f"NmpcSettings.{f.name}", low=lo, high=hi,
+                               read_only=f.name in STRUCTURAL)
+        values["x_range"], values["y_range"] = tuple(values["x_range"]), tuple(values["y_range"])
+        try:
+            settings = NmpcSettings(**values).validate()
+        except ConfigError as exc:
+            raise ParamError(f"parameter {exc}") from None
+        self.scenario = dataclasses.replace(scenario, settings=settings,
+                                            obstacles=np.zeros((0, 3)) if self.perceived else scenario.obstacles)
+        t0 = time.perf_counter()
+        self.solver = NmpcSolver(settings, scenario.vehicle)
+        self.planner: LocalPlanner | None = None
+        self.get_logger().info(f"NLP built in {time.perf_counter() - t0:.2f} s: N={settings.horizon}, "
+                               f"{settings.shooting} shooting, {settings.solver}; direction {scenario.direction}")
+        # the route optimiser's problems are built now, so that a re-plan costs one solve
+        self.refiner = RouteRefiner(settings, scenario.vehicle)
+        if settings.global_route and settings.route_optimize and scenario.path is None:
+            self.get_logger().info(f"route optimiser built in {self.refiner.prepare():.2f} s")
+        self._pending_settings: NmpcSettings | None = None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        control = MutuallyExclusiveCallbackGroup()
+        sensors = MutuallyExclusiveCallbackGroup()
+        self.pub_cmd = self.create_publisher(TwistStamped, "/ctrl_raw", 10)
+        self.pub_twist = self.create_publisher(TwistStamped, "/twist_raw", 10)
+        self.pub_local = self.create_publisher(Path, "/local_path", 10)
+        self.pub_local_tractor = self.create_publisher(Path, "/local_path/tractor", 10)
+        self.pub_status = self.create_publisher(DiagnosticArray, "/nmpc/status", 10)
+        self.pub_mission = self.create_publisher(String, "/nmpc/mission", LATCHED)
+        self.create_subscription(PoseStamped, "/ndt_pose", self._on_pose, 10, callback_group=sensors)
+        self.create_subscription(JointState, "/joint_states", self._on_joints, 10, callback_group=sensors)
+        self.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_obstacles, 10, callback_group=sensors)
+        self.create_subscription(Path, "/global_path", self._on_path, LATCHED, callback_group=sensors)
+        self.create_subscription(PoseStamped, "/goal_pose", self._on_goal, 10, callback_group=sensors)
+        self.dt = settings.dt
+        self._cv = threading.Condition()
+        self._busy = False
+        self._stopping = False
+        self._pending_tick: float | None = None
+        self.missed_deadlines = 0
+        if self.get_parameter("use_sim_time").value:
+            self.create_subscription(Clock, "/clock", self._on_clock, 10, callback_group=control)
+        else:
+            self.create_timer(self.dt, lambda: self._trigger(self.get_clock().now().nanoseconds * 1e-9),
+                              callback_group=control)
+        self.pose: tuple[float, float, float, float] | None = None   # (t, x, y, yaw)
+        self.hitch: tuple[float, float] | None = None               # (t, hitch)
+        self.obstacles = np.zeros((0, 3)) if self.perceived else scenario.obstacles
+        self.obstacles_dirty = False
+        self.obstacles_received = not self.perceived
+        self.path_msg: ReferencePath | None = None
+        self.goal_msg: Goal | None = None
+        self.history: list[tuple[float, float, float]] = []         # (t, v, steer) sent
+        self.next_tick = -math.inf
+        self.mission = ""
+        self.rejected = {"pose": 0, "joint_states": 0, "obstacles": 0, "path": 0, "goal": 0}
+        self.ticks = 0
+        self.stale_ticks = 0
+        self._set_mission("waiting")
+        # route (re-)plans (the whole-mission optimisation, ~1 s) run here, off the control thread:
+        # the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile
+        self._route_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="route")
+        self._start_future: Future | None = None
+        self._route: tuple[Future, RouteJob, LocalPlanner, float] | None = None
+        """The running route job: its future, the job, the planner it is for, when it started."""
+        self._queued_job: RouteJob | None = None
+        self._thread = threading.Thread(target=self._worker, name="nmpc_solver", daemon=True)
+        self._thread.start()
+
+    # -- parameters -------------------------------------------------------------------------
+    def _on_set_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+        changes = {}
+        for p in params:
+            if not p.name.startswith("planner."):
+                continue
+            # ranges and read-only flags are enforced by rclpy from the descriptors before this runs
+            name = p.name[len("planner."):]
+            changes[name] = tuple(p.value) if name in ("x_range", "y_range") else p.value
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            new = dataclasses.replace(self._pending_settings or self.scenario.settings, **changes).validate()
+        except (ConfigError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._pending_settings = new
+        return SetParametersResult(successful=True)
+
+    # -- inputs (store only) ----------------------------------------------------------------
+    def _on_pose(self, msg: PoseStamped) -> None:
+        pose = pose_xy_yaw(msg)
+        t = seconds_of(msg.header.stamp)
+        if msg.header.frame_id != "map":
+            self._reject("pose", f"/ndt_pose rejected: frame {msg.header.frame_id!r}, expected 'map'")
+            return
+        if pose is None:
+            self._reject("pose", "/ndt_pose rejected: NaN/inf position or degenerate orientation")
+            return
+        if self.pose is not None and t < self.pose[0]:
+            self._reject("pose", f"/ndt_pose rejected: stamp {t:.3f} older than {self.pose[0]:.3f}")
+            return
+        self.pose = (t, *pose)
+
+    def _on_joints(self, msg: JointState) -> None:
+        if "hitch_joint" not in msg.name:
+            return
+        i = msg.name.index("hitch_joint")
+        if i >= len(msg.position) or not math.isfinite(msg.position[i]):
+            self._reject("joint_states", "/joint_states rejected: hitch_joint position missing or non-finite")
+            return
+        self.hitch = (seconds_of(msg.header.stamp), float(msg.position[i]))
+
+    def _on_obstacles(self, msg: MarkerArray) -> None:
+        obs = obstacles_from_markers(msg)
+        if obs is None:
+            self._reject("obstacles", "obstacle markers rejected: non-finite, bad scale or not in 'map'")
+            return
+        if self.perceived:
+            self.obstacles = obs
+            self.obstacles_dirty = True
+            self.obstacles_received = True
+
+    def _on_path(self, msg: Path) -> None:
+        if msg.header.frame_id != "map":
+            self._reject("path", f"/global_path rejected: frame {msg.header.frame_id!r} != 'map'")
+            return
+        pts = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
+        if len(pts) < 2 or not np.all(np.isfinite(pts)):
+            self._reject("path", f"/global_path rejected: {len(pts)} poses (need >= 2 finite)")
+            return
+        try:
+            self.path_msg = ReferencePath.from_waypoints(pts)
+        except ValueError as exc:
+            self._reject("path", f"/global_path rejected: {exc}")
+            return
+        self.get_logger().info(f"/global_path: {len(pts)} poses, {self.path_msg.length:.1f} m")
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        pose = pose_xy_yaw(msg)
+        if pose is None or msg.header.frame_id != "map":
+            self._reject("goal", "/goal_pose rejected: non-finite or not in 'map'")
+            return
+        g = self.scenario.goal
+        self.goal_msg = Goal(pose[0], pose[1], pose[2], 0.0, g.tolerance, g.yaw_tolerance)
+        self.get_logger().info(f"/goal_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+
+    def _reject(self, key: str, text: str) -> None:
+        self.rejected[key] += 1
+        self.get_logger().warn(text, throttle_duration_sec=2.0)
+
+    # -- control ----------------------------------------------------------------------------
+    def _on_clock(self, msg: Clock) -> None:
+        self._trigger(seconds_of(msg.clock))
+
+    def _trigger(self, t: float) -> None:
+        """A control tick: hand it to the solver thread, or, if that is still busy with the last
+        tick (a missed deadline), apply the next input of the last plan right away."""
+        if t < self.next_tick - 1e-6:
+            return
+        self.next_tick = (math.floor(t / self.dt + 1e-6) + 1) * self.dt
+        with self._cv:
+            if self._busy:
+                self.missed_deadlines += 1
+                late = True
+            else:
+                self._busy = True
+                self._pending_tick = t
+                self._cv.notify()
+                late = False
+        if late:
+            self.get_logger().warn(f"tick at {t:.2f} s: the previous solve is still running; applying the "
+                                   "shifted plan", throttle_duration_sec=5.0)
+            self._send_fallback(t)
+
+    def _worker(self) -> None:
+        while True:
+            with self._cv:
+                while self._pending_tick is None and not self._stopping:
+                    self._cv.wait()
+                if self._stopping:
+                    return
+                t, self._pending_tick = self._pending_tick, None
+            try:
+                self._tick(t)
+            except Exception as exc:   # never let the control thread die: stop the vehicle and say why
+                self.get_logger().error(f"control tick at {t:.2f} s failed: {exc!r}; commanding a stop")
+                self._send(t, 0.0, 0.0, None)
+            finally:
+                with self._cv:
+                    self._busy = False
+
+    def _send_fallback(self, t: float) -> None:
+        plan = self.planner.plan if self.planner is not None else None
+        if plan is not None and self.planner.plan_age + 1 < len(plan):
+            self.planner.plan_age += 1
+            u = plan[self.planner.plan_age]
+            self._send(t, float(u[0]), float(u[1]), None)
+        else:
+            self._send(t, 0.0, 0.0, None)
+
+    def shutdown(self) -> None:
+        with self._cv:
+            self._stopping = True
+            self._cv.notify()
+        self._thread.join(timeout=5.0)
+        self._route_pool.shutdown(wait=False, cancel_futures=True)
+
+    def _set_mission(self, text: str) -> None:
+        if text != self.mission:
+            self.mission = text
+            self.pub_mission.publish(String(data=text))
+            self.get_logger().info(f"mission: {text}")
+
+    def _state_at(self, t: float) -> tuple[np.ndarray | None, str]:
+        if self.planner is None and not self.obstacles_received:
+            return None, "waiting for perception (obstacle markers)"   # never start moving blind
+        if self.pose is None or self.hitch is None:
+            return None, "waiting for " + ("/ndt_pose" if self.pose is None else "/joint_states")
+        age = t - self.pose[0]
+        if age > self.pose_timeout:
+            return None, f"pose stale ({age:.2f} s)"
+        if t - self.hitch[0] > self.pose_timeout:
+            return None, f"hitch stale ({t - self.hitch[0]:.2f} s)"
+        state = np.array([self.pose[1], self.pose[2], self.pose[3], self.hitch[1]])
+        if self.compensate and age > 1e-6:
+            state = self._propagate(state, self.pose[0], t)
+            state[3] = self.hitch[1]    # the joint encoder is fresher than the scan
+        return state, "ok"
+
+    def _propagate(self, state: np.ndarray, t0: float, t1: float) -> np.ndarray:
+        """Integrate the model from t0 to t1 with the commands in effect (Euler, 20 ms steps)."""
+        times = [h[0] for h in self.history]
+        t = t0
+        veh = self.scenario.vehicle
+        while t < t1 - 1e-9:
+            i = bisect.bisect_right(times, t + 1e-9) - 1
+            u = np.array(self.history[i][1:]) if i >= 0 else np.zeros(2)
+            h = min(0.02, t1 - t)
+            state = state + h * rates_numpy(state, u, veh)
+            t += h
+        return state
+
+    def _tick(self, t: float) -> None:
+        """One control step (on the solver thread). Ticks fall on the grid k * dt of sim time,
+        where the sim's lockstep waits for them."""
+        self.ticks += 1
+        if self._pending_settings is not None:
+            self._rebuild(self._pending_settings)
+        state, why = self._state_at(t)
+        if state is None and self.planner is None:
+            # not started yet: send nothing (a lockstep sim waits for the first command and keeps
+            # publishing its first scan) and retry on the next clock message
+            self.next_tick = -math.inf
+            self._status(t, "wait", why, None, None)
+            return
+        if state is None:
+            self.stale_ticks += 1
+            self._send(t, 0.0, 0.0 if not self.history else self.history[-1][2], None)
+            self._status(t, "stop", why, None, None)
+            if self.planner is not None and "stale" in why:
+                self._set_mission(f"stopped: {why.split(' (')[0]}")
+            return
+        if self.planner is None and not self._start_planner(t, state):
+            return
+        if self.route_lockstep and self._route is not None:
+            self._wait_for_route(self._route[0])
+        self._poll_route()
+        if self.path_msg is not None and self.planner.path is not self.path_msg:
+            self.planner.set_path(self.path_msg, state)
+        if self.goal_msg is not None:
+            self._submit_route(self.planner.goal_job(self.goal_msg, state, start=self._lead_state(state)))
+            self.goal_msg = None
+            self._set_mission("running")
+        if self.obstacles_dirty:
+            self.obstacles_dirty = False
+            job = self.planner.obstacle_job(self.obstacles, state, start=self._lead_state(state))
+            if job is not None:
+                self._submit_route(job)
+        _, _, reached = self.planner.goal_status(state)
+        if reached and self.stop_on_goal:
+            self._send(t, 0.0, 0.0, None)
+            self._set_mission("goal_reached")
+            self._status(t, "goal", "goal reached", None, state)
+            return
+        out = self.planner.step(state)
+        if not out.result.success:
+            self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
+                                   f"{out.mode}", throttle_duration_sec=1.0)
+        self.planner.after_move(state)
+        while self.planner.deferred:       # a stall's or a recovery's re-plan: on the route thread too
+            self._submit_route(self.planner.deferred.pop(0))
+        if self.planner.failed:
+            self._set_mission("failed: solver")
+        elif self.mission != "goal_reached":
+            self._set_mission("running")
+        self._send(t, float(out.u[0]), float(out.u[1]), out.result.x)
+        self._status(t, out.mode, out.result.status, out, state)
+
+    # -- routes, off the control thread -----------------------------------------------------
+    def _start_planner(self, t: float, state: np.ndarray) -> bool:
+        """Make the mission's planner (and its first route) on the route thread; the vehicle stands
+        still meanwhile. True once the planner is there."""
+        if self._start_future is None:
+            sc = self.scenario                                                   # plan from where it stands
+            self._start_future = self._route_pool.submit(LocalPlanner, sc.vehicle, sc.settings, sc.mission, state.copy(),
+                                                         self.solver, obstacles=self.obstacles, path=self.path_msg,
+                                                         refiner=self.refiner)
+            self.obstacles_dirty = False
+        if self.route_lockstep:
+            self._wait_for_route(self._start_future)
+        if not self._start_future.done():
+            self._send(t, 0.0, 0.0, None)
+            self._status(t, "wait", "planning the route", None, state)
+            return False
+        future, self._start_future = self._start_future, None
+        self.planner = future.result()      # an error here is logged by _worker, which stops the vehicle
+        self.planner.defer_routes = True
+        self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
+                               f"{'yes' if self.planner.route is not None else 'no'}")
+        return True
+
+    def _lead_state(self, state: np.ndarray) -> np.ndarray:
+        """Where the current plan puts the vehicle once a route solve (median so far, else 1 s) is
+        done: the new route starts there, so it is ready before the vehicle gets there."""
+        plan = self.planner.last_prediction if self.planner is not None else None
+        if plan is None:
+            return state
+        times = self.planner.refiner.solve_times
+        # in route lockstep the route is in place at the next tick; else after about a median solve
+        lead = (0.0 if self.route_lockstep else float(np.median(times)) if times else 1.0) + self.dt
+        return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.dt))].copy()
+
+    def _wait_for_route(self, future: Future) -> None:
+        """Lockstep: hold this tick (and so the sim) until a route job (the start's or a running one)
+        is done, so that a route solve takes no sim time, as the control solve does not; routes then
+        do not depend on how fast the machine runs the sim. Real time: never called (the vehicle
+        drives on meanwhile)."""
+        if not wait([future], timeout=ROUTE_LOCKSTEP_TIMEOUT).done:
+            self.get_logger().warn(f"route job still running after {ROUTE_LOCKSTEP_TIMEOUT} s; not waiting for it")
+
+    def _submit_route(self, job: RouteJob) -> None:
+        if self._route is not None:
+            self._queued_job = job          # the latest request wins; it runs when this one is done
+            return
+        self._route = (self._route_pool.submit(job.run), job, self.planner, time.perf_counter())
+
+    def _poll_route(self) -> None:
+        """Install a finished route (unless the planner was replaced meanwhile); start the queued one."""
+        if self._route is None or not self._route[0].done():
+            return
+        (future, job, owner, t0), self._route = self._route, None
+        if owner is self.planner:
+            try:
+                self.planner.install(job, future.result())
+                what = (f"re-planned around {len(job.obstacles)} obstacles" if job.replan else
+                        "to the new goal" if job.reset else "updated")
+                self.get_logger().info(f"route {what} in {time.perf_counter() - t0:.2f} s (off the control thread)")
+            except Exception as exc:   # keep the current route; the vehicle is still tracking it
+                self.get_logger().error(f"route planning failed: {exc!r}; keeping the current route")
+        if self._queued_job is not None:
+            job, self._queued_job = self._queued_job, None
+            self._submit_route(job)
+
+    def _rebuild(self, settings: NmpcSettings) -> None:
+        t0 = time.perf_counter()
+        self._pending_settings = None
+        self.solver = NmpcSolver(settings, self.scenario.vehicle)
+        self.refiner = RouteRefiner(settings, self.scenario.vehicle)   # built lazily from here on
+        self.scenario = dataclasses.replace(self.scenario, settings=settings)
+        # the mission restarts from where the vehicle is (next tick, route on the route thread); a
+        # running route job belongs to the old planner and is dropped when it ends
+        self._queued_job = self._start_future = None
+        self.planner = None
+        self.get_logger().info(f"settings changed: NLP rebuilt in {time.perf_counter() - t0:.2f} s")
+
+    def _send(self, t: float, v: float, steer: float, predicted: np.ndarray | None) -> None:
+        s = self.scenario.settings
+        if not (math.isfinite(v) and math.isfinite(steer)):
+            v, steer = 0.0, 0.0
+        v = max(-s.speed_max, min(s.speed_max, v))
+        steer = max(-s.steering_max, min(s.steering_max, steer))
+        self.history.append((t, v, steer))
+        if len(self.history) > 200:
+            del self.history[:100]
+        cmd = TwistStamped()
+        cmd.header.stamp = stamp_of(t)
+        cmd.header.frame_id = "base_link"
+        cmd.twist.linear.x, cmd.twist.angular.z = v, steer
+        self.pub_cmd.publish(cmd)
+        tw = TwistStamped()
+        tw.header = cmd.header
+        tw.twist.linear.x = v
+        tw.twist.angular.z = v * math.tan(steer) / self.scenario.vehicle.tractor_wheelbase
+        self.pub_twist.publish(tw)
+        if predicted is not None:
+            veh = self.scenario.vehicle
+            for pub, pts in ((self.pub_local, predicted[:, :2]),
+                             (self.pub_local_tractor, np.array([tractor_axle(x, veh) for x in predicted]))):
+                path = Path()
+                path.header.frame_id = "map"
+                path.header.stamp = cmd.header.stamp
+                path.poses = [pose_stamped("map", t + k * self.dt, p[0], p[1], float(predicted[k, 2]))
+                              for k, p in enumerate(pts)]
+                pub.publish(path)
+
+    def _status(self, t: float, mode: str, message: str, out, state: np.ndarray | None) -> None:
+        st = DiagnosticStatus(name="nmpc_planner", hardware_id="nmpc", message=message,
+                              level=DiagnosticStatus.OK if mode in ("track", "goal") else DiagnosticStatus.WARN)
+        values = {"mode": mode, "mission": self.mission, "ticks": str(self.ticks), "stale_ticks": str(self.stale_ticks),
+                  "missed_deadlines": str(self.missed_deadlines),
+                  "obstacles": str(len(self.obstacles))}
+        values.update({f"rejected_{k}": str(v) for k, v in self.rejected.items()})
+        if out is not None:
+            values.update({"solver_status": out.result.status, "solve_time_ms": f"{1e3 * out.result.solve_time_s:.2f}",
+                           "iterations": str(out.result.iterations), "distance_to_goal": f"{out.pos_err:.3f}",
+                           "to_go": f"{out.to_go:.3f}", "solver_failures": str(self.planner.failures),
+                           "replans": str(self.planner.replans),
+                           "route_optimizations": str(self.planner.refiner.attempts),
+                           "route_pending": "yes" if self._route is not None else "no"})
+        if state is not None:
+            values["hitch"] = f"{state[3]:.4f}"
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp_of(t)
+        msg.status = [st]
+        self.pub_status.publish(msg)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node("nmpc_planner", lambda args: NmpcPlannerNode(args), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,44 @@
+"""The ``waypoint_loader`` node: a waypoint CSV (x, y[, yaw, direction]) -> latched ``/global_path``.
+
+Our stand-in for Autoware's vector map. The path is published once with transient-local
+QoS (late subscribers get it) in frame ``map``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path as FsPath
+from typing import Sequence
+
+import numpy as np
+from nav_msgs.msg import Path
+
+from nmpc_planner.path import read_waypoint_file
+from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.qos import LATCHED
+from tt_common.ros.conversions import pose_stamped
+
+
+class WaypointLoader(LeanNode):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("waypoint_loader")
+        file = declare(self, "waypoints_file", "", "CSV of x, y[, yaw, direction] rows", read_only=True)
+        if not file:
+            raise ParamError("parameter 'waypoints_file': required (a CSV path)")
+        points = read_waypoint_file(FsPath(file), "parameter 'waypoints_file'")
+        self.pub = self.create_publisher(Path, "/global_path", LATCHED)
+        msg = Path()
+        msg.header.frame_id = "map"
+        d = np.diff(points, axis=0)
+        yaw = np.append(np.arctan2(d[:, 1], d[:, 0]), math.atan2(d[-1, 1], d[-1, 0]))
+        msg.poses = [pose_stamped("map", 0.0, p[0], p[1], float(a)) for p, a in zip(points, yaw)]
+        self.pub.publish(msg)
+        self.get_logger().info(f"/global_path: {len(points)} waypoints from {file}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node("waypoint_loader", lambda args: WaypointLoader(args), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,184 @@
+"""The ``ndt_localizer`` node: ``/points_raw`` + a map -> ``/ndt_pose``.
+
+``/ndt_pose`` (PoseStamped, ``map``) is the trailer axle midpoint, the planner's state pose;
+``/ndt/lidar_pose`` is the matched 6-DoF lidar (kingpin) pose that perception uses to put
+obstacles on the map; ``/ndt/status`` (DiagnosticArray) carries fitness, RMSE, latency
+and the reason of every rejected match. A rejected match publishes no pose, so consumers
+see the pose go stale rather than a wrong one. ``/ndt/points_aligned`` (PointCloud2, ``map``)
+is the matched, filtered scan put on the map by the match, published only while someone
+listens (RViz, without a transform tree).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from sensor_msgs.msg import PointCloud2
+
+from tt_common.vehicle import VehicleParams
+from tt_common.resources import package_share
+from tt_common.ros.qos import SCAN_QOS
+from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_pose
+from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.conversions import cloud_xyz, pose_stamped, pose_xy_yaw, seconds_of, xyz_cloud_msg
+
+
+class NdtLocalizer(LeanNode):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("ndt_localizer")
+        # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
+        d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
+        map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd")
+        vehicle_file = d("vehicle_file", "", "vehicle YAML; empty = the package's")
+        initial = d("initial_pose", [0.0], "trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose")
+        cells = d("ndt.cells", [2.0, 1.0], "NDT cell sizes, coarse to fine [m]")
+        self.config = NdtConfig(
+            scan_voxel=d("ndt.scan_voxel", 0.4, "scan voxel filter [m]", low=0.05, high=5.0),
+            cells=tuple(float(c) for c in cells),
+            max_iterations=d("ndt.max_iterations", 30, "iterations per pass", low=1, high=500),
+            tracking_gap=d("ndt.tracking_gap", 0.15, "while scans match this close in time, only the finest "
+                           "cell is used; 0 = always all [s]", low=0.0, high=10.0),
+            min_fitness=d("ndt.min_fitness", 0.6, "reject matches below this fitness", low=0.0, high=1.0),
+            max_correction=d("ndt.max_correction", 1.0, "reject matches moving the prediction more [m]", low=0.01,
+                             high=100.0),
+            max_range=d("ndt.max_range", 30.0, "ignore points beyond [m]", low=1.0, high=300.0),
+            map_voxel=d("ndt.map_voxel", 0.35, "the map is thinned to one point per voxel for matching; "
+                        "0 = as loaded [m]", low=0.0, high=2.0))
+        self.lidar_height = d("lidar_height", -1.0, "lidar height for the initial pose; < 0 = vehicle config",
+                              low=-1.0, high=10.0)
+        self.vehicle = VehicleParams.load(vehicle_file or None)
+        if self.lidar_height < 0:
+            self.lidar_height = self.vehicle.lidar_height
+        path = map_file or str(package_share("config", "maps", "yard.pcd"))
+        self.matcher = NdtMatcher(load_map(path), self.config)
+        self.initialised = False
+        if len(initial) == 3:
+            self._initialise(*initial)
+        elif len(initial) != 1:
+            raise ParamError(f"parameter 'initial_pose': expected [x, y, yaw] or [0.0], got {list(initial)}")
+        self.pub_pose = self.create_publisher(PoseStamped, "/ndt_pose", 10)
+        self.pub_lidar = self.create_publisher(PoseStamped, "/ndt/lidar_pose", 10)
+        self.pub_status = self.create_publisher(DiagnosticArray, "/ndt/status", 10)
+        self.pub_aligned = self.create_publisher(PointCloud2, "/ndt/points_aligned", 5)
+        self.create_subscription(PointCloud2, "/points_raw", self._on_scan, SCAN_QOS)
+        self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initialpose, 10)
+        self.last_stamp = -math.inf
+        self._last_published: tuple | None = None
+        self.matched = 0
+        self.rejected = 0
+        self.get_logger().info(f"map {path}: {len(self.matcher.map.points)} points; "
+                               f"{'initialised' if self.initialised else 'waiting for /initialpose'}")
+
+    def _initialise(self, x: float, y: float, yaw: float, t: float | None = None) -> None:
+        kx, ky = x + self.vehicle.trailer_length * math.cos(yaw), y + self.vehicle.trailer_length * math.sin(yaw)
+        self.matcher.initialise(se2(kx, ky, yaw, self.lidar_height), t)
+        self.initialised = True
+
+    def _on_initialpose(self, msg: PoseWithCovarianceStamped) -> None:
+        ps = PoseStamped(header=msg.header, pose=msg.pose.pose)
+        pose = pose_xy_yaw(ps)
+        if pose is None or msg.header.frame_id not in ("map", ""):
+            self.get_logger().warn(f"/initialpose rejected: non-finite or frame {msg.header.frame_id!r} != map")
+            return
+        self._initialise(*pose)
+        self.get_logger().info(f"initialised at trailer axle ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+
+    def _on_scan(self, msg: PointCloud2) -> None:
+        t = seconds_of(msg.header.stamp)
+        if not self.initialised:
+            self._status(msg.header.stamp, DiagnosticStatus.WARN, "not initialised: waiting for /initialpose", {})
+            return
+        if t == self.last_stamp and self._last_published is not None:
+            # the same scan again (a sim re-sending its first scan while the stack starts up):
+            # answer it again, so a subscriber that missed the first answer gets it
+            for pub, msg_out in zip((self.pub_pose, self.pub_lidar), self._last_published):
+                pub.publish(msg_out)
+            self._status(msg.header.stamp, DiagnosticStatus.OK, "repeated scan: last pose re-sent", {})
+            return
+        if t <= self.last_stamp:
+            self.get_logger().warn(f"scan at {t:.3f} s is not newer than {self.last_stamp:.3f} s: skipped",
+                                   throttle_duration_sec=5.0)
+            self._status(msg.header.stamp, DiagnosticStatus.WARN, "scan out of order: skipped", {})
+            return
+        try:
+            scan = cloud_xyz(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
+            self._status(msg.header.stamp, DiagnosticStatus.WARN, f"scan rejected: {exc}", {})
+            return
+        first = self.matcher.last_t is None
+        result = self.matcher.match(scan, None if first else t)
+        if first and result.ok:
+            self.matcher.last_t = t
+        if not result.ok:
+            self.rejected += 1
+            self.get_logger().warn(f"match rejected at {t:.2f} s: {result.reason}", throttle_duration_sec=2.0)
+        else:
+            self.matched += 1
+            self.last_stamp = t          # a rejected scan may come again (sim start-up) and be retried
+            self._publish_pose(msg.header.stamp, result)
+        self._status(msg.header.stamp, DiagnosticStatus.OK if result.ok else DiagnosticStatus.WARN, result.reason,
+                     {"fitness": f"{result.fitness:.3f}", "rmse": f"{result.rmse:.4f}",
+                      "latency_ms": f"{1000 * result.seconds:.1f}", "points": str(result.points),
+                      "passes": str(result.passes)})
+
+    def _status(self, stamp, level, message: str, values: dict) -> None:
+        """One /ndt/status per scan received, matched or not (the sim's lockstep waits on it)."""
+        status = DiagnosticStatus(name="ndt_localizer", hardware_id="ndt", level=level, message=message)
+        values = dict(values, matched=str(self.matched), rejected=str(self.rejected))
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        diag = DiagnosticArray()
+        diag.header.stamp = stamp
+        diag.status = [status]
+        self.pub_status.publish(diag)
+
+    def _publish_pose(self, stamp, result) -> None:
+        x, y, yaw = trailer_axle_pose(result.transform, self.vehicle.trailer_length)
+        pose = pose_stamped("map", 0.0, x, y, yaw)
+        pose.header.stamp = stamp
+        self.pub_pose.publish(pose)
+        lidar = PoseStamped()
+        lidar.header.frame_id = "map"
+        lidar.header.stamp = stamp
+        tr = result.transform
+        lidar.pose.position.x, lidar.pose.position.y, lidar.pose.position.z = (float(v) for v in tr[:3, 3])
+        qx, qy, qz, qw = _quat_from_matrix(tr[:3, :3])
+        lidar.pose.orientation.x, lidar.pose.orientation.y = qx, qy
+        lidar.pose.orientation.z, lidar.pose.orientation.w = qz, qw
+        self.pub_lidar.publish(lidar)
+        self._last_published = (pose, lidar)
+        if result.source is not None and self.pub_aligned.get_subscription_count() > 0:
+            # the matched scan in map: RViz shows it without a map -> velodyne transform
+            aligned = result.source @ tr[:3, :3].T + tr[:3, 3]
+            self.pub_aligned.publish(xyz_cloud_msg(aligned, "map", stamp))
+
+
+def _quat_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
+    w = math.sqrt(max(0.0, 1.0 + r[0, 0] + r[1, 1] + r[2, 2])) / 2.0
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + r[0, 0] - r[1, 1] - r[2, 2])) / 2.0, r[2, 1] - r[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] + r[1, 1] - r[2, 2])) / 2.0, r[0, 2] - r[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] - r[1, 1] + r[2, 2])) / 2.0, r[1, 0] - r[0, 1])
+    return float(x), float(y), float(z), float(w)
+
+
+def matrix_from_pose(msg: PoseStamped) -> np.ndarray:
+    q, p = msg.pose.orientation, msg.pose.position
+    x, y, z, w = q.x, q.y, q.z, q.w
+    t = np.eye(4)
+    t[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    t[:3, 3] = (p.x, p.y, p.z)
+    return t
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node("ndt_localizer", lambda args: NdtLocalizer(args), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

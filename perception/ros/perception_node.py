@@ -1,0 +1,138 @@
+"""The ``perception`` node: ``/points_raw`` -> filtered clouds and tracked obstacles.
+
+Publishes ``/filtered_points`` and ``/points_no_ground`` (PointCloud2, ``velodyne``) and
+``/detection/lidar_detector/objects`` (MarkerArray in ``map``: a DELETEALL, then one
+CYLINDER per confirmed obstacle track, pose = centre, scale.x = scale.y = diameter,
+id = track id). Obstacles go on the map with the lidar pose of ``/ndt/lidar_pose``
+matched to the scan by stamp.
+
+Everything that needs no pose (filters, ground removal, clustering) runs when the scan
+arrives, while the localizer matches the same scan; the filtered clouds go out then. Only
+the circle fits, the tracker and the markers wait for the scan's pose.
+"""
+
+from __future__ import annotations
+
+import collections
+from typing import Sequence
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from sensor_msgs.msg import PointCloud2
+from visualization_msgs.msg import Marker, MarkerArray
+
+from tt_common.vehicle import VehicleParams
+from perception.clustering import ClusterConfig, ObstacleTracker
+from tt_common.ros.qos import SCAN_QOS
+from perception.ros.ndt_node import matrix_from_pose
+from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles, prepare_scan
+from tt_common.ros.node import LeanNode, declare, run_node
+from tt_common.topics import OBJECTS_TOPIC
+from tt_common.ros.conversions import cloud_xyz, seconds_of, xyz_cloud_msg
+
+
+
+class Perception(LeanNode):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("perception")
+        # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
+        d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
+        vehicle = VehicleParams.load(d("vehicle_file", "", "vehicle YAML; empty = the package's")
+                                     or None)
+        self.config = PerceptionConfig(
+            voxel=d("voxel", 0.15, "voxel filter [m]", low=0.0, high=2.0),
+            min_range=d("min_range", 1.0, "[m]", low=0.0, high=10.0),
+            max_range=d("max_range", 25.0, "obstacles are clustered within this range [m]", low=2.0, high=100.0),
+            z_max=d("z_max", 1.0, "ignore points this far above the lidar [m]", low=-1.0, high=10.0),
+            ground_method=d("ground.method", "plane", "plane (RANSAC) or height"),
+            ground_threshold=d("ground.threshold", 0.25, "[m]", low=0.01, high=2.0),
+            sensor_height=vehicle.lidar_height,
+            cluster=ClusterConfig(tolerance=d("cluster.tolerance", 0.6, "[m]", low=0.05, high=5.0),
+                                  min_points=d("cluster.min_points", 8, "", low=1, high=100000),
+                                  max_points=d("cluster.max_points", 20000, "", low=1, high=10000000),
+                                  max_diameter=d("cluster.max_diameter", 8.0, "bigger clusters are structures [m]",
+                                                 low=0.1, high=100.0)))
+        self.tracker = ObstacleTracker(gate=d("track.gate", 1.5, "association gate [m]", low=0.1, high=10.0),
+                                       confirm=d("track.confirm", 2, "hits to confirm", low=1, high=100),
+                                       max_misses=d("track.max_misses", 5, "misses in range to drop", low=1,
+                                                    high=1000))
+        self.pose_tolerance = d("pose_tolerance", 0.15, "max stamp gap between a scan and its pose [s]", low=0.0,
+                                high=1.0)
+        self.pub_filtered = self.create_publisher(PointCloud2, "/filtered_points", 5)
+        self.pub_no_ground = self.create_publisher(PointCloud2, "/points_no_ground", 5)
+        self.pub_objects = self.create_publisher(MarkerArray, OBJECTS_TOPIC, 10)
+        self.scans: collections.deque = collections.deque(maxlen=5)
+        self.poses: collections.deque = collections.deque(maxlen=20)
+        self.create_subscription(PointCloud2, "/points_raw", self._on_scan, SCAN_QOS)
+        self.create_subscription(PoseStamped, "/ndt/lidar_pose", self._on_pose, 10)
+        self.processed = 0
+
+    def _on_scan(self, msg: PointCloud2) -> None:
+        try:
+            xyz = cloud_xyz(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
+            return
+        prepared = prepare_scan(xyz, self.config)
+        self.pub_filtered.publish(xyz_cloud_msg(prepared.filtered, "velodyne", msg.header.stamp))
+        self.pub_no_ground.publish(xyz_cloud_msg(prepared.no_ground, "velodyne", msg.header.stamp))
+        self.scans.append((seconds_of(msg.header.stamp), msg.header.stamp, prepared))
+        self._drain()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        pose = matrix_from_pose(msg)
+        if not np.all(np.isfinite(pose)) or msg.header.frame_id != "map":
+            self.get_logger().warn("lidar pose rejected: non-finite or not in map", throttle_duration_sec=5.0)
+            return
+        self.poses.append((seconds_of(msg.header.stamp), pose))
+        self._drain()
+
+    def _drain(self) -> None:
+        """Process each buffered scan once the pose of its stamp (or a close one) has arrived."""
+        while self.scans and self.poses:
+            t, stamp, prepared = self.scans[0]
+            gaps = [abs(pt - t) for pt, _ in self.poses]
+            best = int(np.argmin(gaps))
+            if gaps[best] > self.pose_tolerance:
+                if self.poses[-1][0] > t + self.pose_tolerance:   # its pose will never come
+                    self.scans.popleft()
+                    continue
+                return
+            if gaps[best] > 1e-3 and self.poses[-1][0] < t:       # an exact pose may still come
+                return
+            self.scans.popleft()
+            self._process(stamp, prepared, self.poses[best][1])
+
+    def _process(self, stamp, prepared: PreparedScan, pose: np.ndarray) -> None:
+        detections, _ = locate_obstacles(prepared, pose, self.config)
+        tracks = self.tracker.update(detections, pose[:2, 3], self.config.max_range)
+        markers = MarkerArray()
+        clear = Marker()
+        clear.header.frame_id = "map"
+        clear.header.stamp = stamp
+        clear.action = Marker.DELETEALL
+        markers.markers.append(clear)
+        for tr in tracks:
+            m = Marker()
+            m.header.frame_id = "map"
+            m.header.stamp = stamp
+            m.ns = "obstacles"
+            m.id = int(tr.id)
+            m.type = Marker.CYLINDER
+            m.action = Marker.ADD
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = float(tr.x), float(tr.y), 1.0
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = float(2 * tr.radius)
+            m.scale.z = 2.0
+            m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.5, 0.0, 0.8
+            markers.markers.append(m)
+        self.pub_objects.publish(markers)
+        self.processed += 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_node("perception", lambda args: Perception(args), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,292 @@
+"""The ``sim_bridge`` node: steps the PyBullet world and speaks ROS 2.
+
+Publishes ``/clock``, ``/points_raw``, ``/imu_raw``, ``/joint_states``,
+``/ground_truth/pose``, ``/ground_truth/tractor_pose``, ``/sim/collisions`` and
+``/sim/status``; subscribes ``/ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s,
+signed], angular.z = front steering angle [rad]).
+
+The node owns simulated time. In ``lockstep`` mode (the default when not real time) it
+stops at every control tick until a command stamped at that tick arrives, so a run is
+deterministic however fast the machine; a command older than ``cmd_timeout`` brakes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Sequence
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState, PointCloud2
+from std_msgs.msg import UInt32
+from visualization_msgs.msg import MarkerArray
+
+from evaluation.scenario import load_scenario
+from sim_bridge.geometry import load_world
+from sim_bridge.lidar import LidarConfig
+from tt_common.ros.qos import LATCHED
+from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.topics import OBJECTS_TOPIC
+from tt_common.ros.conversions import cloud_msg, pose_stamped, seconds_of, stamp_of
+from sim_bridge.world import PhysicsConfig, SimWorld
+
+
+
+class SimBridge(LeanNode):
+    def __init__(self, args: Sequence[str] | None = None):
+        super().__init__("sim_bridge", cli_args=None)
+        # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
+        d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
+        self.scenario_file = d("scenario", "", "scenario YAML: start pose, obstacles, vehicle, world")
+        if not self.scenario_file:
+            raise ParamError("parameter 'scenario': required (a scenario YAML path)")
+        world_name = d("world", "", "world name or YAML; empty = the scenario's")
+        self.realtime = d("realtime", False, "pace the simulation at wall-clock speed")
+        self.lockstep = d("lockstep", True, "when not real time, wait at each control tick for its command")
+        self.control_period = d("control_period", 0.2, "planner period the lockstep waits on [s]", low=0.01,
+                                high=1.0)
+        self.lockstep_timeout = d("lockstep_timeout", 2.0, "wall seconds to wait for a tick's command", low=0.01,
+                                  high=60.0)
+        self.sync_sensors = d("lockstep_sensors", True, "in lockstep, publish a scan only once localization and "
+                              "perception have answered the previous one (/ndt/status, obstacle markers)")
+        self.sensor_timeout = d("sensor_timeout", 0.3, "wall seconds to wait for a scan's consumers (a lost scan "
+                                "is not answered)", low=0.01, high=60.0)
+        self.startup_timeout = d("startup_timeout", 120.0, "wall seconds to wait for the first command", low=0.0,
+                                 high=3600.0)
+        self.step_period = d("step_period", 0.01, "sim step between publications [s]", low=0.001, high=0.1)
+        physics_dt = d("physics_dt", 0.005, "fixed physics step [s]", low=1e-4, high=0.05)
+        self.cmd_timeout = d("cmd_timeout", 0.5, "a command older than this (sim time) brakes [s]", low=0.01,
+                             high=10.0)
+        self.max_sim_time = d("max_sim_time", 0.0, "stop after this sim time, 0 = never [s]", low=0.0, high=1e6)
+        seed = d("seed", 0, "seed of all sensor noise", low=0, high=2**31 - 1)
+        gui = d("gui", False, "open the PyBullet GUI")
+        self.lidar_backend = d("lidar.backend", "analytic", "analytic (NumPy) or pybullet (rayTestBatch)")
+        if self.lidar_backend not in ("analytic", "pybullet"):
+            raise ParamError(f"parameter 'lidar.backend': must be analytic or pybullet, got {self.lidar_backend!r}")
+        lidar = LidarConfig(
+            channels=d("lidar.channels", 16, "beams", low=1, high=128),
+            resolution_deg=d("lidar.resolution_deg", 0.2, "azimuth step [deg]", low=0.01, high=10.0),
+            max_range=d("lidar.max_range", 100.0, "[m]", low=1.0, high=300.0),
+            rate_hz=d("lidar.rate_hz", 10.0, "scan rate [Hz]", low=0.1, high=50.0),
+            range_noise=d("lidar.range_noise", 0.01, "range noise std [m]", low=0.0, high=1.0),
+            dropout=d("lidar.dropout", 0.0, "return dropout probability", low=0.0, high=0.99))
+        self.imu_rate = d("imu_rate_hz", 100.0, "IMU rate [Hz]", low=1.0, high=1000.0)
+        self.state_rate = d("state_rate_hz", 20.0, "joint state and ground truth rate [Hz]", low=1.0, high=1000.0)
+        self.clock_rate = d("clock_rate_hz", 10.0, "/clock rate [Hz]; control ticks are always published",
+                            low=1.0, high=1000.0)
+        physics = PhysicsConfig(
+            physics_dt=physics_dt,
+            friction=d("physics.friction", 1.0, "wheel-ground friction", low=0.05, high=5.0),
+            steer_position_gain=d("pid.steer_position_gain", 0.5, "steering PD position gain", low=0.0, high=10.0),
+            steer_velocity_gain=d("pid.steer_velocity_gain", 1.0, "steering PD velocity gain", low=0.0, high=10.0),
+            steer_max_force=d("pid.steer_max_force", 2000.0, "steering torque limit [N m]", low=1.0, high=1e5),
+            wheel_velocity_gain=d("pid.wheel_velocity_gain", 1.0, "wheel velocity gain", low=0.0, high=10.0),
+            wheel_max_torque=d("pid.wheel_max_torque", 800.0, "drive torque limit [N m]", low=1.0, high=1e5))
+        steps = self.step_period / physics_dt
+        if abs(steps - round(steps)) > 1e-6:
+            raise ParamError(f"parameter 'step_period': {self.step_period} is not a whole number of physics_dt "
+                             f"{physics_dt}")
+        scenario = load_scenario(self.scenario_file)
+        world = load_world(world_name or scenario.world).with_obstacles(scenario.obstacles)
+        self.sim = SimWorld(scenario.vehicle, world, physics, lidar, seed=seed, gui=gui)
+        self.sim.reset(scenario.start)
+        self.scenario = scenario
+
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.pub_points = self.create_publisher(PointCloud2, "/points_raw", qos_profile_sensor_data)
+        self.pub_imu = self.create_publisher(Imu, "/imu_raw", qos_profile_sensor_data)
+        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
+        self.pub_gt = self.create_publisher(PoseStamped, "/ground_truth/pose", 10)
+        self.pub_gt_tractor = self.create_publisher(PoseStamped, "/ground_truth/tractor_pose", 10)
+        self.pub_collisions = self.create_publisher(UInt32, "/sim/collisions", LATCHED)
+        self.pub_status = self.create_publisher(DiagnosticArray, "/sim/status", 10)
+        self.create_subscription(TwistStamped, "/ctrl_raw", self._on_cmd, 10)
+        self.answered = {"localization": -math.inf, "perception": -math.inf}
+        self.create_subscription(DiagnosticArray, "/ndt/status", lambda m: self._answered("localization", m.header.stamp),
+                                 10)
+        self.create_subscription(MarkerArray, OBJECTS_TOPIC, lambda m: self._answered(
+            "perception", m.markers[0].header.stamp) if m.markers else None, 10)
+        self.last_scan = None
+        self.sensor_timeouts = 0
+        self.last_cmd_stamp = -math.inf
+        self.cmd_received = 0
+        self.cmd_rejected = 0
+        self.ticks_waited = 0
+        self.wait_wall = 0.0
+        self.tick_timeouts = 0
+        self._last_reject_log = -math.inf
+        self._steps = 0
+        self._ticks_per_control = max(1, int(round(self.control_period / self.step_period)))
+        self._wall_start = None
+        self._published_collisions = -1
+        self._executor = None
+        self.get_logger().info(f"world {world.name!r}: {len(world.cylinders)} cylinders, {len(world.boxes)} boxes; "
+                               f"lidar {self.sim.lidar.n_rays} rays at {lidar.rate_hz} Hz ({self.lidar_backend})")
+
+    # -- commands -------------------------------------------------------------------------
+    def _on_cmd(self, msg: TwistStamped) -> None:
+        speed, steer = msg.twist.linear.x, msg.twist.angular.z
+        if not (math.isfinite(speed) and math.isfinite(steer)):
+            self.cmd_rejected += 1
+            if self.sim.time - self._last_reject_log > 1.0:
+                self.get_logger().warn(f"/ctrl_raw rejected: non-finite speed {speed} or steer {steer}; braking")
+                self._last_reject_log = self.sim.time
+            self.sim.set_command(0.0, self.sim.command[1], brake=True)
+            return
+        steer = max(-self.sim.body.steer_stop, min(self.sim.body.steer_stop, steer))
+        self.sim.set_command(speed, steer, brake=False)
+        self.last_cmd_stamp = seconds_of(msg.header.stamp)
+        self.cmd_received += 1
+
+    def _answered(self, who: str, stamp) -> None:
+        self.answered[who] = max(self.answered[who], seconds_of(stamp))
+
+    def _wait_for_sensors(self, executor) -> None:
+        """Lockstep on the scan consumers: they have seen the last scan before the next goes out.
+
+        A consumer that is not running (no answer ever) is not waited for.
+        """
+        if self.last_scan is None:
+            return
+        t = self.last_scan
+        for who in ("localization", "perception"):
+            if self.answered[who] == -math.inf:
+                continue
+            if not self._spin_until(executor, lambda: self.answered[who] >= t - 1e-6, self.sensor_timeout):
+                self.sensor_timeouts += 1
+
+    # -- main loop ------------------------------------------------------------------------
+    def _publish(self, t: float) -> None:
+        sim = self.sim
+        k = self._steps
+        per = lambda rate: max(1, int(round(1.0 / (rate * self.step_period))))  # noqa: E731
+        if k % per(self.clock_rate) == 0 or k % self._ticks_per_control == 0:
+            clock = Clock()
+            clock.clock = stamp_of(t)
+            self.pub_clock.publish(clock)
+        if k % per(self.state_rate) == 0:
+            state = sim.state()
+            self.pub_gt.publish(pose_stamped("map", t, state[0], state[1], state[2]))
+            axle, yaw1 = sim.tractor_pose()
+            self.pub_gt_tractor.publish(pose_stamped("map", t, axle[0], axle[1], yaw1))
+            names, pos, vel = sim.joint_states()
+            js = JointState()
+            js.header.stamp = stamp_of(t)
+            js.name, js.position, js.velocity = names, pos, vel
+            self.pub_joints.publish(js)
+        if k % per(self.imu_rate) == 0:
+            acc, gyro, quat = sim.imu(1.0 / self.imu_rate)
+            imu = Imu()
+            imu.header.stamp = stamp_of(t)
+            imu.header.frame_id = "imu_link"
+            imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = quat
+            imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (float(g) for g in gyro)
+            imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (float(a) for a in acc)
+            p = sim.physics
+            imu.angular_velocity_covariance[0::4] = [p.imu_gyro_noise ** 2] * 3
+            imu.linear_acceleration_covariance[0::4] = [p.imu_accel_noise ** 2] * 3
+            self.pub_imu.publish(imu)
+        if k % per(sim.lidar.config.rate_hz) == 0:
+            cloud = cloud_msg(sim.scan(self.lidar_backend), "velodyne", t)
+            # the scan is cast first: in lockstep that overlaps the consumers' work on the last one
+            if self._executor is not None and self.sync_sensors and self.lockstep and not self.realtime:
+                self._wait_for_sensors(self._executor)
+            self.pub_points.publish(cloud)
+            self.last_scan = t
+        if sim.collision_events != self._published_collisions:
+            self.pub_collisions.publish(UInt32(data=sim.collision_events))
+            self._published_collisions = sim.collision_events
+        if k % per(1.0) == 0:
+            self._publish_status(t)
+
+    def real_time_factor(self) -> float:
+        if self._wall_start is None:
+            return 0.0
+        wall = time.monotonic() - self._wall_start
+        return self.sim.time / wall if wall > 0 else 0.0
+
+    def _publish_status(self, t: float) -> None:
+        status = DiagnosticStatus(name="sim_bridge", hardware_id="pybullet", level=DiagnosticStatus.OK,
+                                  message="running")
+        values = {"sim_time": f"{t:.3f}", "real_time_factor": f"{self.real_time_factor():.3f}",
+                  "collisions": str(self.sim.collision_events), "commands": str(self.cmd_received),
+                  "commands_rejected": str(self.cmd_rejected), "tick_timeouts": str(self.tick_timeouts),
+                  "sensor_timeouts": str(self.sensor_timeouts),
+                  "braking": str(self.sim.braking)}
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp_of(t)
+        msg.status = [status]
+        self.pub_status.publish(msg)
+
+    def _spin_until(self, executor, predicate, wall_timeout: float, republish: float | None = None) -> bool:
+        deadline = time.monotonic() + wall_timeout
+        next_pub = time.monotonic() + (republish or math.inf)
+        while not predicate():
+            if time.monotonic() > deadline or not rclpy.ok():
+                return False
+            executor.spin_once(timeout_sec=0.002)
+            if republish and time.monotonic() > next_pub:
+                self._steps = 0
+                self._publish(self.sim.time)
+                next_pub = time.monotonic() + republish
+        return True
+
+    def run(self, executor) -> None:
+        sim = self.sim
+        self._executor = executor
+        self._publish(0.0)
+        self.get_logger().info("waiting for the first /ctrl_raw")
+        if not self._spin_until(executor, lambda: self.cmd_received > 0, self.startup_timeout, republish=0.5):
+            self.get_logger().warn("no command before startup_timeout; starting anyway (braked)")
+        self._wall_start = time.monotonic()
+        while rclpy.ok():
+            if self.max_sim_time and sim.time >= self.max_sim_time - 1e-9:
+                self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached")
+                break
+            k = self._steps
+            if not self.realtime and self.lockstep and k % self._ticks_per_control == 0:
+                tick = sim.time
+                w0 = time.monotonic()
+                ok = self._spin_until(executor, lambda: self.last_cmd_stamp >= tick - 1e-6, self.lockstep_timeout)
+                self.wait_wall += time.monotonic() - w0
+                self.ticks_waited += 1
+                if not ok:
+                    self.tick_timeouts += 1
+            elif k % 5 == 0:   # commands come at the control rate: polling every 5 steps is plenty
+                executor.spin_once(timeout_sec=0.0)
+            if sim.time - self.last_cmd_stamp > self.cmd_timeout and not sim.braking:
+                self.get_logger().warn(f"/ctrl_raw stale (last at {self.last_cmd_stamp:.2f} s): braking")
+                sim.set_command(0.0, sim.command[1], brake=True)
+            sim.step(self.step_period)
+            self._steps += 1
+            self._publish(sim.time)
+            if self.realtime:
+                ahead = sim.time - (time.monotonic() - self._wall_start)
+                if ahead > 0:
+                    executor.spin_once(timeout_sec=ahead)
+
+    def shutdown(self) -> None:
+        self.get_logger().info(f"sim time {self.sim.time:.1f} s, real-time factor {self.real_time_factor():.2f}, "
+                               f"collisions {self.sim.collision_events}; lockstep ticks {self.ticks_waited}, "
+                               f"timeouts {self.tick_timeouts}, sensor timeouts {self.sensor_timeouts}, waiting {self.wait_wall:.1f} s wall")
+        self.sim.close()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from rclpy.executors import SingleThreadedExecutor
+
+    def spin(node: SimBridge) -> None:
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.run(executor)
+
+    return run_node("sim_bridge", lambda args: SimBridge(args), argv, spin=spin)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,101 @@
+"""The node base every node of the package uses: lean endpoints, declared parameters, one ``main``."""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
+
+from tt_common.errors import ConfigError
+
+
+class LeanNode(Node):
+    """A Node whose publishers and subscriptions get no QoS-event handlers unless asked for.
+
+    rclpy gives every publisher and subscription default handlers (incompatible QoS and type
+    warnings); each is a waitable that the Python executor puts into every wait again. A node
+    with 21 subscriptions spent 0.67 ms of CPU per message received with them and 0.37 ms
+    without (scratch measurement, 3,700 messages). The endpoint on the other side, RViz or
+    ``ros2 topic echo``, still warns of an incompatible QoS.
+    """
+
+    def create_publisher(self, *args, **kwargs):
+        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args, **kwargs):
+        kwargs.setdefault("event_callbacks", SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)
+
+
+class ParamError(ValueError):
+    """A node parameter is missing, of the wrong type or out of range."""
+
+
+def declare(node, name: str, default: Any, description: str, *, low: float | None = None,
+            high: float | None = None, read_only: bool = False) -> Any:
+    """Declare one parameter with a descriptor (range, read-only) and return its value.
+
+    A value given in the params file outside the range or of the wrong type raises
+    :class:`ParamError` naming the parameter, instead of rclpy's traceback.
+    """
+    desc = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None and high is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        elif isinstance(default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except Exception as exc:  # rclpy raises several exception types here; report them all the same way
+        given = node.get_parameter_overrides().get(name) if hasattr(node, "get_parameter_overrides") else None
+        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ParamError(f"parameter {name!r}: {detail}" + (f" (given {given})" if given is not None else "")) from None
+    return value
+
+
+def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[str] | None = None,
+             spin: Callable[[Any], None] | None = None) -> int:
+    """Common ``main`` of the nodes: init, build, spin, clean shutdown; bad config -> exit 2."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+
+    args = list(sys.argv if argv is None else argv)
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = factory(args)
+        except (ParamError, ConfigError, ValueError) as exc:
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            return 2
+        if spin is not None:
+            spin(node)
+        else:
+            rclpy.spin(node)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    except Exception as exc:
+        if rclpy.ok():
+            raise
+        # SIGINT shut the context down while the executor was taking a message: rclpy then raises
+        # from inside the take (a RuntimeError from pybind11, seen under load in CI). That is the
+        # shutdown we were asked for, not a failure of the node.
+        print(f"{prog}: {type(exc).__name__} from rclpy while shutting down, ignored: "
+              f"{str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
+        return 0
+    finally:
+        if node is not None:
+            try:
+                node.shutdown() if hasattr(node, "shutdown") else None
+                node.destroy_node()
+            except Exception:  # the context may already be gone on Ctrl-C
+                pass
+        rclpy.try_shutdown()

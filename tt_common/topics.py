@@ -1,0 +1,70 @@
+"""Every topic of the stack: type, frame, rate, QoS, producer, consumers. Pure data.
+
+The recorder records from this table, the integration tests check against it, and the
+README's topic table is printed from it (``python -m evaluation.docs_tables``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str
+    frame: str
+    rate: str
+    qos: str
+    """``sensor`` (best effort, keep last 5), ``reliable`` (keep last 10) or ``latched``."""
+    producer: str
+    consumers: str
+
+
+TOPICS = (
+    Topic("/clock", "rosgraph_msgs/msg/Clock", "-", "10 Hz (sim)", "reliable", "sim_bridge", "all nodes"),
+    Topic("/points_raw", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz", "sensor", "sim_bridge",
+          "perception, ndt_localizer"),
+    Topic("/imu_raw", "sensor_msgs/msg/Imu", "imu_link", "100 Hz", "sensor", "sim_bridge", "(recorded)"),
+    Topic("/joint_states", "sensor_msgs/msg/JointState", "-", "20 Hz", "reliable", "sim_bridge", "nmpc_planner"),
+    Topic("/ground_truth/pose", "geometry_msgs/msg/PoseStamped", "map", "20 Hz", "reliable", "sim_bridge",
+          "tt-bringup (metrics)"),
+    Topic("/ground_truth/tractor_pose", "geometry_msgs/msg/PoseStamped", "map", "20 Hz", "reliable", "sim_bridge",
+          "tt-bringup (metrics)"),
+    Topic("/sim/collisions", "std_msgs/msg/UInt32", "-", "on change", "latched", "sim_bridge", "tt-bringup"),
+    Topic("/sim/status", "diagnostic_msgs/msg/DiagnosticArray", "-", "1 Hz (sim)", "reliable", "sim_bridge",
+          "tt-bringup"),
+    Topic("/ctrl_raw", "geometry_msgs/msg/TwistStamped", "base_link", "5 Hz (1/dt)", "reliable", "nmpc_planner",
+          "sim_bridge"),
+    Topic("/twist_raw", "geometry_msgs/msg/TwistStamped", "base_link", "5 Hz (1/dt)", "reliable", "nmpc_planner",
+          "(ros2_controllers-style consumers)"),
+    Topic("/local_path", "nav_msgs/msg/Path", "map", "5 Hz", "reliable", "nmpc_planner", "RViz"),
+    Topic("/local_path/tractor", "nav_msgs/msg/Path", "map", "5 Hz", "reliable", "nmpc_planner", "RViz"),
+    Topic("/nmpc/status", "diagnostic_msgs/msg/DiagnosticArray", "-", "5 Hz", "reliable", "nmpc_planner",
+          "tt-bringup"),
+    Topic("/nmpc/mission", "std_msgs/msg/String", "-", "on change", "latched", "nmpc_planner", "tt-bringup"),
+    Topic("/global_path", "nav_msgs/msg/Path", "map", "once", "latched", "waypoint_loader", "nmpc_planner"),
+    Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", "map", "on demand", "reliable", "RViz / user",
+          "nmpc_planner"),
+    Topic("/ndt_pose", "geometry_msgs/msg/PoseStamped", "map", "10 Hz", "reliable", "ndt_localizer",
+          "nmpc_planner"),
+    Topic("/ndt/lidar_pose", "geometry_msgs/msg/PoseStamped", "map", "10 Hz", "reliable", "ndt_localizer",
+          "perception"),
+    Topic("/ndt/status", "diagnostic_msgs/msg/DiagnosticArray", "-", "10 Hz", "reliable", "ndt_localizer",
+          "tt-bringup"),
+    Topic("/ndt/points_aligned", "sensor_msgs/msg/PointCloud2", "map", "10 Hz, while subscribed", "reliable",
+          "ndt_localizer", "RViz"),
+    Topic("/initialpose", "geometry_msgs/msg/PoseWithCovarianceStamped", "map", "on demand", "reliable",
+          "RViz / user", "ndt_localizer"),
+    Topic("/filtered_points", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz", "reliable", "perception", "RViz"),
+    Topic("/points_no_ground", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz", "reliable", "perception",
+          "RViz"),
+    Topic("/detection/lidar_detector/objects", "visualization_msgs/msg/MarkerArray", "map", "10 Hz", "reliable",
+          "perception", "nmpc_planner, RViz"),
+)
+OBJECTS_TOPIC = "/detection/lidar_detector/objects"
+"""Obstacle markers of perception, read by the planner (Autoware.ai's topic name)."""
+BY_NAME = {t.name: t for t in TOPICS}
+DEFAULT_RECORD = tuple(t.name for t in TOPICS if t.name not in ("/points_raw", "/filtered_points",
+                                                                "/points_no_ground", "/ndt/points_aligned"))
+"""Recorded by default: everything but the point clouds (about 0.3 MB each); add them with --topics."""
