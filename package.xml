@@ -10,6 +10,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -22,7 +25,12 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- casadi, pybullet, open3d and rosbags come from PyPI (requirements.txt) -->
+  <!-- from PyPI through rosdep's pip keys (each key checked in rosdistro's rosdep/python.yaml) -->
+  <exec_depend>casadi-pip</exec_depend>
+  <exec_depend>python3-pybullet-pip</exec_depend>
+  <exec_depend>python3-open3d-pip</exec_depend>
+  <!-- rosbags (the evaluation tools' recorder and bag report) has no rosdep key:
+       pip install rosbags==0.11.9 (see README, installing on ROS 2 Jazzy) -->
 
   <test_depend>python3-pytest</test_depend>
 

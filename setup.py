@@ -22,6 +22,7 @@ setup(
         (f"share/{PACKAGE}/config/maps", glob("config/maps/*")),
         (f"share/{PACKAGE}/config/waypoints", glob("config/waypoints/*")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -29,7 +30,6 @@ setup(
     maintainer_email="maintainers@tractor-trailer-nmpc.invalid",
     description="Nonlinear MPC local planner for tractor-trailer vehicles, forward and in reverse",
     license="Apache-2.0",
-    tests_require=["pytest"],
     entry_points={
         "console_scripts": [
             "tt-headless = evaluation.cli:headless_main",

@@ -1,8 +1,8 @@
 # ndt_localizer --ros-args --params-file config/ndt_localizer.yaml
-ndt_localizer:
+/**/ndt_localizer:   # any namespace (a plain 'ndt_localizer:' key would not reach /robot1/ndt_localizer)
   ros__parameters:
     map_file: ""             # empty = the package's config/maps/yard.pcd (tt-ndt-mapping)
-    vehicle_file: ""         # empty = the package's config/vehicle.yaml
+    map_frame: map           # frame of the map and of the published poses
     initial_pose: [0.0]      # trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose
     lidar_height: -1.0       # < 0 = from the vehicle config
     ndt:

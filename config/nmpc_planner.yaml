@@ -1,57 +1,69 @@
-# nmpc_planner --ros-args --params-file config/nmpc_planner.yaml -p scenario:=SCENARIO.yaml
+# nmpc_planner --ros-args --params-file config/vehicle.yaml --params-file config/nmpc_planner.yaml
+#     [--params-file my_mission.yaml]
+# (ros2 launch tractor_trailer_nmpc vehicle_stack.launch.py passes both files.)
 #
-# Precedence: a planner.* value in this file > the scenario's planner:/limits: block > the
-# defaults below (NmpcSettings). tt-bringup leaves planner.* out so that the scenario rules.
-# Read-only (structural) parameters: dt, horizon, shooting, solver, integrator, integrator_substeps, max_obstacles, tractor_circles, trailer_circles, soft_constraints, terminal_constraint, mode, rti_qp, codegen.
-# The others may be changed at run time (ros2 param set); a change is validated and the NLP
-# rebuilt at the next control tick.
-nmpc_planner:
+# The vehicle comes from config/vehicle.yaml (vehicle.*), the goal from `goal` or goal_pose, the path
+# from global_path, obstacles from perception (and `obstacles`). The planner.* values below are the
+# NmpcSettings defaults; tt-bringup applies a scenario's values on top of this file.
+# Read-only parameters are fixed at start-up; the others may be changed at run time
+# (ros2 param set): a change is validated, and the NLP rebuilt at the next control tick.
+/**/nmpc_planner:   # any namespace (a plain 'nmpc_planner:' key would not reach /robot1/nmpc_planner)
   ros__parameters:
-    scenario: ""                 # required: goal, limits, planner settings, optional path
-    use_perceived_obstacles: true  # obstacles from perception; false = the scenario's
-    pose_timeout: 0.5              # brake when /ndt_pose or /joint_states is older [s]
+    # goal: [x, y, yaw]            # goal of the trailer axle in map_frame [m, m, rad]; unset = wait for goal_pose
+    goal_tolerance: 0.1            # position tolerance at the goal [m]
+    goal_yaw_tolerance: 0.1        # yaw tolerance at the goal [rad]
+    direction: auto                # forward, backward or auto (from the start pose and the goal or path)
+    # obstacles: [x1, y1, r1, ...] # known obstacles in map_frame [m], besides perception's
+    use_perceived_obstacles: true  # obstacles from perception's markers; false = only the `obstacles` parameter
+    wait_for_path: false           # do not start before global_path has arrived
+    map_frame: map                 # frame of poses, paths, goals and obstacles
+    base_frame: base_link          # frame id of the commands
+    hitch_joint: hitch_joint       # name of the hitch in joint_states
+    pose_timeout: 0.5              # brake when ndt_pose or joint_states is older [s]
     latency_compensation: true     # propagate the pose to the control tick
     stop_on_goal: true             # hold zero speed once the goal is reached
     route_lockstep: false          # a tick waits for a running route (re-)plan: true with a lockstep sim (tt-bringup sets it)
+    # -- generated from NmpcSettings (python -m evaluation.config_files); a test checks it --
     planner:
-      dt: 0.2  # Sampling time [s].
-      horizon: 60  # Prediction horizon N [steps].
-      shooting: multiple  # Transcription: multiple (default) or single shooting.
-      solver: ipopt  # NLP solver: ipopt (the paper's), fatrop, sqp, sqp_rti or rti (Gauss-Newton real-time iteration, the fastest).
-      integrator: rk4  # Discretisation of the model over one dt: rk4 or euler (the paper's).
-      integrator_substeps: 1  # Integrator steps per dt.
-      mode: preview  # Path following: preview (reference over the whole horizon) or lookahead (Algorithm 2).
-      lookahead_distance: 3.0  # L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1).
-      weight_position: 10.0  # Q on x and y of the trailer axle [1/m^2].
-      weight_yaw: 1.0  # Q on trailer yaw [1/rad^2].
-      weight_hitch: 0.5  # Q on the hitch angle [1/rad^2].
-      weight_speed: 1.0  # R on speed error [s^2/m^2].
-      weight_steer: 1.0  # R on steering error [1/rad^2].
-      weight_speed_rate: 10.0  # Rd on the speed change per step [s^2/m^2].
-      weight_steer_rate: 10.0  # Rd on the steering change per step [1/rad^2].
-      terminal_weight_scale: 10.0  # P = terminal_weight_scale * Q.
-      speed_max: 0.2  # Hard bound on |v| [m/s].
-      steering_max: 0.5  # Hard bound on |steer| [rad].
-      hitch_max: 0.7  # Bound on |hitch| [rad] (soft when soft_constraints).
-      hitch_margin: 0.0  # The OCP keeps |hitch| within hitch_max - hitch_margin [rad]: room for model error on a real (or PyBullet) vehicle, so the true hitch stays within hitch_max.
-      accel_max: 0.5  # Hard bound on |dv/dt| [m/s^2].
-      steer_rate_max: 0.6  # Hard bound on |d steer/dt| [rad/s].
-      x_range: [-1000.0, 1000.0]  # Box on the trailer axle x [m].
-      y_range: [-1000.0, 1000.0]  # Box on the trailer axle y [m].
-      max_obstacles: 8  # Obstacle slots in the NLP; the nearest ones are used.
-      safety_margin: 0.3  # Extra clearance between body circles and obstacles [m].
-      tractor_circles: 2  # Covering circles of the tractor body.
-      trailer_circles: 3  # Covering circles of the trailer body.
-      soft_constraints: true  # Slack on the hitch, box and obstacle constraints (exact L1 penalty).
-      slack_weight: 10000.0  # Linear penalty on slack [1/unit]; the quadratic one is slack_weight.
-      terminal_constraint: none  # none, equality (x_N = r_N) or region (|pos_N - r_N| <= terminal_tolerance).
-      terminal_tolerance: 0.1  # Radius of the terminal region [m].
+      dt: 0.2  # Sampling time [s]. (range [0.01, 2]; read-only)
+      horizon: 60  # Prediction horizon N [steps]. (range [2, 1000]; read-only)
+      shooting: multiple  # Transcription: ``multiple`` (default) or ``single`` shooting. (one of multiple, single; read-only)
+      solver: ipopt  # NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp`` (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian QP per step) or ``rti`` (Gauss-Newton real-time iteration: a constant Hessian, one to ``rti_max_qps`` warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function). (one of ipopt, fatrop, sqp, sqp_rti, rti; read-only)
+      integrator: rk4  # Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's). (one of rk4, euler; read-only)
+      integrator_substeps: 1  # Integrator steps per ``dt``. (range [1, 100]; read-only)
+      mode: preview  # Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2). (one of preview, lookahead; read-only)
+      lookahead_distance: 3.0  # L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1). (range [1.01, 50])
+      weight_position: 10.0  # Q on x and y of the trailer axle [1/m^2]. (range [0, 1e+06])
+      weight_yaw: 1.0  # Q on trailer yaw [1/rad^2]. (range [0, 1e+06])
+      weight_hitch: 0.5  # Q on the hitch angle [1/rad^2]. (range [0, 1e+06])
+      weight_speed: 1.0  # R on speed error [s^2/m^2]. (range [0, 1e+06])
+      weight_steer: 1.0  # R on steering error [1/rad^2]. (range [0, 1e+06])
+      weight_speed_rate: 10.0  # Rd on the speed change per step [s^2/m^2]. (range [0, 1e+06])
+      weight_steer_rate: 10.0  # Rd on the steering change per step [1/rad^2]. (range [0, 1e+06])
+      terminal_weight_scale: 10.0  # P = terminal_weight_scale * Q. (range [0.001, 1e+06])
+      speed_max: 0.2  # Hard bound on |v| [m/s]. (range [0.01, 20])
+      steering_max: 0.5  # Hard bound on |steer| [rad]. (range [0.01, 1.5])
+      hitch_max: 0.7  # Bound on |hitch| [rad] (soft when ``soft_constraints``). (range [0.05, 1.5])
+      hitch_margin: 0.0  # The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``. (range [0, 0.7])
+      accel_max: 0.5  # Hard bound on |dv/dt| [m/s^2]. (range [0.01, 10])
+      steer_rate_max: 0.6  # Hard bound on |d steer/dt| [rad/s]. (range [0.01, 10])
+      x_range: [-1000.0, 1000.0]  # Box on the trailer axle x [m]. (range [-1e+06, 1e+06])
+      y_range: [-1000.0, 1000.0]  # Box on the trailer axle y [m]. (range [-1e+06, 1e+06])
+      max_obstacles: 8  # Obstacle slots in the NLP; the nearest ones are used. (range [0, 64]; read-only)
+      safety_margin: 0.3  # Extra clearance between body circles and obstacles [m]. (range [0, 5])
+      tractor_circles: 2  # Covering circles of the tractor body. (range [1, 10]; read-only)
+      trailer_circles: 3  # Covering circles of the trailer body. (range [1, 10]; read-only)
+      soft_constraints: true  # Slack on the hitch, box and obstacle constraints (exact L1 penalty). (read-only)
+      slack_weight: 10000.0  # Linear penalty on slack [1/unit]; the quadratic one is ``slack_weight``. (range [0, 1e+09])
+      terminal_constraint: none  # ``none``, ``equality`` (x_N = r_N) or ``region`` (|pos_N - r_N| <= terminal_tolerance). (one of none, equality, region; read-only)
+      terminal_tolerance: 0.1  # Radius of the terminal region [m]. (range [0.001, 10])
       global_route: true  # Point-to-point missions with obstacles follow a coarse visibility-graph route (avoids the local minima of a short horizon); false = the paper's goal-only reference.
-      route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m].
+      route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m]. (range [0.05, 20])
       route_optimize: true  # The coarse route is refined by one whole-mission trajectory optimisation into a feasible path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is.
-      max_iter: 200  # Iteration cap of the NLP solver per step.
-      max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure.
-      rti_max_qps: 3  # rti: at most this many QPs (Gauss-Newton steps) per control step.
-      rti_tolerance: 0.1  # rti: no further QP once the largest step of the variables is below this.
-      rti_qp: auto  # rti: QP solver, qrqp, hpipm or auto (hpipm when there are obstacle slots, qrqp otherwise).
-      codegen: false  # rti with qrqp: compile the step function to C once, cached under $XDG_CACHE_HOME/tractor_trailer_nmpc.
+      max_iter: 200  # Iteration cap of the NLP solver per step. (range [1, 10000])
+      max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure. (range [0.001, 120])
+      rti_max_qps: 3  # ``rti``: at most this many QPs (Gauss-Newton steps) per control step. (range [1, 100])
+      rti_tolerance: 0.1  # ``rti``: no further QP once the largest step of the variables is below this. (range [1e-09, 10])
+      rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (active set), ``hpipm`` (Riccati interior point) or ``auto`` (hpipm when there are obstacle slots, qrqp otherwise). (one of auto, qrqp, hpipm; read-only)
+      codegen: false  # ``rti``: generate C for the step function, compile it with the system compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the CasADi virtual machine is used (logged once). (read-only)
+    # -- end of the generated block --

@@ -1,7 +1,7 @@
 # perception --ros-args --params-file config/perception.yaml
-perception:
+/**/perception:   # any namespace (a plain 'perception:' key would not reach /robot1/perception)
   ros__parameters:
-    vehicle_file: ""
+    map_frame: map           # frame of the lidar pose and of the obstacle markers
     voxel: 0.15              # voxel filter [m]
     min_range: 1.0           # [m]
     max_range: 25.0          # obstacles are clustered within this range [m]

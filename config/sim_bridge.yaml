@@ -1,10 +1,15 @@
 # Parameters of the sim_bridge node:
-#   sim_bridge --ros-args --params-file config/sim_bridge.yaml -p scenario:=SCENARIO.yaml
+#   sim_bridge --ros-args --params-file config/vehicle.yaml --params-file config/sim_time.yaml \
+#       --params-file config/sim_bridge.yaml -p start:=[0.0,0.0,0.0,0.0]
 # (ros2 run tractor_trailer_nmpc sim_bridge --ros-args --params-file ... on a ROS install)
-sim_bridge:
+/**/sim_bridge:   # any namespace (a plain 'sim_bridge:' key would not reach /robot1/sim_bridge)
   ros__parameters:
-    scenario: ""            # required: scenario YAML (start pose, obstacles, vehicle, world)
-    world: ""               # empty = the scenario's world (default: yard)
+    world: yard             # a name under config/worlds/ or a world YAML path
+    start: [0.0, 0.0, 0.0, 0.0]  # trailer axle [x, y, yaw, hitch] in map_frame [m, m, rad, rad]
+    # obstacles: [x1, y1, r1, ...] # obstacle cylinders added to the world [m]; unset = none
+    map_frame: map          # frame of the ground-truth poses
+    lidar_frame: velodyne   # frame id of points_raw
+    imu_frame: imu_link     # frame id of imu_raw
     realtime: false         # false: as fast as possible
     lockstep: true          # when not real time: wait at each control tick for its /ctrl_raw
     control_period: 0.2     # the planner's dt [s]

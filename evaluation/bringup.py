@@ -1,8 +1,11 @@
 """``tt-bringup``: start the full stack as separate processes, watch the mission, write metrics.
 
-Each node runs as its own OS process through its console script with ``--ros-args
---params-file`` (what ``ros2 run`` / a launch file would do), on an isolated ROS domain
-with localhost-only discovery. The bringup's own monitor node records ground truth,
+Each node of the simulated stack (the table in :mod:`tt_common.stack`, which the launch files
+read too) runs as its own OS process through its executable with ``--ros-args --params-file``
+for each of its parameter files (what ``ros2 launch`` does), on an isolated ROS domain with
+localhost-only discovery. The scenario becomes parameters: the vehicle, the goal, the NMPC
+settings and the known obstacles for the planner; the world, start pose and obstacles for the
+simulator; the initial pose for the localizer (:func:`stack_parameters`). The bringup's own monitor node records ground truth,
 localization, commands and solver status, ends the run on goal / failure / timeout / a
 dead node, shuts every process down with SIGINT (then SIGTERM, SIGKILL), and writes
 ``DIR/metrics.json`` (the headless keys plus full-stack ones), the plots and each node's
@@ -28,11 +31,12 @@ import numpy as np
 import yaml
 
 from evaluation.closed_loop import RunLog, _stats_ms, compute_metrics, vehicle_clearance
-from tt_common.errors import ConfigError, read_yaml_mapping
+from tt_common.errors import ConfigError
 from evaluation.scenario import Scenario, load_scenario
-from tt_common.resources import package_share
+from nmpc_planner.ocp import NmpcSettings
+from tt_common.resources import find_executable, package_share
+from tt_common.stack import param_files, stack_nodes
 
-NODES = ("sim_bridge", "ndt_localizer", "perception", "waypoint_loader", "nmpc_planner")
 FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer")
 FAULT_HELP = ("KIND:VALUE[@START[+DURATION]]: drop_pose:FRACTION, drop_points:FRACTION, delay_pose:SECONDS, "
               "pose_noise:STD_M, stall_localizer:SECONDS (from START), kill_localizer:SIM_TIME (killed, restarted "
@@ -69,30 +73,70 @@ def parse_fault(text: str) -> Fault:
 
 
 def _script(name: str) -> str:
-    here = Path(sys.executable).parent / name
-    if here.exists():
-        return str(here)
-    found = shutil.which(name)
+    found = find_executable(name)
     if not found:
-        raise ConfigError(f"console script {name!r} not found next to {sys.executable} or on PATH")
+        raise ConfigError(f"executable {name!r} not found in lib/tractor_trailer_nmpc of AMENT_PREFIX_PATH, next to "
+                          f"{sys.executable} or on PATH")
     return found
 
 
-def _params(node: str, overrides: dict) -> dict:
-    defaults = package_share("config", f"{node}.yaml")
-    data = dict(read_yaml_mapping(defaults)) if defaults.exists() else {node: {"ros__parameters": {}}}
-    params = dict(data.get(node, {}).get("ros__parameters", {}))
-    params.pop("planner", None)     # the scenario's planner settings rule a bringup run
+def _floats(values) -> list[float]:
+    return [float(v) for v in values]
 
-    def merge(dst: dict, src: dict) -> dict:
-        for k, v in src.items():
-            if isinstance(v, dict) and isinstance(dst.get(k), dict):
-                merge(dst[k], v)
-            else:
-                dst[k] = v
-        return dst
 
-    return {node: {"ros__parameters": merge(params, overrides)}}
+def planner_parameters(scenario: Scenario, known_obstacles: bool = False) -> dict:
+    """The planner node's parameters for a scenario's mission: the settings (every field, typed as
+    the node declares it), the goal, the direction and, with ``known_obstacles``, the obstacles."""
+    settings = {}
+    for f in dataclasses.fields(NmpcSettings):
+        value = getattr(scenario.settings, f.name)
+        if isinstance(f.default, float):
+            value = float(value)
+        elif isinstance(value, tuple):
+            value = _floats(value)
+        settings[f.name] = value
+    if not known_obstacles:
+        settings["max_obstacles"] = NmpcSettings().max_obstacles    # slots for what perception finds
+    g = scenario.goal
+    params = {"planner": settings, "goal": _floats([g.x, g.y, g.yaw]), "goal_tolerance": float(g.tolerance),
+              "goal_yaw_tolerance": float(g.yaw_tolerance), "direction": scenario.direction,
+              "use_perceived_obstacles": not known_obstacles, "wait_for_path": scenario.path is not None}
+    if known_obstacles and len(scenario.obstacles):
+        params["obstacles"] = _floats(scenario.obstacles.ravel())
+    return params
+
+
+def vehicle_parameters(scenario: Scenario) -> dict:
+    return {"vehicle": {k: float(v) for k, v in dataclasses.asdict(scenario.vehicle).items()}}
+
+
+def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realtime: bool = False,
+                     gui: bool = False, waypoints_file: Path | None = None) -> dict[str, dict]:
+    """The run's own parameters of each node of the simulated stack (applied after the shipped files)."""
+    x, y, yaw = (float(v) for v in scenario.start[:3])
+    world = {"world": scenario.world, "start": _floats(scenario.start), "realtime": bool(realtime), "gui": bool(gui),
+             "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
+             # longer than the planner's wait for a route job in route lockstep (8 s)
+             "lockstep_timeout": 10.0}
+    if len(scenario.obstacles):
+        world["obstacles"] = _floats(scenario.obstacles.ravel())
+    params = {
+        "sim_bridge": world,
+        "ndt_localizer": {"initial_pose": [x, y, yaw]},
+        "perception": {},
+        # in lockstep, route solves take no sim time, as control solves do not (the sim waits for both)
+        "nmpc_planner": {**planner_parameters(scenario, known_obstacles), "route_lockstep": not realtime},
+    }
+    if waypoints_file is not None:
+        params["waypoint_loader"] = {"waypoints_file": str(waypoints_file)}
+    vehicle = vehicle_parameters(scenario)
+    return {node: {**vehicle, **p} for node, p in params.items()}
+
+
+def node_param_files(node: str, run_file: Path) -> list[Path]:
+    """The shipped parameter files of a node of the simulated stack, then the run's own."""
+    spec = next(n for n in stack_nodes("sim") if n.executable == node)
+    return [package_share(*f.split("/")) for f in param_files("sim", spec)] + [run_file]
 
 
 class Monitor:
@@ -246,41 +290,33 @@ class Monitor:
         self.node.destroy_node()
 
 
-def _write_params(out: Path, scenario_file: Path, scenario: Scenario, args) -> dict[str, Path]:
+def _write_params(out: Path, scenario: Scenario, args) -> dict[str, list[Path]]:
     pdir = out / "params"
     pdir.mkdir(parents=True, exist_ok=True)
-    x, y, yaw = (float(v) for v in scenario.start[:3])
-    sim_over = {"scenario": str(scenario_file), "realtime": bool(args.realtime), "gui": bool(args.gui),
-                "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
-                # longer than the planner's wait for a route job in route lockstep (8 s)
-                "lockstep_timeout": 10.0}
-    files = {
-        "sim_bridge": _params("sim_bridge", sim_over),
-        "ndt_localizer": _params("ndt_localizer", {"initial_pose": [x, y, yaw], "use_sim_time": True}),
-        "perception": _params("perception", {"use_sim_time": True}),
-        # in lockstep, route solves take no sim time, as control solves do not (the sim waits for both)
-        "nmpc_planner": _params("nmpc_planner", {"scenario": str(scenario_file), "use_sim_time": True,
-                                                 "use_perceived_obstacles": not args.known_obstacles,
-                                                 "route_lockstep": not args.realtime}),
-    }
+    csv = None
     if scenario.path is not None:
         csv = pdir / "waypoints.csv"
         pts = scenario.path.points[::max(1, len(scenario.path.points) // 400)]
         if not np.allclose(pts[-1], scenario.path.points[-1]):
             pts = np.vstack([pts, scenario.path.points[-1]])
         csv.write_text("x,y\n" + "".join(f"{p[0]:.4f},{p[1]:.4f}\n" for p in pts))
-        files["waypoint_loader"] = _params("waypoint_loader", {"waypoints_file": str(csv), "use_sim_time": True})
-    paths = {}
-    for node, data in files.items():
-        paths[node] = pdir / f"{node}.yaml"
-        paths[node].write_text(yaml.safe_dump(data, sort_keys=False))
-    return paths
+    params = stack_parameters(scenario, known_obstacles=args.known_obstacles, realtime=args.realtime, gui=args.gui,
+                              waypoints_file=csv)
+    files = {}
+    for node, values in params.items():
+        run_file = pdir / f"{node}.yaml"
+        run_file.write_text(yaml.safe_dump({f"/**/{node}": {"ros__parameters": values}}, sort_keys=False))
+        files[node] = node_param_files(node, run_file)
+    return files
 
 
-def _start(name: str, params: Path, logs: Path, env: dict, extra: Sequence[str] = (),
+def _start(name: str, params: Path | Sequence[Path], logs: Path, env: dict, extra: Sequence[str] = (),
            mode: str = "w") -> subprocess.Popen:
     log = open(logs / f"{name}.log", mode)
-    cmd = [_script(name), "--ros-args", "--params-file", str(params), *extra]
+    files = [params] if isinstance(params, Path) else list(params)
+    cmd = [_script(name), "--ros-args", *(a for f in files for a in ("--params-file", str(f))), *extra]
+    with open(logs / "commands.txt", "a") as commands:      # what ran, for anyone repeating a node by hand
+        commands.write(" ".join(cmd) + "\n")
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
 
@@ -332,13 +368,19 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                         help="give the planner the scenario's obstacles instead of perception's")
     parser.add_argument("--wall-timeout", type=float, default=None, help="abort after this many wall seconds")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
+    parser.add_argument("--max-time", type=float, default=None,
+                        help="end the mission after this many sim seconds (default: the scenario's max_time)")
     parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
     args = parser.parse_args(argv)
     scenario_file = Path(args.scenario).resolve()
     try:
         faults = [parse_fault(f) for f in args.fault]
         scenario = load_scenario(scenario_file)
-        for name in NODES + ("tt-record", "tt-fault-relay"):
+        if args.max_time is not None:
+            if not (math.isfinite(args.max_time) and args.max_time > 0):
+                raise ConfigError(f"--max-time: must be a number of seconds > 0, got {args.max_time}")
+            scenario = dataclasses.replace(scenario, max_time=args.max_time)
+        for name in tuple(n.executable for n in stack_nodes("sim")) + ("tt-record", "tt-fault-relay"):
             _script(name)
     except ConfigError as exc:
         print(f"tt-bringup: error: {exc}", file=sys.stderr)
@@ -350,7 +392,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     bag = out / "bag"
     if args.record and bag.exists():
         shutil.rmtree(bag)
-    params = _write_params(out, scenario_file, scenario, args)
+    params = _write_params(out, scenario, args)
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else 1 + os.getpid() % 200)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -410,12 +452,11 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                 print(f"tt-bringup: fault: ndt_localizer killed at sim {monitor.sim_time:.1f} s", flush=True)
             if killed is not None and kill_at is not None and time.monotonic() - killed > 2.0:
                 last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
-                restart = _params("ndt_localizer", {"initial_pose": [float(v) for v in last[1:4]],
-                                                    "use_sim_time": True})
                 rfile = out / "params" / "ndt_localizer_restart.yaml"
-                rfile.write_text(yaml.safe_dump(restart, sort_keys=False))
-                procs["ndt_localizer"] = _start("ndt_localizer", rfile, logs, env, remaps.get("ndt_localizer", []),
-                                                mode="a")
+                rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
+                    "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
+                procs["ndt_localizer"] = _start("ndt_localizer", params["ndt_localizer"] + [rfile], logs, env,
+                                                remaps.get("ndt_localizer", []), mode="a")
                 print("tt-bringup: fault: ndt_localizer restarted from its last pose", flush=True)
                 kill_at = None
             if sim_wall0 is None and monitor.sim_time > 0.0:

@@ -179,65 +179,66 @@ class NmpcSettings:
     CasADi virtual machine is used (logged once)."""
 
     def validate(self) -> "NmpcSettings":
-        def positive(name: str) -> None:
+        """Check every field against :data:`SETTINGS_RANGES` and :data:`SETTINGS_CHOICES` and the rules
+        that tie fields together; raise :class:`ConfigError` naming the first bad field."""
+        defaults = NmpcSettings.__dataclass_fields__
+        for name, field in defaults.items():
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ConfigError(f"planner.{name}: must be a number > 0, got {value!r}")
-
-        def non_negative(name: str) -> None:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ConfigError(f"planner.{name}: must be a number >= 0, got {value!r}")
-
-        def choice(name: str, options: Sequence[str]) -> None:
-            if getattr(self, name) not in options:
-                raise ConfigError(f"planner.{name}: must be one of {', '.join(options)}, got {getattr(self, name)!r}")
-
-        for name in ("dt", "speed_max", "steering_max", "hitch_max", "accel_max", "steer_rate_max",
-                     "lookahead_distance", "terminal_tolerance", "max_cpu_time", "terminal_weight_scale",
-                     "route_clearance"):
-            positive(name)
-        if not (isinstance(self.hitch_margin, (int, float)) and 0.0 <= self.hitch_margin < 0.5 * self.hitch_max):
-            raise ConfigError(f"planner.hitch_margin: must be within [0, hitch_max / 2), got {self.hitch_margin!r}")
-        for name in ("weight_position", "weight_yaw", "weight_hitch", "weight_speed", "weight_steer",
-                     "weight_speed_rate", "weight_steer_rate", "safety_margin", "slack_weight"):
-            non_negative(name)
-        positive("rti_tolerance")
-        if not isinstance(self.codegen, bool):
-            raise ConfigError(f"planner.codegen: must be true or false, got {self.codegen!r}")
-        for name in ("horizon", "integrator_substeps", "max_obstacles", "tractor_circles", "trailer_circles", "max_iter",
-                     "rti_max_qps"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ConfigError(f"planner.{name}: must be an integer, got {value!r}")
-        if self.horizon < 2:
-            raise ConfigError(f"planner.horizon: must be >= 2, got {self.horizon}")
-        for name in ("integrator_substeps", "tractor_circles", "trailer_circles", "max_iter", "rti_max_qps"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"planner.{name}: must be >= 1, got {getattr(self, name)}")
-        if self.max_obstacles < 0:
-            raise ConfigError(f"planner.max_obstacles: must be >= 0, got {self.max_obstacles}")
-        if self.steering_max >= math.pi / 2:
-            raise ConfigError(f"planner.steering_max: must be < pi/2, got {self.steering_max}")
-        if self.hitch_max >= math.pi / 2:
-            raise ConfigError(f"planner.hitch_max: must be < pi/2, got {self.hitch_max}")
-        if self.lookahead_distance <= 1.0:
-            raise ConfigError(f"planner.lookahead_distance: must be > 1 m for Algorithm 2 to advance, got {self.lookahead_distance}")
-        choice("shooting", SHOOTINGS)
-        choice("solver", SOLVERS)
-        choice("integrator", INTEGRATORS)
-        choice("terminal_constraint", TERMINALS)
-        choice("mode", ("preview", "lookahead"))
-        choice("rti_qp", ("auto", "qrqp", "hpipm"))
-        for name in ("x_range", "y_range"):
-            rng = getattr(self, name)
-            if (not isinstance(rng, (list, tuple)) or len(rng) != 2
-                    or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in rng)
-                    or rng[0] >= rng[1]):
-                raise ConfigError(f"limits.{name}: must be [min, max] with min < max, got {rng!r}")
+            kind = type(field.default) if not isinstance(field.default, tuple) else tuple
+            if kind is bool:
+                if not isinstance(value, bool):
+                    raise ConfigError(f"planner.{name}: must be true or false, got {value!r}")
+            elif kind is int:
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ConfigError(f"planner.{name}: must be an integer, got {value!r}")
+            elif kind is float:
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                    raise ConfigError(f"planner.{name}: must be a finite number, got {value!r}")
+            elif kind is tuple:
+                if (not isinstance(value, (list, tuple)) or len(value) != 2
+                        or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                               for v in value) or value[0] >= value[1]):
+                    raise ConfigError(f"limits.{name}: must be [min, max] with min < max, got {value!r}")
+            if name in SETTINGS_CHOICES and value not in SETTINGS_CHOICES[name]:
+                raise ConfigError(f"planner.{name}: must be one of {', '.join(SETTINGS_CHOICES[name])}, got {value!r}")
+            if name in SETTINGS_RANGES:
+                lo, hi = SETTINGS_RANGES[name]
+                values = value if kind is tuple else (value,)
+                if any(not lo <= v <= hi for v in values):
+                    where = "limits" if kind is tuple else "planner"
+                    raise ConfigError(f"{where}.{name}: must be within [{lo:g}, {hi:g}], got {value!r}")
+        if not self.hitch_margin < 0.5 * self.hitch_max:
+            raise ConfigError(f"planner.hitch_margin: must be below hitch_max / 2 = {0.5 * self.hitch_max:g}, "
+                              f"got {self.hitch_margin!r}")
         if self.solver in ("fatrop", "sqp_rti", "rti") and self.shooting != "multiple":
             raise ConfigError(f"planner.solver: {self.solver} needs shooting: multiple")
         return self
+
+
+SETTINGS_RANGES: dict[str, tuple[float, float]] = {
+    "dt": (0.01, 2.0), "horizon": (2, 1000), "integrator_substeps": (1, 100),
+    "lookahead_distance": (1.01, 50.0),
+    "weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
+    "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
+    "weight_steer_rate": (0.0, 1e6), "terminal_weight_scale": (1e-3, 1e6),
+    "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7),
+    "accel_max": (0.01, 10.0), "steer_rate_max": (0.01, 10.0),
+    "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6),
+    "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),
+    "slack_weight": (0.0, 1e9), "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0),
+    "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0),
+}
+"""The allowed range [low, high] of every numeric setting (units as in :class:`NmpcSettings`); used by
+:meth:`NmpcSettings.validate` and by the planner node's parameter descriptors alike."""
+SETTINGS_CHOICES: dict[str, tuple[str, ...]] = {
+    "shooting": SHOOTINGS, "solver": SOLVERS, "integrator": INTEGRATORS, "terminal_constraint": TERMINALS,
+    "mode": ("preview", "lookahead"), "rti_qp": ("auto", "qrqp", "hpipm"),
+}
+"""The allowed values of every text setting."""
+STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
+              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
+              "codegen")
+"""Settings that shape the NLP: fixed once a solver is built (read-only ROS parameters)."""
 
 
 @dataclasses.dataclass
@@ -483,18 +484,18 @@ class NmpcSolver:
         lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f])
         W, P = ca.MX.sym("w", n), ca.MX.sym("p", p.shape[0])
         LX, LG = ca.MX.sym("lam_x", n), ca.MX.sym("lam_g", g.shape[0])
+        LBW, UBW = ca.MX.sym("lbw", n), ca.MX.sym("ubw", n)       # variable bounds, per call (a fixed speed)
         grad, gv, jac, fv = lin(W, P)
         lbg, ubg = ca.DM(self._lbg), ca.DM(self._ubg)
         name = self.qp_solver
         qp = self._rti_qp(name, H, lin.sparsity_out(2))
-        sol = qp(h=H, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=ca.DM(self._lbw) - W,
-                 ubx=ca.DM(self._ubw) - W, lam_x0=LX, lam_a0=LG)
+        sol = qp(h=H, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=LBW - W, ubx=UBW - W, lam_x0=LX, lam_a0=LG)
         dw = sol["x"]
         g_lin = gv + ca.mtimes(jac, dw)
         infeasibility = ca.mmax(ca.vertcat(ca.fmax(lbg - g_lin, 0), ca.fmax(g_lin - ubg, 0)))
-        step = ca.Function(f"rti_step_{name}", [W, P, LX, LG],
+        step = ca.Function(f"rti_step_{name}", [W, P, LX, LG, LBW, UBW],
                            [W + dw, sol["lam_x"], sol["lam_a"], fv, infeasibility, ca.mmax(ca.fabs(dw))],
-                           ["w", "p", "lam_x", "lam_g"],
+                           ["w", "p", "lam_x", "lam_g", "lbw", "ubw"],
                            ["w_next", "lam_x_next", "lam_g_next", "f", "infeasibility", "step"])
         if self.settings.codegen and name == "qrqp":
             from nmpc_planner.codegen import compiled
@@ -513,14 +514,15 @@ class NmpcSolver:
         return ca.conic("rti_qp_qrqp", "qrqp", {"h": H.sparsity(), "a": a_sparsity},
                         {"print_iter": False, "print_header": False, "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
 
-    def _solve_rti(self, w: np.ndarray, p: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray, t0: float):
+    def _solve_rti(self, w: np.ndarray, p: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray, t0: float,
+                   lbw: np.ndarray, ubw: np.ndarray):
         """Up to ``rti_max_qps`` Gauss-Newton steps; the next is skipped once the step is below
         ``rti_tolerance`` or when it would not fit in ``max_cpu_time``. A failed first QP fails the
         solve; a failed later one leaves the iterate before it."""
         s = self.settings
         cost, qps, status, ok = float("nan"), 0, "rti:no_step", False
         while qps < s.rti_max_qps:
-            out = [np.asarray(v).ravel() for v in self._rti(w, p, lam_x, lam_g)]
+            out = [np.asarray(v).ravel() for v in self._rti(w, p, lam_x, lam_g, lbw, ubw)]
             qps += 1
             w_next, infeasible, step = out[0], float(out[4][0]), float(out[5][0])
             if not (np.all(np.isfinite(w_next)) and infeasible <= RTI_QP_INFEASIBILITY and step < 1e3):
@@ -570,8 +572,23 @@ class NmpcSolver:
         """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
         self._warm = None
 
+    def bounds(self, fixed_speed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of the variables; with ``fixed_speed`` [m/s] every planned speed is
+        pinned to it (clipped to +-speed_max), so only the steering is optimised."""
+        if fixed_speed is None:
+            return self._lbw, self._ubw
+        v = float(np.clip(fixed_speed, -self.settings.speed_max, self.settings.speed_max))
+        lbw, ubw = self._lbw.copy(), self._ubw.copy()
+        for a, _ in self._idx["u"]:        # u_k = (speed, steering)
+            lbw[a] = ubw[a] = v
+        return lbw, ubw
+
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
-              obstacles: np.ndarray = np.zeros((0, 3))) -> SolveResult:
+              obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None) -> SolveResult:
+        """One solve from ``x0``; ``fixed_speed``: plan the steering for this speed (see :meth:`bounds`)."""
+        lbw, ubw = self.bounds(fixed_speed)
+        if fixed_speed is not None:
+            u_prev = np.array([lbw[self._idx["u"][0][0]], u_prev[1]])   # no speed change to limit
         p = self.pack_params(x0, u_prev, ref, uref, obstacles)
         if self._warm is None:
             w0 = self.initial_guess(x0, ref, u_prev)
@@ -590,10 +607,10 @@ class NmpcSolver:
                 w0[a:b] = np.concatenate([x0, u_prev])
         t0 = time.perf_counter()
         if self._rti is not None:
-            w, lam_x, lam_g, cost, status, ok, iterations = self._solve_rti(w0, p, lam_x0, lam_g0, t0)
+            w, lam_x, lam_g, cost, status, ok, iterations = self._solve_rti(w0, p, lam_x0, lam_g0, t0, lbw, ubw)
             elapsed = time.perf_counter() - t0
         else:
-            sol = self._solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg,
+            sol = self._solver(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg,
                                lam_x0=lam_x0, lam_g0=lam_g0)
             elapsed = time.perf_counter() - t0
             stats = self._solver.stats()

@@ -63,6 +63,9 @@ class StepOutput:
     yaw_err: float
     to_go: float
     replanned: bool
+    requested_speed: float | None = None
+    """Steering-only mode (``step(state, speed=...)``): the speed the planner needs instead of the
+    caller's [m/s], during a jackknife recovery or a re-approach (mode ``needs_speed``); else None."""
 
 
 class StallDetector:
@@ -404,20 +407,40 @@ class LocalPlanner:
         self._replan_from(state, force_route=True)
         return False
 
-    def step(self, state: np.ndarray) -> StepOutput:
+    def step(self, state: np.ndarray, speed: float | None = None) -> StepOutput:
+        """One control step from the measured ``state`` (x, y, yaw, hitch).
+
+        ``speed``: steering-only mode. The caller drives at this speed [m/s, signed: < 0 reversing]
+        (a driver on the pedals, a speed controller of its own) and the NMPC plans the steering for
+        it instead of choosing a speed; the reference advances at that pace. A jackknife recovery or
+        a re-approach needs another speed (forward): the step then says so (mode ``needs_speed``,
+        :attr:`StepOutput.requested_speed`) and returns the steering planned for that speed.
+        """
         s = self.settings
         state = np.asarray(state, dtype=float)
+        fixed = None
+        if speed is not None:
+            if not math.isfinite(speed):
+                raise ValueError(f"speed: must be finite, got {speed!r}")
+            fixed = float(np.clip(speed, -s.speed_max, s.speed_max))
+            if self.tracker is not None:
+                self.tracker.speed = max(abs(fixed), 1e-3)
         reapproach = self._reapproach_update(state)
+        requested = None
         if self._recovery_update(state) or reapproach:
             ref, uref = self.recovery_reference(state)
+            if fixed is not None:
+                requested = fixed = float(uref[0, 0])     # the recovery's pull-forward speed
         else:
             ref, uref = self.reference(state)
         obstacles = relax_margins(state, self.obstacles, self.solver.circles, self.vehicle, s.safety_margin)
-        result = self.solver.solve(state, self.u_prev, ref, uref, obstacles)
+        result = self.solver.solve(state, self.u_prev, ref, uref, obstacles, fixed_speed=fixed)
         if result.success:
             self.plan, self.plan_age, self.consecutive = result.u, 0, 0
             self.last_prediction = result.x
             u, mode = result.u[0], "recover" if self.recovering else "reapproach" if reapproach else "track"
+            if requested is not None:
+                mode = "needs_speed"
         else:
             self.failures += 1
             self.consecutive += 1
@@ -430,8 +453,10 @@ class LocalPlanner:
         if not np.all(np.isfinite(u)):
             u, mode = np.zeros(2), "stop"
         u = np.clip(u, [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max])
+        if fixed is not None and mode != "stop":
+            u = np.array([fixed, u[1]])
         self.u_prev = u
-        return StepOutput(u, result, mode, False, *self._progress_after(state), False)
+        return StepOutput(u, result, mode, False, *self._progress_after(state), False, requested)
 
     def _progress_after(self, state: np.ndarray) -> tuple[float, float, float]:
         pos_err, yaw_err, _ = self.goal_status(state)

@@ -75,3 +75,17 @@ class Probe:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def node_args(node: str, scenario: Path, tmp_path: Path, known_obstacles: bool = True, **overrides) -> list[str]:
+    """``--params-file`` arguments for ``node`` of the simulated stack on ``scenario``: the shipped
+    files, then the scenario's parameters as tt-bringup writes them, then ``overrides``."""
+    import yaml
+
+    from evaluation.bringup import node_param_files, stack_parameters
+    from evaluation.scenario import load_scenario
+    values = stack_parameters(load_scenario(scenario), known_obstacles=known_obstacles)[node]
+    values.update(overrides)
+    run = tmp_path / f"{node}.run.yaml"
+    run.write_text(yaml.safe_dump({f"/**/{node}": {"ros__parameters": values}}))
+    return [a for f in node_param_files(node, run) for a in ("--params-file", str(f))]

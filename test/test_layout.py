@@ -1,7 +1,5 @@
 """The package's data and documents: docs generated from the code, package data (imports: test_layering)."""
 
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 from conftest import ROOT

@@ -15,7 +15,7 @@ from sensor_msgs.msg import Imu, JointState, PointCloud2
 from std_msgs.msg import String, UInt32
 
 from conftest import ROOT
-from rostest import BIN, Probe, domain_id, env_for, start, stop
+from rostest import BIN, Probe, domain_id, env_for, node_args, start, stop
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.conversions import pose_stamped, seconds_of, stamp_of
 from tt_common.topics import BY_NAME
@@ -27,7 +27,7 @@ def _stamps(msgs):
     return np.array([seconds_of(m.header.stamp) for m in msgs])
 
 
-def _drive_sim(probe, dom, tmp_path, sim_time: float, until: float = math.inf, extra=()) -> int:
+def _drive_sim(probe, dom, tmp_path, sim_time: float, until: float = math.inf, **overrides) -> int:
     """Play the planner: 1 m/s straight on every control tick (k * 0.2 s) before ``until``; run
     sim_bridge on SHORT for ``sim_time`` sim seconds. Returns its exit code; closes ``probe``."""
     cmd_pub = probe.node.create_publisher(TwistStamped, "/ctrl_raw", 10)
@@ -40,8 +40,8 @@ def _drive_sim(probe, dom, tmp_path, sim_time: float, until: float = math.inf, e
             cmd.twist.linear.x, cmd.twist.angular.z = 1.0, 0.0
             cmd_pub.publish(cmd)
     probe.node.create_subscription(Clock, "/clock", on_clock, 100)
-    proc = start("sim_bridge", dom, "--params-file", str(ROOT / "config" / "sim_bridge.yaml"),
-                 "-p", f"scenario:={SHORT}", "-p", f"max_sim_time:={sim_time}", *extra, log=tmp_path / "sim.log")
+    proc = start("sim_bridge", dom, *node_args("sim_bridge", SHORT, tmp_path, max_sim_time=float(sim_time),
+                                               **overrides), log=tmp_path / "sim.log")
     try:
         assert probe.spin_until(lambda: proc.poll() is not None, 90.0), \
             f"sim_bridge did not finish {sim_time} s of sim time"
@@ -100,7 +100,7 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
         assert probe.spin_until(lambda: n.count_publishers("/ndt/points_aligned") > 0, 30.0)
         # paced at wall-clock time: as fast as possible, 3 s of sim time can be over before the
         # localizer has discovered the sim's scan topic (a loaded machine, once)
-        code = _drive_sim(probe, dom, tmp_path, 4.0, extra=("-p", "realtime:=true"))
+        code = _drive_sim(probe, dom, tmp_path, 4.0, realtime=True)
     finally:
         stop(ndt)
     assert code == 0, (tmp_path / "sim.log").read_text()
@@ -125,7 +125,7 @@ def test_sim_bridge_brakes_when_the_commands_stop(tmp_path):
     gt = []
     n.create_subscription(PoseStamped, "/ground_truth/pose", gt.append, 100)
     # drive at 1 m/s until t = 2 s, then fall silent
-    code = _drive_sim(probe, dom, tmp_path, 5.0, until=2.0, extra=("-p", "lockstep_timeout:=0.05"))
+    code = _drive_sim(probe, dom, tmp_path, 5.0, until=2.0, lockstep_timeout=0.05)
     log = (tmp_path / "sim.log").read_text()
     assert code == 0, log
     t = _stamps(gt)
@@ -188,8 +188,7 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     stand_in = _StandIn(probe)
     path_pub = n.create_publisher(Path, "/global_path", LATCHED)
     goal_pub = n.create_publisher(PoseStamped, "/goal_pose", 10)
-    proc = start("nmpc_planner", dom, "--params-file", str(ROOT / "config" / "nmpc_planner.yaml"),
-                 "-p", f"scenario:={SHORT}", "-p", "use_sim_time:=true", "-p", "use_perceived_obstacles:=false",
+    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", SHORT, tmp_path, wait_for_path=False),
                  log=tmp_path / "planner.log")
     advance, pose_pub = stand_in.advance, stand_in.pose_pub
 
@@ -251,10 +250,8 @@ def _goal_mid_mission(tmp_path, lockstep: bool):
     probe.node.create_subscription(DiagnosticArray, "/nmpc/status", lambda m: status.append(_values(m)), 100)
     goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
     stand_in = _StandIn(probe, lockstep=lockstep)
-    proc = start("nmpc_planner", dom, "--params-file", str(ROOT / "config" / "nmpc_planner.yaml"),
-                 "-p", f"scenario:={ROOT / 'test' / 'data' / 'short_goal.yaml'}", "-p", "use_sim_time:=true",
-                 "-p", "use_perceived_obstacles:=false", "-p", f"route_lockstep:={str(lockstep).lower()}",
-                 log=tmp_path / "planner.log")
+    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
+                                                 route_lockstep=lockstep), log=tmp_path / "planner.log")
     try:
         while not any(s.get("mode") == "track" for s in status):   # the first route, then tracking
             stand_in.advance(stand_in.t + 0.5)
@@ -304,8 +301,12 @@ def test_planner_in_route_lockstep_holds_the_tick_for_the_route(tmp_path):
 
 
 @pytest.mark.parametrize("script, args, key", [
-    ("nmpc_planner", ["-p", "scenario:=/nonexistent/scenario.yaml"], "scenario"),
-    ("sim_bridge", ["-p", f"scenario:={SHORT}", "-p", "physics_dt:=1.0"], "physics_dt"),
+    ("nmpc_planner", ["-p", "planner.horizon:=100000"], "planner.horizon"),
+    ("nmpc_planner", ["-p", "direction:=sideways"], "direction"),
+    ("nmpc_planner", ["-p", "vehicle.trailer_length:=-4.0"], "vehicle.trailer_length"),
+    ("nmpc_planner", ["-p", "goal:=[1.0, 2.0]"], "goal"),
+    ("sim_bridge", ["-p", "physics_dt:=1.0"], "physics_dt"),
+    ("sim_bridge", ["-p", "obstacles:=[1.0, 2.0]"], "obstacles"),
     ("ndt_localizer", ["-p", "initial_pose:=[1.0, 2.0]"], "initial_pose"),
 ])
 def test_nodes_reject_bad_parameters_with_one_line_and_status_2(script, args, key):

@@ -1,8 +1,8 @@
 """Vehicle geometry: the one physical truth about the tractor-trailer.
 
-Every consumer (OCP, headless plant, PyBullet world, URDF generator) builds a
-:class:`VehicleParams` from ``config/vehicle.yaml``, optionally overridden by the
-``vehicle:`` block of a scenario.
+Every consumer (OCP, headless plant, PyBullet world, URDF generator, and every node through its
+``vehicle.*`` parameters) builds a :class:`VehicleParams` from ``config/vehicle.yaml``, a ROS
+params file, optionally overridden by the ``vehicle:`` block of a scenario.
 
 Frames and points (all in the ``map`` frame, ENU, yaw counter-clockwise from +x):
 
@@ -26,6 +26,25 @@ from tt_common.resources import package_share
 
 
 DEFAULT_VEHICLE_FILE = "vehicle.yaml"
+VEHICLE_RANGES = {"tractor_wheelbase": (0.1, 50.0), "trailer_length": (0.1, 50.0), "hitch_offset": (0.0, 10.0),
+                  "width": (0.1, 10.0), "tractor_front_overhang": (0.0, 10.0), "tractor_rear_overhang": (0.0, 10.0),
+                  "trailer_front_overhang": (0.0, 10.0), "trailer_rear_overhang": (0.0, 10.0),
+                  "track_width": (0.1, 10.0), "wheel_radius": (0.01, 5.0), "lidar_height": (0.01, 20.0)}
+"""The allowed range [low, high] of every dimension [m]: checked on construction and by the nodes'
+parameter descriptors."""
+
+
+def vehicle_mapping(data: Mapping[str, Any], where: str) -> Mapping[str, Any]:
+    """The vehicle keys of a vehicle file: a plain mapping, or a ROS params file
+    (``<node or /**>: {ros__parameters: {vehicle: {...}}}``)."""
+    if len(data) == 1:
+        (key, value), = data.items()
+        if isinstance(value, Mapping) and "ros__parameters" in value:
+            params = value["ros__parameters"]
+            if not isinstance(params, Mapping) or not isinstance(params.get("vehicle"), Mapping):
+                raise ConfigError(f"{where}: {key}.ros__parameters.vehicle: missing (a mapping of dimensions)")
+            return params["vehicle"]
+    return data
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,6 +87,9 @@ class VehicleParams:
                      "trailer_front_overhang", "trailer_rear_overhang"):
             if getattr(self, name) < 0.0:
                 raise ConfigError(f"vehicle.{name}: must be >= 0, got {getattr(self, name)!r}")
+        for name, (lo, hi) in VEHICLE_RANGES.items():
+            if not lo <= getattr(self, name) <= hi:
+                raise ConfigError(f"vehicle.{name}: must be within [{lo:g}, {hi:g}] m, got {getattr(self, name)!r}")
 
     # -- construction ---------------------------------------------------------------
     @classmethod
@@ -88,7 +110,7 @@ class VehicleParams:
     def load(cls, path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> "VehicleParams":
         """Read the vehicle file (default: the package's ``config/vehicle.yaml``)."""
         path = Path(path) if path is not None else package_share("config", DEFAULT_VEHICLE_FILE)
-        data = dict(read_yaml_mapping(path))
+        data = dict(vehicle_mapping(read_yaml_mapping(path), str(path)))
         base = cls.from_mapping(data, where=str(path))
         if overrides:
             return base.replace_checked(overrides)

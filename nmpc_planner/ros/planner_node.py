@@ -1,13 +1,19 @@
-"""The ``nmpc_planner`` node: poses, hitch, obstacles and a path in; ``/ctrl_raw`` out.
+"""The ``nmpc_planner`` node: poses, hitch, obstacles, a goal and a path in; ``ctrl_raw`` out.
 
-Subscribes ``/ndt_pose`` (trailer axle PoseStamped in ``map``), ``/joint_states`` (the
-``hitch_joint`` position), ``/detection/lidar_detector/objects`` (MarkerArray),
-``/global_path`` (nav_msgs/Path) and ``/goal_pose`` (PoseStamped, as RViz sends it).
-Publishes at 1/dt ``/ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s, signed],
-angular.z = front steering angle [rad]), ``/twist_raw`` (angular.z = the tractor's yaw
-rate), ``/local_path`` and ``/local_path/tractor`` (predicted paths), ``/nmpc/status``
-(DiagnosticArray) and ``/nmpc/mission`` (latched std_msgs/String: running, goal_reached,
-failed: ..., stopped: ...).
+Everything the planner needs is a ROS input: the vehicle (``vehicle.*`` parameters, e.g. from
+``config/vehicle.yaml``), the NMPC settings (``planner.*``), the goal (the ``goal`` parameter or
+``goal_pose``), the path (``global_path``) and the obstacles (perception's markers, plus any
+fixed ones in the ``obstacles`` parameter). Topic names are relative, so ``__ns:=/robot1``
+moves them; frame ids are parameters.
+
+Subscribes ``ndt_pose`` (trailer axle PoseStamped in the map frame), ``joint_states`` (the
+``hitch_joint`` position), ``detection/lidar_detector/objects`` (MarkerArray),
+``global_path`` (nav_msgs/Path) and ``goal_pose`` (PoseStamped, as RViz sends it).
+Publishes at 1/dt ``ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s, signed],
+angular.z = front steering angle [rad]), ``twist_raw`` (angular.z = the tractor's yaw
+rate), ``local_path`` and ``local_path/tractor`` (predicted paths), ``nmpc/status``
+(DiagnosticArray) and ``nmpc/mission`` (latched std_msgs/String: waiting, running,
+goal_reached, failed: ..., stopped: ...).
 
 Safety: a pose or hitch older than ``pose_timeout`` (or NaN) brakes to a stop until fresh
 data returns; every command is finite and inside the limits. The solve runs on its own
@@ -39,30 +45,22 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from rclpy.parameter import Parameter
+
 from tt_common.errors import ConfigError
 from nmpc_planner.model import rates_numpy, tractor_axle
-from nmpc_planner.ocp import NmpcSettings, NmpcSolver
+from nmpc_planner.mission import DIRECTIONS, Goal, Mission, resolve_direction
+from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
-from evaluation.scenario import Goal, load_scenario
 from nmpc_planner.trajopt import RouteRefiner
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.topics import OBJECTS_TOPIC
+from tt_common.ros.params import declare_fields, declare_vehicle
+from tt_common.ros.watch import InputWatch
 from tt_common.ros.conversions import obstacles_from_markers, pose_stamped, pose_xy_yaw, seconds_of, stamp_of
 
-STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
-              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp", "codegen")
-"""NmpcSettings fields fixed at start-up (read-only parameters); the others may change at run time."""
-RANGES = {"weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
-          "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
-          "weight_steer_rate": (0.0, 1e6), "terminal_weight_scale": (0.0, 1e6), "speed_max": (0.01, 5.0),
-          "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "accel_max": (0.01, 10.0),
-          "steer_rate_max": (0.01, 10.0), "safety_margin": (0.0, 5.0), "slack_weight": (0.0, 1e9),
-          "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0), "lookahead_distance": (1.01, 50.0),
-          "max_iter": (1, 10000), "max_cpu_time": (0.001, 10.0), "dt": (0.01, 2.0), "horizon": (2, 1000),
-          "integrator_substeps": (1, 100), "max_obstacles": (0, 64), "tractor_circles": (1, 10),
-          "trailer_circles": (1, 10), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0)}
 
 
 ROUTE_LOCKSTEP_TIMEOUT = 8.0
@@ -74,75 +72,81 @@ class NmpcPlannerNode(LeanNode):
     def __init__(self, args: Sequence[str] | None = None):
         super().__init__("nmpc_planner")
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        scenario_file = d("scenario", "", "scenario YAML: goal, limits, planner settings, optional path",
-                          read_only=True)
-        if not scenario_file:
-            raise ParamError("parameter 'scenario': required (a scenario YAML path)")
-        scenario = load_scenario(scenario_file)
-        self.perceived = d("use_perceived_obstacles", True, "obstacles from perception (else the scenario's)",
-                           read_only=True)
+        self.vehicle = declare_vehicle(self)
+        self.perceived = d("use_perceived_obstacles", True, "obstacles from perception's markers (besides the "
+                           "'obstacles' parameter); false = only the parameter's", read_only=True)
+        fixed = d("obstacles", Parameter.Type.DOUBLE_ARRAY, "known obstacles in the map frame, flat "
+                  "[x1, y1, radius1, x2, ...] [m]; unset = none", read_only=True)
+        goal = d("goal", Parameter.Type.DOUBLE_ARRAY, "goal of the trailer axle [x, y, yaw] in the map frame "
+                 "[m, m, rad]; unset = wait for goal_pose (or the end of global_path)", read_only=True)
+        self.goal_tolerance = d("goal_tolerance", 0.1, "position tolerance at the goal [m]", low=0.01, high=10.0)
+        self.goal_yaw_tolerance = d("goal_yaw_tolerance", 0.1, "yaw tolerance at the goal [rad]", low=0.001,
+                                    high=3.14)
+        self.direction = d("direction", "auto", "forward, backward or auto (from the start pose and the goal or "
+                           "path)", read_only=True)
+        if self.direction not in DIRECTIONS:
+            raise ParamError(f"parameter 'direction': must be one of {', '.join(DIRECTIONS)}, got {self.direction!r}")
+        self.wait_for_path = d("wait_for_path", False, "do not start before global_path has arrived",
+                               read_only=True)
+        self.map_frame = d("map_frame", "map", "frame of poses, paths, goals and obstacles", read_only=True)
+        self.base_frame = d("base_frame", "base_link", "frame id of the commands", read_only=True)
+        self.hitch_joint = d("hitch_joint", "hitch_joint", "name of the hitch in joint_states", read_only=True)
         self.pose_timeout = d("pose_timeout", 0.5, "brake when the pose or hitch is older [s]", low=0.01, high=10.0)
         self.compensate = d("latency_compensation", True, "propagate the pose to the control tick")
         self.stop_on_goal = d("stop_on_goal", True, "hold zero speed once the goal is reached")
         self.route_lockstep = d("route_lockstep", False, "a tick waits for a running route (re-)plan: true with "
                                 "a lockstep sim (tt-bringup sets it)", read_only=True)
-        # every NmpcSettings field is a parameter, defaulting to the scenario's value
-        values = {}
-        for f in dataclasses.fields(NmpcSettings):
-            default = getattr(scenario.settings, f.name)
-            if f.name == "max_obstacles" and self.perceived:
-                default = NmpcSettings().max_obstacles
-            if isinstance(default, tuple):
-                default = [float(v) for v in default]
-            lo, hi = RANGES.get(f.name, (None, None))
-            values[f.name] = d(f"planner.{f.name}", default, f"NmpcSettings.{f.name}", low=lo, high=hi,
-                               read_only=f.name in STRUCTURAL)
-        values["x_range"], values["y_range"] = tuple(values["x_range"]), tuple(values["y_range"])
+        values = declare_fields(self, "planner", NmpcSettings, NmpcSettings(), SETTINGS_RANGES, read_only=STRUCTURAL)
         try:
             settings = NmpcSettings(**values).validate()
+            self.goal_param = None if goal is None else self._goal_of(list(goal))
         except ConfigError as exc:
             raise ParamError(f"parameter {exc}") from None
-        self.scenario = dataclasses.replace(scenario, settings=settings,
-                                            obstacles=np.zeros((0, 3)) if self.perceived else scenario.obstacles)
+        fixed = [] if fixed is None else list(fixed)
+        if len(fixed) % 3 or not all(math.isfinite(v) for v in fixed) or any(r <= 0 for r in fixed[2::3]):
+            raise ParamError(f"parameter 'obstacles': expected finite [x, y, radius > 0, ...] triples, got {fixed}")
+        self.fixed_obstacles = np.array(fixed, dtype=float).reshape(-1, 3)
+        self.settings = settings
         t0 = time.perf_counter()
-        self.solver = NmpcSolver(settings, scenario.vehicle)
+        self.solver = NmpcSolver(settings, self.vehicle)
         self.planner: LocalPlanner | None = None
         self.get_logger().info(f"NLP built in {time.perf_counter() - t0:.2f} s: N={settings.horizon}, "
-                               f"{settings.shooting} shooting, {settings.solver}; direction {scenario.direction}")
+                               f"{settings.shooting} shooting, {settings.solver}; direction {self.direction}")
         # the route optimiser's problems are built now, so that a re-plan costs one solve
-        self.refiner = RouteRefiner(settings, scenario.vehicle)
-        if settings.global_route and settings.route_optimize and scenario.path is None:
+        self.refiner = RouteRefiner(settings, self.vehicle)
+        if settings.global_route and settings.route_optimize:
             self.get_logger().info(f"route optimiser built in {self.refiner.prepare():.2f} s")
         self._pending_settings: NmpcSettings | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         control = MutuallyExclusiveCallbackGroup()
         sensors = MutuallyExclusiveCallbackGroup()
-        self.pub_cmd = self.create_publisher(TwistStamped, "/ctrl_raw", 10)
-        self.pub_twist = self.create_publisher(TwistStamped, "/twist_raw", 10)
-        self.pub_local = self.create_publisher(Path, "/local_path", 10)
-        self.pub_local_tractor = self.create_publisher(Path, "/local_path/tractor", 10)
-        self.pub_status = self.create_publisher(DiagnosticArray, "/nmpc/status", 10)
-        self.pub_mission = self.create_publisher(String, "/nmpc/mission", LATCHED)
-        self.create_subscription(PoseStamped, "/ndt_pose", self._on_pose, 10, callback_group=sensors)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, 10, callback_group=sensors)
+        self.pub_cmd = self.create_publisher(TwistStamped, "ctrl_raw", 10)
+        self.pub_twist = self.create_publisher(TwistStamped, "twist_raw", 10)
+        self.pub_local = self.create_publisher(Path, "local_path", 10)
+        self.pub_local_tractor = self.create_publisher(Path, "local_path/tractor", 10)
+        self.pub_status = self.create_publisher(DiagnosticArray, "nmpc/status", 10)
+        self.pub_mission = self.create_publisher(String, "nmpc/mission", LATCHED)
+        self.create_subscription(PoseStamped, "ndt_pose", self._on_pose, 10, callback_group=sensors)
+        self.create_subscription(JointState, "joint_states", self._on_joints, 10, callback_group=sensors)
         self.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_obstacles, 10, callback_group=sensors)
-        self.create_subscription(Path, "/global_path", self._on_path, LATCHED, callback_group=sensors)
-        self.create_subscription(PoseStamped, "/goal_pose", self._on_goal, 10, callback_group=sensors)
+        self.create_subscription(Path, "global_path", self._on_path, LATCHED, callback_group=sensors)
+        self.create_subscription(PoseStamped, "goal_pose", self._on_goal, 10, callback_group=sensors)
         self.dt = settings.dt
         self._cv = threading.Condition()
         self._busy = False
         self._stopping = False
         self._pending_tick: float | None = None
         self.missed_deadlines = 0
-        if self.get_parameter("use_sim_time").value:
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        if self.sim_time:
             self.create_subscription(Clock, "/clock", self._on_clock, 10, callback_group=control)
         else:
             self.create_timer(self.dt, lambda: self._trigger(self.get_clock().now().nanoseconds * 1e-9),
                               callback_group=control)
         self.pose: tuple[float, float, float, float] | None = None   # (t, x, y, yaw)
         self.hitch: tuple[float, float] | None = None               # (t, hitch)
-        self.obstacles = np.zeros((0, 3)) if self.perceived else scenario.obstacles
+        self.obstacles = self.fixed_obstacles
         self.obstacles_dirty = False
         self.obstacles_received = not self.perceived
         self.path_msg: ReferencePath | None = None
@@ -154,6 +158,22 @@ class NmpcPlannerNode(LeanNode):
         self.ticks = 0
         self.stale_ticks = 0
         self._set_mission("waiting")
+        # inputs that never come are said, not waited for in silence
+        self.watch = InputWatch(self, timeout=5.0)
+        if self.sim_time:
+            self.watch.expect("/clock", "use_sim_time is true: is the simulator (or a bag player with --clock) "
+                              "running on this ROS domain?")
+        self.watch.expect("ndt_pose", "is ndt_localizer running, and does it have an initial pose "
+                          "(initial_pose parameter or initialpose)?")
+        self.watch.expect("joint_states", f"is the vehicle (or sim_bridge) publishing the '{self.hitch_joint}' angle?")
+        if self.perceived:
+            self.watch.expect(OBJECTS_TOPIC, "is perception running? (or set use_perceived_obstacles: false)")
+        if self.goal_param is None:
+            self.watch.expect("goal_pose", "no 'goal' parameter: send a goal (RViz 2D Goal Pose) or a "
+                              "global_path", until=lambda: self.goal_msg is not None or self.path_msg is not None
+                              or self.planner is not None)
+        if self.wait_for_path:
+            self.watch.expect("global_path", "wait_for_path is true: is waypoint_loader running?")
         # route (re-)plans (the whole-mission optimisation, ~1 s) run here, off the control thread:
         # the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile
         self._route_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="route")
@@ -177,69 +197,78 @@ class NmpcPlannerNode(LeanNode):
         if not changes:
             return SetParametersResult(successful=True)
         try:
-            new = dataclasses.replace(self._pending_settings or self.scenario.settings, **changes).validate()
+            new = dataclasses.replace(self._pending_settings or self.settings, **changes).validate()
         except (ConfigError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self._pending_settings = new
         return SetParametersResult(successful=True)
 
     # -- inputs (store only) ----------------------------------------------------------------
+    def _goal_of(self, xyz: list[float]) -> Goal:
+        if len(xyz) != 3:
+            raise ConfigError(f"'goal': expected [x, y, yaw], got {xyz}")
+        return Goal(float(xyz[0]), float(xyz[1]), float(xyz[2]), 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
+
     def _on_pose(self, msg: PoseStamped) -> None:
+        self.watch.seen("ndt_pose")
         pose = pose_xy_yaw(msg)
         t = seconds_of(msg.header.stamp)
-        if msg.header.frame_id != "map":
-            self._reject("pose", f"/ndt_pose rejected: frame {msg.header.frame_id!r}, expected 'map'")
+        if msg.header.frame_id != self.map_frame:
+            self._reject("pose", f"ndt_pose rejected: frame {msg.header.frame_id!r}, expected {self.map_frame!r}")
             return
         if pose is None:
-            self._reject("pose", "/ndt_pose rejected: NaN/inf position or degenerate orientation")
+            self._reject("pose", "ndt_pose rejected: NaN/inf position or degenerate orientation")
             return
         if self.pose is not None and t < self.pose[0]:
-            self._reject("pose", f"/ndt_pose rejected: stamp {t:.3f} older than {self.pose[0]:.3f}")
+            self._reject("pose", f"ndt_pose rejected: stamp {t:.3f} older than {self.pose[0]:.3f}")
             return
         self.pose = (t, *pose)
 
     def _on_joints(self, msg: JointState) -> None:
-        if "hitch_joint" not in msg.name:
+        if self.hitch_joint not in msg.name:
             return
-        i = msg.name.index("hitch_joint")
+        self.watch.seen("joint_states")
+        i = msg.name.index(self.hitch_joint)
         if i >= len(msg.position) or not math.isfinite(msg.position[i]):
-            self._reject("joint_states", "/joint_states rejected: hitch_joint position missing or non-finite")
+            self._reject("joint_states", f"joint_states rejected: {self.hitch_joint} position missing or non-finite")
             return
         self.hitch = (seconds_of(msg.header.stamp), float(msg.position[i]))
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
-        obs = obstacles_from_markers(msg)
+        self.watch.seen(OBJECTS_TOPIC)
+        obs = obstacles_from_markers(msg, self.map_frame)
         if obs is None:
-            self._reject("obstacles", "obstacle markers rejected: non-finite, bad scale or not in 'map'")
+            self._reject("obstacles", f"obstacle markers rejected: non-finite, bad scale or not in {self.map_frame!r}")
             return
         if self.perceived:
-            self.obstacles = obs
+            self.obstacles = np.vstack([self.fixed_obstacles, obs])
             self.obstacles_dirty = True
             self.obstacles_received = True
 
     def _on_path(self, msg: Path) -> None:
-        if msg.header.frame_id != "map":
-            self._reject("path", f"/global_path rejected: frame {msg.header.frame_id!r} != 'map'")
+        self.watch.seen("global_path")
+        if msg.header.frame_id != self.map_frame:
+            self._reject("path", f"global_path rejected: frame {msg.header.frame_id!r} != {self.map_frame!r}")
             return
         pts = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
         if len(pts) < 2 or not np.all(np.isfinite(pts)):
-            self._reject("path", f"/global_path rejected: {len(pts)} poses (need >= 2 finite)")
+            self._reject("path", f"global_path rejected: {len(pts)} poses (need >= 2 finite)")
             return
         try:
             self.path_msg = ReferencePath.from_waypoints(pts)
         except ValueError as exc:
-            self._reject("path", f"/global_path rejected: {exc}")
+            self._reject("path", f"global_path rejected: {exc}")
             return
-        self.get_logger().info(f"/global_path: {len(pts)} poses, {self.path_msg.length:.1f} m")
+        self.get_logger().info(f"global_path: {len(pts)} poses, {self.path_msg.length:.1f} m")
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        self.watch.seen("goal_pose")
         pose = pose_xy_yaw(msg)
-        if pose is None or msg.header.frame_id != "map":
-            self._reject("goal", "/goal_pose rejected: non-finite or not in 'map'")
+        if pose is None or msg.header.frame_id != self.map_frame:
+            self._reject("goal", f"goal_pose rejected: non-finite or not in {self.map_frame!r}")
             return
-        g = self.scenario.goal
-        self.goal_msg = Goal(pose[0], pose[1], pose[2], 0.0, g.tolerance, g.yaw_tolerance)
-        self.get_logger().info(f"/goal_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+        self.goal_msg = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
+        self.get_logger().info(f"goal_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
 
     def _reject(self, key: str, text: str) -> None:
         self.rejected[key] += 1
@@ -247,6 +276,7 @@ class NmpcPlannerNode(LeanNode):
 
     # -- control ----------------------------------------------------------------------------
     def _on_clock(self, msg: Clock) -> None:
+        self.watch.seen("/clock")
         self._trigger(seconds_of(msg.clock))
 
     def _trigger(self, t: float) -> None:
@@ -311,8 +341,12 @@ class NmpcPlannerNode(LeanNode):
     def _state_at(self, t: float) -> tuple[np.ndarray | None, str]:
         if self.planner is None and not self.obstacles_received:
             return None, "waiting for perception (obstacle markers)"   # never start moving blind
+        if self.planner is None and self.wait_for_path and self.path_msg is None:
+            return None, "waiting for global_path"
+        if self.planner is None and self._mission_goal() is None:
+            return None, "waiting for a goal (goal parameter, goal_pose or global_path)"
         if self.pose is None or self.hitch is None:
-            return None, "waiting for " + ("/ndt_pose" if self.pose is None else "/joint_states")
+            return None, "waiting for " + ("ndt_pose" if self.pose is None else "joint_states")
         age = t - self.pose[0]
         if age > self.pose_timeout:
             return None, f"pose stale ({age:.2f} s)"
@@ -328,7 +362,7 @@ class NmpcPlannerNode(LeanNode):
         """Integrate the model from t0 to t1 with the commands in effect (Euler, 20 ms steps)."""
         times = [h[0] for h in self.history]
         t = t0
-        veh = self.scenario.vehicle
+        veh = self.vehicle
         while t < t1 - 1e-9:
             i = bisect.bisect_right(times, t + 1e-9) - 1
             u = np.array(self.history[i][1:]) if i >= 0 else np.zeros(2)
@@ -364,7 +398,7 @@ class NmpcPlannerNode(LeanNode):
         self._poll_route()
         if self.path_msg is not None and self.planner.path is not self.path_msg:
             self.planner.set_path(self.path_msg, state)
-        if self.goal_msg is not None:
+        if self.goal_msg is not None and self.planner.mission.goal != self.goal_msg:
             self._submit_route(self.planner.goal_job(self.goal_msg, state, start=self._lead_state(state)))
             self.goal_msg = None
             self._set_mission("running")
@@ -398,10 +432,14 @@ class NmpcPlannerNode(LeanNode):
         """Make the mission's planner (and its first route) on the route thread; the vehicle stands
         still meanwhile. True once the planner is there."""
         if self._start_future is None:
-            sc = self.scenario                                                   # plan from where it stands
-            self._start_future = self._route_pool.submit(LocalPlanner, sc.vehicle, sc.settings, sc.mission, state.copy(),
-                                                         self.solver, obstacles=self.obstacles, path=self.path_msg,
-                                                         refiner=self.refiner)
+            goal = self._mission_goal()
+            direction = resolve_direction(self.direction, state, goal, self.path_msg)
+            mission = Mission(goal, direction, self.path_msg, self.obstacles)
+            self.get_logger().info(f"mission: goal ({goal.x:.2f}, {goal.y:.2f}, {goal.yaw:.3f}), {direction}, "
+                                   f"{'path' if self.path_msg is not None else 'point to point'}, "
+                                   f"{len(self.obstacles)} obstacles")
+            self._start_future = self._route_pool.submit(LocalPlanner, self.vehicle, self.settings, mission,
+                                                         state.copy(), self.solver, refiner=self.refiner)
             self.obstacles_dirty = False
         if self.route_lockstep:
             self._wait_for_route(self._start_future)
@@ -415,6 +453,17 @@ class NmpcPlannerNode(LeanNode):
         self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
                                f"{'yes' if self.planner.route is not None else 'no'}")
         return True
+
+    def _mission_goal(self) -> Goal | None:
+        """The goal to start with: the newest goal_pose, else the goal parameter, else the end of the path."""
+        if self.goal_msg is not None:
+            return self.goal_msg
+        if self.goal_param is not None:
+            return self.goal_param
+        if self.path_msg is not None:
+            end, heading = self.path_msg.points[-1], float(self.path_msg.heading[-1])
+            return Goal(float(end[0]), float(end[1]), heading, 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
+        return None
 
     def _lead_state(self, state: np.ndarray) -> np.ndarray:
         """Where the current plan puts the vehicle once a route solve (median so far, else 1 s) is
@@ -461,9 +510,9 @@ class NmpcPlannerNode(LeanNode):
     def _rebuild(self, settings: NmpcSettings) -> None:
         t0 = time.perf_counter()
         self._pending_settings = None
-        self.solver = NmpcSolver(settings, self.scenario.vehicle)
-        self.refiner = RouteRefiner(settings, self.scenario.vehicle)   # built lazily from here on
-        self.scenario = dataclasses.replace(self.scenario, settings=settings)
+        self.solver = NmpcSolver(settings, self.vehicle)
+        self.refiner = RouteRefiner(settings, self.vehicle)   # built lazily from here on
+        self.settings = settings
         # the mission restarts from where the vehicle is (next tick, route on the route thread); a
         # running route job belongs to the old planner and is dropped when it ends
         self._queued_job = self._start_future = None
@@ -471,7 +520,7 @@ class NmpcPlannerNode(LeanNode):
         self.get_logger().info(f"settings changed: NLP rebuilt in {time.perf_counter() - t0:.2f} s")
 
     def _send(self, t: float, v: float, steer: float, predicted: np.ndarray | None) -> None:
-        s = self.scenario.settings
+        s = self.settings
         if not (math.isfinite(v) and math.isfinite(steer)):
             v, steer = 0.0, 0.0
         v = max(-s.speed_max, min(s.speed_max, v))
@@ -481,22 +530,22 @@ class NmpcPlannerNode(LeanNode):
             del self.history[:100]
         cmd = TwistStamped()
         cmd.header.stamp = stamp_of(t)
-        cmd.header.frame_id = "base_link"
+        cmd.header.frame_id = self.base_frame
         cmd.twist.linear.x, cmd.twist.angular.z = v, steer
         self.pub_cmd.publish(cmd)
         tw = TwistStamped()
         tw.header = cmd.header
         tw.twist.linear.x = v
-        tw.twist.angular.z = v * math.tan(steer) / self.scenario.vehicle.tractor_wheelbase
+        tw.twist.angular.z = v * math.tan(steer) / self.vehicle.tractor_wheelbase
         self.pub_twist.publish(tw)
         if predicted is not None:
-            veh = self.scenario.vehicle
+            veh = self.vehicle
             for pub, pts in ((self.pub_local, predicted[:, :2]),
                              (self.pub_local_tractor, np.array([tractor_axle(x, veh) for x in predicted]))):
                 path = Path()
-                path.header.frame_id = "map"
+                path.header.frame_id = self.map_frame
                 path.header.stamp = cmd.header.stamp
-                path.poses = [pose_stamped("map", t + k * self.dt, p[0], p[1], float(predicted[k, 2]))
+                path.poses = [pose_stamped(self.map_frame, t + k * self.dt, p[0], p[1], float(predicted[k, 2]))
                               for k, p in enumerate(pts)]
                 pub.publish(path)
 

@@ -1,7 +1,7 @@
 """The ``waypoint_loader`` node: a waypoint CSV (x, y[, yaw, direction]) -> latched ``/global_path``.
 
 Our stand-in for Autoware's vector map. The path is published once with transient-local
-QoS (late subscribers get it) in frame ``map``.
+QoS (late subscribers get it) in the ``map_frame`` (default ``map``).
 """
 
 from __future__ import annotations
@@ -25,13 +25,14 @@ class WaypointLoader(LeanNode):
         file = declare(self, "waypoints_file", "", "CSV of x, y[, yaw, direction] rows", read_only=True)
         if not file:
             raise ParamError("parameter 'waypoints_file': required (a CSV path)")
+        frame = declare(self, "map_frame", "map", "frame id of the path", read_only=True)
         points = read_waypoint_file(FsPath(file), "parameter 'waypoints_file'")
-        self.pub = self.create_publisher(Path, "/global_path", LATCHED)
+        self.pub = self.create_publisher(Path, "global_path", LATCHED)
         msg = Path()
-        msg.header.frame_id = "map"
+        msg.header.frame_id = frame
         d = np.diff(points, axis=0)
         yaw = np.append(np.arctan2(d[:, 1], d[:, 0]), math.atan2(d[-1, 1], d[-1, 0]))
-        msg.poses = [pose_stamped("map", 0.0, p[0], p[1], float(a)) for p, a in zip(points, yaw)]
+        msg.poses = [pose_stamped(frame, 0.0, p[0], p[1], float(a)) for p, a in zip(points, yaw)]
         self.pub.publish(msg)
         self.get_logger().info(f"/global_path: {len(points)} waypoints from {file}")
 

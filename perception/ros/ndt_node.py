@@ -19,11 +19,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from sensor_msgs.msg import PointCloud2
 
-from tt_common.vehicle import VehicleParams
 from tt_common.resources import package_share
 from tt_common.ros.qos import SCAN_QOS
 from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_pose
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.params import declare_vehicle
+from tt_common.ros.watch import InputWatch
 from tt_common.ros.conversions import cloud_xyz, pose_stamped, pose_xy_yaw, seconds_of, xyz_cloud_msg
 
 
@@ -33,7 +34,8 @@ class NdtLocalizer(LeanNode):
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd")
-        vehicle_file = d("vehicle_file", "", "vehicle YAML; empty = the package's")
+        self.vehicle = declare_vehicle(self)
+        self.map_frame = d("map_frame", "map", "frame of the map and of the published poses")
         initial = d("initial_pose", [0.0], "trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose")
         cells = d("ndt.cells", [2.0, 1.0], "NDT cell sizes, coarse to fine [m]")
         self.config = NdtConfig(
@@ -50,7 +52,6 @@ class NdtLocalizer(LeanNode):
                         "0 = as loaded [m]", low=0.0, high=2.0))
         self.lidar_height = d("lidar_height", -1.0, "lidar height for the initial pose; < 0 = vehicle config",
                               low=-1.0, high=10.0)
-        self.vehicle = VehicleParams.load(vehicle_file or None)
         if self.lidar_height < 0:
             self.lidar_height = self.vehicle.lidar_height
         path = map_file or str(package_share("config", "maps", "yard.pcd"))
@@ -60,14 +61,18 @@ class NdtLocalizer(LeanNode):
             self._initialise(*initial)
         elif len(initial) != 1:
             raise ParamError(f"parameter 'initial_pose': expected [x, y, yaw] or [0.0], got {list(initial)}")
-        self.pub_pose = self.create_publisher(PoseStamped, "/ndt_pose", 10)
-        self.pub_lidar = self.create_publisher(PoseStamped, "/ndt/lidar_pose", 10)
-        self.pub_status = self.create_publisher(DiagnosticArray, "/ndt/status", 10)
-        self.pub_aligned = self.create_publisher(PointCloud2, "/ndt/points_aligned", 5)
-        self.create_subscription(PointCloud2, "/points_raw", self._on_scan, SCAN_QOS)
-        self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initialpose, 10)
+        self.pub_pose = self.create_publisher(PoseStamped, "ndt_pose", 10)
+        self.pub_lidar = self.create_publisher(PoseStamped, "ndt/lidar_pose", 10)
+        self.pub_status = self.create_publisher(DiagnosticArray, "ndt/status", 10)
+        self.pub_aligned = self.create_publisher(PointCloud2, "ndt/points_aligned", 5)
+        self.create_subscription(PointCloud2, "points_raw", self._on_scan, SCAN_QOS)
+        self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initialpose, 10)
         self.last_stamp = -math.inf
         self._last_published: tuple | None = None
+        self.watch = InputWatch(self, timeout=5.0)
+        self.watch.expect("points_raw", "is the lidar driver (or sim_bridge) running on this ROS domain?")
+        self.watch.expect("initialpose", "no initial_pose parameter: set one, or send a pose (RViz 2D Pose "
+                          "Estimate)", until=lambda: self.initialised)
         self.matched = 0
         self.rejected = 0
         self.get_logger().info(f"map {path}: {len(self.matcher.map.points)} points; "
@@ -79,15 +84,17 @@ class NdtLocalizer(LeanNode):
         self.initialised = True
 
     def _on_initialpose(self, msg: PoseWithCovarianceStamped) -> None:
+        self.watch.seen("initialpose")
         ps = PoseStamped(header=msg.header, pose=msg.pose.pose)
         pose = pose_xy_yaw(ps)
-        if pose is None or msg.header.frame_id not in ("map", ""):
-            self.get_logger().warn(f"/initialpose rejected: non-finite or frame {msg.header.frame_id!r} != map")
+        if pose is None or msg.header.frame_id not in (self.map_frame, ""):
+            self.get_logger().warn(f"/initialpose rejected: non-finite or frame {msg.header.frame_id!r} != {self.map_frame!r}")
             return
         self._initialise(*pose)
         self.get_logger().info(f"initialised at trailer axle ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
 
     def _on_scan(self, msg: PointCloud2) -> None:
+        self.watch.seen("points_raw")
         t = seconds_of(msg.header.stamp)
         if not self.initialised:
             self._status(msg.header.stamp, DiagnosticStatus.WARN, "not initialised: waiting for /initialpose", {})
@@ -138,11 +145,11 @@ class NdtLocalizer(LeanNode):
 
     def _publish_pose(self, stamp, result) -> None:
         x, y, yaw = trailer_axle_pose(result.transform, self.vehicle.trailer_length)
-        pose = pose_stamped("map", 0.0, x, y, yaw)
+        pose = pose_stamped(self.map_frame, 0.0, x, y, yaw)
         pose.header.stamp = stamp
         self.pub_pose.publish(pose)
         lidar = PoseStamped()
-        lidar.header.frame_id = "map"
+        lidar.header.frame_id = self.map_frame
         lidar.header.stamp = stamp
         tr = result.transform
         lidar.pose.position.x, lidar.pose.position.y, lidar.pose.position.z = (float(v) for v in tr[:3, 3])
@@ -154,7 +161,7 @@ class NdtLocalizer(LeanNode):
         if result.source is not None and self.pub_aligned.get_subscription_count() > 0:
             # the matched scan in map: RViz shows it without a map -> velodyne transform
             aligned = result.source @ tr[:3, :3].T + tr[:3, 3]
-            self.pub_aligned.publish(xyz_cloud_msg(aligned, "map", stamp))
+            self.pub_aligned.publish(xyz_cloud_msg(aligned, self.map_frame, stamp))
 
 
 def _quat_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:

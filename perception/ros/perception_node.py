@@ -21,12 +21,13 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2
 from visualization_msgs.msg import Marker, MarkerArray
 
-from tt_common.vehicle import VehicleParams
 from perception.clustering import ClusterConfig, ObstacleTracker
 from tt_common.ros.qos import SCAN_QOS
 from perception.ros.ndt_node import matrix_from_pose
 from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles, prepare_scan
 from tt_common.ros.node import LeanNode, declare, run_node
+from tt_common.ros.params import declare_vehicle
+from tt_common.ros.watch import InputWatch
 from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.conversions import cloud_xyz, seconds_of, xyz_cloud_msg
 
@@ -37,8 +38,8 @@ class Perception(LeanNode):
         super().__init__("perception")
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
-        vehicle = VehicleParams.load(d("vehicle_file", "", "vehicle YAML; empty = the package's")
-                                     or None)
+        vehicle = declare_vehicle(self)
+        self.map_frame = d("map_frame", "map", "frame of the lidar pose and of the obstacle markers")
         self.config = PerceptionConfig(
             voxel=d("voxel", 0.15, "voxel filter [m]", low=0.0, high=2.0),
             min_range=d("min_range", 1.0, "[m]", low=0.0, high=10.0),
@@ -58,30 +59,35 @@ class Perception(LeanNode):
                                                     high=1000))
         self.pose_tolerance = d("pose_tolerance", 0.15, "max stamp gap between a scan and its pose [s]", low=0.0,
                                 high=1.0)
-        self.pub_filtered = self.create_publisher(PointCloud2, "/filtered_points", 5)
-        self.pub_no_ground = self.create_publisher(PointCloud2, "/points_no_ground", 5)
+        self.pub_filtered = self.create_publisher(PointCloud2, "filtered_points", 5)
+        self.pub_no_ground = self.create_publisher(PointCloud2, "points_no_ground", 5)
         self.pub_objects = self.create_publisher(MarkerArray, OBJECTS_TOPIC, 10)
         self.scans: collections.deque = collections.deque(maxlen=5)
         self.poses: collections.deque = collections.deque(maxlen=20)
-        self.create_subscription(PointCloud2, "/points_raw", self._on_scan, SCAN_QOS)
-        self.create_subscription(PoseStamped, "/ndt/lidar_pose", self._on_pose, 10)
+        self.create_subscription(PointCloud2, "points_raw", self._on_scan, SCAN_QOS)
+        self.create_subscription(PoseStamped, "ndt/lidar_pose", self._on_pose, 10)
+        self.watch = InputWatch(self, timeout=5.0)
+        self.watch.expect("points_raw", "is the lidar driver (or sim_bridge) running on this ROS domain?")
+        self.watch.expect("ndt/lidar_pose", "is ndt_localizer running and initialised?")
         self.processed = 0
 
     def _on_scan(self, msg: PointCloud2) -> None:
+        self.watch.seen("points_raw")
         try:
             xyz = cloud_xyz(msg)
         except ValueError as exc:
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
             return
         prepared = prepare_scan(xyz, self.config)
-        self.pub_filtered.publish(xyz_cloud_msg(prepared.filtered, "velodyne", msg.header.stamp))
-        self.pub_no_ground.publish(xyz_cloud_msg(prepared.no_ground, "velodyne", msg.header.stamp))
+        self.pub_filtered.publish(xyz_cloud_msg(prepared.filtered, msg.header.frame_id, msg.header.stamp))
+        self.pub_no_ground.publish(xyz_cloud_msg(prepared.no_ground, msg.header.frame_id, msg.header.stamp))
         self.scans.append((seconds_of(msg.header.stamp), msg.header.stamp, prepared))
         self._drain()
 
     def _on_pose(self, msg: PoseStamped) -> None:
+        self.watch.seen("ndt/lidar_pose")
         pose = matrix_from_pose(msg)
-        if not np.all(np.isfinite(pose)) or msg.header.frame_id != "map":
+        if not np.all(np.isfinite(pose)) or msg.header.frame_id != self.map_frame:
             self.get_logger().warn("lidar pose rejected: non-finite or not in map", throttle_duration_sec=5.0)
             return
         self.poses.append((seconds_of(msg.header.stamp), pose))
@@ -108,13 +114,13 @@ class Perception(LeanNode):
         tracks = self.tracker.update(detections, pose[:2, 3], self.config.max_range)
         markers = MarkerArray()
         clear = Marker()
-        clear.header.frame_id = "map"
+        clear.header.frame_id = self.map_frame
         clear.header.stamp = stamp
         clear.action = Marker.DELETEALL
         markers.markers.append(clear)
         for tr in tracks:
             m = Marker()
-            m.header.frame_id = "map"
+            m.header.frame_id = self.map_frame
             m.header.stamp = stamp
             m.ns = "obstacles"
             m.id = int(tr.id)

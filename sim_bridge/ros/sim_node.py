@@ -1,9 +1,10 @@
 """The ``sim_bridge`` node: steps the PyBullet world and speaks ROS 2.
 
-Publishes ``/clock``, ``/points_raw``, ``/imu_raw``, ``/joint_states``,
-``/ground_truth/pose``, ``/ground_truth/tractor_pose``, ``/sim/collisions`` and
-``/sim/status``; subscribes ``/ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s,
-signed], angular.z = front steering angle [rad]).
+Publishes ``/clock``, ``points_raw``, ``imu_raw``, ``joint_states``,
+``ground_truth/pose``, ``ground_truth/tractor_pose``, ``sim/collisions`` and
+``sim/status``; subscribes ``ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s,
+signed], angular.z = front steering angle [rad]). The world, the start pose, the obstacles and
+the vehicle are parameters (``world``, ``start``, ``obstacles``, ``vehicle.*``).
 
 The node owns simulated time. In ``lockstep`` mode (the default when not real time) it
 stops at every control tick until a command stamped at that tick arrives, so a run is
@@ -16,6 +17,7 @@ import math
 import time
 from typing import Sequence
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -25,11 +27,13 @@ from sensor_msgs.msg import Imu, JointState, PointCloud2
 from std_msgs.msg import UInt32
 from visualization_msgs.msg import MarkerArray
 
-from evaluation.scenario import load_scenario
 from sim_bridge.geometry import load_world
 from sim_bridge.lidar import LidarConfig
 from tt_common.ros.qos import LATCHED
+from rclpy.parameter import Parameter
+
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.params import declare_vehicle
 from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.conversions import cloud_msg, pose_stamped, seconds_of, stamp_of
 from sim_bridge.world import PhysicsConfig, SimWorld
@@ -41,10 +45,21 @@ class SimBridge(LeanNode):
         super().__init__("sim_bridge", cli_args=None)
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
-        self.scenario_file = d("scenario", "", "scenario YAML: start pose, obstacles, vehicle, world")
-        if not self.scenario_file:
-            raise ParamError("parameter 'scenario': required (a scenario YAML path)")
-        world_name = d("world", "", "world name or YAML; empty = the scenario's")
+        vehicle = declare_vehicle(self)
+        world_name = d("world", "yard", "the world: a name under config/worlds/ or a world YAML path")
+        start = d("start", [0.0, 0.0, 0.0, 0.0], "start pose of the trailer axle [x, y, yaw, hitch] in the map "
+                  "frame [m, m, rad, rad]")
+        obstacles = d("obstacles", Parameter.Type.DOUBLE_ARRAY, "obstacle cylinders added to the world, flat "
+                      "[x1, y1, radius1, x2, ...] [m]; unset = none")
+        self.map_frame = d("map_frame", "map", "frame of the ground-truth poses")
+        self.lidar_frame = d("lidar_frame", "velodyne", "frame id of points_raw")
+        self.imu_frame = d("imu_frame", "imu_link", "frame id of imu_raw")
+        if len(start) != 4 or not all(math.isfinite(v) for v in start) or abs(start[3]) >= math.pi / 2:
+            raise ParamError(f"parameter 'start': expected finite [x, y, yaw, hitch] with |hitch| < pi/2, got "
+                             f"{list(start)}")
+        obstacles = [] if obstacles is None else list(obstacles)
+        if len(obstacles) % 3 or not all(math.isfinite(v) for v in obstacles) or any(r <= 0 for r in obstacles[2::3]):
+            raise ParamError(f"parameter 'obstacles': expected finite [x, y, radius > 0, ...] triples, got {obstacles}")
         self.realtime = d("realtime", False, "pace the simulation at wall-clock speed")
         self.lockstep = d("lockstep", True, "when not real time, wait at each control tick for its command")
         self.control_period = d("control_period", 0.2, "planner period the lockstep waits on [s]", low=0.01,
@@ -90,23 +105,21 @@ class SimBridge(LeanNode):
         if abs(steps - round(steps)) > 1e-6:
             raise ParamError(f"parameter 'step_period': {self.step_period} is not a whole number of physics_dt "
                              f"{physics_dt}")
-        scenario = load_scenario(self.scenario_file)
-        world = load_world(world_name or scenario.world).with_obstacles(scenario.obstacles)
-        self.sim = SimWorld(scenario.vehicle, world, physics, lidar, seed=seed, gui=gui)
-        self.sim.reset(scenario.start)
-        self.scenario = scenario
+        world = load_world(world_name).with_obstacles(np.array(obstacles, dtype=float).reshape(-1, 3))
+        self.sim = SimWorld(vehicle, world, physics, lidar, seed=seed, gui=gui)
+        self.sim.reset(np.array(start, dtype=float))
 
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
-        self.pub_points = self.create_publisher(PointCloud2, "/points_raw", qos_profile_sensor_data)
-        self.pub_imu = self.create_publisher(Imu, "/imu_raw", qos_profile_sensor_data)
-        self.pub_joints = self.create_publisher(JointState, "/joint_states", 10)
-        self.pub_gt = self.create_publisher(PoseStamped, "/ground_truth/pose", 10)
-        self.pub_gt_tractor = self.create_publisher(PoseStamped, "/ground_truth/tractor_pose", 10)
-        self.pub_collisions = self.create_publisher(UInt32, "/sim/collisions", LATCHED)
-        self.pub_status = self.create_publisher(DiagnosticArray, "/sim/status", 10)
-        self.create_subscription(TwistStamped, "/ctrl_raw", self._on_cmd, 10)
+        self.pub_points = self.create_publisher(PointCloud2, "points_raw", qos_profile_sensor_data)
+        self.pub_imu = self.create_publisher(Imu, "imu_raw", qos_profile_sensor_data)
+        self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
+        self.pub_gt = self.create_publisher(PoseStamped, "ground_truth/pose", 10)
+        self.pub_gt_tractor = self.create_publisher(PoseStamped, "ground_truth/tractor_pose", 10)
+        self.pub_collisions = self.create_publisher(UInt32, "sim/collisions", LATCHED)
+        self.pub_status = self.create_publisher(DiagnosticArray, "sim/status", 10)
+        self.create_subscription(TwistStamped, "ctrl_raw", self._on_cmd, 10)
         self.answered = {"localization": -math.inf, "perception": -math.inf}
-        self.create_subscription(DiagnosticArray, "/ndt/status", lambda m: self._answered("localization", m.header.stamp),
+        self.create_subscription(DiagnosticArray, "ndt/status", lambda m: self._answered("localization", m.header.stamp),
                                  10)
         self.create_subscription(MarkerArray, OBJECTS_TOPIC, lambda m: self._answered(
             "perception", m.markers[0].header.stamp) if m.markers else None, 10)
@@ -170,9 +183,9 @@ class SimBridge(LeanNode):
             self.pub_clock.publish(clock)
         if k % per(self.state_rate) == 0:
             state = sim.state()
-            self.pub_gt.publish(pose_stamped("map", t, state[0], state[1], state[2]))
+            self.pub_gt.publish(pose_stamped(self.map_frame, t, state[0], state[1], state[2]))
             axle, yaw1 = sim.tractor_pose()
-            self.pub_gt_tractor.publish(pose_stamped("map", t, axle[0], axle[1], yaw1))
+            self.pub_gt_tractor.publish(pose_stamped(self.map_frame, t, axle[0], axle[1], yaw1))
             names, pos, vel = sim.joint_states()
             js = JointState()
             js.header.stamp = stamp_of(t)
@@ -182,7 +195,7 @@ class SimBridge(LeanNode):
             acc, gyro, quat = sim.imu(1.0 / self.imu_rate)
             imu = Imu()
             imu.header.stamp = stamp_of(t)
-            imu.header.frame_id = "imu_link"
+            imu.header.frame_id = self.imu_frame
             imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = quat
             imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (float(g) for g in gyro)
             imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (float(a) for a in acc)
@@ -191,7 +204,7 @@ class SimBridge(LeanNode):
             imu.linear_acceleration_covariance[0::4] = [p.imu_accel_noise ** 2] * 3
             self.pub_imu.publish(imu)
         if k % per(sim.lidar.config.rate_hz) == 0:
-            cloud = cloud_msg(sim.scan(self.lidar_backend), "velodyne", t)
+            cloud = cloud_msg(sim.scan(self.lidar_backend), self.lidar_frame, t)
             # the scan is cast first: in lockstep that overlaps the consumers' work on the last one
             if self._executor is not None and self.sync_sensors and self.lockstep and not self.realtime:
                 self._wait_for_sensors(self._executor)

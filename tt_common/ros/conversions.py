@@ -109,13 +109,13 @@ def xyz_cloud_msg(xyz: np.ndarray, frame: str, stamp: Time) -> PointCloud2:
     return msg
 
 
-def obstacles_from_markers(msg: MarkerArray) -> np.ndarray | None:
-    """(K, 3) x, y, radius of the CYLINDER markers in ``map``; None when the array is malformed."""
+def obstacles_from_markers(msg: MarkerArray, frame: str = "map") -> np.ndarray | None:
+    """(K, 3) x, y, radius of the CYLINDER markers in ``frame``; None when the array is malformed."""
     rows = []
     for m in msg.markers:
         if m.action != Marker.ADD or m.type != Marker.CYLINDER:
             continue
-        if m.header.frame_id != "map":
+        if m.header.frame_id != frame:
             return None
         vals = (m.pose.position.x, m.pose.position.y, m.scale.x, m.scale.y)
         if not all(math.isfinite(v) for v in vals) or m.scale.x <= 0:

@@ -1,0 +1,62 @@
+"""The package installed the way colcon installs an ament_python package, run from that prefix only."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+from conftest import ROOT
+from rostest import domain_id, env_for
+
+PACKAGE = "tractor_trailer_nmpc"
+NODES = ("sim_bridge", "ndt_localizer", "perception", "waypoint_loader", "nmpc_planner")
+
+
+def test_colcon_style_install_runs_a_mission_from_its_prefix(tmp_path):
+    # colcon's ament_python build: setup.py egg_info/build/install --prefix, on a copy of the source
+    src, build, prefix = tmp_path / "src", tmp_path / "build", tmp_path / "install"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "out", "build", "install", "log",
+                                                             "*.egg-info", "__pycache__", ".pytest_cache"))
+    build.mkdir()
+    res = subprocess.run([sys.executable, "setup.py", "egg_info", "--egg-base", str(build), "build", "--build-base",
+                          str(build / "build"), "install", "--prefix", str(prefix), "--record", str(build / "install.log"),
+                          "--single-version-externally-managed"], cwd=src, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    lib, share = prefix / "lib" / PACKAGE, prefix / "share" / PACKAGE
+    for name in NODES + ("tt-bringup",):
+        assert (lib / name).is_file() and os.access(lib / name, os.X_OK), name
+    for rel in ("package.xml", "config/vehicle.yaml", "config/nmpc_planner.yaml", "config/sim_time.yaml",
+                "config/maps/yard.pcd", "urdf/tractor_trailer.urdf", "launch/sim_stack.launch.py",
+                "launch/vehicle_stack.launch.py"):
+        assert (share / rel).is_file(), rel
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
+    shutil.rmtree(src)          # nothing may come from the source tree from here on
+
+    site = next((prefix / "lib").glob("python3*/site-packages"))
+    env = env_for(domain_id())
+    env.update({"AMENT_PREFIX_PATH": f"{prefix}{os.pathsep}{sys.prefix}", "PYTHONPATH": str(site)})
+    where = subprocess.run([sys.executable, "-c", "import nmpc_planner, tt_common.resources as r; "
+                            "print(nmpc_planner.__file__); print(r.package_share('config', 'vehicle.yaml'))"],
+                           env=env, capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    module, vehicle = where.stdout.split()
+    assert module.startswith(str(site)) and vehicle == str(share / "config" / "vehicle.yaml"), where.stdout
+
+    out = tmp_path / "run"
+    res = subprocess.run([str(lib / "tt-bringup"), str(share / "config" / "scenarios" / "fullstack_forward_loop.yaml"),
+                          "--out", str(out), "--wall-timeout", "240", "--domain-id", str(domain_id()),
+                          "--max-time", "8"], env=env, capture_output=True, text=True, timeout=360, cwd=tmp_path)
+    metrics = json.loads((out / "metrics.json").read_text())
+    commands = (out / "logs" / "commands.txt").read_text().splitlines()
+    started = {c.split()[0].rsplit("/", 1)[1]: c for c in commands}
+    assert set(NODES) <= set(started), commands
+    for name, command in started.items():
+        assert command.startswith(str(lib / name)), command                       # the prefix's executable
+        assert str(ROOT) not in command, command                                  # no file of the checkout
+    assert all(code == 0 for code in metrics["exit_codes"].values()), (metrics["exit_codes"], res.stdout[-2000:])
+    assert metrics["outcome"] == "timeout" and metrics["sim_time_s"] >= 7.0, res.stdout[-2000:]
+    assert metrics["localization_rmse_m"] is not None and metrics["localization_rmse_m"] < 0.05
+    assert metrics["path_max_error_m"] < 0.5, metrics                        # on the lane loop
+    assert metrics["final_position_error_m"] > 6.0 + 2.0, metrics            # 2 m on from the start, 6 m ahead of the goal

@@ -1,0 +1,48 @@
+"""A launch description of a stack, built from the stack table (:mod:`tt_common.stack`).
+
+The launch files in ``launch/`` call :func:`generate_stack_description`; ``tt-bringup`` reads the
+same table without ``launch``. Launch arguments:
+
+* ``namespace``: the namespace of every node (topic names are relative), default none;
+* ``vehicle_params``: the vehicle's params file, default the package's ``config/vehicle.yaml``;
+* ``overrides``: a params file applied last to every node (your tuning), default none;
+* ``waypoints_file``: a waypoint CSV; the waypoint loader starts only when it is given.
+"""
+
+from __future__ import annotations
+
+from tt_common.resources import share_directory
+from tt_common.stack import PACKAGE, param_files, stack_nodes
+
+
+def generate_stack_description(stack: str):
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument
+    from launch.conditions import IfCondition
+    from launch.substitutions import LaunchConfiguration, PythonExpression
+    from launch_ros.actions import Node
+
+    share = share_directory()
+    nodes = stack_nodes(stack)
+    arguments = [
+        DeclareLaunchArgument("namespace", default_value="", description="namespace of every node"),
+        DeclareLaunchArgument("vehicle_params", default_value=str(share / "config" / "vehicle.yaml"),
+                              description="the vehicle's params file (dimensions)"),
+        DeclareLaunchArgument("overrides", default_value=str(share / "config" / "overrides.yaml"),
+                              description="a params file applied last to every node"),
+    ]
+    for need in sorted({n.needs for n in nodes if n.needs}):
+        arguments.append(DeclareLaunchArgument(need, default_value="", description=f"{need}; empty = not started"))
+    actions = []
+    for spec in nodes:
+        files = [LaunchConfiguration("vehicle_params") if f == "config/vehicle.yaml" else str(share / f)
+                 for f in param_files(stack, spec)]
+        parameters = files + [LaunchConfiguration("overrides")]
+        condition = None
+        if spec.needs:
+            parameters.append({spec.needs: LaunchConfiguration(spec.needs)})
+            condition = IfCondition(PythonExpression(["'", LaunchConfiguration(spec.needs), "' != ''"]))
+        actions.append(Node(package=PACKAGE, executable=spec.executable, namespace=LaunchConfiguration("namespace"),
+                            parameters=parameters, remappings=list(spec.remappings), condition=condition,
+                            output="screen"))
+    return LaunchDescription(arguments + actions)

@@ -1,0 +1,43 @@
+"""ROS parameters for the settings dataclasses: one declaration per field, described and bounded
+from the dataclass itself, read back into a validated instance."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Iterable, Mapping
+
+from tt_common.errors import ConfigError
+from tt_common.fields import field_docs
+from tt_common.ros.node import ParamError, declare
+from tt_common.vehicle import VEHICLE_RANGES, VehicleParams
+
+
+def declare_fields(node, prefix: str, cls: type, defaults: Any, ranges: Mapping[str, tuple[float, float]],
+                   read_only: Iterable[str] = (), all_read_only: bool = False) -> dict[str, Any]:
+    """Declare ``<prefix>.<field>`` for every field of the dataclass ``cls`` with the value of
+    ``defaults`` as default, the field's docstring as description and ``ranges`` as bounds.
+    Returns ``{field: value}``; two-element tuples (ranges) come back as tuples."""
+    docs = field_docs(cls)
+    read_only = set(read_only)
+    values = {}
+    for f in dataclasses.fields(cls):
+        default = getattr(defaults, f.name)
+        is_pair = isinstance(default, tuple)
+        if is_pair:
+            default = [float(v) for v in default]
+        lo, hi = ranges.get(f.name, (None, None))
+        if is_pair:
+            lo = hi = None          # ranges of arrays are checked by validate()
+        value = declare(node, f"{prefix}.{f.name}", default, docs[f.name] or f.name, low=lo, high=hi,
+                        read_only=all_read_only or f.name in read_only)
+        values[f.name] = tuple(value) if is_pair else value
+    return values
+
+
+def declare_vehicle(node) -> VehicleParams:
+    """The ``vehicle.*`` parameters (defaults: the package's ``config/vehicle.yaml``), read-only."""
+    values = declare_fields(node, "vehicle", VehicleParams, VehicleParams.load(), VEHICLE_RANGES, all_read_only=True)
+    try:
+        return VehicleParams.from_mapping(values, where="parameter vehicle")
+    except ConfigError as exc:
+        raise ParamError(str(exc)) from None
