@@ -2,6 +2,8 @@
 VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out
+# each result target writes its report here (command, machine, date at the top)
+REPORTS ?= docs/results
 DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
@@ -21,37 +23,37 @@ demo: venv
 	$(BIN)/tt-bringup $(DEMO_SCENARIO) --out $(OUT)/demo --record
 	$(BIN)/tt-bag-report $(OUT)/demo/bag
 
-# the four full-stack scenarios, one after the other, and their table in the README
+# the four full-stack scenarios, one after the other: docs/results/fullstack.md
 fullstack: venv
-	$(BIN)/python -m evaluation.fullstack_table --out $(OUT)/fullstack --readme README.md
+	$(BIN)/python -m evaluation.fullstack_table --out $(OUT)/fullstack --report $(REPORTS)
 
 # the same, paced at wall-clock time (--realtime): real-time factor 1 and missed control deadlines
 fullstack-realtime: venv
-	$(BIN)/python -m evaluation.fullstack_table --realtime --out $(OUT)/fullstack_realtime --readme README.md
+	$(BIN)/python -m evaluation.fullstack_table --realtime --out $(OUT)/fullstack_realtime --report $(REPORTS)
 
-# the solver backends side by side (issue 6), table written into the README
+# the solver backends side by side: docs/results/bench.md
 bench: venv
-	$(BIN)/tt-bench --readme README.md
+	$(BIN)/tt-bench --report $(REPORTS)
 
-# 20 seeded random obstacle fields, forward and backward (issue 7)
+# 20 seeded random obstacle fields, forward and backward: docs/results/fields.md
 fields: venv
-	$(BIN)/tt-fields --count 20 --out $(OUT)/fields/results.json --readme README.md
+	$(BIN)/tt-fields --count 20 --out $(OUT)/fields/results.json --report $(REPORTS)
 
-# the demo scenario under each fault (issue 7), table written into the README
+# the demo scenario under each fault: docs/results/faults.md
 faults: venv
-	$(BIN)/python -m evaluation.fault_table --readme README.md
+	$(BIN)/python -m evaluation.fault_table --report $(REPORTS)
 
 localization: venv
-	$(BIN)/tt-localization-eval
+	$(BIN)/tt-localization-eval --report $(REPORTS)
 
 detection: venv
-	$(BIN)/tt-detection-eval
+	$(BIN)/tt-detection-eval --report $(REPORTS)
 
 map: venv
 	$(BIN)/tt-ndt-mapping
 
 paper: venv
-	$(BIN)/tt-paper --out $(OUT)/paper --readme README.md $(PAPER_ARGS)
+	$(BIN)/tt-paper --out $(OUT)/paper --report $(REPORTS) $(PAPER_ARGS)
 
 bound: venv
 	$(BIN)/tt-bound config/scenarios/forward_circle_paper_start.yaml

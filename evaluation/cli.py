@@ -176,7 +176,7 @@ def paper_table(rows: list[dict]) -> str:
 def paper_main(argv: Sequence[str] | None = None) -> int:
     parser = _Parser(prog="tt-paper", description="Reproduce the paper's results table (headless).")
     parser.add_argument("--out", required=True, help="folder for results.json and results.md")
-    parser.add_argument("--readme", help="README to update between the paper-results markers")
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/paper.md (make: docs/results)")
     parser.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
     parser.add_argument("--scenario-dir", default=None, help="folder of the scenario files (default: the package's)")
     parser.add_argument("--scenarios", nargs="+", choices=PAPER_SCENARIOS, default=list(PAPER_SCENARIOS),
@@ -210,28 +210,38 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
     (out / "results.md").write_text(table + "\n", encoding="utf-8")
     print(table)
     print(f"\n{len(rows)} runs in {time.perf_counter() - t0:.0f} s; wrote {out / 'results.md'}")
-    if args.readme:
-        update_readme(Path(args.readme), table)
+    if args.report:
+        from evaluation.reports import write_report
+        write_report("paper", "Paper comparison (headless)", "make paper", paper_headline(rows),
+                     PAPER_NOTE + "\n\n" + table, Path(args.report))
     # the default controller (multiple shooting, preview) must succeed on the paper's scenarios
     default_rows = [r for r in rows if r["controller"].startswith("NMPC") and r["shooting"] == "multiple"
                     and r["mode"] != "lookahead" and "paper_start" not in r["scenario"]]
     return 0 if all(r["success"] for r in default_rows) else 1
 
 
-README_START = "<!-- paper-results:start (written by `make paper`) -->"
-README_END = "<!-- paper-results:end -->"
+PAPER_NOTE = ("The paper's four scenarios on the headless plant (the kinematic model integrated with RK4 at 20 "
+              "substeps per control step), with the paper's planner settings, against the figures of its results "
+              "tables. Columns: path errors against the reference path, final error at the goal, clearance from "
+              "the obstacles' true circles, the largest hitch angle against its limit, and the solve time.")
 
 
-def update_readme(path: Path, table: str, start: str = README_START, end: str = README_END) -> None:
-    """Replace the text between two marker comments of the README with ``table``."""
-    text = path.read_text(encoding="utf-8")
-    if start not in text or end not in text:
-        sys.stderr.write(f"{path} has no {start!r} / {end!r} markers; not updated\n")
-        return
-    head, rest = text.split(start, 1)
-    _, tail = rest.split(end, 1)
-    path.write_text(f"{head}{start}\n{table}\n{end}{tail}", encoding="utf-8")
-    print(f"updated {path}")
+def paper_headline(rows: list[dict]) -> str:
+    """The multiple-shooting NMPC's circle errors against the paper's, and the obstacle missions."""
+    parts = []
+    for m in rows:
+        if m["controller"] != "NMPC multiple (preview)" or "paper_start" in m["scenario"]:
+            continue
+        paper = PAPER_MAX_ERROR_CM.get((m["scenario"], "multiple"))
+        if paper is not None and m["path_max_error_m"] is not None:
+            parts.append(f"{m['scenario']} max path error {100 * m['path_max_error_m']:.1f} cm (paper {paper:.1f} cm)")
+    missions = [m for m in rows if m["controller"] == "NMPC multiple" and "obstacles" in m["scenario"]]
+    if missions:
+        parts.append(f"obstacle missions {sum(m['success'] for m in missions)}/{len(missions)} succeed")
+    single = [m for m in rows if m["controller"].startswith("NMPC single") and "obstacles" in m["scenario"]]
+    if single:
+        parts.append(f"single shooting {sum(m['success'] for m in single)}/{len(single)} of them")
+    return "; ".join(parts)
 
 
 # -- tt-bound -------------------------------------------------------------------------------

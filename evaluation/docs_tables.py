@@ -1,4 +1,4 @@
-"""The README's topic and parameter tables, printed from the topic table and the params files."""
+"""The topic and parameter tables of docs/interfaces.md, printed from the topic table and the params files."""
 
 from __future__ import annotations
 
@@ -38,8 +38,8 @@ def param_table(yaml_text: str) -> str:
     return "\n".join(lines)
 
 
-def readme_tables(config_dir) -> str:
-    """The topic table and one parameter table per node, as the README shows them."""
+def interface_tables(config_dir) -> str:
+    """The topic table and one parameter table per node, as docs/interfaces.md shows them."""
     from pathlib import Path
     parts = ["### Topics", "", markdown_table(), ""]
     for node in ("sim_bridge", "ndt_localizer", "perception", "nmpc_planner", "waypoint_loader"):
@@ -50,4 +50,4 @@ def readme_tables(config_dir) -> str:
 
 if __name__ == "__main__":
     from tt_common.resources import package_share
-    print(readme_tables(package_share("config")), end="")
+    print(interface_tables(package_share("config")), end="")

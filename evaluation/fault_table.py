@@ -10,13 +10,10 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from evaluation.cli import update_readme
 from tt_common.resources import package_share
 
 FAULTS = ("drop_pose:0.5", "delay_pose:0.3", "pose_noise:0.05", "stall_localizer:3@10", "drop_points:0.3",
           "kill_localizer:10")
-START = "<!-- fault-results:start (written by `make faults`) -->"
-END = "<!-- fault-results:end -->"
 
 
 def verdict(m: dict) -> str:
@@ -31,7 +28,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scenario", default=str(package_share("config", "scenarios",
                                                                 "fullstack_backward_obstacles.yaml")))
     parser.add_argument("--out", default="out/faults")
-    parser.add_argument("--readme")
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/faults.md (make: docs/results)")
     parser.add_argument("--faults", nargs="+", default=list(FAULTS))
     args = parser.parse_args(argv)
     bringup = str(Path(sys.executable).parent / "tt-bringup")
@@ -53,9 +50,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                      f"{m['stale_ticks']} | {'-' if lmax is None else f'{100 * lmax:.1f}'} |")
     text = "\n".join(lines)
     print(text)
-    if args.readme:
-        update_readme(Path(args.readme), text + f"\n\n(`make faults`: `{Path(args.scenario).name}` under each fault.)",
-                      START, END)
+    if args.report:
+        from evaluation.reports import write_report
+        head = (f"{sum(v != 'FAILED' for v in verdicts)}/{len(verdicts)} faults handled safely "
+                f"({sum(v == 'succeeded' for v in verdicts)} missions still succeed) on {Path(args.scenario).stem}")
+        write_report("faults", "Faults in the full stack", "make faults", head,
+                     f"`{Path(args.scenario).name}` under each fault (tt-bringup --fault); verdicts: succeeded, "
+                     "stopped safely (no collision, hitch within limit), FAILED.\n\n" + text, Path(args.report))
     return 0 if "FAILED" not in verdicts else 1
 
 

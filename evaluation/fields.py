@@ -20,7 +20,6 @@ from typing import Sequence
 
 import numpy as np
 
-from evaluation.cli import update_readme
 from evaluation.closed_loop import run_closed_loop
 from evaluation.scenario import parse_scenario
 
@@ -69,8 +68,8 @@ def run_one(job: tuple[int, str]) -> dict:
             "sim_time_s": metrics["sim_time_s"], "obstacles": len(data["obstacles"])}
 
 
-README_START = "<!-- fields:start (written by `make fields`) -->"
-README_END = "<!-- fields:end -->"
+FIELDS_NOTE = ("Seeded random fields of circular obstacles between a start and a goal, forward and backward, on "
+               "the headless plant (evaluation/fields.py draws them; the seed is the field's number).")
 
 
 def by_direction(rows: list[dict]) -> dict[str, list[dict]]:
@@ -108,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--count", type=int, default=20, help="fields per direction")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", default="out/fields/results.json")
-    parser.add_argument("--readme", help="README to update between the fields markers")
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/fields.md (make: docs/results)")
     args = parser.parse_args(argv)
     if args.count < 1 or args.jobs < 1:
         print("tt-fields: error: --count and --jobs must be >= 1", file=sys.stderr)
@@ -125,8 +124,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     out.write_text(json.dumps({"summary": summary, "runs": rows}, indent=2))
     print(json.dumps(summary))
     print(fields_table(rows))
-    if args.readme:
-        update_readme(Path(args.readme), fields_table(rows), README_START, README_END)
+    if args.report:
+        from evaluation.reports import write_report
+        total = sum(s["fields"] for s in summary.values())
+        ok = sum(r["success"] for r in rows)
+        head = (f"{ok}/{total} seeded random obstacle fields succeed (" + ", ".join(
+            f"{d} {100 * s['success_rate']:.0f} %" for d, s in summary.items()) + f"), "
+            f"{sum(s['collisions'] for s in summary.values())} collisions, "
+            f"{sum(s['hitch_violations'] for s in summary.values())} hitch violations")
+        write_report("fields", "Random obstacle fields (headless)", f"make fields (tt-fields --count {args.count})",
+                     head, FIELDS_NOTE + "\n\n" + fields_table(rows), Path(args.report))
     ok = all(s["success_rate"] >= 0.95 and s["collisions"] == 0 and s["hitch_violations"] == 0
              for s in summary.values())
     return 0 if ok else 1

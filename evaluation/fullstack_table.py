@@ -1,5 +1,5 @@
 """Run the four full-stack scenarios through ``tt-bringup`` one after the other; print and
-(optionally) write their table into the README. ``make fullstack``."""
+(optionally) write their report (docs/results/fullstack.md). ``make fullstack``."""
 
 from __future__ import annotations
 
@@ -10,15 +10,13 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from evaluation.cli import update_readme
 from tt_common.resources import package_share
 
 SCENARIOS = ("fullstack_forward_loop", "fullstack_backward_loop", "fullstack_forward_obstacles",
              "fullstack_backward_obstacles")
-START = "<!-- fullstack-results:start (written by `make fullstack`) -->"
-END = "<!-- fullstack-results:end -->"
-RT_START = "<!-- fullstack-realtime:start (written by `make fullstack-realtime`) -->"
-RT_END = "<!-- fullstack-realtime:end -->"
+FULLSTACK_NOTE = ("Each scenario through tt-bringup: PyBullet world and lidar, NDT localization against "
+                  "config/maps/yard.pcd, perception's obstacles, the NMPC planner, each node its own process. "
+                  "Success is judged on the simulator's ground truth.")
 PROCESSES = ("sim_bridge", "ndt_localizer", "perception", "nmpc_planner", "tt-bringup")
 
 
@@ -59,7 +57,7 @@ def cpu_table(rows: list[dict]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m evaluation.fullstack_table", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/fullstack")
-    parser.add_argument("--readme", help="README to update between the fullstack-results markers")
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/fullstack.md (make: docs/results)")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--realtime", action="store_true")
     args = parser.parse_args(argv)
@@ -83,9 +81,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             "2 cores.) CPU seconds per sim second of each process while the sim ran (from /proc):\n\n"
             + cpu_table(rows))
     print(text)
-    if args.readme:
-        start, end = (RT_START, RT_END) if args.realtime else (START, END)
-        update_readme(Path(args.readme), text, start, end)
+    if args.report:
+        from evaluation.reports import write_report
+        name = "fullstack-realtime" if args.realtime else "fullstack"
+        rtf = [r["real_time_factor"] for r in rows if r.get("real_time_factor")]
+        paths = [r["path_max_error_m"] for r in rows if r.get("path_max_error_m") is not None]
+        head = (f"{sum(r['success'] for r in rows)}/{len(rows)} full-stack missions succeed, "
+                f"{sum(r['collisions'] for r in rows)} collisions, "
+                f"{sum(r['missed_deadlines'] for r in rows)} missed deadlines, real-time factor "
+                f"{min(rtf):.2f}-{max(rtf):.2f}" + (f", path max {100 * max(paths):.1f} cm" if paths else ""))
+        write_report(name, "Full stack in " + ("real time" if args.realtime else "lockstep"), f"make {name}", head,
+                     FULLSTACK_NOTE + "\n\n" + text, Path(args.report))
     return 0 if all(r["success"] for r in rows) else 1
 
 

@@ -158,6 +158,7 @@ def localization_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scenario", default=str(package_share("config", "scenarios", f"{DEFAULT_SCENARIO}.yaml")),
                         help="its obstacles are in the scene but not in the map")
     parser.add_argument("--spacing", type=float, default=0.1)
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/localization.md (make: docs/results)")
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -174,6 +175,23 @@ def localization_main(argv: Sequence[str] | None = None) -> int:
                                 and row["yaw_rmse_deg"] <= 0.5 and row["latency_median_ms"] <= 50.0)
         ok &= row["meets_targets"]
         print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}))
+    if args.report:
+        from evaluation.reports import write_report
+        lines = ["| direction | scans | rejected | position RMSE / max [cm] | yaw RMSE / max [deg] | "
+                 "latency median / p95 [ms] | meets targets |", "|---|---|---|---|---|---|---|"]
+        for r in rows:
+            lines.append(f"| {r['direction']} | {r['scans']} | {r['rejected']} | {100 * r['position_rmse_m']:.2f} / "
+                         f"{100 * r['position_max_m']:.2f} | {r['yaw_rmse_deg']:.3f} / {r['yaw_max_deg']:.3f} | "
+                         f"{r['latency_median_ms']:.1f} / {r['latency_p95_ms']:.1f} | "
+                         f"{'yes' if r['meets_targets'] else 'NO'} |")
+        head = ("NDT position RMSE " + " / ".join(f"{100 * r['position_rmse_m']:.2f}" for r in rows) +
+                " cm (forward / reverse), max " + " / ".join(f"{100 * r['position_max_m']:.2f}" for r in rows) +
+                " cm, match median " + " / ".join(f"{r['latency_median_ms']:.1f}" for r in rows) + " ms")
+        write_report("localization", "NDT localization along the yard loop", "make localization", head,
+                     f"A scan every {args.spacing} m along the lane loop, the vehicle placed at each pose in the "
+                     f"PyBullet world, forward and reversing, with the obstacles of {Path(args.scenario).name} in "
+                     "the scene but not in the map. Targets: RMSE <= 5 cm, max <= 15 cm, yaw RMSE <= 0.5 deg, "
+                     "median latency <= 50 ms (the match alone).\n\n" + "\n".join(lines), Path(args.report))
     return 0 if ok else 1
 
 
@@ -237,6 +255,7 @@ def detection_main(argv: Sequence[str] | None = None) -> int:
                                      "on the yard loop with a scenario's obstacles")
     parser.add_argument("--scenario", default=str(package_share("config", "scenarios", f"{DEFAULT_SCENARIO}.yaml")))
     parser.add_argument("--spacing", type=float, default=0.5)
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/detection.md (make: docs/results)")
     args = parser.parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
@@ -245,11 +264,34 @@ def detection_main(argv: Sequence[str] | None = None) -> int:
         print(f"tt-detection-eval: error: {exc}", file=sys.stderr)
         return 2
     ok = True
+    rows = []
     for d in (+1, -1):
         row = detection_figures(world, scenario.vehicle, d, args.spacing)
         row["meets_targets"] = bool(row["min_detection_rate"] is not None and row["min_detection_rate"] >= 0.95
                                     and row["centre_error_max_m"] <= 0.2 and row["diameter_error_max_m"] <= 0.3
                                     and row["false_from_ground"] == 0)
         ok &= row["meets_targets"]
+        rows.append(row)
         print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}))
+    if args.report:
+        from evaluation.reports import write_report
+
+        def cm(v):
+            return "-" if v is None else f"{100 * v:.1f}"
+        lines = ["| direction | scans | lowest per-obstacle detection rate within 20 m | centre error max / p95 [cm] "
+                 "| diameter error max [cm] | clusters from the ground | latency median [ms] | meets targets |",
+                 "|---|---|---|---|---|---|---|---|"]
+        for r in rows:
+            rate = "-" if r["min_detection_rate"] is None else f"{100 * r['min_detection_rate']:.1f} %"
+            lines.append(f"| {r['direction']} | {r['scans']} | {rate} | {cm(r['centre_error_max_m'])} / "
+                         f"{cm(r['centre_error_p95_m'])} | {cm(r['diameter_error_max_m'])} | {r['false_from_ground']} "
+                         f"| {r['latency_median_ms']:.1f} | {'yes' if r['meets_targets'] else 'NO'} |")
+        head = ("lowest per-obstacle detection rate " + " / ".join(
+            "-" if r["min_detection_rate"] is None else f"{100 * r['min_detection_rate']:.1f} %" for r in rows) +
+            " (forward / reverse), centre error max " + " / ".join(cm(r["centre_error_max_m"]) for r in rows) +
+            " cm, " + str(sum(r["false_from_ground"] for r in rows)) + " clusters from the ground")
+        write_report("detection", "Lidar obstacle detection along the yard loop", "make detection", head,
+                     f"A scan every {args.spacing} m along the lane loop, forward and reversing, with the obstacles of "
+                     f"{Path(args.scenario).name}. Targets: >= 95 % of scans within 20 m, centre <= 0.2 m, "
+                     "diameter <= 0.3 m, nothing from the ground.\n\n" + "\n".join(lines), Path(args.report))
     return 0 if ok else 1

@@ -5,7 +5,7 @@ obstacle missions forward and backward) and of the circles from the paper's star
 backend: per-step solve time median / p95 / p99 / max, solver failures, tracking error and
 success. A backend is a solver name, or ``rti/qrqp`` / ``rti/hpipm`` for the real-time iteration
 with a given QP solver (plain ``rti`` picks one itself). Then solve time versus horizon N for
-IPOPT and the RTI variants (a PNG). ``make bench`` writes the tables into the README.
+IPOPT and the RTI variants (a PNG). ``make bench`` writes them to docs/results/bench.md.
 """
 
 from __future__ import annotations
@@ -31,8 +31,6 @@ SCENARIOS = ("forward_circle", "backward_circle", "forward_obstacles", "backward
 BACKENDS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti/qrqp", "rti/hpipm")
 CHOICES = tuple(SOLVERS) + ("rti/qrqp", "rti/hpipm")
 HORIZONS = (20, 40, 60, 100, 200)
-START = "<!-- solver-bench:start (written by `make bench`) -->"
-END = "<!-- solver-bench:end -->"
 
 
 def configured(settings, backend: str):
@@ -120,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--solvers", nargs="+", default=list(BACKENDS), choices=CHOICES)
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--plot", default="docs/solve_time_vs_horizon.png")
-    parser.add_argument("--readme", help="README to update between the solver-bench markers")
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/bench.md (make: docs/results)")
     args = parser.parse_args(argv)
     rows = closed_loop_rows(args.solvers, args.scenarios)
     medians = {}
@@ -138,9 +136,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     full = (text + "\n\nMedian solve time [ms] against the horizon (forward_circle, 60 closed-loop steps, "
             f"`{args.plot}`):\n\n" + "\n".join(htext))
     print(full)
-    if args.readme:
-        from evaluation.cli import update_readme
-        update_readme(Path(args.readme), full, START, END)
+    if args.report:
+        from evaluation.reports import write_report
+        ipopt = {r["scenario"]: r["solve_time_ms"]["median"] for r in rows if r["solver"] == "ipopt"}
+        ratios = [ipopt[r["scenario"]] / r["solve_time_ms"]["median"] for r in rows
+                  if r["solver"] == fastest and r["scenario"] in ipopt and r["solve_time_ms"]["median"]]
+        best = [r["solve_time_ms"]["median"] for r in rows if r["solver"] == fastest]
+        head = (f"{fastest}: median control solve {min(best):.2f}-{max(best):.2f} ms, "
+                f"{min(ratios):.1f}-{max(ratios):.1f}x faster than IPOPT in the same run"
+                if ratios else f"fastest backend: {fastest}")
+        write_report("bench", "Solve speed of the backends", "make bench", head,
+                     "The headless closed loop of each scenario with each backend, one after the other in one run "
+                     "(medians, p95/p99 over the mission's control steps).\n\n" + full, Path(args.report))
     # a backend that fails is a measurement; the bench fails when IPOPT or the RTI variant that
     # `rti_qp: auto` picks (qrqp without obstacle slots, hpipm with) fails a paper scenario
     def picked(r):

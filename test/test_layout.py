@@ -4,11 +4,11 @@ import xml.etree.ElementTree as ET
 
 from conftest import ROOT
 from tt_common.topics import TOPICS
-from evaluation.docs_tables import readme_tables
+from evaluation.docs_tables import interface_tables
 
-def test_readme_topic_and_parameter_tables_are_current():
-    readme = (ROOT / "README.md").read_text()
-    assert readme_tables(ROOT / "config").rstrip() in readme, "run: python -m evaluation.docs_tables, paste in README"
+def test_interface_topic_and_parameter_tables_are_current():
+    doc = (ROOT / "docs" / "interfaces.md").read_text()
+    assert interface_tables(ROOT / "config").rstrip() in doc, "run: python -m evaluation.docs_tables, paste into docs/interfaces.md"
 
 
 def test_topic_types_exist_and_package_xml_depends_on_their_packages():
