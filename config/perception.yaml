@@ -2,6 +2,7 @@
 /**/perception:   # any namespace (a plain 'perception:' key would not reach /robot1/perception)
   ros__parameters:
     map_frame: map           # frame of the lidar pose and of the obstacle markers
+    max_points: 500000       # a scan with more points is rejected (bounds the work per message)
     voxel: 0.15              # voxel filter [m]
     min_range: 1.0           # [m]
     max_range: 25.0          # obstacles are clustered within this range [m]

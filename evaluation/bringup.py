@@ -37,10 +37,11 @@ from nmpc_planner.ocp import NmpcSettings
 from tt_common.resources import find_executable, package_share
 from tt_common.stack import param_files, stack_nodes
 
-FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer")
+FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer",
+          "kill_perception")
 FAULT_HELP = ("KIND:VALUE[@START[+DURATION]]: drop_pose:FRACTION, drop_points:FRACTION, delay_pose:SECONDS, "
               "pose_noise:STD_M, stall_localizer:SECONDS (from START), kill_localizer:SIM_TIME (killed, restarted "
-              "2 s later from its last pose)")
+              "2 s later from its last pose), kill_perception:SIM_TIME (killed, restarted 2 s later)")
 
 
 @dataclasses.dataclass
@@ -421,10 +422,10 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                                                                            "use_sim_time": True}}}))
             procs["tt-record"] = _start("tt-record", rec, logs, env)
         remaps: dict[str, list[str]] = {}
-        kill_at = None
+        kills: dict[str, list] = {}       # node -> [sim time to kill, wall time it was killed or None]
         for i, f in enumerate(faults):
-            if f.kind == "kill_localizer":
-                kill_at = f.value
+            if f.kind.startswith("kill_"):
+                kills["ndt_localizer" if f.kind == "kill_localizer" else "perception"] = [f.value, None]
                 continue
             topic = "/points_raw" if f.kind == "drop_points" else "/ndt_pose"
             producer = "sim_bridge" if topic == "/points_raw" else "ndt_localizer"
@@ -442,28 +443,30 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                 procs[name] = _start(name, params[name], logs, env, remaps.get(name, []))
         print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
         last_print = 0.0
-        killed = None
         while True:
             monitor.spin(0.05)
-            if kill_at is not None and killed is None and monitor.sim_time >= kill_at:
-                procs["ndt_localizer"].kill()
-                procs["ndt_localizer"].wait()
-                killed = time.monotonic()
-                print(f"tt-bringup: fault: ndt_localizer killed at sim {monitor.sim_time:.1f} s", flush=True)
-            if killed is not None and kill_at is not None and time.monotonic() - killed > 2.0:
-                last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
-                rfile = out / "params" / "ndt_localizer_restart.yaml"
-                rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
-                    "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
-                procs["ndt_localizer"] = _start("ndt_localizer", params["ndt_localizer"] + [rfile], logs, env,
-                                                remaps.get("ndt_localizer", []), mode="a")
-                print("tt-bringup: fault: ndt_localizer restarted from its last pose", flush=True)
-                kill_at = None
+            for name, kill in kills.items():
+                if kill[0] is not None and kill[1] is None and monitor.sim_time >= kill[0]:
+                    procs[name].kill()
+                    procs[name].wait()
+                    kill[1] = time.monotonic()
+                    print(f"tt-bringup: fault: {name} killed at sim {monitor.sim_time:.1f} s", flush=True)
+                if kill[1] is not None and kill[0] is not None and time.monotonic() - kill[1] > 2.0:
+                    files = list(params[name])
+                    if name == "ndt_localizer":       # restarted from its last pose
+                        last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
+                        rfile = out / "params" / "ndt_localizer_restart.yaml"
+                        rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
+                            "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
+                        files.append(rfile)
+                    procs[name] = _start(name, files, logs, env, remaps.get(name, []), mode="a")
+                    print(f"tt-bringup: fault: {name} restarted", flush=True)
+                    kill[0] = None
             if sim_wall0 is None and monitor.sim_time > 0.0:
                 sim_wall0 = (time.monotonic(), monitor.sim_time)
                 cpu0 = {**_cpu_seconds(procs), "tt-bringup": time.process_time()}
             dead = [n for n, p in procs.items() if p.poll() is not None
-                    and not (n == "ndt_localizer" and killed is not None and kill_at is not None)]
+                    and not (n in kills and kills[n][1] is not None and kills[n][0] is not None)]
             if dead:
                 outcome = f"node_died: {', '.join(dead)}"
                 break

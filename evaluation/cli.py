@@ -115,6 +115,8 @@ def headless_main(argv: Sequence[str] | None = None) -> int:
     print(json.dumps({k: metrics[k] for k in ("scenario", "success", "outcome", "final_position_error_m",
                                               "path_max_error_m", "max_abs_hitch_rad", "collisions")}))
     print(f"wrote {Path(args.out) / 'metrics.json'} and plots")
+    if metrics["outcome"] == "no_route":
+        print(f"{parser.prog}: no route: {metrics['no_route']}", file=sys.stderr)
     return 0 if metrics["success"] else 1
 
 

@@ -17,36 +17,15 @@ from typing import Callable
 import numpy as np
 
 from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
+from nmpc_planner.feasibility import vehicle_clearance
 from nmpc_planner.ocp import NmpcSolver
+from nmpc_planner.route import NoRouteError
 from nmpc_planner.path import PathTracker, polyline_distance
 from nmpc_planner.planner import (MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector,  # noqa: F401
                                   goal_reached, mission_tracker, relevant_obstacles)
 from evaluation.scenario import Scenario
 
 PHYSICAL_HITCH_STOP = 1.4  # [rad], the jackknife stop of the URDF
-
-
-def rectangle_circle_clearance(corners: np.ndarray, center: np.ndarray, radius: float) -> float:
-    """Signed clearance [m] between a convex polygon (4, 2) and a circle; < 0 means overlap."""
-    inside = True
-    best = math.inf
-    for i in range(4):
-        a, b = corners[i], corners[(i + 1) % 4]
-        ab = b - a
-        t = float(np.clip(np.dot(center - a, ab) / np.dot(ab, ab), 0.0, 1.0))
-        best = min(best, float(np.hypot(*(center - (a + t * ab)))))
-        cross = ab[0] * (center[1] - a[1]) - ab[1] * (center[0] - a[0])
-        if cross < 0:
-            inside = False
-    return (-best if inside else best) - radius
-
-
-def vehicle_clearance(vehicle, state: np.ndarray, obstacles: np.ndarray) -> float:
-    """Smallest clearance [m] between the true tractor/trailer rectangles and the obstacles."""
-    if len(obstacles) == 0:
-        return math.inf
-    rects = vehicle.rectangles(state)
-    return min(rectangle_circle_clearance(r, ob[:2], ob[2]) for r in rects for ob in obstacles)
 
 
 @dataclasses.dataclass
@@ -82,23 +61,33 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys."""
     s = scenario.settings
     vehicle = scenario.vehicle
-    planner = LocalPlanner(scenario.vehicle, s, scenario.mission, scenario.start, solver)
+    state = scenario.start.astype(float).copy()
+    log = RunLog()
+    log.state.append(state.copy())
+    try:
+        planner = LocalPlanner(scenario.vehicle, s, scenario.mission, scenario.start, solver)
+    except NoRouteError as exc:        # nothing to drive: said at once, not after max_time
+        metrics = compute_metrics(scenario, log, "no_route", 0)
+        metrics["no_route"] = str(exc)
+        return metrics, log
     plant = make_plant(vehicle, s.dt, scenario.plant.substeps)
     rng = np.random.default_rng(scenario.plant.seed)
     noise = np.array([scenario.plant.noise_position, scenario.plant.noise_position,
                       scenario.plant.noise_yaw, scenario.plant.noise_hitch])
 
-    state = scenario.start.astype(float).copy()
-    log = RunLog()
-    log.state.append(state.copy())
     log.route = planner.route
     steps_limit = int(math.ceil(scenario.max_time / s.dt))
     if max_steps is not None:
         steps_limit = min(steps_limit, max_steps)
     outcome = "timeout"
+    no_route = None
     for step in range(steps_limit):
         measured = state + noise * rng.standard_normal(4) if noise.any() else state
-        out = planner.step(measured)
+        try:
+            out = planner.step(measured)
+        except NoRouteError as exc:    # a recovery's re-plan found no way on
+            outcome, no_route = "no_route", str(exc)
+            break
         u, result = out.u, out.result
         state = plant(state, u)
         clearance = vehicle_clearance(vehicle, state, scenario.obstacles)
@@ -111,7 +100,11 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         log.clearance.append(clearance)
         if step % 10 == 0:
             log.predicted.append(result.x.copy())
-        reached, replanned = planner.after_move(state)
+        try:
+            reached, replanned = planner.after_move(state)
+        except NoRouteError as exc:    # a stall's re-plan found no way on
+            outcome, no_route = "no_route", str(exc)
+            break
         if replanned and planner.route is not None:
             log.route = planner.route
         if progress is not None:
@@ -130,6 +123,8 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
             outcome = "goal"
             break
     metrics = compute_metrics(scenario, log, outcome, planner.failures)
+    if no_route is not None:
+        metrics["no_route"] = no_route
     metrics["replans"] = planner.replans
     metrics["recoveries"] = planner.recoveries
     metrics["reapproaches"] = planner.reapproaches

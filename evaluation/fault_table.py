@@ -14,7 +14,7 @@ from evaluation.cli import update_readme
 from tt_common.resources import package_share
 
 FAULTS = ("drop_pose:0.5", "delay_pose:0.3", "pose_noise:0.05", "stall_localizer:3@10", "drop_points:0.3",
-          "kill_localizer:10")
+          "kill_localizer:10", "kill_perception:12")
 START = "<!-- fault-results:start (written by `make faults`) -->"
 END = "<!-- fault-results:end -->"
 

@@ -24,14 +24,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
 from tt_common.errors import ConfigError, check_keys, read_yaml_mapping
-from nmpc_planner.mission import Goal, Mission, resolve_direction
+from nmpc_planner.feasibility import InfeasibleMission, check_mission
+from nmpc_planner.mission import COORDINATE_MAX, Goal, Mission, resolve_direction
 from nmpc_planner.ocp import NmpcSettings
+from nmpc_planner.planner import relevant_obstacles
 from nmpc_planner.path import ReferencePath, _check_waypoints, read_waypoint_file
 from tt_common.vehicle import VehicleParams
 from tt_common.resources import package_share
@@ -87,12 +90,25 @@ class Scenario:
         return Mission(goal=self.goal, direction=self.direction, path=self.path, obstacles=self.obstacles)
 
 
-def _number(value: Any, where: str, *, positive: bool = False, non_negative: bool = False) -> float:
+RADIUS_MAX = 1.0e3
+"""Largest obstacle radius [m]."""
+OBSTACLES_MAX = 1000
+"""Most obstacles in one scenario."""
+MAX_TIME_MAX = 1.0e5
+"""Longest mission [s]."""
+POINTS_MAX = 200000
+"""Most points of a path (given, read from a file, or resampled)."""
+
+
+def _number(value: Any, where: str, *, positive: bool = False, non_negative: bool = False,
+            limit: float = COORDINATE_MAX) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{where}: expected a number, got {value!r}")
     value = float(value)
     if not math.isfinite(value):
         raise ConfigError(f"{where}: must be finite, got {value!r}")
+    if abs(value) > limit:
+        raise ConfigError(f"{where}: must be within +-{limit:g}, got {value!r}")
     if positive and value <= 0:
         raise ConfigError(f"{where}: must be > 0, got {value!r}")
     if non_negative and value < 0:
@@ -100,11 +116,13 @@ def _number(value: Any, where: str, *, positive: bool = False, non_negative: boo
     return value
 
 
-def _integer(value: Any, where: str, minimum: int | None = None) -> int:
+def _integer(value: Any, where: str, minimum: int | None = None, maximum: int = POINTS_MAX) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise ConfigError(f"{where}: expected an integer, got {value!r}")
     if minimum is not None and value < minimum:
         raise ConfigError(f"{where}: must be >= {minimum}, got {value!r}")
+    if value > maximum:
+        raise ConfigError(f"{where}: must be <= {maximum}, got {value!r}")
     return value
 
 
@@ -203,7 +221,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
         elif isinstance(default, int):
             value = _integer(value, f"{where}: planner.{key}")
         elif isinstance(default, float):
-            value = _number(value, f"{where}: planner.{key}")
+            value = _number(value, f"{where}: planner.{key}", limit=1e12)
         elif isinstance(default, str) and not isinstance(value, str):
             raise ConfigError(f"{where}: planner.{key}: expected text, got {value!r}")
         settings_kw[key] = value
@@ -238,16 +256,18 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
     raw_obs = data.get("obstacles", [])
     if not isinstance(raw_obs, list):
         raise ConfigError(f"{where}: obstacles: expected a list of {{x, y, radius}}, got {raw_obs!r}")
+    if len(raw_obs) > OBSTACLES_MAX:
+        raise ConfigError(f"{where}: obstacles: at most {OBSTACLES_MAX}, got {len(raw_obs)}")
     for i, ob in enumerate(raw_obs):
         w = f"{where}: obstacles[{i}]"
         if not isinstance(ob, Mapping):
             raise ConfigError(f"{w}: expected a mapping {{x, y, radius}}, got {ob!r}")
         check_keys(ob, ("x", "y", "radius"), w, required=("x", "y", "radius"))
         obstacles.append([_number(ob["x"], f"{w}.x"), _number(ob["y"], f"{w}.y"),
-                          _number(ob["radius"], f"{w}.radius", positive=True)])
+                          _number(ob["radius"], f"{w}.radius", positive=True, limit=RADIUS_MAX)])
     obstacles_arr = np.array(obstacles, dtype=float).reshape(-1, 3)
 
-    max_time = _number(data["max_time"], f"{where}: max_time", positive=True)
+    max_time = _number(data["max_time"], f"{where}: max_time", positive=True, limit=MAX_TIME_MAX)
 
     world = data.get("world", "yard")
     if not isinstance(world, str) or not world.strip():
@@ -263,15 +283,20 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
     plant_d = _mapping(data, "plant", where)
     check_keys(plant_d, PLANT_KEYS, f"{where}: plant")
     plant = PlantSettings(
-        substeps=_integer(plant_d.get("substeps", 20), f"{where}: plant.substeps", minimum=1),
-        seed=_integer(plant_d.get("seed", 0), f"{where}: plant.seed", minimum=0),
+        substeps=_integer(plant_d.get("substeps", 20), f"{where}: plant.substeps", minimum=1, maximum=1000),
+        seed=_integer(plant_d.get("seed", 0), f"{where}: plant.seed", minimum=0, maximum=2**31 - 1),
         noise_position=_number(plant_d.get("noise_position", 0.0), f"{where}: plant.noise_position", non_negative=True),
         noise_yaw=_number(plant_d.get("noise_yaw", 0.0), f"{where}: plant.noise_yaw", non_negative=True),
         noise_hitch=_number(plant_d.get("noise_hitch", 0.0), f"{where}: plant.noise_hitch", non_negative=True),
     )
 
-    # no more obstacle slots than obstacles: fewer constraints, faster solves
-    settings_kw.setdefault("max_obstacles", min(len(obstacles_arr), NmpcSettings().max_obstacles))
+    # no more obstacle slots than obstacles that can touch the vehicle inside its box: fewer
+    # constraints, faster solves (an obstacle far outside the box changes nothing)
+    box = types.SimpleNamespace(safety_margin=settings_kw.get("safety_margin", NmpcSettings().safety_margin),
+                                x_range=settings_kw.get("x_range", NmpcSettings().x_range),
+                                y_range=settings_kw.get("y_range", NmpcSettings().y_range))
+    relevant = relevant_obstacles(obstacles_arr, box, vehicle)
+    settings_kw.setdefault("max_obstacles", min(len(relevant), NmpcSettings().max_obstacles))
     try:
         settings = NmpcSettings(**settings_kw).validate()
     except ConfigError as exc:
@@ -289,6 +314,10 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
                         goal=goal, obstacles=obstacles_arr, path=path, max_time=max_time, plant=plant,
                         description=description, source=source, world=world)
     scenario.direction = resolve_direction(direction, start, goal, path)
+    try:   # a mission that cannot succeed is refused before anything drives
+        check_mission(vehicle, settings, start, scenario.mission)
+    except InfeasibleMission as exc:
+        raise InfeasibleMission(f"{where}: {exc}") from None
     return scenario
 
 

@@ -16,6 +16,9 @@ from nmpc_planner.path import ReferencePath
 from tt_common.errors import ConfigError
 
 DIRECTIONS = ("forward", "backward", "auto")
+COORDINATE_MAX = 1.0e5
+"""Largest |coordinate| of a pose, goal, path point or obstacle [m]: beyond it a value is taken for a
+unit or typing error and refused (by the scenario loader and by the planner node's handlers)."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -167,8 +167,10 @@ def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mis
             return None, None
         # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
         kappa = steady_curvature(s.hitch_max, vehicle)
+        # the narrowest passage the trailer axle may take: half the body width plus the safety margin
         points = mission_route(start, mission.goal.state, mission.direction_sign(), obstacles,
-                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range))
+                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range),
+                               min_clearance=0.5 * vehicle.width + s.safety_margin)
         refined = None
         if refiner is not None and s.route_optimize:
             refined = refiner.refine(start, mission.goal.state[:3], mission.direction_sign(), points, obstacles)

@@ -35,10 +35,31 @@ def _segment_clear(a: np.ndarray, b: np.ndarray, obstacles: np.ndarray, inflate:
     return True
 
 
+class NoRouteError(RuntimeError):
+    """No way from the start to the goal around the obstacles inside the position box."""
+
+
 def visibility_route(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray, clearance: float,
-                     sides: int = 16, bounds: tuple[tuple[float, float], tuple[float, float]] | None = None) -> np.ndarray:
+                     sides: int = 16, bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
+                     min_clearance: float | None = None) -> np.ndarray:
     """Shortest polyline (K, 2) from ``start`` to ``goal`` that keeps ``clearance`` [m] from
-    every obstacle edge. Falls back to the straight line when no route exists."""
+    every obstacle edge. When there is none, a route with ``min_clearance`` (the narrowest passage
+    the vehicle fits through) is tried; when there is none either, :class:`NoRouteError` is raised
+    (``min_clearance`` None: the straight line is returned instead)."""
+    route = _visibility_route(start, goal, obstacles, clearance, sides, bounds)
+    if route is not None:
+        return route
+    if min_clearance is None:
+        return np.array([start, goal], dtype=float)
+    route = _visibility_route(start, goal, obstacles, min(min_clearance, clearance), sides, bounds)
+    if route is None:
+        raise NoRouteError(f"no route from ({start[0]:.2f}, {start[1]:.2f}) to ({goal[0]:.2f}, {goal[1]:.2f}) "
+                           f"around {len(obstacles)} obstacles inside the position box (needs a passage "
+                           f"{2 * min_clearance:.2f} m wider than the gap between obstacles)")
+    return route
+
+
+def _visibility_route(start, goal, obstacles, clearance, sides, bounds) -> np.ndarray | None:
     obstacles = np.asarray(obstacles, float).reshape(-1, 3)
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     inflate = obstacles[:, 2] + clearance
@@ -79,7 +100,7 @@ def visibility_route(start: np.ndarray, goal: np.ndarray, obstacles: np.ndarray,
                 dist[j], prev[j] = nd, i
                 heapq.heappush(heap, (nd, j))
     if not math.isfinite(dist[1]):
-        return np.array([start, goal])
+        return None
     route = [1]
     while route[-1] != 0:
         route.append(int(prev[route[-1]]))
@@ -127,13 +148,16 @@ def approach_arc(goal_xy: np.ndarray, goal_heading: float, incoming_heading: flo
 
 def mission_route(start_state: np.ndarray, goal_state: np.ndarray, direction: int, obstacles: np.ndarray,
                   clearance: float, turn_radius: float,
-                  bounds: tuple[tuple[float, float], tuple[float, float]] | None = None) -> np.ndarray:
+                  bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
+                  min_clearance: float | None = None) -> np.ndarray:
     """Route (K, 2) of the trailer axle for a point-to-point mission.
 
     ``direction`` +1: the trailer travels along its heading; -1: against it (reversing).
     The route leaves the start on an arc of ``turn_radius`` that turns from the start
     heading towards the goal, runs through the visibility graph, and arrives on an arc
     that ends on the goal heading, so its curvature stays within what the trailer can do.
+    Raises :class:`NoRouteError` when even ``min_clearance`` leaves no way (see
+    :func:`visibility_route`).
     """
     def travel(yaw: float) -> float:
         return yaw if direction > 0 else yaw + math.pi
@@ -146,6 +170,6 @@ def mission_route(start_state: np.ndarray, goal_state: np.ndarray, direction: in
     incoming = math.atan2(g0[1] - dep_end[1], g0[0] - dep_end[0])
     heading = travel(goal_state[2])
     arrival = approach_arc(g0, heading, incoming, turn_radius, bounds)
-    middle = visibility_route(dep_end, arrival[0], obstacles, clearance, bounds=bounds)
+    middle = visibility_route(dep_end, arrival[0], obstacles, clearance, bounds=bounds, min_clearance=min_clearance)
     middle = chaikin(middle, 4)
     return np.vstack([departure[:-1], middle[:-1], arrival])

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from evaluation.closed_loop import rectangle_circle_clearance, run_closed_loop
+from evaluation.closed_loop import run_closed_loop
+from nmpc_planner.feasibility import rectangle_circle_clearance
 from nmpc_planner.ocp import body_circle_centres, circle_list
 from nmpc_planner.planner import StallDetector, relax_margins
 from evaluation.scenario import load_scenario

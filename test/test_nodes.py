@@ -359,6 +359,18 @@ def test_bringup_survives_a_stalled_localizer(tmp_path):
     assert metrics["faults"][0]["kind"] == "stall_localizer"
 
 
+def test_bringup_survives_perception_killed_and_restarted(tmp_path):
+    out = tmp_path / "kill"
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--fault", "kill_perception:3",
+                          "--wall-timeout", "300", "--domain-id", str(domain_id())], capture_output=True, text=True,
+                         timeout=420, env=env_for(0))
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert "perception killed at sim" in res.stdout and "perception restarted" in res.stdout, res.stdout[-3000:]
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert metrics["success"] and metrics["collisions"] == 0
+    assert metrics["obstacles_detected"] == 1                  # perception reported the post
+
+
 def test_bringup_rejects_a_bad_fault_before_writing_anything(tmp_path):
     out = tmp_path / "never"
     res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--fault", "drop_pose:2.0"],
@@ -455,3 +467,37 @@ def test_run_node_exits_cleanly_only_when_the_error_comes_after_shutdown(when, c
     assert ("Traceback" in res.stderr) == (code != 0), res.stderr
     if code == 0:
         assert "RuntimeError from rclpy while shutting down, ignored" in res.stderr
+
+
+def test_planner_rejects_a_goal_inside_an_obstacle_holds_still_and_takes_the_next_goal(tmp_path):
+    """A goal parameter inside a known obstacle is refused before the vehicle moves (the reason on
+    nmpc/mission, zero commands); a valid goal_pose afterwards starts the mission."""
+    dom = domain_id()
+    probe = Probe(dom)
+    missions, cmds = [], []
+    probe.node.create_subscription(String, "/nmpc/mission", lambda m: missions.append(m.data), LATCHED)
+    probe.node.create_subscription(TwistStamped, "/ctrl_raw", cmds.append, 100)
+    goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
+    stand_in = _StandIn(probe)
+    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
+                                                 obstacles=[5.0, 3.5, 0.8, 10.0, 0.3, 1.0]),
+                 log=tmp_path / "planner.log")
+    try:
+        while not any(m.startswith("rejected") for m in missions):
+            stand_in.advance(stand_in.t + 0.5)
+            assert stand_in.t < 60.0, "the goal was never rejected"
+        stand_in.advance(stand_in.t + 2.0)            # held still meanwhile
+        held = [c.twist.linear.x for c in cmds]
+        goal_pub.publish(pose_stamped("map", stand_in.t, 10.0, -3.0, 0.0))     # a reachable goal
+        while not any(abs(c.twist.linear.x) > 0.05 for c in cmds):
+            stand_in.advance(stand_in.t + 0.5)
+            assert stand_in.t < 120.0, "the next goal was never taken"
+    finally:
+        code = stop(proc)
+        probe.close()
+    log = (tmp_path / "planner.log").read_text()
+    rejected = next(m for m in missions if m.startswith("rejected"))
+    assert "goal: (10.00, 0.00) lies inside obstacle 1 at (10.00, 0.30)" in rejected, rejected
+    assert held and all(v == 0.0 for v in held), held
+    assert missions[-1] == "running" and "mission rejected: goal:" in log, missions
+    assert code == 0, log

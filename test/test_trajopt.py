@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from evaluation.closed_loop import rectangle_circle_clearance
+from nmpc_planner.feasibility import rectangle_circle_clearance
 from nmpc_planner.model import make_plant, steady_curvature
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route

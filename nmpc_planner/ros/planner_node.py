@@ -49,10 +49,12 @@ from rclpy.parameter import Parameter
 
 from tt_common.errors import ConfigError
 from nmpc_planner.model import rates_numpy, tractor_axle
-from nmpc_planner.mission import DIRECTIONS, Goal, Mission, resolve_direction
+from nmpc_planner.feasibility import InfeasibleMission, check_mission
+from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal, Mission, resolve_direction
 from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
+from nmpc_planner.route import NoRouteError
 from nmpc_planner.trajopt import RouteRefiner
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
@@ -69,8 +71,8 @@ ROUTE_LOCKSTEP_TIMEOUT = 8.0
 
 
 class NmpcPlannerNode(LeanNode):
-    def __init__(self, args: Sequence[str] | None = None):
-        super().__init__("nmpc_planner")
+    def __init__(self, args: Sequence[str] | None = None, context=None):
+        super().__init__("nmpc_planner", context=context)
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         self.vehicle = declare_vehicle(self)
         self.perceived = d("use_perceived_obstacles", True, "obstacles from perception's markers (besides the "
@@ -216,8 +218,8 @@ class NmpcPlannerNode(LeanNode):
         if msg.header.frame_id != self.map_frame:
             self._reject("pose", f"ndt_pose rejected: frame {msg.header.frame_id!r}, expected {self.map_frame!r}")
             return
-        if pose is None:
-            self._reject("pose", "ndt_pose rejected: NaN/inf position or degenerate orientation")
+        if pose is None or max(abs(pose[0]), abs(pose[1])) > COORDINATE_MAX:
+            self._reject("pose", "ndt_pose rejected: NaN/inf or out-of-range position, or degenerate orientation")
             return
         if self.pose is not None and t < self.pose[0]:
             self._reject("pose", f"ndt_pose rejected: stamp {t:.3f} older than {self.pose[0]:.3f}")
@@ -251,8 +253,9 @@ class NmpcPlannerNode(LeanNode):
             self._reject("path", f"global_path rejected: frame {msg.header.frame_id!r} != {self.map_frame!r}")
             return
         pts = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
-        if len(pts) < 2 or not np.all(np.isfinite(pts)):
-            self._reject("path", f"global_path rejected: {len(pts)} poses (need >= 2 finite)")
+        if len(pts) < 2 or not np.all(np.isfinite(pts)) or np.abs(pts).max() > COORDINATE_MAX:
+            self._reject("path", f"global_path rejected: {len(pts)} poses (need >= 2 finite, within "
+                                 f"+-{COORDINATE_MAX:g} m)")
             return
         try:
             self.path_msg = ReferencePath.from_waypoints(pts)
@@ -264,8 +267,8 @@ class NmpcPlannerNode(LeanNode):
     def _on_goal(self, msg: PoseStamped) -> None:
         self.watch.seen("goal_pose")
         pose = pose_xy_yaw(msg)
-        if pose is None or msg.header.frame_id != self.map_frame:
-            self._reject("goal", f"goal_pose rejected: non-finite or not in {self.map_frame!r}")
+        if pose is None or msg.header.frame_id != self.map_frame or max(abs(pose[0]), abs(pose[1])) > COORDINATE_MAX:
+            self._reject("goal", f"goal_pose rejected: non-finite, out of range or not in {self.map_frame!r}")
             return
         self.goal_msg = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
         self.get_logger().info(f"goal_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
@@ -379,6 +382,10 @@ class NmpcPlannerNode(LeanNode):
             self._rebuild(self._pending_settings)
         state, why = self._state_at(t)
         if state is None and self.planner is None:
+            if self.mission.startswith(("rejected", "failed")):
+                self._send(t, 0.0, 0.0, None)     # a mission refused or ended: hold the vehicle still
+                self._status(t, "stop", self.mission, None, None)
+                return
             # not started yet: send nothing (a lockstep sim waits for the first command and keeps
             # publishing its first scan) and retry on the next clock message
             self.next_tick = -math.inf
@@ -395,10 +402,17 @@ class NmpcPlannerNode(LeanNode):
             return
         if self.route_lockstep and self._route is not None:
             self._wait_for_route(self._route[0])
-        self._poll_route()
+        if not self._poll_route(t):
+            return
         if self.path_msg is not None and self.planner.path is not self.path_msg:
+            if not self._feasible(t, state, dataclasses.replace(self.planner.mission, path=self.path_msg,
+                                                                obstacles=self.planner.obstacles)):
+                return
             self.planner.set_path(self.path_msg, state)
         if self.goal_msg is not None and self.planner.mission.goal != self.goal_msg:
+            if not self._feasible(t, state, dataclasses.replace(self.planner.mission, goal=self.goal_msg,
+                                                                obstacles=self.planner.obstacles)):
+                return
             self._submit_route(self.planner.goal_job(self.goal_msg, state, start=self._lead_state(state)))
             self.goal_msg = None
             self._set_mission("running")
@@ -435,6 +449,8 @@ class NmpcPlannerNode(LeanNode):
             goal = self._mission_goal()
             direction = resolve_direction(self.direction, state, goal, self.path_msg)
             mission = Mission(goal, direction, self.path_msg, self.obstacles)
+            if not self._feasible(t, state, mission):
+                return False
             self.get_logger().info(f"mission: goal ({goal.x:.2f}, {goal.y:.2f}, {goal.yaw:.3f}), {direction}, "
                                    f"{'path' if self.path_msg is not None else 'point to point'}, "
                                    f"{len(self.obstacles)} obstacles")
@@ -448,11 +464,39 @@ class NmpcPlannerNode(LeanNode):
             self._status(t, "wait", "planning the route", None, state)
             return False
         future, self._start_future = self._start_future, None
-        self.planner = future.result()      # an error here is logged by _worker, which stops the vehicle
+        try:
+            self.planner = future.result()  # another error is logged by _worker, which stops the vehicle
+        except NoRouteError as exc:
+            self._end_mission(t, f"failed: no_route: {exc}")
+            return False
         self.planner.defer_routes = True
         self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
                                f"{'yes' if self.planner.route is not None else 'no'}")
         return True
+
+    def _feasible(self, t: float, state: np.ndarray, mission: Mission) -> bool:
+        """Refuse a mission that cannot succeed (feasibility.check_mission) before the vehicle moves."""
+        try:
+            check_mission(self.vehicle, self.settings, state, mission)
+        except InfeasibleMission as exc:
+            reason = str(exc)
+            self.rejected["path" if reason.startswith("path") else "goal"] += 1
+            if reason.startswith("path"):
+                self.path_msg = None
+            else:
+                self.goal_msg = self.goal_param = None
+            self._end_mission(t, f"rejected: {reason}")
+            return False
+        return True
+
+    def _end_mission(self, t: float, text: str) -> None:
+        """The mission is over (refused, or no route): stop, and wait for a new goal or path."""
+        self.get_logger().warn(f"mission {text}")
+        self.planner = None
+        self._start_future = self._queued_job = None
+        self._set_mission(text)
+        self._send(t, 0.0, 0.0, None)
+        self._status(t, "stop", text, None, None)
 
     def _mission_goal(self) -> Goal | None:
         """The goal to start with: the newest goal_pose, else the goal parameter, else the end of the path."""
@@ -490,10 +534,11 @@ class NmpcPlannerNode(LeanNode):
             return
         self._route = (self._route_pool.submit(job.run), job, self.planner, time.perf_counter())
 
-    def _poll_route(self) -> None:
-        """Install a finished route (unless the planner was replaced meanwhile); start the queued one."""
+    def _poll_route(self, t: float) -> bool:
+        """Install a finished route (unless the planner was replaced meanwhile); start the queued one.
+        False when the route search found no way on (the mission is then over)."""
         if self._route is None or not self._route[0].done():
-            return
+            return True
         (future, job, owner, t0), self._route = self._route, None
         if owner is self.planner:
             try:
@@ -501,11 +546,15 @@ class NmpcPlannerNode(LeanNode):
                 what = (f"re-planned around {len(job.obstacles)} obstacles" if job.replan else
                         "to the new goal" if job.reset else "updated")
                 self.get_logger().info(f"route {what} in {time.perf_counter() - t0:.2f} s (off the control thread)")
+            except NoRouteError as exc:
+                self._end_mission(t, f"failed: no_route: {exc}")
+                return False
             except Exception as exc:   # keep the current route; the vehicle is still tracking it
                 self.get_logger().error(f"route planning failed: {exc!r}; keeping the current route")
         if self._queued_job is not None:
             job, self._queued_job = self._queued_job, None
             self._submit_route(job)
+        return True
 
     def _rebuild(self, settings: NmpcSettings) -> None:
         t0 = time.perf_counter()

@@ -36,6 +36,8 @@ class NdtLocalizer(LeanNode):
         map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd")
         self.vehicle = declare_vehicle(self)
         self.map_frame = d("map_frame", "map", "frame of the map and of the published poses")
+        self.max_points = d("max_points", 500000, "a scan with more points is rejected (bounds the work per "
+                            "message; a VLP-16 gives 28,800)", low=1000, high=10000000)
         initial = d("initial_pose", [0.0], "trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose")
         cells = d("ndt.cells", [2.0, 1.0], "NDT cell sizes, coarse to fine [m]")
         self.config = NdtConfig(
@@ -112,7 +114,7 @@ class NdtLocalizer(LeanNode):
             self._status(msg.header.stamp, DiagnosticStatus.WARN, "scan out of order: skipped", {})
             return
         try:
-            scan = cloud_xyz(msg)
+            scan = cloud_xyz(msg, self.max_points)
         except ValueError as exc:
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
             self._status(msg.header.stamp, DiagnosticStatus.WARN, f"scan rejected: {exc}", {})

@@ -40,6 +40,8 @@ class Perception(LeanNode):
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         vehicle = declare_vehicle(self)
         self.map_frame = d("map_frame", "map", "frame of the lidar pose and of the obstacle markers")
+        self.max_points = d("max_points", 500000, "a scan with more points is rejected (bounds the work per "
+                            "message; a VLP-16 gives 28,800)", low=1000, high=10000000)
         self.config = PerceptionConfig(
             voxel=d("voxel", 0.15, "voxel filter [m]", low=0.0, high=2.0),
             min_range=d("min_range", 1.0, "[m]", low=0.0, high=10.0),
@@ -74,7 +76,7 @@ class Perception(LeanNode):
     def _on_scan(self, msg: PointCloud2) -> None:
         self.watch.seen("points_raw")
         try:
-            xyz = cloud_xyz(msg)
+            xyz = cloud_xyz(msg, self.max_points)
         except ValueError as exc:
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
             return

@@ -53,9 +53,12 @@ def pose_xy_yaw(msg: PoseStamped) -> tuple[float, float, float] | None:
     values = (p.x, p.y, p.z, q.x, q.y, q.z, q.w)
     if not all(math.isfinite(v) for v in values):
         return None
-    if q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w < 1e-6:
+    norm = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)     # inf when a component is huge
+    if not math.isfinite(norm) or norm < 1e-3:
         return None
-    return p.x, p.y, yaw_from_quat(q)
+    unit = Quaternion(x=q.x / norm, y=q.y / norm, z=q.z / norm, w=q.w / norm)
+    yaw = yaw_from_quat(unit)
+    return (p.x, p.y, yaw) if math.isfinite(yaw) else None
 
 
 def cloud_msg(points: np.ndarray, frame: str, t: float) -> PointCloud2:
@@ -78,16 +81,25 @@ def cloud_msg(points: np.ndarray, frame: str, t: float) -> PointCloud2:
     return msg
 
 
-def cloud_xyz(msg: PointCloud2) -> np.ndarray:
+def cloud_xyz(msg: PointCloud2, max_points: int | None = None) -> np.ndarray:
     """(n, 3) float64 x, y, z of a PointCloud2 with float32 x/y/z fields; non-finite rows dropped.
 
-    Raises ValueError on a cloud without x/y/z float fields or with an inconsistent size.
+    Raises ValueError on a cloud without x/y/z float fields, with fields outside its points, with an
+    inconsistent size, big-endian, or with more than ``max_points`` points (which bounds the work a
+    message can cost).
     """
     fields = {f.name: f for f in msg.fields}
     for name in ("x", "y", "z"):
         if name not in fields or fields[name].datatype != PointField.FLOAT32:
             raise ValueError(f"point cloud has no float32 field {name!r}")
+        if fields[name].offset + 4 > msg.point_step:
+            raise ValueError(f"point cloud field {name!r} at offset {fields[name].offset} lies outside its "
+                             f"{msg.point_step}-byte points")
+    if msg.is_bigendian:
+        raise ValueError("point cloud is big-endian")
     n = msg.width * msg.height
+    if max_points is not None and n > max_points:
+        raise ValueError(f"point cloud has {n} points, more than max_points {max_points}")
     if msg.point_step <= 0 or len(msg.data) < n * msg.point_step:
         raise ValueError(f"point cloud data holds {len(msg.data)} bytes, fewer than {n} x {msg.point_step}")
     dtype = np.dtype({"names": ["x", "y", "z"], "formats": ["<f4"] * 3,

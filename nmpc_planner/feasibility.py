@@ -1,0 +1,117 @@
+"""Checks that refuse a mission that cannot succeed, before the vehicle moves.
+
+:func:`check_mission` is shared by the headless loop (a scenario that fails it is refused with
+exit status 2) and the planner node (a goal or path that fails it is rejected with the reason
+on ``nmpc/mission``, and the vehicle stays stopped). Each check is cheap and decides on true
+geometry: the vehicle's rectangles, the obstacles' circles, the position box.
+
+Pure Python: no rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nmpc_planner.mission import Mission
+from nmpc_planner.ocp import NmpcSettings
+from tt_common.errors import ConfigError
+from tt_common.vehicle import VehicleParams
+
+
+class InfeasibleMission(ConfigError):
+    """The mission cannot succeed as given (its message names the obstacle or the point)."""
+
+
+def rectangle_circle_clearance(corners: np.ndarray, center: np.ndarray, radius: float) -> float:
+    """Signed clearance [m] between a convex polygon (4, 2) and a circle; < 0 means overlap."""
+    inside = True
+    best = math.inf
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        ab = b - a
+        t = float(np.clip(np.dot(center - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+        best = min(best, float(np.hypot(*(center - (a + t * ab)))))
+        cross = ab[0] * (center[1] - a[1]) - ab[1] * (center[0] - a[0])
+        if cross < 0:
+            inside = False
+    return (-best if inside else best) - radius
+
+
+def vehicle_clearance(vehicle: VehicleParams, state: np.ndarray, obstacles: np.ndarray) -> float:
+    """Smallest clearance [m] between the true tractor/trailer rectangles and the obstacles."""
+    if len(obstacles) == 0:
+        return math.inf
+    rects = vehicle.rectangles(state)
+    return min(rectangle_circle_clearance(r, ob[:2], ob[2]) for r in rects for ob in obstacles)
+
+
+def _overlapping(vehicle: VehicleParams, state: np.ndarray, obstacles: np.ndarray) -> int | None:
+    """Index of the first obstacle the vehicle at ``state`` overlaps, or None."""
+    rects = vehicle.rectangles(state)
+    for k, ob in enumerate(obstacles):
+        if min(rectangle_circle_clearance(r, ob[:2], ob[2]) for r in rects) < 0.0:
+            return k
+    return None
+
+
+def _obstacle(k: int, ob: np.ndarray) -> str:
+    return f"obstacle {k} at ({ob[0]:.2f}, {ob[1]:.2f}), radius {ob[2]:.2f} m"
+
+
+def _outside_box(x: float, y: float, settings: NmpcSettings) -> str | None:
+    for value, name, (lo, hi) in ((x, "x_range", settings.x_range), (y, "y_range", settings.y_range)):
+        if not lo <= value <= hi:
+            return f"{value:.2f} is outside limits.{name} [{lo:g}, {hi:g}]"
+    return None
+
+
+def check_mission(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndarray, mission: Mission) -> None:
+    """Raise :class:`InfeasibleMission` when the mission cannot succeed from ``start``:
+
+    - the vehicle at the start overlaps an obstacle;
+    - the goal (trailer axle) lies inside an obstacle plus the safety margin, or the vehicle at the
+      goal pose overlaps one;
+    - the start, the goal or a path point lies outside the position box;
+    - a path point lies inside an obstacle plus the safety margin.
+    """
+    start = np.asarray(start, dtype=float)
+    obstacles = np.asarray(mission.obstacles, dtype=float).reshape(-1, 3)
+    margin = settings.safety_margin
+    k = _overlapping(vehicle, start, obstacles)
+    if k is not None:
+        raise InfeasibleMission(f"start: the vehicle at ({start[0]:.2f}, {start[1]:.2f}) overlaps "
+                                f"{_obstacle(k, obstacles[k])}")
+    why = _outside_box(start[0], start[1], settings)
+    if why:
+        raise InfeasibleMission(f"start: {why}")
+    goal = mission.goal
+    why = _outside_box(goal.x, goal.y, settings)
+    if why:
+        raise InfeasibleMission(f"goal: {why}")
+    if len(obstacles):
+        d = np.hypot(obstacles[:, 0] - goal.x, obstacles[:, 1] - goal.y) - obstacles[:, 2] - margin
+        k = int(np.argmin(d))
+        if d[k] < 0.0:
+            raise InfeasibleMission(f"goal: ({goal.x:.2f}, {goal.y:.2f}) lies inside {_obstacle(k, obstacles[k])} "
+                                    f"plus the {margin:g} m safety margin")
+        k = _overlapping(vehicle, goal.state, obstacles)
+        if k is not None:
+            raise InfeasibleMission(f"goal: the vehicle at the goal pose overlaps {_obstacle(k, obstacles[k])}")
+    path = mission.path
+    if path is not None:
+        pts = path.points
+        (x0, x1), (y0, y1) = settings.x_range, settings.y_range
+        out = np.nonzero((pts[:, 0] < x0) | (pts[:, 0] > x1) | (pts[:, 1] < y0) | (pts[:, 1] > y1))[0]
+        if len(out):
+            i = int(out[0])
+            raise InfeasibleMission(f"path: point {i} ({pts[i, 0]:.2f}, {pts[i, 1]:.2f}): "
+                                    f"{_outside_box(pts[i, 0], pts[i, 1], settings)}")
+        if len(obstacles):
+            d = (np.hypot(pts[:, None, 0] - obstacles[None, :, 0], pts[:, None, 1] - obstacles[None, :, 1])
+                 - obstacles[None, :, 2] - margin)
+            i, k = np.unravel_index(int(np.argmin(d)), d.shape)
+            if d[i, k] < 0.0:
+                raise InfeasibleMission(f"path: point {i} ({pts[i, 0]:.2f}, {pts[i, 1]:.2f}) lies inside "
+                                        f"{_obstacle(k, obstacles[k])} plus the {margin:g} m safety margin")

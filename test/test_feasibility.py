@@ -1,0 +1,123 @@
+"""Missions that cannot succeed are refused before anything drives, with a line that names why."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import ROOT, SCENARIOS
+from evaluation.closed_loop import run_closed_loop
+from evaluation.scenario import load_scenario, parse_scenario
+from nmpc_planner.feasibility import InfeasibleMission
+from tt_common.errors import ConfigError
+
+GOAL = yaml.safe_load((ROOT / "test" / "data" / "short_goal.yaml").read_text())
+PATH = yaml.safe_load((ROOT / "test" / "data" / "short_path.yaml").read_text())
+
+
+def refusal(data: dict) -> str:
+    with pytest.raises(InfeasibleMission) as err:
+        parse_scenario(data)
+    return str(err.value)
+
+
+def with_(data: dict, **changes) -> dict:
+    out = copy.deepcopy(data)
+    for key, value in changes.items():
+        out[key] = value
+    return out
+
+
+@pytest.mark.parametrize("data, words", [
+    # the vehicle stands on a post
+    (with_(GOAL, obstacles=[{"x": 2.0, "y": 0.0, "radius": 0.5}]), ["start:", "overlaps obstacle 0 at (2.00, 0.00)"]),
+    # the goal lies inside a post, or within its safety margin
+    (with_(GOAL, obstacles=[{"x": 10.0, "y": 0.5, "radius": 0.8}]), ["goal: (10.00, 0.00) lies inside obstacle 0"]),
+    (with_(GOAL, obstacles=[{"x": 10.0, "y": 1.0, "radius": 0.8}]), ["goal:", "plus the 0.3 m safety margin"]),
+    # the trailer axle is clear, but the tractor at the goal pose sits on a post
+    (with_(GOAL, obstacles=[{"x": 14.5, "y": 0.0, "radius": 0.5}]), ["goal: the vehicle at the goal pose overlaps obstacle 0"]),
+    # a path through a post
+    (with_(PATH, obstacles=[{"x": 8.0, "y": 0.2, "radius": 0.5}]), ["path: point", "lies inside obstacle 0 at (8.00, 0.20)"]),
+    # a path leaving the position box
+    (with_(PATH, path={"type": "waypoints", "points": [[0.0, 0.0], [10.0, 0.0], [10.0, 60.0], [10.0, 0.0]]}),
+     ["path: point", "outside limits.y_range [-10, 50]"]),
+])
+def test_infeasible_missions_are_refused_naming_the_obstacle_or_point(data, words):
+    text = refusal(data)
+    for w in words:
+        assert w in text, text
+    assert "\n" not in text
+
+
+def test_shipped_scenarios_are_all_feasible():
+    for path in sorted(SCENARIOS.glob("*.yaml")):
+        load_scenario(path)              # raises on an infeasible one
+
+
+def test_headless_refuses_a_goal_inside_an_obstacle_at_once_with_exit_2(tmp_path):
+    bad = tmp_path / "goal_in_post.yaml"
+    bad.write_text(yaml.safe_dump(with_(GOAL, obstacles=[{"x": 10.0, "y": 0.2, "radius": 1.0}])))
+    out = tmp_path / "out"
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from evaluation.cli import headless_main; "
+            f"raise SystemExit(headless_main([{str(bad)!r}, '--out', {str(out)!r}]))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert res.returncode == 2, res.stderr
+    assert len(lines) == 1 and "goal: (10.00, 0.00) lies inside obstacle 0" in lines[0], res.stderr
+    assert "Traceback" not in res.stderr and not out.exists()                  # nothing half-written
+
+
+def test_a_goal_fenced_in_by_obstacles_ends_at_once_with_no_route():
+    # a ring of posts around the goal, no gap the vehicle fits through
+    # (16 posts on a 7 m ring around the vehicle at the goal: gaps of 0.95 m, the vehicle needs 1.6 m)
+    ring = [{"x": 23.0 + 7.0 * float(np.cos(a)), "y": 7.0 * float(np.sin(a)), "radius": 0.9}
+            for a in np.linspace(0.0, 2 * np.pi, 16, endpoint=False)]
+    data = with_(GOAL, goal={"x": 20.0, "y": 0.0, "yaw": 0.0, "tolerance": 0.2, "yaw_tolerance": 0.1},
+                 obstacles=ring, max_time=600.0)
+    metrics, log = run_closed_loop(parse_scenario(data))
+    assert metrics["outcome"] == "no_route" and not metrics["success"]
+    assert "no route from (" in metrics["no_route"]
+    assert metrics["steps"] == 0 and len(log.state) == 1        # it never moved
+
+
+def test_a_narrow_gap_the_vehicle_fits_through_is_a_route():
+    # two posts 2.6 m apart across the lane: narrower than twice the route clearance, wider than
+    # the vehicle (1 m) with its margins; the mission goes through it
+    posts = [{"x": 6.0, "y": 1.3 + 0.5, "radius": 0.5}, {"x": 6.0, "y": -1.3 - 0.5, "radius": 0.5}]
+    data = with_(GOAL, goal={"x": 14.0, "y": 0.0, "yaw": 0.0, "tolerance": 0.2, "yaw_tolerance": 0.1},
+                 obstacles=posts)
+    metrics, _ = run_closed_loop(parse_scenario(data))
+    assert metrics["outcome"] != "no_route", metrics
+    assert metrics["collisions"] == 0
+
+
+@pytest.mark.parametrize("mutate, key", [
+    (lambda d: d["planner"].update(horizon=100000), "planner.horizon"),
+    (lambda d: d["obstacles"].append({"x": 1e308, "y": 0.0, "radius": 1.0}), "obstacles[1].x"),
+    (lambda d: d["obstacles"].append({"x": 30.0, "y": 0.0, "radius": 1e4}), "obstacles[1].radius"),
+    (lambda d: d["goal"].update(x=-3e5), "goal.x"),
+    (lambda d: d.update(max_time=1e9), "max_time"),
+    (lambda d: d.update(obstacles=[{"x": 40.0, "y": 40.0, "radius": 0.1}] * 1001), "obstacles"),
+    (lambda d: d.update(plant={"substeps": 10 ** 6}), "plant.substeps"),
+])
+def test_out_of_range_numbers_are_refused_naming_the_key(mutate, key):
+    data = copy.deepcopy(GOAL)
+    mutate(data)
+    with pytest.raises(ConfigError) as err:
+        parse_scenario(data)
+    assert key in str(err.value), str(err.value)
+
+
+def test_an_obstacle_far_outside_the_box_changes_nothing():
+    data = copy.deepcopy(GOAL)
+    far = copy.deepcopy(GOAL)
+    far["obstacles"].append({"x": 9.0e4, "y": -9.0e4, "radius": 5.0})
+    base, _ = run_closed_loop(parse_scenario(data), max_steps=40)
+    with_far, _ = run_closed_loop(parse_scenario(far), max_steps=40)
+    for key in ("outcome", "steps", "final_position_error_m", "max_abs_hitch_rad", "min_clearance_m"):
+        assert with_far[key] == pytest.approx(base[key]), key
