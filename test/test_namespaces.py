@@ -32,7 +32,9 @@ def test_two_planners_in_two_namespaces_do_not_hear_each_other(tmp_path):
                        log=tmp_path / f"{ns}.log") for ns in ("robot1", "robot2")}
     try:
         t = 0.0
-        while t < 40.0 and not any(abs(c.twist.linear.x) > 0.05 for c in cmds["robot1"]):
+        # until robot1 drives and robot2 is up and reporting (on a loaded machine robot2 may still be
+        # building its solvers when robot1 is already driving)
+        while t < 60.0 and not (any(abs(c.twist.linear.x) > 0.05 for c in cmds["robot1"]) and status["robot2"]):
             t = round(t + 0.05, 6)                      # robot1's vehicle, standing at the origin
             clock.publish(Clock(clock=stamp_of(t)))
             js = JointState(name=["hitch_joint"], position=[0.0])

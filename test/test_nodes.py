@@ -281,7 +281,10 @@ def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
     assert pending and all(s["mode"] == "track" and s["solver_status"] for s in pending), after
     # (no assertion on missed deadlines here: with the stand-in running free, a busy machine can make a
     # control solve outlast a tick whatever the route thread does; the lockstep test below asserts it)
-    assert float(after[-1]["distance_to_goal"]) == pytest.approx(math.hypot(30.0, 5.0), abs=0.05)
+    # the distance is to the new goal (30.4 m; the old one was 10 m away). Latency compensation moves the
+    # standing stand-in by the commands sent since its pose's stamp, which depends on message timing
+    # (up to about 0.1 s at 1 m/s, and more on a loaded machine): hence not a centimetre tolerance
+    assert float(after[-1]["distance_to_goal"]) == pytest.approx(math.hypot(30.0, 5.0), abs=0.3)
     assert re.search(r"route to the new goal in ([0-9.]+) s \(off the control thread\)", log), log
     expected = [round(0.2 * k, 2) for k in range(math.ceil(5 * t_goal), int(5 * t_end) - 1)]
     assert set(expected) <= ticks, sorted(set(expected) - ticks)      # a command for every tick
