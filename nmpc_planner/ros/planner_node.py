@@ -59,7 +59,7 @@ from nmpc_planner.trajopt import RouteRefiner
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.topics import OBJECTS_TOPIC
-from tt_common.ros.params import declare_fields, declare_vehicle
+from tt_common.ros.params import declare_fields, declare_vehicle, obstacle_triples
 from tt_common.ros.watch import InputWatch
 from tt_common.ros.conversions import obstacles_from_markers, pose_stamped, pose_xy_yaw, seconds_of, stamp_of
 
@@ -104,10 +104,7 @@ class NmpcPlannerNode(LeanNode):
             self.goal_param = None if goal is None else self._goal_of(list(goal))
         except ConfigError as exc:
             raise ParamError(f"parameter {exc}") from None
-        fixed = [] if fixed is None else list(fixed)
-        if len(fixed) % 3 or not all(math.isfinite(v) for v in fixed) or any(r <= 0 for r in fixed[2::3]):
-            raise ParamError(f"parameter 'obstacles': expected finite [x, y, radius > 0, ...] triples, got {fixed}")
-        self.fixed_obstacles = np.array(fixed, dtype=float).reshape(-1, 3)
+        self.fixed_obstacles = obstacle_triples(fixed)
         self.settings = settings
         t0 = time.perf_counter()
         self.solver = NmpcSolver(settings, self.vehicle)
@@ -116,7 +113,7 @@ class NmpcPlannerNode(LeanNode):
                                f"{settings.shooting} shooting, {settings.solver}; direction {self.direction}")
         # the route optimiser's problems are built now, so that a re-plan costs one solve
         self.refiner = RouteRefiner(settings, self.vehicle)
-        if settings.global_route and settings.route_optimize:
+        if settings.global_route and settings.route_optimize and not self.wait_for_path:   # a path mission needs none
             self.get_logger().info(f"route optimiser built in {self.refiner.prepare():.2f} s")
         self._pending_settings: NmpcSettings | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)

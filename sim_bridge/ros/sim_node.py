@@ -33,7 +33,7 @@ from tt_common.ros.qos import LATCHED
 from rclpy.parameter import Parameter
 
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
-from tt_common.ros.params import declare_vehicle
+from tt_common.ros.params import declare_vehicle, obstacle_triples
 from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.conversions import cloud_msg, pose_stamped, seconds_of, stamp_of
 from sim_bridge.world import PhysicsConfig, SimWorld
@@ -57,9 +57,7 @@ class SimBridge(LeanNode):
         if len(start) != 4 or not all(math.isfinite(v) for v in start) or abs(start[3]) >= math.pi / 2:
             raise ParamError(f"parameter 'start': expected finite [x, y, yaw, hitch] with |hitch| < pi/2, got "
                              f"{list(start)}")
-        obstacles = [] if obstacles is None else list(obstacles)
-        if len(obstacles) % 3 or not all(math.isfinite(v) for v in obstacles) or any(r <= 0 for r in obstacles[2::3]):
-            raise ParamError(f"parameter 'obstacles': expected finite [x, y, radius > 0, ...] triples, got {obstacles}")
+        obstacles = obstacle_triples(obstacles)
         self.realtime = d("realtime", False, "pace the simulation at wall-clock speed")
         self.lockstep = d("lockstep", True, "when not real time, wait at each control tick for its command")
         self.control_period = d("control_period", 0.2, "planner period the lockstep waits on [s]", low=0.01,
@@ -105,7 +103,7 @@ class SimBridge(LeanNode):
         if abs(steps - round(steps)) > 1e-6:
             raise ParamError(f"parameter 'step_period': {self.step_period} is not a whole number of physics_dt "
                              f"{physics_dt}")
-        world = load_world(world_name).with_obstacles(np.array(obstacles, dtype=float).reshape(-1, 3))
+        world = load_world(world_name).with_obstacles(obstacles)
         self.sim = SimWorld(vehicle, world, physics, lidar, seed=seed, gui=gui)
         self.sim.reset(np.array(start, dtype=float))
 

@@ -4,7 +4,10 @@ from the dataclass itself, read back into a validated instance."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Iterable, Mapping
+
+import numpy as np
 
 from tt_common.errors import ConfigError
 from tt_common.fields import field_docs
@@ -32,6 +35,15 @@ def declare_fields(node, prefix: str, cls: type, defaults: Any, ranges: Mapping[
                         read_only=all_read_only or f.name in read_only)
         values[f.name] = tuple(value) if is_pair else value
     return values
+
+
+def obstacle_triples(values, name: str = "obstacles") -> np.ndarray:
+    """(K, 3) x, y, radius of a flat double-array parameter ``[x1, y1, r1, x2, ...]`` (None: no obstacles);
+    raises :class:`ParamError` unless it holds finite triples with radius > 0."""
+    flat = [] if values is None else list(values)
+    if len(flat) % 3 or not all(math.isfinite(v) for v in flat) or any(r <= 0 for r in flat[2::3]):
+        raise ParamError(f"parameter {name!r}: expected finite [x, y, radius > 0, ...] triples, got {flat}")
+    return np.array(flat, dtype=float).reshape(-1, 3)
 
 
 def declare_vehicle(node) -> VehicleParams:

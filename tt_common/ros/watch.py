@@ -22,8 +22,6 @@ class InputWatch:
         self._expected: dict[str, tuple[str, Callable[[], bool] | None]] = {}
         self._seen: set[str] = set()
         self._t0 = time.monotonic()
-        self.warnings = 0
-        """How many warnings were logged (for tests and diagnostics)."""
         node.create_timer(period, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def expect(self, topic: str, cause: str, until: Callable[[], bool] | None = None) -> None:
@@ -50,4 +48,3 @@ class InputWatch:
             except Exception:  # an older rclpy without name resolution
                 name = topic
             self.node.get_logger().warn(f"no message on {name} after {waited:.0f} s: {cause}")
-            self.warnings += 1
