@@ -12,7 +12,8 @@ PAPER_ARGS ?=
 
 venv: $(VENV)/.installed
 
-$(VENV)/.installed: requirements.txt setup.py pyproject.toml scripts/setup_venv.sh
+$(VENV)/.installed: requirements.txt setup.py pyproject.toml scripts/setup_venv.sh scripts/build_interfaces.sh \
+		interfaces/build-requirements.txt $(wildcard interfaces/*/msg/*.msg)
 	VENV=$(VENV) ./scripts/setup_venv.sh
 
 test: venv

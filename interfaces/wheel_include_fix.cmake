@@ -1,0 +1,23 @@
+# Given with -DCMAKE_PROJECT_INCLUDE: the ROS wheels' exported message targets carry include
+# directories of the machine that built them (its Python headers and numpy). At the end of
+# configure, point those at this machine's TT_PYTHON_INCLUDE and TT_NUMPY_INCLUDE.
+function(_tt_fix_wheel_includes)
+  get_property(targets DIRECTORY "${CMAKE_SOURCE_DIR}" PROPERTY IMPORTED_TARGETS)
+  foreach(target IN LISTS targets)
+    get_target_property(dirs ${target} INTERFACE_INCLUDE_DIRECTORIES)
+    if(NOT dirs)
+      continue()
+    endif()
+    set(fixed "")
+    foreach(dir IN LISTS dirs)
+      if(dir MATCHES "/include/python3\\.[0-9]+$" AND NOT EXISTS "${dir}")
+        set(dir "${TT_PYTHON_INCLUDE}")
+      elseif(dir MATCHES "/numpy/_?core/include$" AND NOT EXISTS "${dir}")
+        set(dir "${TT_NUMPY_INCLUDE}")
+      endif()
+      list(APPEND fixed "${dir}")
+    endforeach()
+    set_target_properties(${target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${fixed}")
+  endforeach()
+endfunction()
+cmake_language(DEFER DIRECTORY "${CMAKE_SOURCE_DIR}" CALL _tt_fix_wheel_includes)
