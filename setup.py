@@ -10,9 +10,10 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     # tt_common: the shared layer; nmpc_planner, perception: the algorithms and their nodes (ros/);
-    # sim_bridge: the PyBullet simulator and its node; evaluation: scenarios, launcher, benchmarks
+    # sim_bridge: the PyBullet simulator and its node; robot_state: the frame tree's node; evaluation: scenarios, launcher, benchmarks
     packages=find_packages(include=["tt_common", "tt_common.*", "nmpc_planner", "nmpc_planner.*", "perception",
-                                    "perception.*", "sim_bridge", "sim_bridge.*", "evaluation", "evaluation.*"]),
+                                    "perception.*", "sim_bridge", "sim_bridge.*", "robot_state", "robot_state.*",
+                                    "evaluation", "evaluation.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -41,6 +42,8 @@ setup(
             "ndt_localizer = perception.ros.ndt_node:main",
             "nmpc_planner = nmpc_planner.ros.planner_node:main",
             "waypoint_loader = nmpc_planner.ros.waypoint_node:main",
+            "state_publisher = robot_state.ros.state_publisher_node:main",
+            "tt-play = evaluation.player:main",
             "tt-record = evaluation.recorder:main",
             "tt-bringup = evaluation.bringup:bringup_main",
             "tt-bag-report = evaluation.bag_report:report_main",

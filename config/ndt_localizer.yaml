@@ -6,6 +6,12 @@
     max_points: 500000       # a scan with more points is rejected (bounds the work per message)
     initial_pose: [0.0]      # trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose
     lidar_height: -1.0       # < 0 = from the vehicle config
+    publish_tf: true         # publish map -> odom on /tf (REP 105: the localizer owns it)
+    odom_frame: odom         # frame of the wheel odometry (/odom)
+    base_frame: base_link    # the odometry's child frame (tractor rear axle)
+    lidar_frame: velodyne    # the URDF link the matched pose is of
+    hitch_joint: hitch_joint # joint_states name of the hitch angle (lidar -> base_link goes through it)
+    urdf_file: ""            # the vehicle's URDF; empty = the package's urdf/tractor_trailer.urdf
     ndt:
       cells: [2.0, 1.0]      # NDT cell sizes, coarse to fine [m]
       scan_voxel: 0.4        # [m]

@@ -23,6 +23,8 @@
     latency_compensation: true     # propagate the pose to the control tick
     stop_on_goal: true             # hold zero speed once the goal is reached
     route_lockstep: false          # a tick waits for a running route (re-)plan: true with a lockstep sim (tt-bringup sets it)
+    input_lockstep: 0.0            # with a lockstep sim, the scan period: a tick at t uses the hitch at t and the pose and obstacles of the scan at t (tt-bringup sets it); 0 = the newest inputs
+    input_wait: 0.5                # with input_lockstep, the longest a tick waits for those inputs [wall s]
     # -- generated from NmpcSettings (python -m evaluation.config_files); a test checks it --
     planner:
       dt: 0.2  # Sampling time [s]. (range [0.01, 2]; read-only)

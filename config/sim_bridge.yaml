@@ -10,6 +10,9 @@
     map_frame: map          # frame of the ground-truth poses
     lidar_frame: velodyne   # frame id of points_raw
     imu_frame: imu_link     # frame id of imu_raw
+    odom_frame: odom        # frame of the wheel odometry on /odom (REP 105)
+    base_frame: base_link   # the tractor's rear-axle frame, child of odom_frame
+    publish_tf: true        # publish odom -> base_link on /tf
     realtime: false         # false: as fast as possible
     lockstep: true          # when not real time: wait at each control tick for its /ctrl_raw
     control_period: 0.2     # the planner's dt [s]

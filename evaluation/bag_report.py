@@ -42,7 +42,7 @@ def read_bag(path: Path) -> dict:
                 if p is not None:
                     out["gt" if conn.topic == "/ground_truth/pose" else "ndt"].append((t * 1e-9, *p))
             elif conn.topic == "/ctrl_raw":
-                out["cmd"].append((t * 1e-9, msg.twist.linear.x, msg.twist.angular.z))
+                out["cmd"].append((t * 1e-9, msg.drive.speed, msg.drive.steering_angle))
             elif conn.topic == "/nmpc/mission":
                 out["mission"].append(msg.data)
             else:
@@ -50,7 +50,7 @@ def read_bag(path: Path) -> dict:
                 if obs is not None:
                     out["obstacles"] = obs
         for topic, ts in stamps.items():
-            if len(ts) > 1:
+            if len(ts) > 1 and ts[-1] > ts[0]:      # a latched message re-sent at one instant has no rate
                 out["topics"][topic]["rate_hz"] = round((len(ts) - 1) / ((ts[-1] - ts[0]) * 1e-9), 2)
     return out
 

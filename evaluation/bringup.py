@@ -107,26 +107,45 @@ def planner_parameters(scenario: Scenario, known_obstacles: bool = False) -> dic
     return params
 
 
+def _lidar_rate() -> float:
+    """The simulated lidar's scan rate, from the shipped config/sim_bridge.yaml [Hz]."""
+    data = yaml.safe_load(package_share("config", "sim_bridge.yaml").read_text())
+    return float(next(iter(data.values()))["ros__parameters"]["lidar"]["rate_hz"])
+
+
 def vehicle_parameters(scenario: Scenario) -> dict:
     return {"vehicle": {k: float(v) for k, v in dataclasses.asdict(scenario.vehicle).items()}}
 
 
 def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realtime: bool = False,
-                     gui: bool = False, waypoints_file: Path | None = None) -> dict[str, dict]:
-    """The run's own parameters of each node of the simulated stack (applied after the shipped files)."""
+                     gui: bool = False, waypoints_file: Path | None = None,
+                     urdf_file: Path | None = None, lossy: bool = False) -> dict[str, dict]:
+    """The run's own parameters of each node of the simulated stack (applied after the shipped files).
+
+    ``urdf_file``: the scenario vehicle's URDF for the frame tree (None: the package's, which is
+    the default vehicle's). ``lossy``: a fault run that loses or delays messages (dropped or late
+    scans or poses, a stalled or killed node): the lockstep waits for a scan's answers and a tick's inputs end after
+    0.5 s instead of 5 and 10 s, as every lost message costs one such wait. Such a run is not
+    repeatable to the millimetre: which data a tick after a loss uses depends on timing."""
+    sensor_wait, input_wait = (0.5, 0.5) if lossy else (5.0, 10.0)
     x, y, yaw = (float(v) for v in scenario.start[:3])
     world = {"world": scenario.world, "start": _floats(scenario.start), "realtime": bool(realtime), "gui": bool(gui),
              "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
              # longer than the planner's wait for a route job in route lockstep (8 s)
-             "lockstep_timeout": 10.0}
+             "lockstep_timeout": 10.0, "sensor_timeout": sensor_wait}
     if len(scenario.obstacles):
         world["obstacles"] = _floats(scenario.obstacles.ravel())
     params = {
         "sim_bridge": world,
-        "ndt_localizer": {"initial_pose": [x, y, yaw]},
+        "ndt_localizer": {"initial_pose": [x, y, yaw], "urdf_file": str(urdf_file) if urdf_file else ""},
+        "state_publisher": {"urdf_file": str(urdf_file) if urdf_file else ""},
         "perception": {},
         # in lockstep, route solves take no sim time, as control solves do not (the sim waits for both)
-        "nmpc_planner": {**planner_parameters(scenario, known_obstacles), "route_lockstep": not realtime},
+        "nmpc_planner": {**planner_parameters(scenario, known_obstacles), "route_lockstep": not realtime,
+                         # in lockstep, a tick takes the hitch, pose and obstacles of its own time
+                         "input_lockstep": 0.0 if realtime else 1.0 / _lidar_rate(),
+                         # waits that end early only on a lost message: a slow machine is not one
+                         "input_wait": input_wait},
     }
     if waypoints_file is not None:
         params["waypoint_loader"] = {"waypoints_file": str(waypoints_file)}
@@ -146,7 +165,8 @@ class Monitor:
     def __init__(self, scenario: Scenario):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from ackermann_msgs.msg import AckermannDriveStamped
+        from geometry_msgs.msg import PoseStamped
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String, UInt32
@@ -174,6 +194,7 @@ class Monitor:
         self.mission = ""
         self.collisions = 0
         self.sim_status: dict = {}
+        self.diagnostics: dict[str, dict] = {}
         self.markers: list[np.ndarray] = []
         self._seconds = seconds_of
         self._xy = pose_xy_yaw
@@ -184,10 +205,10 @@ class Monitor:
         n.create_subscription(PoseStamped, "/ground_truth/pose", self._on_gt, 50)
         n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
         n.create_subscription(PoseStamped, "/ndt_pose", self._on_ndt, 50)
-        n.create_subscription(TwistStamped, "/ctrl_raw", lambda m: self.cmds.append(
-            (seconds_of(m.header.stamp), m.twist.linear.x, m.twist.angular.z)), 50)
+        n.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: self.cmds.append(
+            (seconds_of(m.header.stamp), m.drive.speed, m.drive.steering_angle)), 50)
         n.create_subscription(DiagnosticArray, "/nmpc/status", self._on_status, 50)
-        n.create_subscription(DiagnosticArray, "/sim/status", self._on_sim_status, 10)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         n.create_subscription(String, "/nmpc/mission", lambda m: setattr(self, "mission", m.data), LATCHED)
         n.create_subscription(UInt32, "/sim/collisions", lambda m: setattr(self, "collisions", m.data), LATCHED)
         n.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_markers, 10)
@@ -214,9 +235,14 @@ class Monitor:
             values["message"] = m.status[0].message
             self.status.append(values)
 
-    def _on_sim_status(self, m) -> None:
-        if m.status:
-            self.sim_status = {kv.key: kv.value for kv in m.status[0].values}
+    def _on_diagnostics(self, m) -> None:
+        """The simulator's entry on /diagnostics (sim time, real-time factor, lockstep timeouts);
+        every node's latest status is kept for the run's log."""
+        for st in m.status:
+            values = {kv.key: kv.value for kv in st.values}
+            self.diagnostics[st.name] = {"level": int.from_bytes(st.level, "little"), "message": st.message, **values}
+            if st.name.endswith("sim_bridge: simulation"):
+                self.sim_status = values
 
     def _on_markers(self, m) -> None:
         obs = self._obstacles_from(m)
@@ -226,12 +252,33 @@ class Monitor:
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
 
+    def end_tick(self) -> float:
+        """Sim time of the planner's tick that ended the mission (goal reached or failed); inf while running."""
+        ended = [s["t"] for s in self.status if s.get("mission") == "goal_reached"
+                 or str(s.get("mission", "")).startswith("failed")]
+        return min(ended) if ended else math.inf
+
+    def wait_for_end_state(self, timeout: float = 10.0) -> None:
+        """Spin until the ground truth one control period after the ending tick has arrived (the last
+        state of the run's log), so the log ends at the same tick however fast this monitor noticed."""
+        deadline = time.monotonic() + timeout
+        while math.isinf(self.end_tick()) and time.monotonic() < deadline:   # the status of that tick
+            self.spin(0.01)
+        if math.isinf(self.end_tick()):
+            return
+        key = self._key(self.end_tick() + self.scenario.settings.dt)
+        while (not self.gt or max(self.gt) < key) and time.monotonic() < deadline:
+            self.spin(0.01)
+
     # -- metrics ----------------------------------------------------------------------------
     def run_log(self) -> RunLog:
         """Ground truth sampled at the control ticks, in the headless RunLog shape."""
         sc = self.scenario
         log = RunLog()
-        cmds = sorted(self.cmds)
+        # up to the tick that ended the mission: the stop commands after it, until this monitor noticed
+        # the end, depend on how fast it noticed, not on the run
+        t_end = self.end_tick()
+        cmds = [c for c in sorted(self.cmds) if c[0] <= t_end + 1e-6]
         status_by_t = {self._key(s["t"]): s for s in self.status}
         gt_keys = sorted(self.gt)
         if not gt_keys:
@@ -264,7 +311,10 @@ class Monitor:
 
     def localization(self) -> tuple[float | None, float | None, int]:
         errs = []
+        t_end = self.end_tick() + self.scenario.settings.dt
         for t, x, y, _ in self.ndt:
+            if t > t_end + 1e-6:      # after the run's last tick: as many as this monitor stayed for
+                continue
             truth = self.gt.get(self._key(t))
             if truth is not None:
                 errs.append(math.hypot(x - truth[0], y - truth[1]))
@@ -291,7 +341,7 @@ class Monitor:
         self.node.destroy_node()
 
 
-def _write_params(out: Path, scenario: Scenario, args) -> dict[str, list[Path]]:
+def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, list[Path]]:
     pdir = out / "params"
     pdir.mkdir(parents=True, exist_ok=True)
     csv = None
@@ -301,8 +351,12 @@ def _write_params(out: Path, scenario: Scenario, args) -> dict[str, list[Path]]:
         if not np.allclose(pts[-1], scenario.path.points[-1]):
             pts = np.vstack([pts, scenario.path.points[-1]])
         csv.write_text("x,y\n" + "".join(f"{p[0]:.4f},{p[1]:.4f}\n" for p in pts))
+    from sim_bridge.urdf_gen import vehicle_urdf
+    urdf = pdir / "vehicle.urdf"          # the scenario vehicle's frames, as the simulator builds its body
+    urdf.write_text(vehicle_urdf(scenario.vehicle))
+    lossy = any(f.kind != "pose_noise" for f in faults)     # lost, late or missing messages
     params = stack_parameters(scenario, known_obstacles=args.known_obstacles, realtime=args.realtime, gui=args.gui,
-                              waypoints_file=csv)
+                              waypoints_file=csv, urdf_file=urdf, lossy=lossy)
     files = {}
     for node, values in params.items():
         run_file = pdir / f"{node}.yaml"
@@ -393,7 +447,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     bag = out / "bag"
     if args.record and bag.exists():
         shutil.rmtree(bag)
-    params = _write_params(out, scenario, args)
+    params = _write_params(out, scenario, args, faults)
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else 1 + os.getpid() % 200)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -438,7 +492,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             pfile = out / "params" / f"fault_{i}.yaml"
             pfile.write_text(yaml.safe_dump({"/**": {"ros__parameters": relay}}))
             procs[f"fault_{i}"] = _start("tt-fault-relay", pfile, logs, env, ["-r", f"__node:=tt_fault_relay_{i}"])
-        for name in ("nmpc_planner", "ndt_localizer", "perception", "waypoint_loader", "sim_bridge"):
+        # the stack's nodes (tt_common/stack.py), the simulator last: it waits for nobody
+        for name in sorted((n.executable for n in stack_nodes("sim")), key=lambda n: n == "sim_bridge"):
             if name in params:
                 procs[name] = _start(name, params[name], logs, env, remaps.get(name, []))
         print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
@@ -472,9 +527,11 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                 break
             if monitor.mission == "goal_reached":
                 outcome = "goal"
+                monitor.wait_for_end_state()
                 break
             if monitor.mission.startswith("failed"):
                 outcome = "solver_failure"
+                monitor.wait_for_end_state()
                 break
             if monitor.sim_time >= scenario.max_time:
                 outcome = "timeout"
@@ -517,6 +574,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                                 if n in cpu0 and cpu1[n] >= cpu0[n] and sim_span > 0},
             "realtime": bool(args.realtime), "exit_codes": codes, "mission": monitor.mission,
             "faults": [dataclasses.asdict(f) for f in faults],
+            "diagnostics": monitor.diagnostics,
         })
         # the planner's "goal reached" is its belief; success is judged on the ground truth
         within = (metrics["final_position_error_m"] <= scenario.goal.tolerance + 1e-6
@@ -534,4 +592,10 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                                               "real_time_factor")}))
     print(f"tt-bringup: metrics {out / 'metrics.json'}; plots {out}/*.png; logs {logs}"
           + (f"; bag {bag}" if args.record else ""))
+    if args.record and bag.is_dir():
+        size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file())
+        sim = metrics.get("sim_time_s") or 0.0
+        per_min = f", {size / 1e6 / sim * 60:.0f} MB per sim minute" if sim > 0 else ""
+        print(f"tt-bringup: bag {size / 1e6:.1f} MB (MCAP, zstd chunks){per_min}; replay its sensors into a fresh "
+              f"localizer and perception with: tt-play {bag} --wait-for ndt_localizer --wait-for perception")
     return 0 if metrics["success"] else 1

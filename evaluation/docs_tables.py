@@ -42,7 +42,8 @@ def interface_tables(config_dir) -> str:
     """The topic table and one parameter table per node, as docs/interfaces.md shows them."""
     from pathlib import Path
     parts = ["### Topics", "", markdown_table(), ""]
-    for node in ("sim_bridge", "ndt_localizer", "perception", "nmpc_planner", "waypoint_loader"):
+    from tt_common.stack import NODES
+    for node in (n.executable for n in NODES):
         text = (Path(config_dir) / f"{node}.yaml").read_text()
         parts += [f"### `{node}` parameters (`config/{node}.yaml`)", "", param_table(text), ""]
     return "\n".join(parts).rstrip() + "\n"

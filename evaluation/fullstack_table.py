@@ -11,13 +11,16 @@ from pathlib import Path
 from typing import Sequence
 
 from tt_common.resources import package_share
+from tt_common.stack import stack_nodes
 
 SCENARIOS = ("fullstack_forward_loop", "fullstack_backward_loop", "fullstack_forward_obstacles",
              "fullstack_backward_obstacles")
 FULLSTACK_NOTE = ("Each scenario through tt-bringup: PyBullet world and lidar, NDT localization against "
                   "config/maps/yard.pcd, perception's obstacles, the NMPC planner, each node its own process. "
                   "Success is judged on the simulator's ground truth.")
-PROCESSES = ("sim_bridge", "ndt_localizer", "perception", "nmpc_planner", "tt-bringup")
+
+PROCESSES = tuple(n.executable for n in stack_nodes("sim")) + ("tt-bringup",)
+"""Every process of the simulated stack (tt_common/stack.py) and the launcher itself."""
 
 
 def _cm(v):

@@ -14,9 +14,10 @@ from pathlib import Path
 from typing import Sequence
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from tt_common.resources import interface_share
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.qos import QOS
 from tt_common.topics import BY_NAME, DEFAULT_RECORD
@@ -28,6 +29,22 @@ def get_message(type_name: str):
     """The message class of ``pkg/msg/Type`` (rosidl_runtime_py is not on PyPI)."""
     pkg, kind, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def typestore_for(type_names):
+    """rosbags' Jazzy typestore, with any of ``type_names`` it lacks (ackermann_msgs) registered
+    from the installed package's ``.msg`` definitions, so the bag carries the real schema and hash."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    missing = sorted({t.split("/")[0] for t in type_names if t not in store.types})
+    types: dict = {}
+    for pkg in missing:
+        share = interface_share(pkg)
+        if share is None:
+            raise ParamError(f"message package {pkg!r}: no share/{pkg}/msg definitions found to record it")
+        for path in sorted((share / "msg").glob("*.msg")):
+            types.update(get_types_from_msg(path.read_text(), f"{pkg}/msg/{path.stem}"))
+    store.register(types)
+    return store
 
 
 def _bag_qos(kind: str) -> Qos:
@@ -53,9 +70,11 @@ class Recorder(LeanNode):
         unknown = [t for t in topics if t not in BY_NAME]
         if unknown:
             raise ParamError(f"parameter 'topics': unknown topic(s) {unknown}; known: {sorted(BY_NAME)}")
-        store = get_typestore(Stores.ROS2_JAZZY)
+        store = typestore_for(BY_NAME[t].type for t in topics)
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self.writer = Writer(Path(out), version=9, storage_plugin=plugin)
+        if storage == "mcap":   # zstd-compressed chunks: readable by ros2 bag, Foxglove and the mcap tools
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
         self.lock = threading.Lock()
         self.counts: dict[str, int] = {}

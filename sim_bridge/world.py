@@ -212,6 +212,12 @@ class SimWorld:
         states = pb.getJointStates(self.robot, [self.joints[n] for n in names], physicsClientId=self.client)
         return names, [s[0] for s in states], [s[1] for s in states]
 
+    def rear_wheel_speeds(self) -> tuple[float, float]:
+        """Ground speed of the left and right rear wheel from their spin [m/s] (slip included)."""
+        states = pb.getJointStates(self.robot, [self.joints["rear_left_wheel_joint"], self.joints["rear_right_wheel_joint"]],
+                                   physicsClientId=self.client)
+        return states[0][1] * self.vehicle.wheel_radius, states[1][1] * self.vehicle.wheel_radius
+
     def lidar_pose(self) -> tuple[np.ndarray, np.ndarray]:
         pos, quat = self._link_frame("velodyne")
         return pos, np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)

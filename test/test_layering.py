@@ -5,9 +5,10 @@
                          the algorithms import tt_common only (never its ros/ part, never rclpy);
                          their nodes (ros/) may add tt_common.ros and ROS messages
     sim_bridge           the same: the simulator imports tt_common; its node (ros/) adds ROS
+    robot_state          only a node (ros/): the URDF's frames on /tf, kinematics from tt_common
     evaluation           may import everything; nothing else imports it
 
-nmpc_planner, perception and sim_bridge never import each other, so the planner installs and runs
+nmpc_planner, perception, sim_bridge and robot_state never import each other, so the planner installs and runs
 without the simulator, and a node never imports the simulator or the evaluation tools.
 """
 
@@ -22,7 +23,7 @@ import pytest
 
 from conftest import ROOT
 
-PACKAGES = ("tt_common", "nmpc_planner", "perception", "sim_bridge", "evaluation")
+PACKAGES = ("tt_common", "nmpc_planner", "perception", "sim_bridge", "robot_state", "evaluation")
 ROS = {"rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs", "nav_msgs",
        "visualization_msgs", "diagnostic_msgs", "rosgraph_msgs", "tf2_msgs", "ackermann_msgs", "launch",
        "launch_ros", "rosbags", "mcap", "mcap_ros2"}

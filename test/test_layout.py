@@ -41,7 +41,9 @@ RVIZ_TYPES = {"rviz_default_plugins/MarkerArray": "visualization_msgs/msg/Marker
               "rviz_default_plugins/Pose": "geometry_msgs/msg/PoseStamped",
               "rviz_default_plugins/PointCloud2": "sensor_msgs/msg/PointCloud2",
               "rviz_default_plugins/SetGoal": "geometry_msgs/msg/PoseStamped",
-              "rviz_default_plugins/SetInitialPose": "geometry_msgs/msg/PoseWithCovarianceStamped"}
+              "rviz_default_plugins/SetInitialPose": "geometry_msgs/msg/PoseWithCovarianceStamped",
+              "rviz_default_plugins/Odometry": "nav_msgs/msg/Odometry",
+              "rviz_default_plugins/RobotModel": "std_msgs/msg/String"}
 """The message type each RViz2 display or tool of ours subscribes or publishes."""
 
 
@@ -55,9 +57,12 @@ def test_rviz_config_matches_the_topic_table():
     assert manager["Global Options"]["Fixed Frame"] == "map"
     shown = set()
     for item in manager["Displays"] + manager["Tools"]:
-        if "Topic" not in item:
+        if item["Class"] == "rviz_default_plugins/TF":      # reads /tf and /tf_static through tf2
+            shown |= {"/tf", "/tf_static"}
             continue
-        topic = item["Topic"]
+        topic = item.get("Topic", item.get("Description Topic"))
+        if topic is None:
+            continue
         name = topic["Value"]
         assert name in BY_NAME, f"{name} is not a topic of the stack"
         assert RVIZ_TYPES[item["Class"]] == BY_NAME[name].type, (item["Class"], name)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from ackermann_msgs.msg import AckermannDriveStamped
+from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -21,7 +22,7 @@ def test_two_planners_in_two_namespaces_do_not_hear_each_other(tmp_path):
     cmds = {ns: [] for ns in ("robot1", "robot2", "")}
     status = {ns: [] for ns in ("robot1", "robot2")}
     for ns in cmds:
-        n.create_subscription(TwistStamped, f"/{ns}/ctrl_raw" if ns else "/ctrl_raw", cmds[ns].append, 100)
+        n.create_subscription(AckermannDriveStamped, f"/{ns}/ctrl_raw" if ns else "/ctrl_raw", cmds[ns].append, 100)
     for ns in status:
         n.create_subscription(DiagnosticArray, f"/{ns}/nmpc/status", status[ns].append, 100)
     clock = n.create_publisher(Clock, "/clock", 10)
@@ -34,7 +35,7 @@ def test_two_planners_in_two_namespaces_do_not_hear_each_other(tmp_path):
         t = 0.0
         # until robot1 drives and robot2 is up and reporting (on a loaded machine robot2 may still be
         # building its solvers when robot1 is already driving)
-        while t < 60.0 and not (any(abs(c.twist.linear.x) > 0.05 for c in cmds["robot1"]) and status["robot2"]):
+        while t < 60.0 and not (any(abs(c.drive.speed) > 0.05 for c in cmds["robot1"]) and status["robot2"]):
             t = round(t + 0.05, 6)                      # robot1's vehicle, standing at the origin
             clock.publish(Clock(clock=stamp_of(t)))
             js = JointState(name=["hitch_joint"], position=[0.0])
@@ -48,7 +49,7 @@ def test_two_planners_in_two_namespaces_do_not_hear_each_other(tmp_path):
         codes = {ns: stop(p) for ns, p in procs.items()}
         probe.close()
     logs = {ns: (tmp_path / f"{ns}.log").read_text() for ns in procs}
-    assert any(abs(c.twist.linear.x) > 0.05 for c in cmds["robot1"]), logs["robot1"]   # robot1 drives
+    assert any(abs(c.drive.speed) > 0.05 for c in cmds["robot1"]), logs["robot1"]   # robot1 drives
     assert cmds["robot2"] == [] and cmds[""] == []      # robot2 heard no pose: it commands nothing; no crosstalk
     waiting = [s.status[0].message for s in status["robot2"]]
     assert waiting and all("ndt_pose" in m for m in waiting), waiting

@@ -50,6 +50,19 @@ def share_directory() -> Path:
     return Path(sys.prefix, "share", PACKAGE)
 
 
+def interface_share(package: str) -> Path | None:
+    """The share directory of an installed ROS package (its ``msg/`` definitions), or None.
+
+    Looked up under each ``AMENT_PREFIX_PATH`` prefix, then under ``sys.prefix`` (a venv, where
+    the ROS wheels and the generated interface packages install).
+    """
+    for prefix in [*ament_prefixes(), Path(sys.prefix)]:
+        candidate = prefix / "share" / package
+        if (candidate / "package.xml").is_file():
+            return candidate
+    return None
+
+
 def package_share(*parts: str) -> Path:
     """Path of a file shipped with the package, e.g. ``package_share("config", "vehicle.yaml")``."""
     return share_directory().joinpath(*parts)

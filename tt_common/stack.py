@@ -34,6 +34,7 @@ COMMON_PARAMS = {
 
 NODES = (
     StackNode("sim_bridge", ("config/sim_bridge.yaml",), ("sim",)),
+    StackNode("state_publisher", ("config/state_publisher.yaml",), ("sim", "vehicle")),
     StackNode("ndt_localizer", ("config/ndt_localizer.yaml",), ("sim", "vehicle")),
     StackNode("perception", ("config/perception.yaml",), ("sim", "vehicle")),
     StackNode("waypoint_loader", ("config/waypoint_loader.yaml",), ("sim", "vehicle"), needs="waypoints_file"),

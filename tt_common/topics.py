@@ -32,9 +32,16 @@ TOPICS = (
     Topic("/ground_truth/tractor_pose", "geometry_msgs/msg/PoseStamped", "map", "20 Hz", "reliable", "sim_bridge",
           "tt-bringup (metrics)"),
     Topic("/sim/collisions", "std_msgs/msg/UInt32", "-", "on change", "latched", "sim_bridge", "tt-bringup"),
-    Topic("/sim/status", "diagnostic_msgs/msg/DiagnosticArray", "-", "1 Hz (sim)", "reliable", "sim_bridge",
-          "tt-bringup"),
-    Topic("/ctrl_raw", "geometry_msgs/msg/TwistStamped", "base_link", "5 Hz (1/dt)", "reliable", "nmpc_planner",
+    Topic("/odom", "nav_msgs/msg/Odometry", "odom", "20 Hz", "reliable", "sim_bridge", "ndt_localizer, RViz"),
+    Topic("/tf", "tf2_msgs/msg/TFMessage", "-", "20 Hz", "reliable", "sim_bridge (odom), ndt_localizer (map), "
+          "state_publisher (joints)", "ndt_localizer (hitch), RViz"),
+    Topic("/tf_static", "tf2_msgs/msg/TFMessage", "-", "once", "latched", "state_publisher", "RViz"),
+    Topic("/robot_description", "std_msgs/msg/String", "-", "once", "latched", "state_publisher", "RViz"),
+    Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "-", "1 Hz per node", "reliable", "every node",
+          "tt-bringup, rqt_robot_monitor"),
+    Topic("/lockstep/scan_done", "std_msgs/msg/Header", "-", "10 Hz", "reliable", "ndt_localizer, perception",
+          "sim_bridge, tt-play (lockstep)"),
+    Topic("/ctrl_raw", "ackermann_msgs/msg/AckermannDriveStamped", "base_link", "5 Hz (1/dt)", "reliable", "nmpc_planner",
           "sim_bridge"),
     Topic("/twist_raw", "geometry_msgs/msg/TwistStamped", "base_link", "5 Hz (1/dt)", "reliable", "nmpc_planner",
           "(ros2_controllers-style consumers)"),
@@ -50,8 +57,6 @@ TOPICS = (
           "nmpc_planner"),
     Topic("/ndt/lidar_pose", "geometry_msgs/msg/PoseStamped", "map", "10 Hz", "reliable", "ndt_localizer",
           "perception"),
-    Topic("/ndt/status", "diagnostic_msgs/msg/DiagnosticArray", "-", "10 Hz", "reliable", "ndt_localizer",
-          "tt-bringup"),
     Topic("/ndt/points_aligned", "sensor_msgs/msg/PointCloud2", "map", "10 Hz, while subscribed", "reliable",
           "ndt_localizer", "RViz"),
     Topic("/initialpose", "geometry_msgs/msg/PoseWithCovarianceStamped", "map", "on demand", "reliable",
@@ -64,7 +69,15 @@ TOPICS = (
 )
 OBJECTS_TOPIC = "/detection/lidar_detector/objects"
 """Obstacle markers of perception, read by the planner (Autoware.ai's topic name)."""
+SCAN_DONE_TOPIC = "lockstep/scan_done"
+"""A scan consumer's answer, one per scan: the header has the scan's stamp and, as frame_id, the node's
+name. The simulator's lockstep and ``tt-play`` wait on it before sending the next scan."""
 BY_NAME = {t.name: t for t in TOPICS}
-DEFAULT_RECORD = tuple(t.name for t in TOPICS if t.name not in ("/points_raw", "/filtered_points",
-                                                                "/points_no_ground", "/ndt/points_aligned"))
-"""Recorded by default: everything but the point clouds (about 0.3 MB each); add them with --topics."""
+DERIVED_CLOUDS = ("/filtered_points", "/points_no_ground", "/ndt/points_aligned")
+DEFAULT_RECORD = tuple(t.name for t in TOPICS if t.name not in DERIVED_CLOUDS)
+"""Recorded by default: the raw sensors (``/points_raw``, ``/imu_raw``, ``/joint_states``, ``/odom``),
+``/tf``, ``/tf_static`` and every output, so a bag replays through localization and perception;
+not the clouds perception and localization derive from ``/points_raw`` (add them with --topics)."""
+RAW_SENSORS = ("/clock", "/points_raw", "/imu_raw", "/joint_states", "/odom", "/tf", "/tf_static",
+               "/robot_description")
+"""What ``tt-play`` publishes by default: the inputs of the perception stack (a vehicle's drivers)."""

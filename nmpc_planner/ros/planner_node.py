@@ -9,9 +9,11 @@ moves them; frame ids are parameters.
 Subscribes ``ndt_pose`` (trailer axle PoseStamped in the map frame), ``joint_states`` (the
 ``hitch_joint`` position), ``detection/lidar_detector/objects`` (MarkerArray),
 ``global_path`` (nav_msgs/Path) and ``goal_pose`` (PoseStamped, as RViz sends it).
-Publishes at 1/dt ``ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s, signed],
-angular.z = front steering angle [rad]), ``twist_raw`` (angular.z = the tractor's yaw
-rate), ``local_path`` and ``local_path/tractor`` (predicted paths), ``nmpc/status``
+Publishes at 1/dt ``ctrl_raw`` (ackermann_msgs/AckermannDriveStamped: drive.speed = tractor
+rear-axle speed [m/s, negative = reverse], drive.steering_angle = front steering angle [rad],
+drive.steering_angle_velocity and drive.acceleration = the planner's rate limits
+``planner.steer_rate_max`` and ``planner.accel_max``), ``twist_raw`` (TwistStamped: linear.x =
+speed, angular.z = the tractor's yaw rate), ``local_path`` and ``local_path/tractor`` (predicted paths), ``nmpc/status``
 (DiagnosticArray) and ``nmpc/mission`` (latched std_msgs/String: waiting, running,
 goal_reached, failed: ..., stopped: ...).
 
@@ -28,6 +30,7 @@ sent since.
 from __future__ import annotations
 
 import bisect
+import collections
 import dataclasses
 import math
 import threading
@@ -37,6 +40,7 @@ from typing import Sequence
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from ackermann_msgs.msg import AckermannDriveStamped
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -60,6 +64,7 @@ from tt_common.ros.qos import LATCHED
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.params import declare_fields, declare_vehicle, obstacle_triples
+from tt_common.ros.diagnostics import Diagnostics
 from tt_common.ros.watch import InputWatch
 from tt_common.ros.conversions import obstacles_from_markers, pose_stamped, pose_xy_yaw, seconds_of, stamp_of
 
@@ -98,6 +103,12 @@ class NmpcPlannerNode(LeanNode):
         self.stop_on_goal = d("stop_on_goal", True, "hold zero speed once the goal is reached")
         self.route_lockstep = d("route_lockstep", False, "a tick waits for a running route (re-)plan: true with "
                                 "a lockstep sim (tt-bringup sets it)", read_only=True)
+        self.input_lockstep = d("input_lockstep", 0.0, "with a lockstep sim, the scan period p: a tick at t waits "
+                                "(at most input_wait) for the hitch at t and the pose and obstacles of the newest scan "
+                                "at or before t, and uses those, whatever else has arrived; 0 = off, the newest "
+                                "inputs (tt-bringup sets the lidar period)", low=0.0, high=10.0, read_only=True)
+        self.input_wait = d("input_wait", 0.5, "with input_lockstep: the longest a tick waits for its inputs [wall s]",
+                            low=0.0, high=10.0, read_only=True)
         values = declare_fields(self, "planner", NmpcSettings, NmpcSettings(), SETTINGS_RANGES, read_only=STRUCTURAL)
         try:
             settings = NmpcSettings(**values).validate()
@@ -120,11 +131,13 @@ class NmpcPlannerNode(LeanNode):
 
         control = MutuallyExclusiveCallbackGroup()
         sensors = MutuallyExclusiveCallbackGroup()
-        self.pub_cmd = self.create_publisher(TwistStamped, "ctrl_raw", 10)
+        self.pub_cmd = self.create_publisher(AckermannDriveStamped, "ctrl_raw", 10)
         self.pub_twist = self.create_publisher(TwistStamped, "twist_raw", 10)
         self.pub_local = self.create_publisher(Path, "local_path", 10)
         self.pub_local_tractor = self.create_publisher(Path, "local_path/tractor", 10)
         self.pub_status = self.create_publisher(DiagnosticArray, "nmpc/status", 10)
+        self.diagnostics = Diagnostics(self, "control", "nmpc")
+        self._solve_window: list[float] = []
         self.pub_mission = self.create_publisher(String, "nmpc/mission", LATCHED)
         self.create_subscription(PoseStamped, "ndt_pose", self._on_pose, 10, callback_group=sensors)
         self.create_subscription(JointState, "joint_states", self._on_joints, 10, callback_group=sensors)
@@ -148,6 +161,13 @@ class NmpcPlannerNode(LeanNode):
         self.obstacles = self.fixed_obstacles
         self.obstacles_dirty = False
         self.obstacles_received = not self.perceived
+        self.obstacles_stamp = -math.inf
+        self.input_timeouts = 0
+        self.pose_history: collections.deque = collections.deque(maxlen=20)
+        self.obstacle_history: collections.deque = collections.deque(maxlen=20)   # (stamp, obstacles)
+        self._tick_pose = None
+        self._tick_obstacles_stamp = None
+        self._inputs_lost: set[str] = set()
         self.path_msg: ReferencePath | None = None
         self.goal_msg: Goal | None = None
         self.history: list[tuple[float, float, float]] = []         # (t, v, steer) sent
@@ -222,6 +242,7 @@ class NmpcPlannerNode(LeanNode):
             self._reject("pose", f"ndt_pose rejected: stamp {t:.3f} older than {self.pose[0]:.3f}")
             return
         self.pose = (t, *pose)
+        self.pose_history.append(self.pose)
 
     def _on_joints(self, msg: JointState) -> None:
         if self.hitch_joint not in msg.name:
@@ -239,7 +260,12 @@ class NmpcPlannerNode(LeanNode):
         if obs is None:
             self._reject("obstacles", f"obstacle markers rejected: non-finite, bad scale or not in {self.map_frame!r}")
             return
-        if self.perceived:
+        if msg.markers:
+            self.obstacles_stamp = max(self.obstacles_stamp, seconds_of(msg.markers[0].header.stamp))
+        if self.perceived and self.input_lockstep > 0:      # the tick picks them by stamp
+            self.obstacle_history.append((self.obstacles_stamp, np.vstack([self.fixed_obstacles, obs])))
+            self.obstacles_received = True
+        elif self.perceived:
             self.obstacles = np.vstack([self.fixed_obstacles, obs])
             self.obstacles_dirty = True
             self.obstacles_received = True
@@ -286,10 +312,12 @@ class NmpcPlannerNode(LeanNode):
             return
         self.next_tick = (math.floor(t / self.dt + 1e-6) + 1) * self.dt
         with self._cv:
-            if self._busy:
+            if self._busy and self.input_lockstep <= 0:
                 self.missed_deadlines += 1
                 late = True
             else:
+                # in input lockstep a tick that finds the last one still finishing (its status, after the
+                # command went out) waits for it: the lockstep sim waits for this tick's command anyway
                 self._busy = True
                 self._pending_tick = t
                 self._cv.notify()
@@ -307,6 +335,7 @@ class NmpcPlannerNode(LeanNode):
                 if self._stopping:
                     return
                 t, self._pending_tick = self._pending_tick, None
+                self._busy = True
             try:
                 self._tick(t)
             except Exception as exc:   # never let the control thread die: stop the vehicle and say why
@@ -314,7 +343,7 @@ class NmpcPlannerNode(LeanNode):
                 self._send(t, 0.0, 0.0, None)
             finally:
                 with self._cv:
-                    self._busy = False
+                    self._busy = self._pending_tick is not None
 
     def _send_fallback(self, t: float) -> None:
         plan = self.planner.plan if self.planner is not None else None
@@ -345,16 +374,17 @@ class NmpcPlannerNode(LeanNode):
             return None, "waiting for global_path"
         if self.planner is None and self._mission_goal() is None:
             return None, "waiting for a goal (goal parameter, goal_pose or global_path)"
-        if self.pose is None or self.hitch is None:
-            return None, "waiting for " + ("ndt_pose" if self.pose is None else "joint_states")
-        age = t - self.pose[0]
+        pose = self._tick_pose if self.input_lockstep > 0 else self.pose
+        if pose is None or self.hitch is None:
+            return None, "waiting for " + ("ndt_pose" if pose is None else "joint_states")
+        age = t - pose[0]
         if age > self.pose_timeout:
             return None, f"pose stale ({age:.2f} s)"
         if t - self.hitch[0] > self.pose_timeout:
             return None, f"hitch stale ({t - self.hitch[0]:.2f} s)"
-        state = np.array([self.pose[1], self.pose[2], self.pose[3], self.hitch[1]])
+        state = np.array([pose[1], pose[2], pose[3], self.hitch[1]])
         if self.compensate and age > 1e-6:
-            state = self._propagate(state, self.pose[0], t)
+            state = self._propagate(state, pose[0], t)
             state[3] = self.hitch[1]    # the joint encoder is fresher than the scan
         return state, "ok"
 
@@ -371,10 +401,43 @@ class NmpcPlannerNode(LeanNode):
             t += h
         return state
 
+    def _wait_for_inputs(self, t: float) -> None:
+        """Lockstep on the inputs: a tick uses the data stamped up to its time, not whichever of it the
+        executor happened to take first, so a lockstep run is the same on any machine. An input that
+        has never arrived is not waited for; one that does not come within input_wait is counted."""
+        p = self.input_lockstep
+        scan = math.floor(t / p + 1e-6) * p       # the newest scan at or before t
+        checks = {}
+        if self.hitch is not None:
+            checks["hitch"] = lambda: self.hitch[0] >= t - 1e-6
+        if self.pose is not None:
+            checks["pose"] = lambda: self.pose[0] >= scan - 1e-6
+        if self.perceived and self.obstacles_stamp > -math.inf:
+            checks["obstacles"] = lambda: self.obstacles_stamp >= scan - 1e-6
+        # an input that timed out (its producer stalled or died) is not waited for again until it is back
+        self._inputs_lost -= {name for name, ok in checks.items() if ok()}
+        waited = {name: ok for name, ok in checks.items() if name not in self._inputs_lost}
+        deadline = time.monotonic() + self.input_wait
+        while not all(ok() for ok in waited.values()):
+            if time.monotonic() > deadline:
+                self.input_timeouts += 1
+                self._inputs_lost |= {name for name, ok in waited.items() if not ok()}
+                break
+            time.sleep(0.0005)
+        newest = lambda history, stamp_of: max((h for h in list(history) if stamp_of(h) <= scan + 1e-6),  # noqa: E731
+                                               key=stamp_of, default=None)
+        self._tick_pose = newest(self.pose_history, lambda h: h[0])
+        obstacles = newest(self.obstacle_history, lambda h: h[0])
+        if obstacles is not None and (self._tick_obstacles_stamp != obstacles[0]):
+            self.obstacles, self._tick_obstacles_stamp = obstacles[1], obstacles[0]
+            self.obstacles_dirty = True
+
     def _tick(self, t: float) -> None:
         """One control step (on the solver thread). Ticks fall on the grid k * dt of sim time,
         where the sim's lockstep waits for them."""
         self.ticks += 1
+        if self.input_lockstep > 0:
+            self._wait_for_inputs(t)
         if self._pending_settings is not None:
             self._rebuild(self._pending_settings)
         state, why = self._state_at(t)
@@ -574,10 +637,11 @@ class NmpcPlannerNode(LeanNode):
         self.history.append((t, v, steer))
         if len(self.history) > 200:
             del self.history[:100]
-        cmd = TwistStamped()
+        cmd = AckermannDriveStamped()
         cmd.header.stamp = stamp_of(t)
         cmd.header.frame_id = self.base_frame
-        cmd.twist.linear.x, cmd.twist.angular.z = v, steer
+        cmd.drive.speed, cmd.drive.steering_angle = v, steer
+        cmd.drive.steering_angle_velocity, cmd.drive.acceleration = s.steer_rate_max, s.accel_max
         self.pub_cmd.publish(cmd)
         tw = TwistStamped()
         tw.header = cmd.header
@@ -599,7 +663,7 @@ class NmpcPlannerNode(LeanNode):
         st = DiagnosticStatus(name="nmpc_planner", hardware_id="nmpc", message=message,
                               level=DiagnosticStatus.OK if mode in ("track", "goal") else DiagnosticStatus.WARN)
         values = {"mode": mode, "mission": self.mission, "ticks": str(self.ticks), "stale_ticks": str(self.stale_ticks),
-                  "missed_deadlines": str(self.missed_deadlines),
+                  "missed_deadlines": str(self.missed_deadlines), "input_timeouts": str(self.input_timeouts),
                   "obstacles": str(len(self.obstacles))}
         values.update({f"rejected_{k}": str(v) for k, v in self.rejected.items()})
         if out is not None:
@@ -616,6 +680,16 @@ class NmpcPlannerNode(LeanNode):
         msg.header.stamp = stamp_of(t)
         msg.status = [st]
         self.pub_status.publish(msg)
+        if out is not None:
+            self._solve_window.append(1e3 * out.result.solve_time_s)
+        summary = {k: values[k] for k in ("mode", "mission", "ticks", "missed_deadlines", "stale_ticks", "obstacles",
+                                           "solver_failures", "replans") if k in values}
+        if self._solve_window:
+            w = np.array(self._solve_window)
+            summary.update(solve_time_ms_median=f"{np.median(w):.2f}", solve_time_ms_max=f"{w.max():.2f}",
+                           solves=str(len(w)))
+        if self.diagnostics.update(t, st.level, message, summary):
+            self._solve_window = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,7 +1,8 @@
 """The ``waypoint_loader`` node: a waypoint CSV (x, y[, yaw, direction]) -> latched ``/global_path``.
 
 Our stand-in for Autoware's vector map. The path is published once with transient-local
-QoS (late subscribers get it) in the ``map_frame`` (default ``map``).
+QoS (late subscribers get it) in the ``map_frame`` (default ``map``); its health goes to
+``/diagnostics`` once per second (node clock).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from nav_msgs.msg import Path
 
 from nmpc_planner.path import read_waypoint_file
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.diagnostics import OK, Diagnostics
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.conversions import pose_stamped
 
@@ -35,6 +37,11 @@ class WaypointLoader(LeanNode):
         msg.poses = [pose_stamped(frame, 0.0, p[0], p[1], float(a)) for p, a in zip(points, yaw)]
         self.pub.publish(msg)
         self.get_logger().info(f"/global_path: {len(points)} waypoints from {file}")
+        self.diagnostics = Diagnostics(self, "global path", "waypoints")
+        values = {"waypoints": len(points), "file": file, "length_m": f"{np.hypot(*d.T).sum():.2f}"}
+        self.create_timer(1.0, lambda: self.diagnostics.update(
+            self.get_clock().now().nanoseconds * 1e-9, OK, "path published",
+            dict(values, subscribers=self.pub.get_subscription_count())))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -2,30 +2,43 @@
 
 ``/ndt_pose`` (PoseStamped, ``map``) is the trailer axle midpoint, the planner's state pose;
 ``/ndt/lidar_pose`` is the matched 6-DoF lidar (kingpin) pose that perception uses to put
-obstacles on the map; ``/ndt/status`` (DiagnosticArray) carries fitness, RMSE, latency
-and the reason of every rejected match. A rejected match publishes no pose, so consumers
+obstacles on the map; ``/diagnostics`` carries fitness, RMSE, latency and the reason of a
+rejected match; ``lockstep/scan_done`` answers every scan received (matched or not). A rejected match publishes no pose, so consumers
 see the pose go stale rather than a wrong one. ``/ndt/points_aligned`` (PointCloud2, ``map``)
 is the matched, filtered scan put on the map by the match, published only while someone
-listens (RViz, without a transform tree).
+listens.
+
+Frames (REP 105): the localizer owns ``map -> odom``. For each matched scan it publishes on
+``/tf``, at the scan's stamp, the transform that puts the wheel odometry's ``base_link``
+(``odom``, nav_msgs/Odometry) where the match puts the lidar: ``map_T_odom = map_T_lidar *
+lidar_T_base(hitch) * odom_T_base^-1``, with the hitch from ``joint_states`` and ``lidar_T_base``
+from the URDF. Without odometry or a hitch angle near the scan's stamp, no transform is sent.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 from typing import Sequence
 
-import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header
 
+from tt_common.frames import RobotTree, inverse, planar, quaternion_of
 from tt_common.resources import package_share
 from tt_common.ros.qos import SCAN_QOS
 from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_pose
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle
+from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.watch import InputWatch
-from tt_common.ros.conversions import cloud_xyz, pose_stamped, pose_xy_yaw, seconds_of, xyz_cloud_msg
+from tt_common.topics import SCAN_DONE_TOPIC
+from tt_common.ros.conversions import (cloud_xyz, pose_matrix, pose_stamped, pose_xy_yaw, seconds_of, transform_msg,
+                                       xyz_cloud_msg)
 
 
 class NdtLocalizer(LeanNode):
@@ -52,6 +65,18 @@ class NdtLocalizer(LeanNode):
             max_range=d("ndt.max_range", 30.0, "ignore points beyond [m]", low=1.0, high=300.0),
             map_voxel=d("ndt.map_voxel", 0.35, "the map is thinned to one point per voxel for matching; "
                         "0 = as loaded [m]", low=0.0, high=2.0))
+        self.odom_frame = d("odom_frame", "odom", "frame of the wheel odometry; map -> odom is published on /tf")
+        self.base_frame = d("base_frame", "base_link", "the odometry's child frame (tractor rear axle)")
+        self.lidar_frame = d("lidar_frame", "velodyne", "the URDF link the matched pose is of")
+        self.hitch_joint = d("hitch_joint", "hitch_joint", "joint_states name of the hitch angle")
+        self.publish_tf = d("publish_tf", True, "publish map -> odom on /tf")
+        urdf_file = d("urdf_file", "", "the vehicle's URDF (frames); empty = the package's urdf/tractor_trailer.urdf")
+        urdf_path = urdf_file or str(package_share("urdf", "tractor_trailer.urdf"))
+        try:
+            self.tree = RobotTree(open(urdf_path).read())
+            self.tree.between(self.base_frame, self.lidar_frame, {})
+        except (OSError, ValueError, KeyError) as exc:
+            raise ParamError(f"parameter 'urdf_file': {urdf_path}: {exc}") from None
         self.lidar_height = d("lidar_height", -1.0, "lidar height for the initial pose; < 0 = vehicle config",
                               low=-1.0, high=10.0)
         if self.lidar_height < 0:
@@ -65,10 +90,18 @@ class NdtLocalizer(LeanNode):
             raise ParamError(f"parameter 'initial_pose': expected [x, y, yaw] or [0.0], got {list(initial)}")
         self.pub_pose = self.create_publisher(PoseStamped, "ndt_pose", 10)
         self.pub_lidar = self.create_publisher(PoseStamped, "ndt/lidar_pose", 10)
-        self.pub_status = self.create_publisher(DiagnosticArray, "ndt/status", 10)
+        self.pub_done = self.create_publisher(Header, SCAN_DONE_TOPIC, 20)
+        self.diagnostics = Diagnostics(self, "localization", "ndt")
         self.pub_aligned = self.create_publisher(PointCloud2, "ndt/points_aligned", 5)
         self.create_subscription(PointCloud2, "points_raw", self._on_scan, SCAN_QOS)
         self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initialpose, 10)
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", 20)
+        self.odom: collections.deque = collections.deque(maxlen=200)     # (t, odom_T_base)
+        self.hitch: collections.deque = collections.deque(maxlen=200)    # (t, hitch angle)
+        self.create_subscription(Odometry, "odom", self._on_odom, 50)
+        self.create_subscription(JointState, "joint_states", self._on_joints, 50)
+        self.tf_sent = self.tf_skipped = 0
+        self._pending_tf: collections.deque = collections.deque(maxlen=20)   # matched scans awaiting odometry
         self.last_stamp = -math.inf
         self._last_published: tuple | None = None
         self.watch = InputWatch(self, timeout=5.0)
@@ -95,29 +128,90 @@ class NdtLocalizer(LeanNode):
         self._initialise(*pose)
         self.get_logger().info(f"initialised at trailer axle ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
 
+    def _on_odom(self, msg: Odometry) -> None:
+        m = pose_matrix(msg.pose)
+        t = seconds_of(msg.header.stamp)
+        if m is not None and (not self.odom or t > self.odom[-1][0]):
+            self.odom.append((t, m))
+            self._flush_tf()
+
+    def _on_joints(self, msg: JointState) -> None:
+        if self.hitch_joint in msg.name and len(msg.position) == len(msg.name):
+            value = msg.position[msg.name.index(self.hitch_joint)]
+            t = seconds_of(msg.header.stamp)
+            if math.isfinite(value) and (not self.hitch or t > self.hitch[-1][0]):
+                self.hitch.append((t, float(value)))
+                self._flush_tf()
+
+    @staticmethod
+    def _bracket(buffer, t: float):
+        """(a, b, w): the samples around ``t`` and the weight of b; None when t is outside them."""
+        for k in range(len(buffer) - 1, -1, -1):
+            if abs(buffer[k][0] - t) < 1e-6:
+                return buffer[k][1], buffer[k][1], 0.0
+            if buffer[k][0] < t:
+                if k + 1 == len(buffer):
+                    return None
+                (ta, a), (tb, b) = buffer[k], buffer[k + 1]
+                return a, b, (t - ta) / (tb - ta)
+        return None
+
+    def _odom_at(self, t: float):
+        got = self._bracket(self.odom, t)
+        if got is None:
+            return None
+        a, b, w = got
+        if w == 0.0:
+            return a
+        yaw = lambda m: math.atan2(m[1, 0], m[0, 0])  # noqa: E731   wheel odometry is planar
+        dyaw = math.remainder(yaw(b) - yaw(a), 2 * math.pi)
+        p = (1 - w) * a[:3, 3] + w * b[:3, 3]
+        return planar(p[0], p[1], yaw(a) + w * dyaw, p[2])
+
+    def _flush_tf(self) -> None:
+        """Publish map -> odom for matched scans whose odometry and hitch have arrived (interpolated to the
+        scan's stamp); a scan whose odometry has not come within 0.5 s of newer scans is skipped."""
+        while self._pending_tf:
+            stamp, t, map_t_lidar = self._pending_tf[0]
+            odom_t_base = self._odom_at(t)
+            hitch = self._bracket(self.hitch, t)
+            if odom_t_base is None or hitch is None:
+                if self.last_stamp - t > 0.5 or len(self._pending_tf) == self._pending_tf.maxlen:
+                    self._pending_tf.popleft()
+                    self.tf_skipped += 1
+                    continue
+                return
+            self._pending_tf.popleft()
+            h = (1 - hitch[2]) * hitch[0] + hitch[2] * hitch[1]
+            base_t_lidar = self.tree.between(self.base_frame, self.lidar_frame, {self.hitch_joint: h})
+            map_t_odom = map_t_lidar @ inverse(base_t_lidar) @ inverse(odom_t_base)
+            self.pub_tf.publish(TFMessage(transforms=[transform_msg(stamp, self.map_frame, self.odom_frame,
+                                                                    map_t_odom)]))
+            self.tf_sent += 1
+
     def _on_scan(self, msg: PointCloud2) -> None:
         self.watch.seen("points_raw")
         t = seconds_of(msg.header.stamp)
         if not self.initialised:
-            self._status(msg.header.stamp, DiagnosticStatus.WARN, "not initialised: waiting for /initialpose", {})
+            self._status(msg.header.stamp, WARN, "not initialised: waiting for /initialpose", {})
             return
         if t == self.last_stamp and self._last_published is not None:
             # the same scan again (a sim re-sending its first scan while the stack starts up):
             # answer it again, so a subscriber that missed the first answer gets it
             for pub, msg_out in zip((self.pub_pose, self.pub_lidar), self._last_published):
                 pub.publish(msg_out)
-            self._status(msg.header.stamp, DiagnosticStatus.OK, "repeated scan: last pose re-sent", {})
+            self._status(msg.header.stamp, OK, "repeated scan: last pose re-sent", {})
             return
         if t <= self.last_stamp:
             self.get_logger().warn(f"scan at {t:.3f} s is not newer than {self.last_stamp:.3f} s: skipped",
                                    throttle_duration_sec=5.0)
-            self._status(msg.header.stamp, DiagnosticStatus.WARN, "scan out of order: skipped", {})
+            self._status(msg.header.stamp, WARN, "scan out of order: skipped", {})
             return
         try:
             scan = cloud_xyz(msg, self.max_points)
         except ValueError as exc:
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
-            self._status(msg.header.stamp, DiagnosticStatus.WARN, f"scan rejected: {exc}", {})
+            self._status(msg.header.stamp, WARN, f"scan rejected: {exc}", {})
             return
         first = self.matcher.last_t is None
         result = self.matcher.match(scan, None if first else t)
@@ -130,20 +224,21 @@ class NdtLocalizer(LeanNode):
             self.matched += 1
             self.last_stamp = t          # a rejected scan may come again (sim start-up) and be retried
             self._publish_pose(msg.header.stamp, result)
-        self._status(msg.header.stamp, DiagnosticStatus.OK if result.ok else DiagnosticStatus.WARN, result.reason,
+            if self.publish_tf:
+                self._pending_tf.append((msg.header.stamp, t, result.transform))
+                self._flush_tf()
+        self._status(msg.header.stamp, OK if result.ok else WARN, result.reason,
                      {"fitness": f"{result.fitness:.3f}", "rmse": f"{result.rmse:.4f}",
                       "latency_ms": f"{1000 * result.seconds:.1f}", "points": str(result.points),
-                      "passes": str(result.passes)})
+                      "passes": str(result.passes), "tf_sent": str(self.tf_sent),
+                      "tf_skipped_no_odometry": str(self.tf_skipped)})
 
     def _status(self, stamp, level, message: str, values: dict) -> None:
-        """One /ndt/status per scan received, matched or not (the sim's lockstep waits on it)."""
-        status = DiagnosticStatus(name="ndt_localizer", hardware_id="ndt", level=level, message=message)
+        """Answer a scan on lockstep/scan_done (every scan received, matched or not: the sim's lockstep
+        and tt-play wait on it); the health on /diagnostics."""
+        self.pub_done.publish(Header(stamp=stamp, frame_id=self.get_name()))
         values = dict(values, matched=str(self.matched), rejected=str(self.rejected))
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        diag = DiagnosticArray()
-        diag.header.stamp = stamp
-        diag.status = [status]
-        self.pub_status.publish(diag)
+        self.diagnostics.update(seconds_of(stamp), level, message, values)
 
     def _publish_pose(self, stamp, result) -> None:
         x, y, yaw = trailer_axle_pose(result.transform, self.vehicle.trailer_length)
@@ -155,7 +250,7 @@ class NdtLocalizer(LeanNode):
         lidar.header.stamp = stamp
         tr = result.transform
         lidar.pose.position.x, lidar.pose.position.y, lidar.pose.position.z = (float(v) for v in tr[:3, 3])
-        qx, qy, qz, qw = _quat_from_matrix(tr[:3, :3])
+        qx, qy, qz, qw = quaternion_of(tr[:3, :3])
         lidar.pose.orientation.x, lidar.pose.orientation.y = qx, qy
         lidar.pose.orientation.z, lidar.pose.orientation.w = qz, qw
         self.pub_lidar.publish(lidar)
@@ -164,25 +259,6 @@ class NdtLocalizer(LeanNode):
             # the matched scan in map: RViz shows it without a map -> velodyne transform
             aligned = result.source @ tr[:3, :3].T + tr[:3, 3]
             self.pub_aligned.publish(xyz_cloud_msg(aligned, self.map_frame, stamp))
-
-
-def _quat_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:
-    w = math.sqrt(max(0.0, 1.0 + r[0, 0] + r[1, 1] + r[2, 2])) / 2.0
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + r[0, 0] - r[1, 1] - r[2, 2])) / 2.0, r[2, 1] - r[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] + r[1, 1] - r[2, 2])) / 2.0, r[0, 2] - r[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] - r[1, 1] + r[2, 2])) / 2.0, r[1, 0] - r[0, 1])
-    return float(x), float(y), float(z), float(w)
-
-
-def matrix_from_pose(msg: PoseStamped) -> np.ndarray:
-    q, p = msg.pose.orientation, msg.pose.position
-    x, y, z, w = q.x, q.y, q.z, q.w
-    t = np.eye(4)
-    t[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
-    t[:3, 3] = (p.x, p.y, p.z)
-    return t
 
 
 def main(argv: Sequence[str] | None = None) -> int:

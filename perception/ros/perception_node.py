@@ -14,22 +14,24 @@ the circle fits, the tracker and the markers wait for the scan's pose.
 from __future__ import annotations
 
 import collections
+import math
 from typing import Sequence
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from perception.clustering import ClusterConfig, ObstacleTracker
 from tt_common.ros.qos import SCAN_QOS
-from perception.ros.ndt_node import matrix_from_pose
 from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles, prepare_scan
 from tt_common.ros.node import LeanNode, declare, run_node
 from tt_common.ros.params import declare_vehicle
+from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.watch import InputWatch
-from tt_common.topics import OBJECTS_TOPIC
-from tt_common.ros.conversions import cloud_xyz, seconds_of, xyz_cloud_msg
+from tt_common.topics import OBJECTS_TOPIC, SCAN_DONE_TOPIC
+from tt_common.ros.conversions import cloud_xyz, pose_matrix, seconds_of, xyz_cloud_msg
 
 
 
@@ -72,13 +74,28 @@ class Perception(LeanNode):
         self.watch.expect("points_raw", "is the lidar driver (or sim_bridge) running on this ROS domain?")
         self.watch.expect("ndt/lidar_pose", "is ndt_localizer running and initialised?")
         self.processed = 0
+        self.dropped = 0
+        self.last_processed = -math.inf
+        self.last_markers: MarkerArray | None = None
+        self.pub_done = self.create_publisher(Header, SCAN_DONE_TOPIC, 20)
+        self.diagnostics = Diagnostics(self, "obstacle detection", "lidar")
 
     def _on_scan(self, msg: PointCloud2) -> None:
         self.watch.seen("points_raw")
+        t = seconds_of(msg.header.stamp)
+        newest = max([self.last_processed] + [s[0] for s in self.scans])
+        if t <= newest:
+            # the same scan again (a simulator re-sending its first scan while the stack starts up) or an
+            # older one: no new information, so the tracks are not updated twice by one measurement
+            if t == self.last_processed and self.last_markers is not None:
+                self.pub_objects.publish(self.last_markers)
+            self._answer(msg.header.stamp, OK, "repeated or out-of-order scan: tracks unchanged", {})
+            return
         try:
             xyz = cloud_xyz(msg, self.max_points)
         except ValueError as exc:
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
+            self._answer(msg.header.stamp, WARN, f"scan rejected: {exc}", {})
             return
         prepared = prepare_scan(xyz, self.config)
         self.pub_filtered.publish(xyz_cloud_msg(prepared.filtered, msg.header.frame_id, msg.header.stamp))
@@ -88,8 +105,8 @@ class Perception(LeanNode):
 
     def _on_pose(self, msg: PoseStamped) -> None:
         self.watch.seen("ndt/lidar_pose")
-        pose = matrix_from_pose(msg)
-        if not np.all(np.isfinite(pose)) or msg.header.frame_id != self.map_frame:
+        pose = pose_matrix(msg)
+        if pose is None or msg.header.frame_id != self.map_frame:
             self.get_logger().warn("lidar pose rejected: non-finite or not in map", throttle_duration_sec=5.0)
             return
         self.poses.append((seconds_of(msg.header.stamp), pose))
@@ -104,6 +121,8 @@ class Perception(LeanNode):
             if gaps[best] > self.pose_tolerance:
                 if self.poses[-1][0] > t + self.pose_tolerance:   # its pose will never come
                     self.scans.popleft()
+                    self.dropped += 1
+                    self._answer(stamp, WARN, "scan dropped: no lidar pose within pose_tolerance", {})
                     continue
                 return
             if gaps[best] > 1e-3 and self.poses[-1][0] < t:       # an exact pose may still come
@@ -136,6 +155,14 @@ class Perception(LeanNode):
             markers.markers.append(m)
         self.pub_objects.publish(markers)
         self.processed += 1
+        self.last_processed, self.last_markers = seconds_of(stamp), markers
+        self._answer(stamp, OK, "tracking", {"clusters": len(detections), "tracks": len(tracks)})
+
+    def _answer(self, stamp, level, message: str, values: dict) -> None:
+        """Answer a scan on lockstep/scan_done (processed, rejected or dropped); health on /diagnostics."""
+        self.pub_done.publish(Header(stamp=stamp, frame_id=self.get_name()))
+        self.diagnostics.update(seconds_of(stamp), level, message,
+                                dict(values, processed=self.processed, dropped=self.dropped))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

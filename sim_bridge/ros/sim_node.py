@@ -1,9 +1,11 @@
 """The ``sim_bridge`` node: steps the PyBullet world and speaks ROS 2.
 
-Publishes ``/clock``, ``points_raw``, ``imu_raw``, ``joint_states``,
-``ground_truth/pose``, ``ground_truth/tractor_pose``, ``sim/collisions`` and
-``sim/status``; subscribes ``ctrl_raw`` (TwistStamped: linear.x = tractor speed [m/s,
-signed], angular.z = front steering angle [rad]). The world, the start pose, the obstacles and
+Publishes ``/clock``, ``points_raw``, ``imu_raw``, ``joint_states``, wheel odometry on ``odom``
+(nav_msgs/Odometry) and as the ``odom -> base_link`` transform on ``/tf``,
+``ground_truth/pose``, ``ground_truth/tractor_pose``, ``sim/collisions`` and its health on
+``/diagnostics`` (1 Hz sim time); subscribes ``ctrl_raw`` (ackermann_msgs/AckermannDriveStamped: drive.speed = tractor
+rear-axle speed [m/s, negative = reverse], drive.steering_angle = front steering angle [rad];
+the steering PD and wheel velocity loops act at once, so the rate fields are not used). The world, the start pose, the obstacles and
 the vehicle are parameters (``world``, ``start``, ``obstacles``, ``vehicle.*``).
 
 The node owns simulated time. In ``lockstep`` mode (the default when not real time) it
@@ -19,13 +21,14 @@ from typing import Sequence
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, TwistStamped
+from ackermann_msgs.msg import AckermannDriveStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
+from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
-from std_msgs.msg import UInt32
-from visualization_msgs.msg import MarkerArray
+from std_msgs.msg import Header, UInt32
+from tf2_msgs.msg import TFMessage
 
 from sim_bridge.geometry import load_world
 from sim_bridge.lidar import LidarConfig
@@ -34,8 +37,10 @@ from rclpy.parameter import Parameter
 
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle, obstacle_triples
-from tt_common.topics import OBJECTS_TOPIC
+from tt_common.ros.diagnostics import OK, WARN, Diagnostics
+from tt_common.topics import SCAN_DONE_TOPIC
 from tt_common.ros.conversions import cloud_msg, pose_stamped, seconds_of, stamp_of
+from sim_bridge.odometry import WheelOdometry
 from sim_bridge.world import PhysicsConfig, SimWorld
 
 
@@ -54,6 +59,9 @@ class SimBridge(LeanNode):
         self.map_frame = d("map_frame", "map", "frame of the ground-truth poses")
         self.lidar_frame = d("lidar_frame", "velodyne", "frame id of points_raw")
         self.imu_frame = d("imu_frame", "imu_link", "frame id of imu_raw")
+        self.odom_frame = d("odom_frame", "odom", "frame of the wheel odometry (REP 105)")
+        self.base_frame = d("base_frame", "base_link", "the tractor's rear-axle frame, child of odom_frame")
+        self.publish_tf = d("publish_tf", True, "publish odom -> base_link on /tf")
         if len(start) != 4 or not all(math.isfinite(v) for v in start) or abs(start[3]) >= math.pi / 2:
             raise ParamError(f"parameter 'start': expected finite [x, y, yaw, hitch] with |hitch| < pi/2, got "
                              f"{list(start)}")
@@ -65,7 +73,7 @@ class SimBridge(LeanNode):
         self.lockstep_timeout = d("lockstep_timeout", 2.0, "wall seconds to wait for a tick's command", low=0.01,
                                   high=60.0)
         self.sync_sensors = d("lockstep_sensors", True, "in lockstep, publish a scan only once localization and "
-                              "perception have answered the previous one (/ndt/status, obstacle markers)")
+                              "perception have answered the previous one (lockstep/scan_done)")
         self.sensor_timeout = d("sensor_timeout", 0.3, "wall seconds to wait for a scan's consumers (a lost scan "
                                 "is not answered)", low=0.01, high=60.0)
         self.startup_timeout = d("startup_timeout", 120.0, "wall seconds to wait for the first command", low=0.0,
@@ -111,16 +119,17 @@ class SimBridge(LeanNode):
         self.pub_points = self.create_publisher(PointCloud2, "points_raw", qos_profile_sensor_data)
         self.pub_imu = self.create_publisher(Imu, "imu_raw", qos_profile_sensor_data)
         self.pub_joints = self.create_publisher(JointState, "joint_states", 10)
+        self.pub_odom = self.create_publisher(Odometry, "odom", 10)
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", 100)
+        self.odometry = WheelOdometry(vehicle.track_width)
         self.pub_gt = self.create_publisher(PoseStamped, "ground_truth/pose", 10)
         self.pub_gt_tractor = self.create_publisher(PoseStamped, "ground_truth/tractor_pose", 10)
         self.pub_collisions = self.create_publisher(UInt32, "sim/collisions", LATCHED)
-        self.pub_status = self.create_publisher(DiagnosticArray, "sim/status", 10)
-        self.create_subscription(TwistStamped, "ctrl_raw", self._on_cmd, 10)
-        self.answered = {"localization": -math.inf, "perception": -math.inf}
-        self.create_subscription(DiagnosticArray, "ndt/status", lambda m: self._answered("localization", m.header.stamp),
-                                 10)
-        self.create_subscription(MarkerArray, OBJECTS_TOPIC, lambda m: self._answered(
-            "perception", m.markers[0].header.stamp) if m.markers else None, 10)
+        self.diagnostics = Diagnostics(self, "simulation", "pybullet")
+        self.create_subscription(AckermannDriveStamped, "ctrl_raw", self._on_cmd, 10)
+        self.answered: dict[str, float] = {}
+        """Newest scan stamp each scan consumer (by its node name) has answered on lockstep/scan_done."""
+        self.create_subscription(Header, SCAN_DONE_TOPIC, self._on_scan_done, 20)
         self.last_scan = None
         self.sensor_timeouts = 0
         self.last_cmd_stamp = -math.inf
@@ -135,12 +144,13 @@ class SimBridge(LeanNode):
         self._wall_start = None
         self._published_collisions = -1
         self._executor = None
+        self._last_out: dict = {}
         self.get_logger().info(f"world {world.name!r}: {len(world.cylinders)} cylinders, {len(world.boxes)} boxes; "
                                f"lidar {self.sim.lidar.n_rays} rays at {lidar.rate_hz} Hz ({self.lidar_backend})")
 
     # -- commands -------------------------------------------------------------------------
-    def _on_cmd(self, msg: TwistStamped) -> None:
-        speed, steer = msg.twist.linear.x, msg.twist.angular.z
+    def _on_cmd(self, msg: AckermannDriveStamped) -> None:
+        speed, steer = msg.drive.speed, msg.drive.steering_angle
         if not (math.isfinite(speed) and math.isfinite(steer)):
             self.cmd_rejected += 1
             if self.sim.time - self._last_reject_log > 1.0:
@@ -153,22 +163,23 @@ class SimBridge(LeanNode):
         self.last_cmd_stamp = seconds_of(msg.header.stamp)
         self.cmd_received += 1
 
-    def _answered(self, who: str, stamp) -> None:
-        self.answered[who] = max(self.answered[who], seconds_of(stamp))
+    def _on_scan_done(self, msg: Header) -> None:
+        self.answered[msg.frame_id] = max(self.answered.get(msg.frame_id, -math.inf), seconds_of(msg.stamp))
 
     def _wait_for_sensors(self, executor) -> None:
         """Lockstep on the scan consumers: they have seen the last scan before the next goes out.
 
-        A consumer that is not running (no answer ever) is not waited for.
+        A consumer that has never answered (not running, or not a lockstep consumer), or has not answered
+        within ``sensor_timeout`` since it last did, is not waited for until it answers again.
         """
         if self.last_scan is None:
             return
         t = self.last_scan
-        for who in ("localization", "perception"):
-            if self.answered[who] == -math.inf:
-                continue
+        for who in list(self.answered):
             if not self._spin_until(executor, lambda: self.answered[who] >= t - 1e-6, self.sensor_timeout):
                 self.sensor_timeouts += 1
+                # gone (killed, restarting): not waited for again until it answers a scan
+                del self.answered[who]
 
     # -- main loop ------------------------------------------------------------------------
     def _publish(self, t: float) -> None:
@@ -178,17 +189,18 @@ class SimBridge(LeanNode):
         if k % per(self.clock_rate) == 0 or k % self._ticks_per_control == 0:
             clock = Clock()
             clock.clock = stamp_of(t)
-            self.pub_clock.publish(clock)
+            self._out(self.pub_clock, clock)
         if k % per(self.state_rate) == 0:
             state = sim.state()
-            self.pub_gt.publish(pose_stamped(self.map_frame, t, state[0], state[1], state[2]))
+            self._out(self.pub_gt, pose_stamped(self.map_frame, t, state[0], state[1], state[2]))
             axle, yaw1 = sim.tractor_pose()
-            self.pub_gt_tractor.publish(pose_stamped(self.map_frame, t, axle[0], axle[1], yaw1))
+            self._out(self.pub_gt_tractor, pose_stamped(self.map_frame, t, axle[0], axle[1], yaw1))
             names, pos, vel = sim.joint_states()
             js = JointState()
             js.header.stamp = stamp_of(t)
             js.name, js.position, js.velocity = names, pos, vel
-            self.pub_joints.publish(js)
+            self._out(self.pub_joints, js)
+            self._publish_odometry(t)
         if k % per(self.imu_rate) == 0:
             acc, gyro, quat = sim.imu(1.0 / self.imu_rate)
             imu = Imu()
@@ -200,19 +212,46 @@ class SimBridge(LeanNode):
             p = sim.physics
             imu.angular_velocity_covariance[0::4] = [p.imu_gyro_noise ** 2] * 3
             imu.linear_acceleration_covariance[0::4] = [p.imu_accel_noise ** 2] * 3
-            self.pub_imu.publish(imu)
+            self._out(self.pub_imu, imu)
         if k % per(sim.lidar.config.rate_hz) == 0:
             cloud = cloud_msg(sim.scan(self.lidar_backend), self.lidar_frame, t)
             # the scan is cast first: in lockstep that overlaps the consumers' work on the last one
             if self._executor is not None and self.sync_sensors and self.lockstep and not self.realtime:
                 self._wait_for_sensors(self._executor)
-            self.pub_points.publish(cloud)
+            self._out(self.pub_points, cloud)
             self.last_scan = t
         if sim.collision_events != self._published_collisions:
-            self.pub_collisions.publish(UInt32(data=sim.collision_events))
+            self._out(self.pub_collisions, UInt32(data=sim.collision_events))
             self._published_collisions = sim.collision_events
         if k % per(1.0) == 0:
             self._publish_status(t)
+
+    def _publish_odometry(self, t: float) -> None:
+        o = self.odometry
+        msg = Odometry()
+        msg.header.stamp = stamp_of(t)
+        msg.header.frame_id = self.odom_frame
+        msg.child_frame_id = self.base_frame
+        p = msg.pose.pose
+        p.position.x, p.position.y = o.x, o.y
+        p.orientation.z, p.orientation.w = math.sin(o.yaw / 2.0), math.cos(o.yaw / 2.0)
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = o.speed, o.yaw_rate
+        # planar odometry: x, y, yaw drift slowly; z, roll, pitch are not measured
+        msg.pose.covariance[0::7] = [0.01, 0.01, 1e6, 1e6, 1e6, 0.01]
+        msg.twist.covariance[0::7] = [0.01, 0.01, 1e6, 1e6, 1e6, 0.01]
+        self._out(self.pub_odom, msg)
+        if self.publish_tf:
+            tf = TransformStamped(header=msg.header, child_frame_id=self.base_frame)
+            tf.transform.translation.x, tf.transform.translation.y = o.x, o.y
+            tf.transform.rotation = p.orientation
+            self._out(self.pub_tf, TFMessage(transforms=[tf]))
+
+    def _out(self, pub, msg) -> None:
+        """Publish, and keep the message: while waiting for the first command the sim re-sends the last
+        of each (the same scan, the same IMU sample), so how long the stack takes to start changes
+        neither what the nodes see nor the noise streams after it."""
+        pub.publish(msg)
+        self._last_out[pub] = msg
 
     def real_time_factor(self) -> float:
         if self._wall_start is None:
@@ -221,18 +260,14 @@ class SimBridge(LeanNode):
         return self.sim.time / wall if wall > 0 else 0.0
 
     def _publish_status(self, t: float) -> None:
-        status = DiagnosticStatus(name="sim_bridge", hardware_id="pybullet", level=DiagnosticStatus.OK,
-                                  message="running")
         values = {"sim_time": f"{t:.3f}", "real_time_factor": f"{self.real_time_factor():.3f}",
                   "collisions": str(self.sim.collision_events), "commands": str(self.cmd_received),
                   "commands_rejected": str(self.cmd_rejected), "tick_timeouts": str(self.tick_timeouts),
                   "sensor_timeouts": str(self.sensor_timeouts),
                   "braking": str(self.sim.braking)}
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        msg = DiagnosticArray()
-        msg.header.stamp = stamp_of(t)
-        msg.status = [status]
-        self.pub_status.publish(msg)
+        level = WARN if self.sim.braking or self.sim.collision_events else OK
+        message = "collision" if self.sim.collision_events else ("braking" if self.sim.braking else "running")
+        self.diagnostics.update(t, level, message, values)
 
     def _spin_until(self, executor, predicate, wall_timeout: float, republish: float | None = None) -> bool:
         deadline = time.monotonic() + wall_timeout
@@ -242,8 +277,8 @@ class SimBridge(LeanNode):
                 return False
             executor.spin_once(timeout_sec=0.002)
             if republish and time.monotonic() > next_pub:
-                self._steps = 0
-                self._publish(self.sim.time)
+                for pub, msg in list(self._last_out.items()):
+                    pub.publish(msg)
                 next_pub = time.monotonic() + republish
         return True
 
@@ -274,6 +309,7 @@ class SimBridge(LeanNode):
                 self.get_logger().warn(f"/ctrl_raw stale (last at {self.last_cmd_stamp:.2f} s): braking")
                 sim.set_command(0.0, sim.command[1], brake=True)
             sim.step(self.step_period)
+            self.odometry.update(*sim.rear_wheel_speeds(), self.step_period)
             self._steps += 1
             self._publish(sim.time)
             if self.realtime:

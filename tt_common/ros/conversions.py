@@ -7,10 +7,11 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import Pose, PoseStamped, Quaternion, TransformStamped
 from sensor_msgs.msg import PointCloud2, PointField
 from visualization_msgs.msg import Marker, MarkerArray
 
+from tt_common.frames import matrix_of, quaternion_of
 from tt_common.points import POINT_DTYPE
 
 
@@ -139,3 +140,22 @@ def obstacles_from_markers(msg: MarkerArray, frame: str = "map") -> np.ndarray |
 # -- parameters -------------------------------------------------------------------------------
 
 
+def transform_msg(stamp, parent: str, child: str, m: np.ndarray):
+    """A geometry_msgs/TransformStamped of the 4x4 transform ``m`` (child's frame in parent's)."""
+    tf = TransformStamped(child_frame_id=child)
+    tf.header.stamp = stamp
+    tf.header.frame_id = parent
+    tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = (float(v) for v in m[:3, 3])
+    q = tf.transform.rotation
+    q.x, q.y, q.z, q.w = quaternion_of(m[:3, :3])
+    return tf
+
+
+def pose_matrix(msg: PoseStamped) -> np.ndarray | None:
+    """The 4x4 transform of a pose (quaternion normalised), or None when it is not finite or zero."""
+    p, q = msg.pose.position, msg.pose.orientation
+    try:
+        m = matrix_of((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+    except ValueError:
+        return None
+    return m if np.all(np.isfinite(m)) else None
