@@ -17,6 +17,12 @@ if [ ${#missing[@]} -eq 0 ]; then
   echo "interfaces: $PACKAGES importable, nothing to build"
   exit 0
 fi
+need=()
+for tool in cmake cc c++ make; do command -v "$tool" >/dev/null || need+=("$tool"); done
+if [ ${#need[@]} -gt 0 ] && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+  echo "interfaces: installing cmake and a C/C++ compiler (missing: ${need[*]})"
+  (apt-get install -y -q cmake g++ make >/dev/null 2>&1) || { apt-get update -q >/dev/null && apt-get install -y -q cmake g++ make >/dev/null; }
+fi
 for tool in cmake cc c++ make; do
   command -v "$tool" >/dev/null || { echo "interfaces: error: '$tool' is needed to build ${missing[*]}" >&2; exit 2; }
 done

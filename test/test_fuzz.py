@@ -208,3 +208,149 @@ def test_planner_sends_no_motion_from_invalid_data_alone(planner):
     planner.pose = None
     planner._tick(1e6)
     assert all(v == 0.0 for v in sent)
+
+
+# -- the localizer's, perception's and the state publisher's handlers, in process ----------------
+
+def _in_process(cls, node: str, tmp_path_factory, **overrides):
+    import rclpy
+    from rclpy.context import Context
+
+    from rostest import domain_id, node_args
+    args = node_args(node, ROOT / "test" / "data" / "short_goal.yaml", tmp_path_factory.mktemp(f"fuzz_{node}"),
+                     **overrides)
+    context = Context()
+    rclpy.init(args=[node, "--ros-args", *args], context=context, domain_id=domain_id())
+    return cls(context=context), context
+
+
+def _close(node, context) -> None:
+    import rclpy
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+class _Published:
+    """Stands in for a publisher: keeps what the handler would have sent."""
+
+    def __init__(self):
+        self.messages = []
+
+    def publish(self, msg):
+        self.messages.append(msg)
+
+    def get_subscription_count(self):
+        return 1
+
+
+@pytest.fixture(scope="module")
+def localizer(tmp_path_factory):
+    from perception.ros.ndt_node import NdtLocalizer
+    node, context = _in_process(NdtLocalizer, "ndt_localizer", tmp_path_factory)
+    for name in ("pub_pose", "pub_lidar", "pub_tf", "pub_done", "pub_aligned"):
+        setattr(node, name, _Published())
+    yield node
+    _close(node, context)
+
+
+def _finite_pose_msgs(messages) -> bool:
+    return all(pose_xy_yaw(m) is not None for m in messages if isinstance(m, PoseStamped))
+
+
+@FAST
+@given(clouds(), st.tuples(any_float, any_float, any_float), st.sampled_from(["map", "odom", ""]), any_float)
+def test_localizer_handlers_never_raise_nor_publish_non_finite_poses(localizer, cloud, xyyaw, frame, stamp):
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from nav_msgs.msg import Odometry
+    t = stamp if math.isfinite(stamp) and 0 <= stamp < 1e9 else 1.0
+    init = PoseWithCovarianceStamped()
+    init.header.frame_id = frame
+    init.pose.pose.position.x, init.pose.pose.position.y = xyyaw[0], xyyaw[1]   # far off the map too
+    init.pose.pose.orientation.z, init.pose.pose.orientation.w = math.sin(xyyaw[2] / 2) if math.isfinite(
+        xyyaw[2]) else xyyaw[2], 1.0
+    localizer._on_initialpose(init)
+    odom = Odometry()
+    odom.header.stamp = stamp_of(t)
+    odom.pose.pose.position.x, odom.pose.pose.orientation.w = xyyaw[0], xyyaw[1]
+    localizer._on_odom(odom)
+    localizer._on_joints(JointState(name=["hitch_joint"], position=[xyyaw[2]]))
+    cloud.header.stamp = stamp_of(t)
+    localizer._on_scan(cloud)
+    assert _finite_pose_msgs(localizer.pub_pose.messages + localizer.pub_lidar.messages)
+    for tf_msg in localizer.pub_tf.messages:
+        for tf in tf_msg.transforms:
+            v = tf.transform.translation
+            assert all(math.isfinite(c) for c in (v.x, v.y, v.z))
+    assert all(np.all(np.isfinite(m)) for _, m in localizer.odom)
+    assert all(math.isfinite(h) for _, h in localizer.hitch)
+
+
+@pytest.fixture(scope="module")
+def perceiver(tmp_path_factory):
+    from perception.ros.perception_node import Perception
+    node, context = _in_process(Perception, "perception", tmp_path_factory)
+    for name in ("pub_filtered", "pub_no_ground", "pub_objects", "pub_done"):
+        setattr(node, name, _Published())
+    yield node
+    _close(node, context)
+
+
+@FAST
+@given(clouds(), st.tuples(any_float, any_float, any_float, any_float), st.sampled_from(["map", "odom"]), any_float)
+def test_perception_handlers_never_raise_nor_publish_bad_obstacles(perceiver, cloud, pose, frame, stamp):
+    t = stamp if math.isfinite(stamp) and 0 <= stamp < 1e9 else 1.0
+    msg = pose_stamped(frame, t, 0.0, 0.0, 0.0)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.orientation.z, msg.pose.orientation.w = pose
+    perceiver._on_pose(msg)
+    cloud.header.stamp = stamp_of(t)
+    cloud.header.frame_id = "velodyne"
+    perceiver._on_scan(cloud)
+    for markers in perceiver.pub_objects.messages:
+        assert obstacles_from_markers(markers) is not None
+    assert all(np.all(np.isfinite(p)) for _, p in perceiver.poses)
+
+
+@pytest.fixture(scope="module")
+def frames_node(tmp_path_factory):
+    from robot_state.ros.state_publisher_node import StatePublisher
+    node, context = _in_process(StatePublisher, "state_publisher", tmp_path_factory)
+    node.pub_tf = _Published()
+    yield node
+    _close(node, context)
+
+
+@FAST
+@given(st.lists(st.sampled_from(["hitch_joint", "front_left_steer_joint", "rear_left_wheel_joint", "nope", ""]),
+                max_size=6), st.lists(any_float, max_size=6))
+def test_state_publisher_publishes_only_finite_transforms_of_known_joints(frames_node, names, positions):
+    before = len(frames_node.pub_tf.messages)
+    frames_node._on_joints(JointState(name=names, position=positions))
+    sent = frames_node.pub_tf.messages[before:]
+    valid = len(names) == len(positions) and all(math.isfinite(p) for p in positions)
+    assert bool(sent) == (valid and any(n in frames_node.moving for n in names))
+    for msg in sent:
+        for tf in msg.transforms:
+            q, v = tf.transform.rotation, tf.transform.translation
+            assert all(math.isfinite(c) for c in (q.x, q.y, q.z, q.w, v.x, v.y, v.z))
+            assert tf.child_frame_id in frames_node.tree.links
+
+
+def test_an_initial_pose_far_off_the_map_yields_no_pose_only_rejections(localizer):
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    from tt_common.ros.conversions import xyz_cloud_msg
+    init = PoseWithCovarianceStamped()
+    init.header.frame_id = "map"
+    init.pose.pose.position.x = init.pose.pose.position.y = 1e4          # kilometres from the yard
+    init.pose.pose.orientation.w = 1.0
+    localizer._on_initialpose(init)
+    assert localizer.initialised
+    angles = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    ring = np.column_stack([20 * np.cos(angles), 20 * np.sin(angles), np.tile([-1.0, 0.0, 1.0, 2.0], 500)])
+    before, answered = len(localizer.pub_pose.messages), len(localizer.pub_done.messages)
+    rejected = localizer.rejected
+    for k in range(3):
+        localizer._on_scan(xyz_cloud_msg(ring, "velodyne", stamp_of(1e6 + k * 0.1)))
+    assert len(localizer.pub_pose.messages) == before              # never a pose from nothing to match
+    assert localizer.rejected == rejected + 3
+    assert len(localizer.pub_done.messages) == answered + 3        # every scan answered all the same

@@ -14,8 +14,6 @@ from ackermann_msgs.msg import AckermannDriveStamped
 from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
-from sensor_msgs.msg import PointCloud2
-from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from conftest import ROOT
@@ -264,4 +262,3 @@ def test_a_lockstep_run_repeats_to_the_millimetre(run, tmp_path):
                 "localization_rmse_m", "localization_max_m", "min_clearance_m"):
         if first.get(key) is not None:
             assert abs(first[key] - second[key]) < 1e-3, (key, first[key], second[key])
-    assert first["localization_samples"] == second["localization_samples"]

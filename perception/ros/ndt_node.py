@@ -42,8 +42,8 @@ from tt_common.ros.conversions import (cloud_xyz, pose_matrix, pose_stamped, pos
 
 
 class NdtLocalizer(LeanNode):
-    def __init__(self, args: Sequence[str] | None = None):
-        super().__init__("ndt_localizer")
+    def __init__(self, args: Sequence[str] | None = None, context=None):
+        super().__init__("ndt_localizer", context=context)
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd")

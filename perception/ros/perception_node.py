@@ -36,8 +36,8 @@ from tt_common.ros.conversions import cloud_xyz, pose_matrix, seconds_of, xyz_cl
 
 
 class Perception(LeanNode):
-    def __init__(self, args: Sequence[str] | None = None):
-        super().__init__("perception")
+    def __init__(self, args: Sequence[str] | None = None, context=None):
+        super().__init__("perception", context=context)
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         vehicle = declare_vehicle(self)

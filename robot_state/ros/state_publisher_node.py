@@ -27,8 +27,8 @@ from tt_common.ros.qos import LATCHED
 
 
 class StatePublisher(LeanNode):
-    def __init__(self, args: Sequence[str] | None = None):
-        super().__init__("state_publisher")
+    def __init__(self, args: Sequence[str] | None = None, context=None):
+        super().__init__("state_publisher", context=context)
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         urdf_file = d("urdf_file", "", "the vehicle's URDF; empty = the package's urdf/tractor_trailer.urdf")
         self.prefix = d("frame_prefix", "", "prepended to every link name (several vehicles in one tree)")
