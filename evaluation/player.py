@@ -71,10 +71,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.serialization import deserialize_message
-    from std_msgs.msg import Header
-
     from evaluation.recorder import get_message
     from tt_common.ros.conversions import seconds_of
+    from tt_common.ros.lockstep import ScanAnswers
     from tt_common.ros.node import LeanNode
     from tt_common.ros.qos import QOS
 
@@ -88,11 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         classes[t] = get_message(conn.msgtype)
         qos = QOS[BY_NAME[t].qos] if t in BY_NAME else QOS["reliable"]
         pubs[t] = node.create_publisher(classes[t], t, qos)
-    answered: dict[str, float] = {}
-
-    def on_done(msg: Header) -> None:
-        answered[msg.frame_id] = max(answered.get(msg.frame_id, -math.inf), seconds_of(msg.stamp))
-    node.create_subscription(Header, "/" + SCAN_DONE_TOPIC, on_done, 50)
+    answers = ScanAnswers(node, "/" + SCAN_DONE_TOPIC)
 
     def spin_until(predicate, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -134,8 +129,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if conn.topic == "/points_raw" and args.rate == 0:
                 t = seconds_of(msg.header.stamp)
                 # the --wait-for nodes and every other node that has answered a scan
-                expected = set(args.wait_for) | set(answered)
-                done = lambda: all(answered.get(w, -math.inf) >= t - 1e-6 for w in expected)  # noqa: E731
+                expected = set(args.wait_for) | set(answers.newest)
+                done = lambda: all(answers.has(w, t) for w in expected)  # noqa: E731
                 if first_scan:
                     # the first scan may reach a consumer before its subscription is matched, and its
                     # first match takes longest: re-send it until every expected node has answered
@@ -157,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         rclpy.try_shutdown()
     total = sum(counts.values())
     print(f"tt-play: {total} messages on {len(topics)} topics; scan answers timed out {timeouts} times; "
-          f"answered by {sorted(answered) or 'nobody'}")
+          f"answered by {sorted(answers.newest) or 'nobody'}")
     for t, n in counts.items():
         print(f"  {t}: {n}")
     return 0

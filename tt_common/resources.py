@@ -34,33 +34,31 @@ def ament_prefixes() -> list[Path]:
     return [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
 
 
-def share_directory() -> Path:
-    """The package's share directory (or the checkout's root, which has the same layout)."""
-    root = source_root()
-    if root is not None:
-        return root
+def installed_share(package: str) -> Path:
+    """The share directory of an installed package: through the ament index (``AMENT_PREFIX_PATH``),
+    else under ``sys.prefix`` (a venv, where the ROS wheels and this package's data files install)."""
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
         try:
-            return Path(get_package_share_directory(PACKAGE))
-        except (PackageNotFoundError, LookupError, ValueError):
+            return Path(get_package_share_directory(package))
+        # OSError: AMENT_PREFIX_PATH is not set
+        except (PackageNotFoundError, LookupError, ValueError, OSError):
             pass
     except ImportError:
         pass
-    return Path(sys.prefix, "share", PACKAGE)
+    return Path(sys.prefix, "share", package)
+
+
+def share_directory() -> Path:
+    """The package's share directory (or the checkout's root, which has the same layout)."""
+    root = source_root()
+    return root if root is not None else installed_share(PACKAGE)
 
 
 def interface_share(package: str) -> Path | None:
-    """The share directory of an installed ROS package (its ``msg/`` definitions), or None.
-
-    Looked up under each ``AMENT_PREFIX_PATH`` prefix, then under ``sys.prefix`` (a venv, where
-    the ROS wheels and the generated interface packages install).
-    """
-    for prefix in [*ament_prefixes(), Path(sys.prefix)]:
-        candidate = prefix / "share" / package
-        if (candidate / "package.xml").is_file():
-            return candidate
-    return None
+    """The share directory of an installed ROS package (its ``msg/`` definitions), or None."""
+    share = installed_share(package)
+    return share if (share / "package.xml").is_file() else None
 
 
 def package_share(*parts: str) -> Path:

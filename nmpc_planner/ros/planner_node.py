@@ -161,7 +161,6 @@ class NmpcPlannerNode(LeanNode):
         self.obstacles = self.fixed_obstacles
         self.obstacles_dirty = False
         self.obstacles_received = not self.perceived
-        self.obstacles_stamp = -math.inf
         self.input_timeouts = 0
         self.pose_history: collections.deque = collections.deque(maxlen=20)
         self.obstacle_history: collections.deque = collections.deque(maxlen=20)   # (stamp, obstacles)
@@ -260,10 +259,9 @@ class NmpcPlannerNode(LeanNode):
         if obs is None:
             self._reject("obstacles", f"obstacle markers rejected: non-finite, bad scale or not in {self.map_frame!r}")
             return
-        if msg.markers:
-            self.obstacles_stamp = max(self.obstacles_stamp, seconds_of(msg.markers[0].header.stamp))
         if self.perceived and self.input_lockstep > 0:      # the tick picks them by stamp
-            self.obstacle_history.append((self.obstacles_stamp, np.vstack([self.fixed_obstacles, obs])))
+            stamp = seconds_of(msg.markers[0].header.stamp) if msg.markers else self._newest_obstacles()
+            self.obstacle_history.append((stamp, np.vstack([self.fixed_obstacles, obs])))
             self.obstacles_received = True
         elif self.perceived:
             self.obstacles = np.vstack([self.fixed_obstacles, obs])
@@ -401,6 +399,10 @@ class NmpcPlannerNode(LeanNode):
             t += h
         return state
 
+    def _newest_obstacles(self) -> float:
+        """Stamp of the newest obstacle set received (input lockstep); -inf before the first."""
+        return max((stamp for stamp, _ in list(self.obstacle_history)), default=-math.inf)
+
     def _wait_for_inputs(self, t: float) -> None:
         """Lockstep on the inputs: a tick uses the data stamped up to its time, not whichever of it the
         executor happened to take first, so a lockstep run is the same on any machine. An input that
@@ -412,8 +414,8 @@ class NmpcPlannerNode(LeanNode):
             checks["hitch"] = lambda: self.hitch[0] >= t - 1e-6
         if self.pose is not None:
             checks["pose"] = lambda: self.pose[0] >= scan - 1e-6
-        if self.perceived and self.obstacles_stamp > -math.inf:
-            checks["obstacles"] = lambda: self.obstacles_stamp >= scan - 1e-6
+        if self.perceived and self._newest_obstacles() > -math.inf:
+            checks["obstacles"] = lambda: self._newest_obstacles() >= scan - 1e-6
         # an input that timed out (its producer stalled or died) is not waited for again until it is back
         self._inputs_lost -= {name for name, ok in checks.items() if ok()}
         waited = {name: ok for name, ok in checks.items() if name not in self._inputs_lost}

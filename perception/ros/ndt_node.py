@@ -26,7 +26,6 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Header
 
 from tt_common.frames import RobotTree, inverse, planar, quaternion_of
 from tt_common.resources import package_share
@@ -35,8 +34,8 @@ from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_po
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
+from tt_common.ros.lockstep import ScanDone
 from tt_common.ros.watch import InputWatch
-from tt_common.topics import SCAN_DONE_TOPIC
 from tt_common.ros.conversions import (cloud_xyz, pose_matrix, pose_stamped, pose_xy_yaw, seconds_of, transform_msg,
                                        xyz_cloud_msg)
 
@@ -90,7 +89,7 @@ class NdtLocalizer(LeanNode):
             raise ParamError(f"parameter 'initial_pose': expected [x, y, yaw] or [0.0], got {list(initial)}")
         self.pub_pose = self.create_publisher(PoseStamped, "ndt_pose", 10)
         self.pub_lidar = self.create_publisher(PoseStamped, "ndt/lidar_pose", 10)
-        self.pub_done = self.create_publisher(Header, SCAN_DONE_TOPIC, 20)
+        self.pub_done = ScanDone(self)
         self.diagnostics = Diagnostics(self, "localization", "ndt")
         self.pub_aligned = self.create_publisher(PointCloud2, "ndt/points_aligned", 5)
         self.create_subscription(PointCloud2, "points_raw", self._on_scan, SCAN_QOS)
@@ -236,7 +235,7 @@ class NdtLocalizer(LeanNode):
     def _status(self, stamp, level, message: str, values: dict) -> None:
         """Answer a scan on lockstep/scan_done (every scan received, matched or not: the sim's lockstep
         and tt-play wait on it); the health on /diagnostics."""
-        self.pub_done.publish(Header(stamp=stamp, frame_id=self.get_name()))
+        self.pub_done.publish(stamp)
         values = dict(values, matched=str(self.matched), rejected=str(self.rejected))
         self.diagnostics.update(seconds_of(stamp), level, message, values)
 

@@ -20,7 +20,6 @@ from typing import Sequence
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from perception.clustering import ClusterConfig, ObstacleTracker
@@ -29,8 +28,9 @@ from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles
 from tt_common.ros.node import LeanNode, declare, run_node
 from tt_common.ros.params import declare_vehicle
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
+from tt_common.ros.lockstep import ScanDone
 from tt_common.ros.watch import InputWatch
-from tt_common.topics import OBJECTS_TOPIC, SCAN_DONE_TOPIC
+from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.conversions import cloud_xyz, pose_matrix, seconds_of, xyz_cloud_msg
 
 
@@ -77,7 +77,7 @@ class Perception(LeanNode):
         self.dropped = 0
         self.last_processed = -math.inf
         self.last_markers: MarkerArray | None = None
-        self.pub_done = self.create_publisher(Header, SCAN_DONE_TOPIC, 20)
+        self.pub_done = ScanDone(self)
         self.diagnostics = Diagnostics(self, "obstacle detection", "lidar")
 
     def _on_scan(self, msg: PointCloud2) -> None:
@@ -160,7 +160,7 @@ class Perception(LeanNode):
 
     def _answer(self, stamp, level, message: str, values: dict) -> None:
         """Answer a scan on lockstep/scan_done (processed, rejected or dropped); health on /diagnostics."""
-        self.pub_done.publish(Header(stamp=stamp, frame_id=self.get_name()))
+        self.pub_done.publish(stamp)
         self.diagnostics.update(seconds_of(stamp), level, message,
                                 dict(values, processed=self.processed, dropped=self.dropped))
 

@@ -27,7 +27,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
-from std_msgs.msg import Header, UInt32
+from std_msgs.msg import UInt32
 from tf2_msgs.msg import TFMessage
 
 from sim_bridge.geometry import load_world
@@ -38,8 +38,8 @@ from rclpy.parameter import Parameter
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle, obstacle_triples
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
-from tt_common.topics import SCAN_DONE_TOPIC
-from tt_common.ros.conversions import cloud_msg, pose_stamped, seconds_of, stamp_of
+from tt_common.ros.lockstep import ScanAnswers
+from tt_common.ros.conversions import cloud_msg, pose_stamped, quat_from_yaw, seconds_of, stamp_of
 from sim_bridge.odometry import WheelOdometry
 from sim_bridge.world import PhysicsConfig, SimWorld
 
@@ -127,9 +127,7 @@ class SimBridge(LeanNode):
         self.pub_collisions = self.create_publisher(UInt32, "sim/collisions", LATCHED)
         self.diagnostics = Diagnostics(self, "simulation", "pybullet")
         self.create_subscription(AckermannDriveStamped, "ctrl_raw", self._on_cmd, 10)
-        self.answered: dict[str, float] = {}
-        """Newest scan stamp each scan consumer (by its node name) has answered on lockstep/scan_done."""
-        self.create_subscription(Header, SCAN_DONE_TOPIC, self._on_scan_done, 20)
+        self.answers = ScanAnswers(self)
         self.last_scan = None
         self.sensor_timeouts = 0
         self.last_cmd_stamp = -math.inf
@@ -163,9 +161,6 @@ class SimBridge(LeanNode):
         self.last_cmd_stamp = seconds_of(msg.header.stamp)
         self.cmd_received += 1
 
-    def _on_scan_done(self, msg: Header) -> None:
-        self.answered[msg.frame_id] = max(self.answered.get(msg.frame_id, -math.inf), seconds_of(msg.stamp))
-
     def _wait_for_sensors(self, executor) -> None:
         """Lockstep on the scan consumers: they have seen the last scan before the next goes out.
 
@@ -175,11 +170,11 @@ class SimBridge(LeanNode):
         if self.last_scan is None:
             return
         t = self.last_scan
-        for who in list(self.answered):
-            if not self._spin_until(executor, lambda: self.answered[who] >= t - 1e-6, self.sensor_timeout):
+        for who in list(self.answers.newest):
+            if not self._spin_until(executor, lambda: self.answers.has(who, t), self.sensor_timeout):
                 self.sensor_timeouts += 1
                 # gone (killed, restarting): not waited for again until it answers a scan
-                del self.answered[who]
+                self.answers.forget(who)
 
     # -- main loop ------------------------------------------------------------------------
     def _publish(self, t: float) -> None:
@@ -234,7 +229,7 @@ class SimBridge(LeanNode):
         msg.child_frame_id = self.base_frame
         p = msg.pose.pose
         p.position.x, p.position.y = o.x, o.y
-        p.orientation.z, p.orientation.w = math.sin(o.yaw / 2.0), math.cos(o.yaw / 2.0)
+        p.orientation = quat_from_yaw(o.yaw)
         msg.twist.twist.linear.x, msg.twist.twist.angular.z = o.speed, o.yaw_rate
         # planar odometry: x, y, yaw drift slowly; z, roll, pitch are not measured
         msg.pose.covariance[0::7] = [0.01, 0.01, 1e6, 1e6, 1e6, 0.01]

@@ -137,9 +137,6 @@ def obstacles_from_markers(msg: MarkerArray, frame: str = "map") -> np.ndarray |
     return np.array(rows, dtype=float).reshape(-1, 3)
 
 
-# -- parameters -------------------------------------------------------------------------------
-
-
 def transform_msg(stamp, parent: str, child: str, m: np.ndarray):
     """A geometry_msgs/TransformStamped of the 4x4 transform ``m`` (child's frame in parent's)."""
     tf = TransformStamped(child_frame_id=child)
