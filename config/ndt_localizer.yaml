@@ -4,6 +4,7 @@
     map_file: ""             # empty = the package's config/maps/yard.pcd (tt-ndt-mapping)
     map_frame: map           # frame of the map and of the published poses
     max_points: 500000       # a scan with more points is rejected (bounds the work per message)
+    threads: 1               # open3d worker threads; 1 = bit-reproducible, 0 = all cores
     initial_pose: [0.0]      # trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose
     lidar_height: -1.0       # < 0 = from the vehicle config
     publish_tf: true         # publish map -> odom on /tf (REP 105: the localizer owns it)

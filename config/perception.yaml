@@ -3,6 +3,7 @@
   ros__parameters:
     map_frame: map           # frame of the lidar pose and of the obstacle markers
     max_points: 500000       # a scan with more points is rejected (bounds the work per message)
+    threads: 1               # open3d worker threads; 1 = bit-reproducible, 0 = all cores
     voxel: 0.15              # voxel filter [m]
     min_range: 1.0           # [m]
     max_range: 25.0          # obstacles are clustered within this range [m]

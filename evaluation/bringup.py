@@ -226,7 +226,9 @@ class Monitor:
     def _on_ndt(self, m) -> None:
         p = self._xy(m)
         if p is not None:
-            self.ndt.append((self._seconds(m.header.stamp), *p))
+            t = self._seconds(m.header.stamp)
+            if not self.ndt or t > self.ndt[-1][0]:    # a pose re-sent for a repeated first scan counts once
+                self.ndt.append((t, *p))
 
     def _on_status(self, m) -> None:
         if m.status:

@@ -23,6 +23,17 @@ from perception.filters import voxel_downsample
 _REG = o3d.pipelines.registration
 
 
+THREADS_DOC = ("open3d worker threads; 1 = bit-reproducible results (with more, its parallel sums vary in "
+               "the last bits from run to run), 0 = all cores")
+
+
+def set_threads(count: int) -> None:
+    """open3d's worker threads in this process (registration and clustering). With more than one,
+    its parallel sums add in a varying order, so the same scan matched twice differs in the last
+    bits, and a lockstep run does not repeat; 1 makes every match bit-reproducible. 0 = all cores."""
+    o3d.utility.set_max_threads(int(count) if count > 0 else 0)
+
+
 @dataclasses.dataclass(frozen=True)
 class NdtConfig:
     scan_voxel: float = 0.4

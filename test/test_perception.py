@@ -9,7 +9,7 @@ from perception.clustering import ClusterConfig, Detection, ObstacleTracker, det
     fit_circle, is_straight
 from perception.filters import crop_range, fit_plane_ransac, ground_by_height, ground_by_plane, remove_box, \
     voxel_downsample
-from perception.ndt import NdtConfig, NdtMatcher, se2, to_cloud, trailer_axle_pose, yaw_of
+from perception.ndt import NdtConfig, NdtMatcher, se2, set_threads, to_cloud, trailer_axle_pose, yaw_of
 from perception.pipeline import process_scan
 from sim_bridge.geometry import Box, Cylinder, World, cast_rays
 from sim_bridge.lidar import Lidar, LidarConfig, xyz
@@ -108,6 +108,21 @@ def test_ndt_recovers_a_known_offset_on_a_synthetic_scene():
     assert result.ok, result.reason
     assert np.linalg.norm(result.transform[:2, 3] - truth[:2, 3]) < 0.05
     assert abs(yaw_of(result.transform) - 0.3) < math.radians(0.5)
+
+
+def test_ndt_on_one_thread_repeats_a_match_bit_for_bit():
+    """open3d's parallel sums vary in the last bits from call to call (measured: 1 in 3 repeats of a
+    yard scan on 2 cores); on one thread, the node default, the same scan gives the same pose."""
+    truth = se2(1.0, 2.0, 0.3, 1.8)
+    pose = se2(0, 0, 0, 1.8)
+    map_cloud = to_cloud(voxel_downsample(_scene_scan(pose) @ pose[:3, :3].T + pose[:3, 3], 0.2))
+    scan, guess = _scene_scan(truth), truth @ se2(0.3, -0.2, math.radians(3.0))
+    set_threads(1)
+    try:
+        poses = {NdtMatcher(map_cloud, NdtConfig()).match(scan, guess=guess).transform.tobytes() for _ in range(8)}
+    finally:
+        set_threads(0)
+    assert len(poses) == 1
 
 
 def test_ndt_rejects_a_scan_that_does_not_fit():

@@ -248,7 +248,8 @@ def test_the_bag_replays_into_a_fresh_localizer_and_perception(run, tmp_path):
 def test_a_lockstep_run_repeats_to_the_millimetre(run, tmp_path):
     """The same scenario again, without recording: in lockstep every node sees the same data (the
     simulator re-sends its first messages unchanged, the planner takes the inputs of its tick's time,
-    the metrics end at the tick that ended the mission), so the metrics repeat."""
+    the metrics end at the tick that ended the mission, open3d runs on one thread), so the metrics
+    repeat to the last bits, not only to the millimetre."""
     out, _ = run
     again = tmp_path / "again"
     res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(again), "--wall-timeout", "300",
@@ -259,6 +260,6 @@ def test_a_lockstep_run_repeats_to_the_millimetre(run, tmp_path):
     second = json.loads((again / "metrics.json").read_text())
     assert first["steps"] == second["steps"] and first["outcome"] == second["outcome"] == "goal"
     for key in ("path_max_error_m", "path_rmse_m", "final_position_error_m", "max_abs_hitch_rad",
-                "localization_rmse_m", "localization_max_m", "min_clearance_m"):
+                "localization_rmse_m", "localization_max_m", "min_clearance_m", "localization_samples"):
         if first.get(key) is not None:
-            assert abs(first[key] - second[key]) < 1e-3, (key, first[key], second[key])
+            assert abs(first[key] - second[key]) < 1e-9, (key, first[key], second[key])

@@ -30,7 +30,7 @@ from sensor_msgs.msg import PointCloud2
 from tt_common.frames import RobotTree, inverse, planar, quaternion_of
 from tt_common.resources import package_share
 from tt_common.ros.qos import SCAN_QOS
-from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, trailer_axle_pose
+from perception.ndt import THREADS_DOC, NdtConfig, NdtMatcher, load_map, se2, set_threads, trailer_axle_pose
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
@@ -50,6 +50,7 @@ class NdtLocalizer(LeanNode):
         self.map_frame = d("map_frame", "map", "frame of the map and of the published poses")
         self.max_points = d("max_points", 500000, "a scan with more points is rejected (bounds the work per "
                             "message; a VLP-16 gives 28,800)", low=1000, high=10000000)
+        set_threads(d("threads", 1, THREADS_DOC, low=0, high=256))
         initial = d("initial_pose", [0.0], "trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose")
         cells = d("ndt.cells", [2.0, 1.0], "NDT cell sizes, coarse to fine [m]")
         self.config = NdtConfig(

@@ -24,6 +24,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from perception.clustering import ClusterConfig, ObstacleTracker
 from tt_common.ros.qos import SCAN_QOS
+from perception.ndt import THREADS_DOC, set_threads
 from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles, prepare_scan
 from tt_common.ros.node import LeanNode, declare, run_node
 from tt_common.ros.params import declare_vehicle
@@ -44,6 +45,7 @@ class Perception(LeanNode):
         self.map_frame = d("map_frame", "map", "frame of the lidar pose and of the obstacle markers")
         self.max_points = d("max_points", 500000, "a scan with more points is rejected (bounds the work per "
                             "message; a VLP-16 gives 28,800)", low=1000, high=10000000)
+        set_threads(d("threads", 1, THREADS_DOC, low=0, high=256))
         self.config = PerceptionConfig(
             voxel=d("voxel", 0.15, "voxel filter [m]", low=0.0, high=2.0),
             min_range=d("min_range", 1.0, "[m]", low=0.0, high=10.0),
