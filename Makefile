@@ -24,25 +24,29 @@ demo: venv
 	$(BIN)/tt-bringup $(DEMO_SCENARIO) --out $(OUT)/demo --record
 	$(BIN)/tt-bag-report $(OUT)/demo/bag
 
+# the report targets are suites of tt-batch (config/suites/); --fresh: measured anew each time
+# (without it, a second run resumes and skips the cases already in OUT/<suite>/results.jsonl)
+BATCH = $(BIN)/tt-batch --fresh --report $(REPORTS)
+
 # the four full-stack scenarios, one after the other: docs/results/fullstack.md
 fullstack: venv
-	$(BIN)/python -m evaluation.fullstack_table --out $(OUT)/fullstack --report $(REPORTS)
+	$(BATCH) config/suites/fullstack.yaml --out $(OUT)/fullstack
 
 # the same, paced at wall-clock time (--realtime): real-time factor 1 and missed control deadlines
 fullstack-realtime: venv
-	$(BIN)/python -m evaluation.fullstack_table --realtime --out $(OUT)/fullstack_realtime --report $(REPORTS)
+	$(BATCH) config/suites/fullstack_realtime.yaml --out $(OUT)/fullstack_realtime
 
 # the solver backends side by side: docs/results/bench.md
 bench: venv
 	$(BIN)/tt-bench --report $(REPORTS)
 
-# 20 seeded random obstacle fields, forward and backward: docs/results/fields.md
+# 200 seeded random obstacle fields per direction (about 40 min on 2 cores): docs/results/fields.md
 fields: venv
-	$(BIN)/tt-fields --count 20 --out $(OUT)/fields/results.json --report $(REPORTS)
+	$(BATCH) config/suites/fields.yaml --out $(OUT)/fields
 
 # the demo scenario under each fault: docs/results/faults.md
 faults: venv
-	$(BIN)/python -m evaluation.fault_table --report $(REPORTS)
+	$(BATCH) config/suites/faults.yaml --out $(OUT)/faults
 
 localization: venv
 	$(BIN)/tt-localization-eval --report $(REPORTS)

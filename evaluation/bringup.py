@@ -424,7 +424,9 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--known-obstacles", action="store_true",
                         help="give the planner the scenario's obstacles instead of perception's")
     parser.add_argument("--wall-timeout", type=float, default=None, help="abort after this many wall seconds")
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help="ROS_DOMAIN_ID (default: a free one of 1-199, held by a lock file while the run lasts)")
+    parser.add_argument("--no-plots", action="store_true", help="write metrics.json and logs, not the PNG plots")
     parser.add_argument("--max-time", type=float, default=None,
                         help="end the mission after this many sim seconds (default: the scenario's max_time)")
     parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
@@ -451,7 +453,10 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         shutil.rmtree(bag)
     params = _write_params(out, scenario, args, faults)
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(args.domain_id if args.domain_id is not None else 1 + os.getpid() % 200)
+    if args.domain_id is None:
+        from evaluation.domains import reserve_domain
+        args.domain_id, _domain_lock = reserve_domain()     # held until this process ends
+    env["ROS_DOMAIN_ID"] = str(args.domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     # one BLAS thread per node: with several node processes on a few cores, OpenBLAS's own threads
@@ -499,7 +504,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             if name in params:
                 procs[name] = _start(name, params[name], logs, env, remaps.get(name, []))
         print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
-        last_print = 0.0
+        from evaluation.progress import Progress
+        progress = Progress(scenario.max_time, scenario.name, unit=" s sim", stream=sys.stdout, every=10.0)
         while True:
             monitor.spin(0.05)
             for name, kill in kills.items():
@@ -507,7 +513,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                     procs[name].kill()
                     procs[name].wait()
                     kill[1] = time.monotonic()
-                    print(f"tt-bringup: fault: {name} killed at sim {monitor.sim_time:.1f} s", flush=True)
+                    progress.write(f"tt-bringup: fault: {name} killed at sim {monitor.sim_time:.1f} s")
                 if kill[1] is not None and kill[0] is not None and time.monotonic() - kill[1] > 2.0:
                     files = list(params[name])
                     if name == "ndt_localizer":       # restarted from its last pose
@@ -517,7 +523,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                             "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
                         files.append(rfile)
                     procs[name] = _start(name, files, logs, env, remaps.get(name, []), mode="a")
-                    print(f"tt-bringup: fault: {name} restarted", flush=True)
+                    progress.write(f"tt-bringup: fault: {name} restarted")
                     kill[0] = None
             if sim_wall0 is None and monitor.sim_time > 0.0:
                 sim_wall0 = (time.monotonic(), monitor.sim_time)
@@ -541,12 +547,12 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             if args.wall_timeout and time.monotonic() - wall0 > args.wall_timeout:
                 outcome = "wall_timeout"
                 break
-            if time.monotonic() - last_print > 5.0:
-                last_print = time.monotonic()
-                st = monitor.status[-1] if monitor.status else {}
-                print(f"  sim {monitor.sim_time:7.1f} s  rtf {monitor.sim_status.get('real_time_factor', '-'):>6}  "
-                      f"to goal {st.get('distance_to_goal', '-'):>7} m  mode {st.get('mode', '-')}  "
-                      f"{monitor.mission}", flush=True)
+            st = monitor.status[-1] if monitor.status else {}
+            # the bar runs to max_time, so its ETA is an upper bound: a mission usually ends sooner
+            progress.update(min(monitor.sim_time, scenario.max_time),
+                            f"rtf {monitor.sim_status.get('real_time_factor', '-')}, to goal "
+                            f"{st.get('distance_to_goal', '-')} m, {st.get('mode', '-')}, {monitor.mission or '-'}")
+        progress.close()
     except KeyboardInterrupt:
         outcome = "interrupted"
     finally:
@@ -586,13 +592,14 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         monitor.close()
         rclpy.try_shutdown()
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-        if len(log.state) > 1:
+        if len(log.state) > 1 and not args.no_plots:
             from evaluation.plots import save_plots
             save_plots(scenario, log, out)
     print(json.dumps({k: metrics[k] for k in ("success", "outcome", "final_position_error_m", "path_max_error_m",
                                               "collisions", "max_abs_hitch_rad", "localization_rmse_m",
                                               "real_time_factor")}))
-    print(f"tt-bringup: metrics {out / 'metrics.json'}; plots {out}/*.png; logs {logs}"
+    print(f"tt-bringup: metrics {out / 'metrics.json'}; " + ("" if args.no_plots else f"plots {out}/*.png; ")
+          + f"logs {logs}"
           + (f"; bag {bag}" if args.record else ""))
     if args.record and bag.is_dir():
         size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file())

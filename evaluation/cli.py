@@ -46,16 +46,16 @@ def _load(path: str, shooting: str | None, solver: str | None, mode: str | None)
     return scenario
 
 
-def _write_outputs(out: Path, metrics: dict, scenario, log) -> None:
+def _write_outputs(out: Path, metrics: dict, scenario, log, plots: bool = True) -> None:
     """Write metrics.json and the plots into a temporary sibling, then move it into place."""
-    from evaluation.plots import save_plots
-
     out = out.resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-        save_plots(scenario, log, tmp, route=log.route)
+        if plots:
+            from evaluation.plots import save_plots
+            save_plots(scenario, log, tmp, route=log.route)
         if out.exists():
             shutil.rmtree(out)
         tmp.rename(out)
@@ -96,6 +96,7 @@ def headless_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--solver", choices=SOLVERS, help="override planner.solver")
     parser.add_argument("--mode", choices=("preview", "lookahead"), help="override planner.mode (path following)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
+    parser.add_argument("--no-plots", action="store_true", help="write metrics.json only, not the PNG plots")
     args = parser.parse_args(argv)
     try:
         scenario = _load(args.scenario, args.shooting, args.solver, args.mode)
@@ -111,10 +112,10 @@ def headless_main(argv: Sequence[str] | None = None) -> int:
         return 130
     if progress:
         progress.done()
-    _write_outputs(Path(args.out), metrics, scenario, log)
+    _write_outputs(Path(args.out), metrics, scenario, log, plots=not args.no_plots)
     print(json.dumps({k: metrics[k] for k in ("scenario", "success", "outcome", "final_position_error_m",
                                               "path_max_error_m", "max_abs_hitch_rad", "collisions")}))
-    print(f"wrote {Path(args.out) / 'metrics.json'} and plots")
+    print(f"wrote {Path(args.out) / 'metrics.json'}" + ("" if args.no_plots else " and plots"))
     if metrics["outcome"] == "no_route":
         print(f"{parser.prog}: no route: {metrics['no_route']}", file=sys.stderr)
     return 0 if metrics["success"] else 1
@@ -202,9 +203,20 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
             _load(path, None, None, None)
     except ConfigError as exc:
         return _fail_config(parser.prog, exc)
+    from concurrent.futures import as_completed
+
+    from evaluation.progress import Progress
+
     t0 = time.perf_counter()
+    progress = Progress(len(jobs), "tt-paper", unit=" runs")
+    rows: list = [None] * len(jobs)
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        rows = list(pool.map(_paper_job, jobs))
+        futures = {pool.submit(_paper_job, job): i for i, job in enumerate(jobs)}
+        for f in as_completed(futures):
+            m = rows[futures[f]] = f.result()
+            progress.write(f"{m['scenario']} {m['controller']}: {m['outcome']}")
+            progress.update(sum(r is not None for r in rows))
+    progress.close()
     table = paper_table(rows)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

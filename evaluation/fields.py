@@ -1,4 +1,4 @@
-"""``tt-fields``: seeded random obstacle fields, forward and backward (issue 7's local-minima test).
+"""``tt-fields``: seeded random obstacle fields, forward and backward: local minima of the route search.
 
 Each field: start at (0, 0), goal 32 m further along x (heading +x forward, -x facing when
 reversing, trailer first), 4-6 circular obstacles of radius 0.8-2.0 m between x = 8 and
@@ -10,18 +10,12 @@ violations, and exits 1 below the 95 % target.
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import sys
-from multiprocessing import Pool
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-
-from evaluation.closed_loop import run_closed_loop
-from evaluation.scenario import parse_scenario
 
 GOAL_X = 32.0
 
@@ -55,17 +49,19 @@ def field(seed: int, direction: str) -> dict:
     }
 
 
-def run_one(job: tuple[int, str]) -> dict:
-    seed, direction = job
-    data = field(seed, direction)
-    scenario = parse_scenario(data, source=data["name"])
-    metrics, _ = run_closed_loop(scenario)
-    hitch_violation = metrics["max_abs_hitch_rad"] > metrics["hitch_limit_rad"] + 1e-3
-    return {"field": data["name"], "success": metrics["success"], "outcome": metrics["outcome"],
-            "collisions": metrics["collisions"], "hitch_violation": bool(hitch_violation),
-            "final_error_m": round(metrics["final_position_error_m"], 3),
-            "final_yaw_error_rad": round(metrics["final_yaw_error_rad"], 3), "replans": metrics.get("replans", 0),
-            "sim_time_s": metrics["sim_time_s"], "obstacles": len(data["obstacles"])}
+def field_row(row: dict) -> dict:
+    """The fields table's row of one case of a batch (``evaluation.batch``); a crashed or timed-out
+    case counts as a failed field."""
+    m = row.get("metrics") or {}
+    name = row.get("labels", {}).get("field", row["case"])
+    if not m:
+        return {"field": name, "success": False, "outcome": row["outcome"], "collisions": 0, "hitch_violation": False,
+                "final_error_m": None, "final_yaw_error_rad": None, "replans": 0, "sim_time_s": None, "obstacles": None}
+    return {"field": name, "success": bool(m["success"]), "outcome": m["outcome"], "collisions": m["collisions"],
+            "hitch_violation": bool(m["max_abs_hitch_rad"] > m["hitch_limit_rad"] + 1e-3),
+            "final_error_m": round(m["final_position_error_m"], 3),
+            "final_yaw_error_rad": round(m["final_yaw_error_rad"], 3), "replans": m.get("replans", 0),
+            "sim_time_s": m["sim_time_s"], "obstacles": row.get("labels", {}).get("obstacles")}
 
 
 FIELDS_NOTE = ("Seeded random fields of circular obstacles between a start and a goal, forward and backward, on "
@@ -93,50 +89,46 @@ def fields_table(rows: list[dict]) -> str:
     summary = summarize(rows)
     for d, sel in by_direction(rows).items():
         s = summary[d]
-        err = np.array([r["final_error_m"] for r in sel]) * 100
-        t = np.array([r["sim_time_s"] for r in sel])
+        err = np.array([r["final_error_m"] for r in sel if r["final_error_m"] is not None] or [np.nan]) * 100
+        t = np.array([r["sim_time_s"] for r in sel if r["sim_time_s"] is not None] or [np.nan])
         lines.append(f"| {d} | {s['fields']} | {sum(r['success'] for r in sel)} ({100 * s['success_rate']:.0f} %) "
                      f"| {s['collisions']} | {s['hitch_violations']} | {np.median(err):.1f} / {err.max():.1f} "
-                     f"| {max(r['final_yaw_error_rad'] for r in sel):.3f} | {sum(r['replans'] for r in sel)} "
+                     f"| {max((r['final_yaw_error_rad'] for r in sel if r['final_yaw_error_rad'] is not None), default=np.nan):.3f} | {sum(r['replans'] for r in sel)} "
                      f"| {np.median(t):.0f} / {t.max():.0f} |")
     return "\n".join(lines)
 
 
+FIELDS_REPORT = {"name": "fields", "title": "Random obstacle fields (headless)", "summary": "fields"}
+
+
+def suite(count: int) -> dict:
+    """The batch suite of ``count`` seeded fields per direction (config/suites/fields.yaml has 20)."""
+    return {"suite": "fields", "description": FIELDS_NOTE, "mode": "headless", "timeout": 900,
+            "report": {**FIELDS_REPORT, "command": f"tt-fields --count {count}"},
+            "cases": [{"fields": {"seeds": [0, count], "directions": ["forward", "backward"]}}]}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="tt-fields", description=__doc__.splitlines()[0])
+    """``tt-fields --count N``: shorthand for a batch of N fields per direction (evaluation.batch)."""
+    from evaluation.batch import BatchOptions, _Parser, execute, parse_suite
+    from tt_common.errors import ConfigError
+
+    parser = _Parser(prog="tt-fields", description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=20, help="fields per direction")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", default="out/fields/results.json")
+    parser.add_argument("--workers", type=int, default=None, help="cases at a time (default: the number of cores)")
+    parser.add_argument("--ray", metavar="ADDRESS", help="run on a Ray cluster (host:port, or auto)")
+    parser.add_argument("--out", default="out/fields", help="results folder (results.jsonl, summary.md, cases/)")
     parser.add_argument("--report", metavar="DIR", help="write the report DIR/fields.md (make: docs/results)")
     args = parser.parse_args(argv)
-    if args.count < 1 or args.jobs < 1:
-        print("tt-fields: error: --count and --jobs must be >= 1", file=sys.stderr)
+    if not 1 <= args.count <= 100000 or (args.workers is not None and args.workers < 1):
+        parser.error("--count must be within [1, 100000] and --workers >= 1")
+    try:
+        fields_suite = parse_suite(suite(args.count), "tt-fields", Path("."))
+    except ConfigError as exc:
+        sys.stderr.write(f"tt-fields: error: {exc}\n")
         return 2
-    jobs = [(seed, d) for d in ("forward", "backward") for seed in range(args.count)]
-    with Pool(args.jobs) as pool:
-        rows = []
-        for row in pool.imap(run_one, jobs):
-            rows.append(row)
-            print(json.dumps(row), flush=True)
-    summary = summarize(rows)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"summary": summary, "runs": rows}, indent=2))
-    print(json.dumps(summary))
-    print(fields_table(rows))
-    if args.report:
-        from evaluation.reports import write_report
-        total = sum(s["fields"] for s in summary.values())
-        ok = sum(r["success"] for r in rows)
-        head = (f"{ok}/{total} seeded random obstacle fields succeed (" + ", ".join(
-            f"{d} {100 * s['success_rate']:.0f} %" for d, s in summary.items()) + f"), "
-            f"{sum(s['collisions'] for s in summary.values())} collisions, "
-            f"{sum(s['hitch_violations'] for s in summary.values())} hitch violations")
-        write_report("fields", "Random obstacle fields (headless)", f"make fields (tt-fields --count {args.count})",
-                     head, FIELDS_NOTE + "\n\n" + fields_table(rows), Path(args.report))
-    ok = all(s["success_rate"] >= 0.95 and s["collisions"] == 0 and s["hitch_violations"] == 0
-             for s in summary.values())
-    return 0 if ok else 1
+    return execute(fields_suite, BatchOptions(Path(args.out), args.workers, args.ray, fresh=True,
+                                                     report=args.report))
 
 
 if __name__ == "__main__":

@@ -1,20 +1,10 @@
-"""Run the four full-stack scenarios through ``tt-bringup`` one after the other; print and
-(optionally) write their report (docs/results/fullstack.md). ``make fullstack``."""
+"""The tables of a full-stack batch (``config/suites/fullstack.yaml``, ``make fullstack``): each
+mission's result, and the CPU each process spent per simulated second."""
 
 from __future__ import annotations
 
-import argparse
-import json
-import subprocess
-import sys
-from pathlib import Path
-from typing import Sequence
-
-from tt_common.resources import package_share
 from tt_common.stack import stack_nodes
 
-SCENARIOS = ("fullstack_forward_loop", "fullstack_backward_loop", "fullstack_forward_obstacles",
-             "fullstack_backward_obstacles")
 FULLSTACK_NOTE = ("Each scenario through tt-bringup: PyBullet world and lidar, NDT localization against "
                   "config/maps/yard.pcd, perception's obstacles, the NMPC planner, each node its own process. "
                   "Success is judged on the simulator's ground truth.")
@@ -55,48 +45,3 @@ def cpu_table(rows: list[dict]) -> str:
         cells = [f"{cpu[p]:.3f}" if p in cpu else "-" for p in PROCESSES]
         lines.append(f"| {m['scenario']} | " + " | ".join(cells) + f" | {sum(cpu.values()):.3f} |")
     return "\n".join(lines)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m evaluation.fullstack_table", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="out/fullstack")
-    parser.add_argument("--report", metavar="DIR", help="write the report DIR/fullstack.md (make: docs/results)")
-    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
-    parser.add_argument("--realtime", action="store_true")
-    args = parser.parse_args(argv)
-    rows = []
-    bringup = str(Path(sys.executable).parent / "tt-bringup")
-    for name in args.scenarios:
-        scenario = package_share("config", "scenarios", f"{name}.yaml")
-        out = Path(args.out) / name
-        cmd = [bringup, str(scenario), "--out", str(out), "--wall-timeout", "1800"]
-        if args.realtime:
-            cmd.append("--realtime")
-        print(f"== {name}", flush=True)
-        subprocess.run(cmd, check=False)
-        metrics = out / "metrics.json"
-        if not metrics.is_file():
-            print(f"{name}: no metrics.json written", file=sys.stderr)
-            return 1
-        rows.append(json.loads(metrics.read_text()))
-    text = (table(rows) + f"\n\n(`make fullstack{'-realtime' if args.realtime else ''}`, "
-            f"{'paced at wall-clock time' if args.realtime else 'as fast as possible'}, lockstep; this machine, "
-            "2 cores.) CPU seconds per sim second of each process while the sim ran (from /proc):\n\n"
-            + cpu_table(rows))
-    print(text)
-    if args.report:
-        from evaluation.reports import write_report
-        name = "fullstack-realtime" if args.realtime else "fullstack"
-        rtf = [r["real_time_factor"] for r in rows if r.get("real_time_factor")]
-        paths = [r["path_max_error_m"] for r in rows if r.get("path_max_error_m") is not None]
-        head = (f"{sum(r['success'] for r in rows)}/{len(rows)} full-stack missions succeed, "
-                f"{sum(r['collisions'] for r in rows)} collisions, "
-                f"{sum(r['missed_deadlines'] for r in rows)} missed deadlines, real-time factor "
-                f"{min(rtf):.2f}-{max(rtf):.2f}" + (f", path max {100 * max(paths):.1f} cm" if paths else ""))
-        write_report(name, "Full stack in " + ("real time" if args.realtime else "lockstep"), f"make {name}", head,
-                     FULLSTACK_NOTE + "\n\n" + text, Path(args.report))
-    return 0 if all(r["success"] for r in rows) else 1
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -39,7 +39,7 @@ def configured(settings, backend: str):
     return dataclasses.replace(settings, solver=solver, **({"rti_qp": qp} if qp else {}))
 
 
-def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str]) -> list[dict]:
+def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str], progress=None) -> list[dict]:
     rows = []
     for name in scenarios:
         for solver in solvers:
@@ -54,12 +54,17 @@ def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str]) -> list[d
                          "steps": metrics["steps"], "solve_time_ms": metrics["solve_time_ms"],
                          "wall_s": time.perf_counter() - t0})
             st = metrics["solve_time_ms"]
-            print(f"{name:30s} {solver:8s} success={metrics['success']} median={st['median']:.2f} ms "
-                  f"p99={st['p99']:.2f} ms", flush=True)
+            line = (f"{name:30s} {solver:8s} success={metrics['success']} median={st['median']:.2f} ms "
+                    f"p99={st['p99']:.2f} ms")
+            if progress is None:
+                print(line, flush=True)
+            else:
+                progress.write(line)
+                progress.update(progress.done + 1)
     return rows
 
 
-def horizon_rows(solvers: Sequence[str], steps: int = 60) -> list[dict]:
+def horizon_rows(solvers: Sequence[str], steps: int = 60, progress=None) -> list[dict]:
     """Median solve time over ``steps`` closed-loop steps of forward_circle for each N."""
     rows = []
     for solver in solvers:
@@ -76,7 +81,12 @@ def horizon_rows(solvers: Sequence[str], steps: int = 60) -> list[dict]:
                 x = plant(x, out.u)
             rows.append({"solver": solver, "horizon": n, "median_ms": 1e3 * float(np.median(times[5:])),
                          "p95_ms": 1e3 * float(np.percentile(times[5:], 95))})
-            print(f"N={n:4d} {solver:8s} median={rows[-1]['median_ms']:.2f} ms", flush=True)
+            line = f"N={n:4d} {solver:8s} median={rows[-1]['median_ms']:.2f} ms"
+            if progress is None:
+                print(line, flush=True)
+            else:
+                progress.write(line)
+                progress.update(progress.done + 1)
     return rows
 
 
@@ -120,12 +130,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--plot", default="docs/solve_time_vs_horizon.png")
     parser.add_argument("--report", metavar="DIR", help="write the report DIR/bench.md (make: docs/results)")
     args = parser.parse_args(argv)
-    rows = closed_loop_rows(args.solvers, args.scenarios)
+    from evaluation.progress import Progress
+
+    # the runs, one after the other in this process (timings side by side): the closed loops, then
+    # the horizon sweep of two backends
+    progress = Progress(len(args.solvers) * len(args.scenarios) + 2 * len(HORIZONS), "tt-bench", unit=" runs")
+    rows = closed_loop_rows(args.solvers, args.scenarios, progress)
     medians = {}
     for r in rows:
         medians.setdefault(r["solver"], []).append(r["solve_time_ms"]["median"])
     fastest = min(medians, key=lambda k: float(np.median(medians[k])))
-    hrows = horizon_rows(sorted({"ipopt", fastest} | ({"rti/qrqp", "rti/hpipm"} & set(medians))))
+    swept = sorted({"ipopt", fastest} | ({"rti/qrqp", "rti/hpipm"} & set(medians)))
+    progress.total = progress.done + len(swept) * len(HORIZONS)
+    hrows = horizon_rows(swept, progress=progress)
+    progress.close()
     horizon_plot(hrows, Path(args.plot))
     text = table(rows)
     htext = ["| N | " + " | ".join(sorted({r["solver"] for r in hrows})) + " |",

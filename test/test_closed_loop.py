@@ -38,9 +38,12 @@ def test_paper_start_error_is_near_the_physical_bound():
     assert 0.9 < m["path_max_error_m"] < 1.2
 
 
-@pytest.mark.parametrize("name", ["forward_obstacles", "backward_obstacles"])
-def test_obstacle_missions(name):
+@pytest.mark.parametrize("name, solver", [("forward_obstacles", "ipopt"), ("backward_obstacles", "rti")])
+def test_obstacle_missions(name, solver):
+    """The paper's obstacle missions: forward with its own settings (IPOPT), backward with RTI
+    (test_ocp runs forward with RTI; `make paper` runs both with IPOPT)."""
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
+    sc.settings.solver = solver
     m, log = run_closed_loop(sc)
     assert m["success"], m
     assert m["collisions"] == 0 and m["min_clearance_m"] > 0.0

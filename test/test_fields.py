@@ -2,7 +2,10 @@
 
 import math
 
-from evaluation.fields import GOAL_X, field, fields_table, run_one
+from conftest import ROOT
+from evaluation import fields
+from evaluation.batch import load_suite, parse_suite, run_case, summary_fields
+from evaluation.fields import GOAL_X, field
 
 
 def test_fields_are_seeded_and_block_the_straight_line():
@@ -20,8 +23,20 @@ def test_fields_are_seeded_and_block_the_straight_line():
         assert field(seed, "backward")["obstacles"] == obs and a["goal"]["x"] == GOAL_X
 
 
-def test_one_reversing_field_succeeds_and_the_table_reports_it():
-    row = run_one((7, "backward"))
-    assert row["success"] and row["collisions"] == 0 and not row["hitch_violation"], row
-    table = fields_table([row])
+def test_one_reversing_field_succeeds_in_its_own_process_and_the_table_reports_it(tmp_path):
+    case = next(c for c in parse_suite(fields.suite(8), "t", ROOT).cases if c.id == "field_07_backward")
+    row = run_case(case.as_dict(), str(tmp_path))
+    assert row["outcome"] == "goal" and row["exit_code"] == 0, row
+    table, head, ok = summary_fields([row], None)
+    assert ok and head.startswith("1/1 seeded random obstacle fields succeed (backward 100 %), 0 collisions")
     assert "| backward | 1 | 1 (100 %) | 0 | 0 |" in table
+    crashed = {**row, "outcome": "crash", "metrics": None, "success": False}
+    table, head, ok = summary_fields([row, crashed], None)
+    assert not ok and "| backward | 2 | 1 (50 %) |" in table
+
+
+def test_tt_fields_and_make_fields_run_the_same_suite():
+    shorthand = parse_suite(fields.suite(200), "tt-fields", ROOT)
+    suite = load_suite(ROOT / "config" / "suites" / "fields.yaml")
+    assert [c.id for c in shorthand.cases] == [c.id for c in suite.cases] and len(suite.cases) == 400
+    assert [c.scenario for c in shorthand.cases] == [c.scenario for c in suite.cases]
