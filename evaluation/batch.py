@@ -420,11 +420,7 @@ def summary_fields(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
 
     runs = [field_row(r) for r in rows]
     summary = summarize(runs)
-    wall = sorted(r["wall_s"] for r in rows if r["wall_s"] is not None)
     text = fields_table(runs)
-    if wall:
-        text += (f"\n\nWall time per case (its own process: start-up, NLP build, mission): median "
-                 f"{wall[len(wall) // 2]:.1f} s, max {wall[-1]:.1f} s.")
     total = sum(s["fields"] for s in summary.values())
     head = (f"{sum(r['success'] for r in runs)}/{total} seeded random obstacle fields succeed (" + ", ".join(
         f"{d} {100 * s['success_rate']:.0f} %" for d, s in summary.items()) + f"), "

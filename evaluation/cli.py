@@ -272,8 +272,14 @@ def bound_main(argv: Sequence[str] | None = None) -> int:
         return _fail_config(parser.prog, exc)
     if scenario.path is None:
         return _fail_config(parser.prog, ConfigError(f"{args.scenario}: path: the bound needs a path"))
-    from evaluation.bound import min_max_path_error
+    if not 1 <= args.steps <= 5000:
+        return _fail_config(parser.prog, ConfigError(f"--steps: must be within [1, 5000], got {args.steps}"))
+    from evaluation.bound import BoundError, min_max_path_error
 
-    bound, reached = min_max_path_error(scenario, args.steps)
+    try:
+        bound, reached = min_max_path_error(scenario, args.steps)
+    except BoundError as exc:
+        sys.stderr.write(f"{parser.prog}: {exc}\n")
+        return 1
     print(json.dumps({"scenario": scenario.name, "min_max_path_error_m": bound, "reached_path_end": reached}))
     return 0

@@ -42,8 +42,8 @@ class ReferencePath:
     s: np.ndarray
     heading: np.ndarray
     curvature: np.ndarray
-    arc: tuple[float, float, float] | None = None
-    """``(center_x, center_y, radius)`` when the path is a circular arc."""
+    circle: tuple[float, float, float] | None = None
+    """``(center_x, center_y, radius)`` when the path is a circular arc (made by :meth:`arc`)."""
     hitch: np.ndarray | None = None
     """(K,) hitch angle along a kinematically feasible path [rad] (see :meth:`from_trajectory`);
     None: the tracker uses the steady-state hitch of the curvature."""
@@ -65,7 +65,8 @@ class ReferencePath:
         sign = 1.0 if end_angle > start_angle else -1.0
         heading = ang + sign * math.pi / 2.0
         s = radius * np.abs(ang - ang[0])
-        return cls(pts, s, heading, np.full(n, sign / radius), arc=(float(center[0]), float(center[1]), float(radius)))
+        return cls(pts, s, heading, np.full(n, sign / radius),
+                   circle=(float(center[0]), float(center[1]), float(radius)))
 
     @classmethod
     def from_waypoints(cls, waypoints: np.ndarray, points: int = MIN_POINTS) -> "ReferencePath":

@@ -75,3 +75,35 @@ def test_bound_of_the_paper_start():
     assert res.returncode == 0, res.stderr
     bound = json.loads(res.stdout)["min_max_path_error_m"]
     assert 0.9 < bound < 1.1
+
+
+def test_bound_of_a_waypoint_path_matches_the_same_arc_in_closed_form(tmp_path):
+    """tt-bound on any path: the paper-start arc given as waypoints (a polyline of 400 points)
+    gives the closed-form arc's bound; an S-curve of waypoints gets a bound too."""
+    import math
+    import yaml
+    data = yaml.safe_load((SCENARIOS / "forward_circle_paper_start.yaml").read_text())
+    angles = [-math.pi / 2 + math.pi * i / 399 for i in range(400)]
+    data["path"] = {"type": "waypoints", "points": [[5.0 + 5.0 * math.cos(a), 5.0 + 5.0 * math.sin(a)]
+                                                    for a in angles]}
+    (tmp_path / "wp.yaml").write_text(yaml.safe_dump(data))
+    arc = run("bound_main", str(SCENARIOS / "forward_circle_paper_start.yaml"), "--steps", "200")
+    wp = run("bound_main", str(tmp_path / "wp.yaml"), "--steps", "200")
+    assert arc.returncode == 0 and wp.returncode == 0, wp.stderr
+    a, b = (json.loads(r.stdout)["min_max_path_error_m"] for r in (arc, wp))
+    assert abs(a - b) < 0.01, (a, b)
+    # an S: a left arc, then a right one; started 0.5 m to the side, the bound is at least that,
+    # and more than from a start on the path
+    s_points = [[4.0 * math.sin(t), 4.0 - 4.0 * math.cos(t)] for t in [math.pi * i / 100 for i in range(101)]]
+    s_points += [[-4.0 * math.sin(t), 12.0 - 4.0 * math.cos(t)] for t in [math.pi * i / 100 for i in range(1, 101)]]
+    data.update(path={"type": "waypoints", "points": s_points}, start={"x": 0.0, "y": -0.5, "yaw": 0.0, "hitch": 0.0},
+                goal={"x": s_points[-1][0], "y": s_points[-1][1], "yaw": 0.0, "tolerance": 0.1, "yaw_tolerance": 0.1})
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(data))
+    data["start"]["y"] = 0.0
+    (tmp_path / "s_on.yaml").write_text(yaml.safe_dump(data))
+    bounds = []
+    for name in ("s.yaml", "s_on.yaml"):
+        res = run("bound_main", str(tmp_path / name), "--steps", "150")
+        assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
+        bounds.append(json.loads(res.stdout)["min_max_path_error_m"])
+    assert bounds[0] >= 0.5 - 1e-3 and bounds[1] < bounds[0], bounds

@@ -32,7 +32,7 @@ def test_paper_tables():
     assert len(fo.obstacles) >= 4 and np.all(fo.obstacles[:, 2] == 2.5)
     fc = load_scenario(SCENARIOS / "forward_circle.yaml")
     assert fc.settings.hitch_max == 0.89 and fc.goal.tolerance == 0.1
-    assert fc.path.arc == (5.0, 5.0, 5.0)
+    assert fc.path.circle == (5.0, 5.0, 5.0)
     # on-path start in the circle's steady state (documented deviation from the paper's hitch 0)
     assert fc.start[3] == pytest.approx(steady_hitch(0.2, fc.vehicle))
     bc = load_scenario(SCENARIOS / "backward_circle.yaml")
