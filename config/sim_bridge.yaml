@@ -23,6 +23,7 @@
     step_period: 0.01       # publication step [s]: a whole number of physics steps
     physics_dt: 0.005       # fixed physics step [s]
     cmd_timeout: 0.5        # sim seconds after which a command is stale and the vehicle brakes
+    command_speed_max: 20.0 # a faster command is rejected and the vehicle brakes [m/s]
     max_sim_time: 0.0       # 0 = run until shut down
     seed: 0
     gui: false

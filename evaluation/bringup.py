@@ -159,6 +159,12 @@ def node_param_files(node: str, run_file: Path) -> list[Path]:
     return [package_share(*f.split("/")) for f in param_files("sim", spec)] + [run_file]
 
 
+MONITOR_DEPTH = 5000
+"""Queue depth of the monitor's metric topics: a busy machine may leave the monitor minutes behind
+the stack, and a dropped sample would change the run's metrics (the localization error is taken
+over the poses and ground truth the monitor received)."""
+
+
 class Monitor:
     """In-process rclpy node recording what the metrics need."""
 
@@ -202,12 +208,12 @@ class Monitor:
         self._key = key
         n = self.node
         n.create_subscription(Clock, "/clock", lambda m: setattr(self, "sim_time", seconds_of(m.clock)), 10)
-        n.create_subscription(PoseStamped, "/ground_truth/pose", self._on_gt, 50)
-        n.create_subscription(JointState, "/joint_states", self._on_joints, 50)
-        n.create_subscription(PoseStamped, "/ndt_pose", self._on_ndt, 50)
+        n.create_subscription(PoseStamped, "/ground_truth/pose", self._on_gt, MONITOR_DEPTH)
+        n.create_subscription(JointState, "/joint_states", self._on_joints, MONITOR_DEPTH)
+        n.create_subscription(PoseStamped, "/ndt_pose", self._on_ndt, MONITOR_DEPTH)
         n.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: self.cmds.append(
-            (seconds_of(m.header.stamp), m.drive.speed, m.drive.steering_angle)), 50)
-        n.create_subscription(DiagnosticArray, "/nmpc/status", self._on_status, 50)
+            (seconds_of(m.header.stamp), m.drive.speed, m.drive.steering_angle)), MONITOR_DEPTH)
+        n.create_subscription(DiagnosticArray, "/nmpc/status", self._on_status, MONITOR_DEPTH)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         n.create_subscription(String, "/nmpc/mission", lambda m: setattr(self, "mission", m.data), LATCHED)
         n.create_subscription(UInt32, "/sim/collisions", lambda m: setattr(self, "collisions", m.data), LATCHED)

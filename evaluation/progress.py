@@ -34,16 +34,19 @@ class Progress:
         self.every = every
         self.t0 = time.monotonic()
         self.done, self.note = 0.0, ""
+        self.base: float | None = None
+        """The progress at the first update (a resumed batch's cases done before): not in the pace."""
         self._drawn = -math.inf      # when the bar was last drawn (terminal) or a line written (plain)
         self._closed = False
         self._last = ""
 
     def eta(self) -> float:
-        """Seconds left at the average pace so far; inf before any progress."""
+        """Seconds left at the average pace since the first update; inf before any progress."""
         elapsed = time.monotonic() - self.t0
-        if self.done <= 0 or self.total <= 0:
-            return math.inf
-        return elapsed * max(0.0, self.total - self.done) / self.done
+        made = self.done - (self.base or 0.0)
+        if made <= 0 or self.total <= 0:
+            return 0.0 if self.done >= self.total > 0 else math.inf
+        return elapsed * max(0.0, self.total - self.done) / made
 
     def line(self) -> str:
         frac = min(1.0, self.done / self.total) if self.total > 0 else 1.0
@@ -57,6 +60,8 @@ class Progress:
         return text + (f"  {self.note}" if self.note else "")
 
     def update(self, done: float, note: str = "") -> None:
+        if self.base is None:
+            self.base = float(done)
         self.done, self.note = float(done), note
         now = time.monotonic()
         if self.tty:

@@ -134,3 +134,14 @@ def test_progress_draws_a_bar_on_a_terminal_and_plain_lines_otherwise():
     lines = plain.getvalue().splitlines()
     assert "\r" not in plain.getvalue() and len(lines) == 2      # the first update and the end, not one per case
     assert lines[-1].startswith("suite: 10/10 (100 %)")
+
+
+def test_progress_of_a_resumed_batch_paces_only_the_cases_run_now(monkeypatch):
+    import evaluation.progress as progress
+    now = [100.0]
+    monkeypatch.setattr(progress.time, "monotonic", lambda: now[0])
+    p = Progress(100, "suite", stream=io.StringIO(), tty=False)
+    p.update(60)              # 60 cases were in results.jsonl already
+    now[0] += 10.0
+    p.update(70)              # 10 cases in 10 s: 30 left take 30 s
+    assert p.eta() == 30.0

@@ -354,3 +354,38 @@ def test_an_initial_pose_far_off_the_map_yields_no_pose_only_rejections(localize
     assert len(localizer.pub_pose.messages) == before              # never a pose from nothing to match
     assert localizer.rejected == rejected + 3
     assert len(localizer.pub_done.messages) == answered + 3        # every scan answered all the same
+
+
+# -- the simulator's command handler, in process --------------------------------------------------
+
+@pytest.fixture(scope="module")
+def simulator(tmp_path_factory):
+    from sim_bridge.ros.sim_node import SimBridge
+    node, context = _in_process(SimBridge, "sim_bridge", tmp_path_factory)
+    yield node
+    node.sim.close()
+    _close(node, context)
+
+
+@FAST
+@given(any_float, any_float, any_float)
+def test_simulator_commands_are_finite_within_the_limits_or_brake(simulator, speed, steer, stamp):
+    """Whatever arrives on ctrl_raw, the wheels get a finite command: a non-finite speed or steering,
+    or a speed beyond command_speed_max, brakes; a steering beyond the mechanical stop is held at it."""
+    from ackermann_msgs.msg import AckermannDriveStamped
+    msg = AckermannDriveStamped()
+    msg.drive.speed, msg.drive.steering_angle = speed, steer
+    if math.isfinite(stamp) and 0 <= stamp < 2 ** 31:
+        msg.header.stamp = stamp_of(stamp)
+    rejected = simulator.cmd_rejected
+    simulator.sim.set_command(0.3, 0.1)
+    simulator._on_cmd(msg)
+    v, delta = simulator.sim.command
+    assert math.isfinite(v) and math.isfinite(delta)
+    assert abs(delta) <= simulator.sim.body.steer_stop
+    bad = not (math.isfinite(speed) and math.isfinite(steer)) or abs(speed) > simulator.command_speed_max
+    assert simulator.sim.braking == bad and (simulator.cmd_rejected == rejected + 1) == bad
+    if bad:
+        assert v == 0.0
+    else:
+        assert v == speed

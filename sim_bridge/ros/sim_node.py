@@ -46,8 +46,8 @@ from sim_bridge.world import PhysicsConfig, SimWorld
 
 
 class SimBridge(LeanNode):
-    def __init__(self, args: Sequence[str] | None = None):
-        super().__init__("sim_bridge", cli_args=None)
+    def __init__(self, args: Sequence[str] | None = None, context=None):
+        super().__init__("sim_bridge", context=context)
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         vehicle = declare_vehicle(self)
@@ -82,6 +82,8 @@ class SimBridge(LeanNode):
         physics_dt = d("physics_dt", 0.005, "fixed physics step [s]", low=1e-4, high=0.05)
         self.cmd_timeout = d("cmd_timeout", 0.5, "a command older than this (sim time) brakes [s]", low=0.01,
                              high=10.0)
+        self.command_speed_max = d("command_speed_max", 20.0, "a command faster than this is rejected and the "
+                                   "vehicle brakes (the planner's speed_max is at most 20) [m/s]", low=0.1, high=100.0)
         self.max_sim_time = d("max_sim_time", 0.0, "stop after this sim time, 0 = never [s]", low=0.0, high=1e6)
         seed = d("seed", 0, "seed of all sensor noise", low=0, high=2**31 - 1)
         gui = d("gui", False, "open the PyBullet GUI")
@@ -149,10 +151,11 @@ class SimBridge(LeanNode):
     # -- commands -------------------------------------------------------------------------
     def _on_cmd(self, msg: AckermannDriveStamped) -> None:
         speed, steer = msg.drive.speed, msg.drive.steering_angle
-        if not (math.isfinite(speed) and math.isfinite(steer)):
+        if not (math.isfinite(speed) and math.isfinite(steer)) or abs(speed) > self.command_speed_max:
             self.cmd_rejected += 1
             if self.sim.time - self._last_reject_log > 1.0:
-                self.get_logger().warn(f"/ctrl_raw rejected: non-finite speed {speed} or steer {steer}; braking")
+                self.get_logger().warn(f"/ctrl_raw rejected: speed {speed} (non-finite or beyond command_speed_max "
+                                       f"{self.command_speed_max}) or non-finite steer {steer}; braking")
                 self._last_reject_log = self.sim.time
             self.sim.set_command(0.0, self.sim.command[1], brake=True)
             return
