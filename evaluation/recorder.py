@@ -8,6 +8,8 @@ the node clock at reception (sim time when ``use_sim_time`` is true). The bag is
 
 from __future__ import annotations
 
+import copy
+
 import importlib
 import threading
 from pathlib import Path
@@ -45,6 +47,10 @@ def typestore_for(type_names):
             types.update(get_types_from_msg(path.read_text(), f"{pkg}/msg/{path.stem}"))
     store.register(types)
     return store
+
+
+RECORD_DEPTH = 200
+"""Messages a subscription of the recorder queues while it is busy (200 scans: 20 s of lidar)."""
 
 
 def _bag_qos(kind: str) -> Qos:
@@ -85,7 +91,11 @@ class Recorder(LeanNode):
                                               offered_qos_profiles=[_bag_qos(topic.qos)])
             msg_type = get_message(topic.type)
             self.counts[name] = 0
-            self.create_subscription(msg_type, name, self._writer_for(name, conn), QOS[topic.qos], raw=True)
+            # the topic's QoS (a reliable reader would not match a best-effort sensor), with a deep queue:
+            # a recorder that falls behind on a busy machine (compressing chunks) must not drop a scan
+            qos = copy.copy(QOS[topic.qos])
+            qos.depth = max(qos.depth, RECORD_DEPTH)
+            self.create_subscription(msg_type, name, self._writer_for(name, conn), qos, raw=True)
         self.get_logger().info(f"recording {len(topics)} topics to {out} ({storage})")
 
     def _writer_for(self, name, conn):

@@ -83,6 +83,9 @@ def test_bringup_runs_the_stack_and_records_a_bag(run):
     assert max(abs(m.drive.steering_angle) for m in cmds) <= 0.5 + 1e-6
     size = sum(f.stat().st_size for f in (out / "bag").iterdir())
     assert f"{size / 1e6:.1f} MB" in stdout            # the bag's size is reported
+    # every scan of the run is in the bag (the recorder queues deep: a busy machine dropped one)
+    scans = sorted({round(seconds_of(m.header.stamp), 3) for _, m in messages(out / "bag", "/points_raw")})
+    assert scans[0] == 0.0 and all(abs(b - a - 0.1) < 1e-6 for a, b in zip(scans, scans[1:])), scans
 
 
 def test_every_frame_id_is_in_the_tf_tree_and_lidar_points_land_on_the_post(run):
