@@ -15,7 +15,6 @@ Exit status: 0 when the suite's summary passes, 1 when it does not, 2 on a bad s
 
 from __future__ import annotations
 
-import argparse
 import copy
 import itertools
 import json
@@ -33,6 +32,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 
+from evaluation.cli import _Parser
 from evaluation.scenario import parse_scenario
 from tt_common.errors import ConfigError, check_keys, read_yaml_mapping
 from tt_common.resources import package_share
@@ -327,10 +327,15 @@ def run_case(case: Mapping, root: str) -> dict:
             outcome = "crash"
             tail = (folder / "case.log").read_text(errors="replace").strip().splitlines()[-3:]
             detail = f"exit status {code}" + (": " + " | ".join(tail) if tail else "")
+    return _row(case, outcome, metrics, code, detail, round(time.monotonic() - t0, 2), os.uname().nodename)
+
+
+def _row(case: Mapping, outcome: str, metrics: dict | None = None, exit_code: int | None = None, detail: str = "",
+         wall_s: float | None = None, host: str | None = None) -> dict:
+    """One line of results.jsonl."""
     return {"case": case["id"], "mode": case["mode"], "fault": case.get("fault"), "labels": case.get("labels", {}),
-            "outcome": outcome, "success": bool(metrics and metrics.get("success")), "exit_code": code,
-            "detail": detail, "wall_s": round(time.monotonic() - t0, 2), "host": os.uname().nodename,
-            "metrics": metrics}
+            "outcome": outcome, "success": bool(metrics and metrics.get("success")), "exit_code": exit_code,
+            "detail": detail, "wall_s": wall_s, "host": host, "metrics": metrics}
 
 
 def _case_env() -> dict:
@@ -363,16 +368,14 @@ def run_ray(cases: Sequence[Case], root: Path, address: str, on_row: Callable[[d
     ray.init(address=address, include_dashboard=False, log_to_driver=False, **local)
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(run_case)
-        pending = {remote.remote(c.as_dict(), str(root.resolve())): c for c in cases}
+        pending = {remote.remote(c.as_dict(), str(root.resolve())): c.as_dict() for c in cases}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             case = pending.pop(done[0])
             try:
                 row = ray.get(done[0])
             except Exception as exc:        # the worker died (out of memory, node lost): that case's outcome
-                row = {"case": case.id, "mode": case.mode, "fault": case.fault, "labels": case.labels,
-                       "outcome": "crash", "success": False, "exit_code": None, "detail": f"ray: {exc!r}"[:500],
-                       "wall_s": None, "host": None, "metrics": None}
+                row = _row(case, "crash", detail=f"ray: {exc!r}"[:500])
             on_row(row)
     finally:
         ray.shutdown()
@@ -465,13 +468,6 @@ SUMMARIES: dict[str, Callable[[list[dict], Suite], tuple[str, str, bool]]] = {
 
 
 # -- the command ----------------------------------------------------------------------------------
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.print_usage(sys.stderr)
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
-        raise SystemExit(2)
-
-
 @dataclass
 class BatchOptions:
     out: Path

@@ -110,7 +110,8 @@ def suite(count: int) -> dict:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``tt-fields --count N``: shorthand for a batch of N fields per direction (evaluation.batch)."""
-    from evaluation.batch import BatchOptions, _Parser, execute, parse_suite
+    from evaluation.batch import BatchOptions, execute, parse_suite
+    from evaluation.cli import _Parser
     from tt_common.errors import ConfigError
 
     parser = _Parser(prog="tt-fields", description=__doc__.splitlines()[0])

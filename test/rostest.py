@@ -5,10 +5,8 @@ from __future__ import annotations
 import itertools
 import os
 import signal
-import fcntl
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -21,7 +19,7 @@ _ids = itertools.count(0)
 
 
 _DOMAINS = range(215, 233)
-"""ROS domain ids safe on Linux beside the ephemeral ports (215-232), away from tt-bringup's default (1-200)."""
+"""ROS domain ids safe on Linux beside the ephemeral ports (215-232), away from tt-bringup's default (1-199)."""
 _BLOCK = 6
 _reserved: list[int] = []
 _lock = None
@@ -31,15 +29,12 @@ def _reserve() -> list[int]:
     """A block of domain ids of this test run's own: a lock file held while the run lives keeps a second
     test run on the same machine (another clone's `make test`) off them, so their nodes never meet."""
     global _lock
+    from evaluation.domains import try_lock
     for start in range(_DOMAINS.start, _DOMAINS.stop - _BLOCK + 1, _BLOCK):
-        f = open(Path(tempfile.gettempdir()) / f"tractor_trailer_nmpc_domains_{start}.lock", "w")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            f.close()
-            continue
-        _lock = f
-        return list(range(start, start + _BLOCK))
+        f = try_lock(f"domains_{start}")
+        if f is not None:
+            _lock = f
+            return list(range(start, start + _BLOCK))
     raise RuntimeError(f"no free block of ROS domain ids in {_DOMAINS.start}-{_DOMAINS.stop - 1}: "
                        f"{(_DOMAINS.stop - _DOMAINS.start) // _BLOCK} test runs at once at most")
 
