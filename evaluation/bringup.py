@@ -268,7 +268,10 @@ class Monitor:
 
     def wait_for_end_state(self, timeout: float = 10.0) -> None:
         """Spin until the ground truth one control period after the ending tick has arrived (the last
-        state of the run's log), so the log ends at the same tick however fast this monitor noticed."""
+        state of the run's log) and, once the localizer has spoken, its pose of the last scan at or
+        before that tick (the planner's tick waited for it, but its status may reach this monitor
+        first), so the log and the localization error end at the same tick however fast this monitor
+        noticed."""
         deadline = time.monotonic() + timeout
         while math.isinf(self.end_tick()) and time.monotonic() < deadline:   # the status of that tick
             self.spin(0.01)
@@ -277,6 +280,17 @@ class Monitor:
         key = self._key(self.end_tick() + self.scenario.settings.dt)
         while (not self.gt or max(self.gt) < key) and time.monotonic() < deadline:
             self.spin(0.01)
+        scan = self._last_scan_at(self.end_tick())
+        while self.ndt and self.ndt[-1][0] < scan - 1e-6 and time.monotonic() < deadline:
+            self.spin(0.01)
+
+    @staticmethod
+    def _last_scan_at(t: float) -> float:
+        """Stamp of the last scan at or before ``t`` (inf while the mission runs)."""
+        if not math.isfinite(t):
+            return t
+        period = 1.0 / _lidar_rate()
+        return math.floor(t / period + 1e-6) * period
 
     # -- metrics ----------------------------------------------------------------------------
     def run_log(self) -> RunLog:
@@ -319,7 +333,7 @@ class Monitor:
 
     def localization(self) -> tuple[float | None, float | None, int]:
         errs = []
-        t_end = self.end_tick() + self.scenario.settings.dt
+        t_end = self._last_scan_at(self.end_tick())
         for t, x, y, _ in self.ndt:
             if t > t_end + 1e-6:      # after the run's last tick: as many as this monitor stayed for
                 continue
