@@ -53,6 +53,7 @@
       y_range: [-1000.0, 1000.0]  # Box on the trailer axle y [m]. (range [-1e+06, 1e+06])
       max_obstacles: 8  # Obstacle slots in the NLP; the nearest ones are used. (range [0, 64]; read-only)
       safety_margin: 0.3  # Extra clearance between body circles and obstacles [m]. (range [0, 5])
+      moving_prediction: 3.0  # A moving obstacle is constrained over this much of the horizon, at its current velocity, and left out beyond [s]; static obstacles over the whole horizon. (range [0, 600])
       tractor_circles: 2  # Covering circles of the tractor body. (range [1, 10]; read-only)
       trailer_circles: 3  # Covering circles of the trailer body. (range [1, 10]; read-only)
       soft_constraints: true  # Slack on the hitch, box and obstacle constraints (exact L1 penalty). (read-only)

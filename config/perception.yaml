@@ -21,3 +21,6 @@
       gate: 1.5              # association gate [m]
       confirm: 2             # hits before a track is published
       max_misses: 5          # misses within range before a track is dropped
+      moving_speed: 0.3      # a track whose filtered speed exceeds this is moving [m/s]
+      moving_distance: 1.0   # ... once it is this far from where it was first seen [m]
+      accel: 1.0             # std of a moving obstacle's acceleration in the constant-velocity filter [m/s^2]

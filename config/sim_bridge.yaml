@@ -7,6 +7,7 @@
     world: yard             # a name under config/worlds/ or a world YAML path
     start: [0.0, 0.0, 0.0, 0.0]  # trailer axle [x, y, yaw, hitch] in map_frame [m, m, rad, rad]
     # obstacles: [x1, y1, r1, ...] # obstacle cylinders added to the world [m]; unset = none
+    moving_obstacles: ""     # moving cylinders, YAML/JSON text: [{x, y, radius, velocity: [vx, vy]} or {x, y, radius, waypoints: [[t, x, y], ...]}]; "" = none
     map_frame: map          # frame of the ground-truth poses
     lidar_frame: velodyne   # frame id of points_raw
     imu_frame: imu_link     # frame id of imu_raw

@@ -30,7 +30,8 @@ from typing import Sequence
 import numpy as np
 import yaml
 
-from evaluation.closed_loop import RunLog, _stats_ms, compute_metrics, vehicle_clearance
+from evaluation.closed_loop import RunLog, _stats_ms, compute_metrics, true_clearance
+from tt_common.movers import movers_text
 from tt_common.errors import ConfigError
 from evaluation.scenario import Scenario, load_scenario
 from nmpc_planner.ocp import NmpcSettings
@@ -135,6 +136,8 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
              "lockstep_timeout": 10.0, "sensor_timeout": sensor_wait}
     if len(scenario.obstacles):
         world["obstacles"] = _floats(scenario.obstacles.ravel())
+    if scenario.movers:
+        world["moving_obstacles"] = movers_text(scenario.movers)
     params = {
         "sim_bridge": world,
         "ndt_localizer": {"initial_pose": [x, y, yaw], "urdf_file": str(urdf_file) if urdf_file else ""},
@@ -169,7 +172,6 @@ class Monitor:
     """In-process rclpy node recording what the metrics need."""
 
     def __init__(self, scenario: Scenario):
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from ackermann_msgs.msg import AckermannDriveStamped
         from geometry_msgs.msg import PoseStamped
@@ -180,7 +182,7 @@ class Monitor:
 
         from tt_common.ros.qos import LATCHED
         from tt_common.topics import OBJECTS_TOPIC
-        from tt_common.ros.conversions import obstacles_from_markers, pose_xy_yaw, seconds_of
+        from tt_common.ros.conversions import moving_from_markers, obstacles_from_markers, pose_xy_yaw, seconds_of
 
         from rclpy.executors import SingleThreadedExecutor
 
@@ -202,6 +204,8 @@ class Monitor:
         self.sim_status: dict = {}
         self.diagnostics: dict[str, dict] = {}
         self.markers: list[np.ndarray] = []
+        self.moving_markers: list[tuple[float, np.ndarray]] = []
+        """(stamp, rows x, y, radius, vx, vy) of perception's moving obstacles, per marker array."""
         self._seconds = seconds_of
         self._xy = pose_xy_yaw
         key = lambda t: int(round(t * 1000))  # noqa: E731  milliseconds as dict keys
@@ -219,6 +223,7 @@ class Monitor:
         n.create_subscription(UInt32, "/sim/collisions", lambda m: setattr(self, "collisions", m.data), LATCHED)
         n.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_markers, 10)
         self._obstacles_from = obstacles_from_markers
+        self._moving_from = moving_from_markers
 
     def _on_gt(self, m) -> None:
         p = self._xy(m)
@@ -256,6 +261,9 @@ class Monitor:
         obs = self._obstacles_from(m)
         if obs is not None:
             self.markers.append(obs)
+        moving = self._moving_from(m)
+        if moving is not None and len(moving) and m.markers:
+            self.moving_markers.append((self._seconds(m.markers[0].header.stamp), moving))
 
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
@@ -328,7 +336,7 @@ class Monitor:
             log.solve_time_s.append(float(st.get("solve_time_ms", "nan")) / 1e3)
             log.solver_ok.append(st.get("mode") == "track")
             log.status.append(st.get("solver_status", st.get("message", "")))
-            log.clearance.append(vehicle_clearance(sc.vehicle, state, sc.obstacles))
+            log.clearance.append(true_clearance(sc, state, t + dt))
         return log
 
     def localization(self) -> tuple[float | None, float | None, int]:
@@ -344,6 +352,29 @@ class Monitor:
             return None, None, 0
         e = np.array(errs)
         return float(np.sqrt(np.mean(e ** 2))), float(e.max()), len(e)
+
+    def moving_tracking(self) -> dict:
+        """How perception tracked the scenario's moving obstacles: how many were ever reported moving
+        (a moving track within 1 m of the true centre), and the median / max error of the reported
+        centre [m] and velocity [m/s] against the truth at the marker's stamp."""
+        movers = self.scenario.movers
+        if not movers:
+            return {}
+        seen: set[int] = set()
+        pos_err, vel_err = [], []
+        for t, rows in self.moving_markers:
+            truth = np.array([m.row(t) for m in movers])
+            for x, y, _, vx, vy in rows:
+                d = np.hypot(truth[:, 0] - x, truth[:, 1] - y)
+                j = int(np.argmin(d))
+                if d[j] < 1.0:
+                    seen.add(j)
+                    pos_err.append(float(d[j]))
+                    vel_err.append(float(np.hypot(truth[j, 3] - vx, truth[j, 4] - vy)))
+        stat = lambda e, f: float(f(e)) if e else None  # noqa: E731
+        return {"moving_tracked": len(seen), "moving_total": len(movers),
+                "moving_position_error_m": {"median": stat(pos_err, np.median), "max": stat(pos_err, np.max)},
+                "moving_velocity_error_m_s": {"median": stat(vel_err, np.median), "max": stat(vel_err, np.max)}}
 
     def obstacles_detected(self) -> int:
         truth = self.scenario.obstacles
@@ -591,6 +622,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         metrics.update({
             "localization_rmse_m": rmse, "localization_max_m": lmax, "localization_samples": matched,
             "obstacles_detected": monitor.obstacles_detected(), "obstacles_total": int(len(scenario.obstacles)),
+            **monitor.moving_tracking(),
             "real_time_factor": float(sim_span / wall) if wall > 0 else None,
             "sim_contacts": int(monitor.collisions),
             "missed_deadlines": int(sum(1 for s in solve if s > 1e3 * scenario.settings.dt)),

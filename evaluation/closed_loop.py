@@ -24,6 +24,7 @@ from nmpc_planner.path import PathTracker, polyline_distance
 from nmpc_planner.planner import (MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector,  # noqa: F401
                                   goal_reached, mission_tracker, relevant_obstacles)
 from evaluation.scenario import Scenario
+from tt_common.movers import circles_at, rows_at
 
 PHYSICAL_HITCH_STOP = 1.4  # [rad], the jackknife stop of the URDF
 
@@ -55,10 +56,18 @@ def make_tracker(scenario: Scenario) -> PathTracker | None:
                            obstacles)[0]
 
 
+MOVER_KNOWLEDGE = ("velocity", "position", "blind")
+"""What the planner is told of the moving obstacles each step: where each is and its velocity (the
+default), only where it is (as if static), or nothing (the baselines of the moving-obstacle table)."""
+
+
 def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
                     progress: Callable[[int, float, np.ndarray, dict], None] | None = None,
-                    max_steps: int | None = None) -> tuple[dict, RunLog]:
-    """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys."""
+                    max_steps: int | None = None, movers: str = "velocity") -> tuple[dict, RunLog]:
+    """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys.
+    ``movers``: one of :data:`MOVER_KNOWLEDGE`."""
+    if movers not in MOVER_KNOWLEDGE:
+        raise ValueError(f"movers: one of {', '.join(MOVER_KNOWLEDGE)}, got {movers!r}")
     s = scenario.settings
     vehicle = scenario.vehicle
     state = scenario.start.astype(float).copy()
@@ -81,8 +90,15 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         steps_limit = min(steps_limit, max_steps)
     outcome = "timeout"
     no_route = None
+    knowledge = movers
+    movers = scenario.movers if knowledge != "blind" else ()
     for step in range(steps_limit):
         measured = state + noise * rng.standard_normal(4) if noise.any() else state
+        if movers:      # the planner knows where each moving obstacle is (and how fast it goes)
+            rows = rows_at(movers, step * s.dt)
+            if knowledge == "position":
+                rows[:, 3:] = 0.0
+            planner.set_moving(rows)
         try:
             out = planner.step(measured)
         except NoRouteError as exc:    # a recovery's re-plan found no way on
@@ -90,7 +106,7 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
             break
         u, result = out.u, out.result
         state = plant(state, u)
-        clearance = vehicle_clearance(vehicle, state, scenario.obstacles)
+        clearance = true_clearance(scenario, state, (step + 1) * s.dt)
         log.t.append((step + 1) * s.dt)
         log.state.append(state.copy())
         log.control.append(u.copy())
@@ -132,6 +148,15 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     metrics["route_optimization_failures"] = planner.refiner.failures
     metrics["route_solve_time_s"] = max(planner.refiner.solve_times, default=None)
     return metrics, log
+
+
+def true_clearance(scenario: Scenario, state: np.ndarray, t: float) -> float:
+    """Clearance [m] of the vehicle at ``state`` from the static obstacles and from every moving one
+    where it truly is at time ``t``."""
+    obstacles = scenario.obstacles
+    if scenario.movers:
+        obstacles = np.vstack([obstacles, circles_at(scenario.movers, t)])
+    return vehicle_clearance(scenario.vehicle, state, obstacles)
 
 
 def _stats_ms(times_s: np.ndarray) -> dict[str, float | None]:

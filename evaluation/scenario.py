@@ -11,7 +11,8 @@ Keys (angles in radians, lengths in metres, times in seconds)::
     planner: {dt, horizon, shooting, solver, integrator, mode, ... any NmpcSettings field}
     start: {x, y, yaw, hitch}            # trailer axle pose
     goal: {x, y, yaw, hitch, tolerance, yaw_tolerance}
-    obstacles: [{x, y, radius}, ...]
+    obstacles: [{x, y, radius}, ...]     # static; moving ones add velocity: [vx, vy] or
+                                         # waypoints: [[t, x, y], ...] (see tt_common.movers)
     path: {type: arc, center: [x, y], radius, start_angle, end_angle, points}
         | {type: waypoints, points: [[x, y], ...]} | {type: waypoints, file: route.csv}
     max_time: 400.0                      # sim seconds
@@ -31,11 +32,12 @@ from typing import Any, Mapping
 import numpy as np
 
 from tt_common.errors import ConfigError, check_keys, read_yaml_mapping
-from nmpc_planner.feasibility import InfeasibleMission, check_mission
+from nmpc_planner.feasibility import InfeasibleMission, check_mission, check_movers
 from nmpc_planner.mission import COORDINATE_MAX, Goal, Mission, resolve_direction
 from nmpc_planner.ocp import NmpcSettings
 from nmpc_planner.planner import relevant_obstacles
 from nmpc_planner.path import ReferencePath, _check_waypoints, read_waypoint_file
+from tt_common.movers import MovingObstacle, parse_mover
 from tt_common.vehicle import VehicleParams
 from tt_common.resources import package_share
 
@@ -79,6 +81,8 @@ class Scenario:
     source: str = ""
     world: str = "yard"
     """The PyBullet world around the mission: a name under ``config/worlds/`` or a YAML path."""
+    movers: tuple[MovingObstacle, ...] = ()
+    """The moving obstacles (the ``obstacles`` entries with ``velocity`` or ``waypoints``); not in ``obstacles``."""
 
     def direction_sign(self) -> int:
         """+1 forward, -1 backward (``auto`` is resolved when the file is read)."""
@@ -252,7 +256,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
     else:
         raise ConfigError(f"{where}: goal: missing required key")
 
-    obstacles = []
+    obstacles, movers = [], []
     raw_obs = data.get("obstacles", [])
     if not isinstance(raw_obs, list):
         raise ConfigError(f"{where}: obstacles: expected a list of {{x, y, radius}}, got {raw_obs!r}")
@@ -262,7 +266,10 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
         w = f"{where}: obstacles[{i}]"
         if not isinstance(ob, Mapping):
             raise ConfigError(f"{w}: expected a mapping {{x, y, radius}}, got {ob!r}")
-        check_keys(ob, ("x", "y", "radius"), w, required=("x", "y", "radius"))
+        mover = parse_mover(ob, w, COORDINATE_MAX, RADIUS_MAX)
+        if mover is not None:
+            movers.append(mover)
+            continue
         obstacles.append([_number(ob["x"], f"{w}.x"), _number(ob["y"], f"{w}.y"),
                           _number(ob["radius"], f"{w}.radius", positive=True, limit=RADIUS_MAX)])
     obstacles_arr = np.array(obstacles, dtype=float).reshape(-1, 3)
@@ -296,7 +303,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
                                 x_range=settings_kw.get("x_range", NmpcSettings().x_range),
                                 y_range=settings_kw.get("y_range", NmpcSettings().y_range))
     relevant = relevant_obstacles(obstacles_arr, box, vehicle)
-    settings_kw.setdefault("max_obstacles", min(len(relevant), NmpcSettings().max_obstacles))
+    settings_kw.setdefault("max_obstacles", min(len(relevant) + len(movers), NmpcSettings().max_obstacles))
     try:
         settings = NmpcSettings(**settings_kw).validate()
     except ConfigError as exc:
@@ -312,10 +319,11 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
 
     scenario = Scenario(name=name, direction=direction, vehicle=vehicle, settings=settings, start=start,
                         goal=goal, obstacles=obstacles_arr, path=path, max_time=max_time, plant=plant,
-                        description=description, source=source, world=world)
+                        description=description, source=source, world=world, movers=tuple(movers))
     scenario.direction = resolve_direction(direction, start, goal, path)
     try:   # a mission that cannot succeed is refused before anything drives
         check_mission(vehicle, settings, start, scenario.mission)
+        check_movers(vehicle, settings, start, scenario.mission, scenario.movers)
     except InfeasibleMission as exc:
         raise InfeasibleMission(f"{where}: {exc}") from None
     return scenario

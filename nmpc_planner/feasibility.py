@@ -115,3 +115,25 @@ def check_mission(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndar
             if d[i, k] < 0.0:
                 raise InfeasibleMission(f"path: point {i} ({pts[i, 0]:.2f}, {pts[i, 1]:.2f}) lies inside "
                                         f"{_obstacle(k, obstacles[k])} plus the {margin:g} m safety margin")
+
+
+def check_movers(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndarray, mission: Mission,
+                 movers) -> None:
+    """Raise :class:`InfeasibleMission` when a moving obstacle (:class:`tt_common.movers.MovingObstacle`)
+    makes the mission impossible: it overlaps the vehicle at the start (t = 0), or it comes to rest
+    on the goal (inside the safety margin of the goal point, or overlapping the vehicle at the goal pose)."""
+    margin = settings.safety_margin
+    goal = mission.goal
+    for k, mover in enumerate(movers):
+        ob = np.array([*mover.position(0.0), mover.radius])
+        if _overlapping(vehicle, np.asarray(start, float), ob[None, :]) is not None:
+            raise InfeasibleMission(f"start: the vehicle at ({start[0]:.2f}, {start[1]:.2f}) overlaps moving "
+                                    f"{_obstacle(k, ob)} at t = 0")
+        rest = mover.final_position()
+        if rest is None:
+            continue
+        ob = np.array([*rest, mover.radius])
+        if (math.hypot(rest[0] - goal.x, rest[1] - goal.y) - mover.radius - margin < 0.0
+                or _overlapping(vehicle, goal.state, ob[None, :]) is not None):
+            raise InfeasibleMission(f"goal: moving {_obstacle(k, ob)} comes to rest on the goal "
+                                    f"({goal.x:.2f}, {goal.y:.2f}) at t = {mover.times[-1]:g} s")

@@ -9,12 +9,14 @@ The problem solved at every step (Moradi & Mehrandezh, Eq. 5-15, extended)::
           |u_k - u_{k-1}| <= rate_max * dt                (hard input-rate bounds)
           |hitch_k| <= hitch_max + s_k                    (soft state constraint)
           x_range, y_range box on the trailer axle        (soft)
-          |c_i(x_k) - o_j| >= r_i + r_j + margin - s_k^o  (obstacles, all body circles)
+          |c_i(x_k) - o_j(k dt)| >= r_i + r_j + margin - s_k^o  (obstacles, all body circles)
           terminal: none | equality x_N = r_N | region |pos_N - r_N| <= tol
 
 ``x0``, the previous input, the reference trajectory ``r`` (4 x N+1), the input
-reference ``ur`` (2 x N) and up to ``max_obstacles`` circles are parameters of the NLP,
-so the solver is built once and warm-started from the shifted previous solution.
+reference ``ur`` (2 x N) and up to ``max_obstacles`` circles with their velocities are parameters
+of the NLP, so the solver is built once and warm-started from the shifted previous solution. A
+moving obstacle is constrained at stage k where it will be at ``k dt`` at its current velocity
+(``o_j(t) = o_j + t v_j``); a static one has ``v_j = 0``.
 
 Direct multiple shooting (states and inputs are variables, ordered stage by stage so
 that structure-exploiting solvers such as fatrop detect the OCP structure) and direct
@@ -34,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from tt_common.errors import ConfigError
+from tt_common.movers import COLUMNS as OBSTACLE_COLUMNS, as_rows, predict
 from nmpc_planner.model import NU, NX, discretize, rates_casadi
 from tt_common.vehicle import VehicleParams
 
@@ -142,6 +145,11 @@ class NmpcSettings:
     """Obstacle slots in the NLP; the nearest ones are used."""
     safety_margin: float = 0.3
     """Extra clearance between body circles and obstacles [m]."""
+    # over a whole 8 s horizon a cart coming at walking pace would sweep through the vehicle whatever it
+    # did; the reference waits behind it instead (nmpc_planner.planner.yield_stops)
+    moving_prediction: float = 3.0
+    """A moving obstacle is constrained over this much of the horizon, at its current velocity, and
+    left out beyond [s]; static obstacles over the whole horizon."""
     tractor_circles: int = 2
     """Covering circles of the tractor body."""
     trailer_circles: int = 3
@@ -224,7 +232,7 @@ SETTINGS_RANGES: dict[str, tuple[float, float]] = {
     "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7),
     "accel_max": (0.01, 10.0), "steer_rate_max": (0.01, 10.0),
     "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6),
-    "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),
+    "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),
     "slack_weight": (0.0, 1e9), "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0),
     "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0),
 }
@@ -295,7 +303,7 @@ class NmpcSolver:
         p_uprev = ca.SX.sym("u_prev", NU)
         p_ref = ca.SX.sym("ref", NX, N + 1)
         p_uref = ca.SX.sym("uref", NU, N)
-        p_obs = ca.SX.sym("obs", 3, M)
+        p_obs = ca.SX.sym("obs", OBSTACLE_COLUMNS + 1, M)     # x, y, radius, vx, vy, constrained until [s]
         params = ca.vertcat(p_x0, p_uprev, ca.vec(p_ref), ca.vec(p_uref), ca.vec(p_obs))
         self._n_params = params.shape[0]
 
@@ -371,11 +379,11 @@ class NmpcSolver:
             ubg.extend([float(v) for v in np.asarray(du_max).ravel()])
             # state constraints on x_k for k >= 1 (x_0 is given)
             if k >= 1:
-                self._state_constraints(x_cur, s_k, p_obs, g, lbg, ubg)
+                self._state_constraints(x_cur, s_k, p_obs, k * s.dt, g, lbg, ubg)
             if k == N - 1 and terminal_in_last_stage:
                 # x_N's constraints, stated on F(x_{N-1}, u_{N-1}) (= x_N by the dynamics) so that they
                 # and their slack belong to the last stage, as hpipm's stage structure needs
-                self._state_constraints(x_next, s_N, p_obs, g, lbg, ubg)
+                self._state_constraints(x_next, s_N, p_obs, N * s.dt, g, lbg, ubg)
         # terminal stage
         if not terminal_in_last_stage:
             # x_N's slack after x_N (fatrop detects this; qrqp is markedly more reliable with it)
@@ -383,7 +391,7 @@ class NmpcSolver:
                 s_N = ca.SX.sym("SN", n_slack)
                 add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
                 cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
-            self._state_constraints(x_k, s_N, p_obs, g, lbg, ubg)
+            self._state_constraints(x_k, s_N, p_obs, N * s.dt, g, lbg, ubg)
         e_N = x_k - p_ref[:, N]
         cost += ca.mtimes([e_N.T, P, e_N])
         if s.terminal_constraint == "equality":
@@ -415,7 +423,8 @@ class NmpcSolver:
             xs.append(self._F(xs[-1], self._w[a:b]))
         return ca.horzcat(*xs)
 
-    def _state_constraints(self, x, slack, p_obs, g, lbg, ubg) -> None:
+    def _state_constraints(self, x, slack, p_obs, t: float, g, lbg, ubg) -> None:
+        """The hitch, box and obstacle rows of the state ``x`` at ``t`` seconds into the horizon."""
         s = self.settings
         inf = float("inf")
         s_state = slack[0] if slack is not None else 0
@@ -430,6 +439,9 @@ class NmpcSolver:
             ubg.append(inf)
         if self.M == 0:
             return
+        if t:     # where each obstacle will be at t, at its current velocity; far away after its time
+            gone = ca.if_else(t > p_obs[5, :], FAR_AWAY, 0.0)
+            p_obs = ca.vertcat(p_obs[0, :] + t * p_obs[3, :] + gone, p_obs[1, :] + t * p_obs[4, :], p_obs[2, :])
         for clearance in obstacle_clearances(x, self.vehicle, self._circles, p_obs, s.safety_margin):
             g.append(clearance + s_obs)
             lbg.append(0.0)
@@ -539,16 +551,23 @@ class NmpcSolver:
     # -- numeric ---------------------------------------------------------------------
     def pack_params(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
                     obstacles: np.ndarray) -> np.ndarray:
-        """Parameter vector. ``ref`` (N+1, 4), ``uref`` (N, 2), ``obstacles`` (K, 3) rows ``x, y, radius``."""
+        """Parameter vector. ``ref`` (N+1, 4), ``uref`` (N, 2), ``obstacles`` (K, 3) rows ``x, y, radius``
+        or (K, 5) rows ``x, y, radius, vx, vy`` (see :mod:`tt_common.movers`)."""
         N, M = self.N, self.M
-        obs = np.zeros((M, 3))
+        obs = np.zeros((M, OBSTACLE_COLUMNS + 1))
         obs[:, 0:2] = FAR_AWAY
-        obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
+        obs[:, 5] = math.inf
+        obstacles = as_rows(obstacles)
         if M and len(obstacles):
-            # keep the M nearest obstacles to the trailer axle
-            d = np.hypot(obstacles[:, 0] - x0[0], obstacles[:, 1] - x0[1]) - obstacles[:, 2]
+            # keep the M obstacles that come nearest the trailer axle's start within the horizon
+            d = np.full(len(obstacles), np.inf)
+            for t in np.linspace(0.0, N * self.settings.dt, 5 if np.any(obstacles[:, 3:]) else 1):
+                c = predict(obstacles, t)
+                d = np.minimum(d, np.hypot(c[:, 0] - x0[0], c[:, 1] - x0[1]) - c[:, 2])
             keep = obstacles[np.argsort(d)[:M]]
-            obs[: len(keep)] = keep
+            obs[: len(keep), :OBSTACLE_COLUMNS] = keep
+            moving = np.any(keep[:, 3:5] != 0.0, axis=1)
+            obs[: len(keep), 5] = np.where(moving, self.settings.moving_prediction, math.inf)
         return np.concatenate([np.asarray(x0, float), np.asarray(u_prev, float),
                                np.asarray(ref, float).reshape(N + 1, NX).ravel(),   # column-major of (NX, N+1)
                                np.asarray(uref, float).reshape(N, NU).ravel(),
@@ -572,21 +591,31 @@ class NmpcSolver:
         """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
         self._warm = None
 
-    def bounds(self, fixed_speed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, fixed_speed: float | None = None, no_retreat: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of the variables; with ``fixed_speed`` [m/s] every planned speed is
-        pinned to it (clipped to +-speed_max), so only the steering is optimised."""
-        if fixed_speed is None:
+        pinned to it (clipped to +-speed_max), so only the steering is optimised. ``no_retreat`` +1
+        (-1): no planned speed below (above) zero, i.e. never against the mission's direction."""
+        if fixed_speed is None and not no_retreat:
             return self._lbw, self._ubw
-        v = float(np.clip(fixed_speed, -self.settings.speed_max, self.settings.speed_max))
         lbw, ubw = self._lbw.copy(), self._ubw.copy()
-        for a, _ in self._idx["u"]:        # u_k = (speed, steering)
-            lbw[a] = ubw[a] = v
+        if fixed_speed is not None:
+            v = float(np.clip(fixed_speed, -self.settings.speed_max, self.settings.speed_max))
+            for a, _ in self._idx["u"]:        # u_k = (speed, steering)
+                lbw[a] = ubw[a] = v
+        elif no_retreat > 0:
+            for a, _ in self._idx["u"]:
+                lbw[a] = 0.0
+        else:
+            for a, _ in self._idx["u"]:
+                ubw[a] = 0.0
         return lbw, ubw
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
-              obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None) -> SolveResult:
-        """One solve from ``x0``; ``fixed_speed``: plan the steering for this speed (see :meth:`bounds`)."""
-        lbw, ubw = self.bounds(fixed_speed)
+              obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
+              no_retreat: int = 0) -> SolveResult:
+        """One solve from ``x0``; ``fixed_speed``: plan the steering for this speed, ``no_retreat``: never
+        drive against this direction (see :meth:`bounds`)."""
+        lbw, ubw = self.bounds(fixed_speed, no_retreat)
         if fixed_speed is not None:
             u_prev = np.array([lbw[self._idx["u"][0][0]], u_prev[1]])   # no speed change to limit
         p = self.pack_params(x0, u_prev, ref, uref, obstacles)

@@ -198,22 +198,31 @@ class PathTracker:
         """Arc length from the nearest point to the path end [m]."""
         return 0.0 if self.index is None else float(self.path.s[-1] - self.path.s[self.index])
 
-    def reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Stage references ``ref`` (N+1, 4) and ``uref`` (N, 2) for the current state."""
+    def reference(self, state: np.ndarray, stop: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Stage references ``ref`` (N+1, 4) and ``uref`` (N, 2) for the current state.
+
+        ``stop`` (N+1,): the farthest arc length [m] stage k's reference may reach (``inf``: free),
+        e.g. short of where a moving obstacle will block the path at that stage's time (preview
+        mode only). The reference never goes back; where it is held, its speed is zero."""
         i0 = self.progress(state)
         if self.mode == "lookahead":
             return self._lookahead_reference(state, i0)
         # the reference advances at the trailer-axle speed that the tractor speed produces
         s_k = np.empty(self.N + 1)
         idx = np.empty(self.N + 1, dtype=int)
+        pace = np.ones(self.N)
         s_k[0], idx[0] = self.path.s[i0], i0
         last = len(self.path.s) - 1
         for k in range(1, self.N + 1):
-            s_k[k] = s_k[k - 1] + self.speed * self.dt * self._speed_ratio[idx[k - 1]]
+            step = self.speed * self.dt * self._speed_ratio[idx[k - 1]]
+            s_k[k] = s_k[k - 1] + step
+            if stop is not None and s_k[k] > stop[k]:
+                s_k[k] = max(s_k[k - 1], float(stop[k]))
+                pace[k - 1] = (s_k[k] - s_k[k - 1]) / step if step > 0 else 0.0
             idx[k] = min(int(np.searchsorted(self.path.s, s_k[k])), last)
         ref = np.array([self._pose(i) for i in idx])
         ref[:, 2] = np.unwrap(unwrap_to(ref[:, 2], float(state[2])))
-        moving = (s_k[:-1] < self.path.s[-1]).astype(float)
+        moving = (s_k[:-1] < self.path.s[-1]).astype(float) * pace
         uref = np.column_stack([self.direction * self.speed * moving, self._steer[idx[:-1]]])
         return ref, uref
 

@@ -30,6 +30,7 @@ from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route
 from nmpc_planner.mission import Goal, Mission
 from nmpc_planner.trajopt import RouteRefiner
+from tt_common.movers import COLUMNS, as_rows
 from tt_common.vehicle import VehicleParams
 
 MAX_CONSECUTIVE_FAILURES = 5
@@ -133,15 +134,55 @@ def relax_margins(state: np.ndarray, obstacles: np.ndarray, circles, vehicle, ma
     horizon whatever the vehicle does, and the NMPC sits still in that local minimum; relaxed,
     the margin holds at the current state, so the OCP asks only not to get any closer. The true
     radius is never reduced beyond the margin, and the relaxation shrinks as the vehicle gets out."""
-    obstacles = np.asarray(obstacles, float).reshape(-1, 3)
-    if not len(obstacles):
+    obstacles = np.asarray(obstacles, float)
+    if not obstacles.size:
         return obstacles
-    clearance = np.array(obstacle_clearances(state, vehicle, circles, obstacles.T, margin), float)
+    clearance = np.array(obstacle_clearances(state, vehicle, circles, obstacles[:, :3].T, margin), float)
     deficit = -np.min(clearance.reshape(len(circles), len(obstacles)), axis=0)
     relax = np.where(deficit > 0.0, np.minimum(deficit + 0.02, margin), 0.0)
     out = obstacles.copy()
     out[:, 2] -= relax
     return out
+
+
+def yield_stops(tracker: PathTracker, moving: np.ndarray, vehicle: VehicleParams, margin: float,
+                dt: float) -> np.ndarray | None:
+    """How far along the path (arc length [m]) each stage's reference may go so that the vehicle's
+    leading end stays ``margin`` + 0.5 m short of every moving obstacle that, at the stage's time and
+    at its current velocity, covers the path (comes within its radius + half the vehicle's width +
+    ``margin`` of it) ahead of the trailer axle. ``inf`` where nothing blocks; None without any.
+
+    The NMPC's obstacle rows alone keep the body clear but let the optimiser weave round a cart
+    that walks along the lane; with the stops the reference waits behind it, follows it at its
+    pace, or lets a crossing one pass."""
+    if tracker is None or tracker.index is None or not len(moving):
+        return None
+    path, i0, N = tracker.path, tracker.index, tracker.N
+    forward = tracker.direction > 0
+    lead = (vehicle.trailer_length + vehicle.hitch_offset + vehicle.tractor_wheelbase
+            + vehicle.tractor_front_overhang) if forward else vehicle.trailer_rear_overhang
+    reach = tracker.speed * dt * N + lead + margin + 1.0
+    s0 = float(path.s[i0])
+    j1 = int(np.searchsorted(path.s, s0 + reach))
+    ahead = slice(i0, min(j1 + 1, len(path.s)))
+    pts, arc = path.points[ahead], path.s[ahead]
+    if len(pts) == 0:
+        return None
+    beyond = s0 + reach - float(path.s[-1])
+    if beyond > 0:      # the leading end goes past the path's end: the path goes on straight there
+        h = float(path.heading[-1])
+        d = np.arange(0.1, beyond + 0.1, 0.1)
+        pts = np.vstack([pts, path.points[-1] + d[:, None] * np.array([math.cos(h), math.sin(h)])])
+        arc = np.concatenate([arc, path.s[-1] + d])
+    stops = np.full(N + 1, np.inf)
+    times = np.arange(N + 1) * dt
+    for x, y, r, vx, vy in moving:
+        cx, cy = x + vx * times, y + vy * times                       # (N+1,)
+        d = np.hypot(pts[None, :, 0] - cx[:, None], pts[None, :, 1] - cy[:, None])   # (N+1, P)
+        covered = d < r + 0.5 * vehicle.width + margin
+        first = np.where(covered.any(axis=1), arc[np.argmax(covered, axis=1)], np.inf)
+        stops = np.minimum(stops, first - lead - margin - 0.5)
+    return stops if np.isfinite(stops).any() else None
 
 
 def needs_route(settings: NmpcSettings, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
@@ -246,6 +287,9 @@ class LocalPlanner:
         self._goal_memo: tuple[tuple, tuple[float, float, bool]] | None = None
         """The last state asked about, ``((goal, state), answer)``: also the last tick's distance."""
         self._route_obstacles = np.zeros((0, 3))
+        self.moving = np.zeros((0, COLUMNS))
+        """Moving obstacles now, rows ``x, y, radius, vx, vy`` (:meth:`set_moving`): avoided by the OCP at
+        their predicted positions, never routed around."""
         self.defer_routes = False
         """With True, the re-plans of a stall or of a recovery's end are not run in place but left in
         :attr:`deferred` for the caller's route thread (the planner node); the current route is kept meanwhile."""
@@ -312,6 +356,24 @@ class LocalPlanner:
             return self._job(start, replan=True)
         return None
 
+    def set_moving(self, rows: np.ndarray) -> None:
+        """The moving obstacles now, rows ``x, y, radius, vx, vy`` (see :mod:`tt_common.movers`).
+
+        They change every tick, so they never re-plan the route: the OCP keeps clear of where each
+        will be over the horizon, slowing or stopping the vehicle to let it pass, and the vehicle
+        waits (the no-progress detector is paused) while one is near."""
+        rows = as_rows(rows)
+        self.moving = rows[np.all(np.isfinite(rows), axis=1)]
+
+    def moving_near(self, state: np.ndarray) -> bool:
+        """True while a moving obstacle is within the vehicle's length (plus the safety margin and 1 m)
+        of the trailer axle: where :func:`yield_stops` holds the vehicle back."""
+        if not len(self.moving):
+            return False
+        reach = self.vehicle.trailer_body_length + self.vehicle.tractor_length + self.settings.safety_margin + 1.0
+        d = np.hypot(self.moving[:, 0] - state[0], self.moving[:, 1] - state[1]) - self.moving[:, 2]
+        return bool(np.any(d < reach))
+
     def _job(self, start: np.ndarray, replan: bool, reset: bool = False, force_route: bool = False) -> RouteJob:
         return RouteJob(self.settings, self.vehicle, self.mission, np.asarray(start, float).copy(), self.path, self.obstacles.copy(),
                         self.refiner, replan, reset, force_route)
@@ -331,7 +393,12 @@ class LocalPlanner:
 
     def reference(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.tracker is not None:
-            return self.tracker.reference(state)
+            stops = None
+            if len(self.moving) and self.tracker.mode == "preview":
+                self.tracker.progress(state)
+                stops = yield_stops(self.tracker, self.moving, self.vehicle, self.settings.safety_margin,
+                                    self.settings.dt)
+            return self.tracker.reference(state, stops)
         N = self.settings.horizon
         goal = self.mission.goal.state.copy()
         goal[2] = state[2] + float(wrap_angle(goal[2] - state[2]))
@@ -435,8 +502,14 @@ class LocalPlanner:
                 requested = fixed = float(uref[0, 0])     # the recovery's pull-forward speed
         else:
             ref, uref = self.reference(state)
-        obstacles = relax_margins(state, self.obstacles, self.solver.circles, self.vehicle, s.safety_margin)
-        result = self.solver.solve(state, self.u_prev, ref, uref, obstacles, fixed_speed=fixed)
+        obstacles = np.vstack([as_rows(self.obstacles), self.moving])
+        obstacles = relax_margins(state, obstacles, self.solver.circles, self.vehicle, s.safety_margin)
+        # near a moving obstacle the vehicle stops and waits, never backs away: reversing a trailer
+        # in haste is how it jackknifes, and a cart coming at it is to stop for the vehicle as well
+        sign = self.mission.direction_sign()
+        no_retreat = sign if (fixed is None and not self.recovering and not reapproach
+                              and self.u_prev[0] * sign >= 0.0 and self.moving_near(state)) else 0
+        result = self.solver.solve(state, self.u_prev, ref, uref, obstacles, fixed_speed=fixed, no_retreat=no_retreat)
         if result.success:
             self.plan, self.plan_age, self.consecutive = result.u, 0, 0
             self.last_prediction = result.x
@@ -475,7 +548,9 @@ class LocalPlanner:
         """
         pos_err, _, reached = self.goal_status(state)
         replanned = False
-        if not reached and not self.recovering and self.reapproach_from is None:
+        if self.moving_near(state):
+            self.stall.history.clear()           # waiting for a moving obstacle is not a stall
+        elif not reached and not self.recovering and self.reapproach_from is None:
             to_go = self.tracker.remaining() if self.tracker is not None else pos_err
             if self.stall.update(to_go):
                 self.replans += 1

@@ -173,24 +173,89 @@ class Track:
     radius: float
     hits: int = 1
     misses: int = 0
+    vx: float = 0.0
+    """Velocity estimate [m/s] (zero until the track is :attr:`moving`)."""
+    vy: float = 0.0
+    moving: bool = False
+    """Seen to move (see :class:`ObstacleTracker`); stays so for the track's life."""
+    kf: "VelocityFilter | None" = None
+    origin: tuple[float, float] = (0.0, 0.0)
+    """Where the track was first seen [m]."""
+
+
+class VelocityFilter:
+    """Constant-velocity Kalman filter on a cluster centre: state ``(x, y, vx, vy)``, measured ``(x, y)``.
+
+    ``accel`` is the std of the unmodelled acceleration [m/s^2] (white-noise acceleration model),
+    ``noise`` the std of a measured centre [m]."""
+
+    def __init__(self, x: float, y: float, accel: float = 1.0, noise: float = 0.15, speed0: float = 2.0):
+        self.s = np.array([x, y, 0.0, 0.0])
+        self.P = np.diag([noise ** 2, noise ** 2, speed0 ** 2, speed0 ** 2])
+        self.q, self.r = accel ** 2, noise ** 2
+
+    def predict(self, dt: float) -> None:
+        if dt <= 0.0:
+            return
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        g = np.array([0.5 * dt * dt, dt])
+        block = self.q * np.outer(g, g)
+        Q = np.zeros((4, 4))
+        Q[np.ix_([0, 2], [0, 2])] = block
+        Q[np.ix_([1, 3], [1, 3])] = block
+        self.s = F @ self.s
+        self.P = F @ self.P @ F.T + Q
+
+    def correct(self, x: float, y: float) -> None:
+        H = np.zeros((2, 4))
+        H[0, 0] = H[1, 1] = 1.0
+        S = H @ self.P @ H.T + self.r * np.eye(2)
+        K = self.P @ H.T @ np.linalg.inv(S)
+        self.s = self.s + K @ (np.array([x, y]) - H @ self.s)
+        self.P = (np.eye(4) - K @ H) @ self.P
+
+    @property
+    def speed(self) -> float:
+        return float(math.hypot(self.s[2], self.s[3]))
 
 
 class ObstacleTracker:
-    """Nearest-neighbour association keeping an obstacle's id stable from scan to scan.
+    """Nearest-neighbour association keeping an obstacle's id stable from scan to scan, with a
+    velocity estimate per track.
 
-    A track is confirmed after ``confirm`` hits and dropped after ``max_misses`` scans
-    without a detection within ``gate`` of it while it lies within the sensing range: an
-    obstacle the vehicle has driven away from stays on the map (obstacles are static).
-    Position and radius are smoothed.
+    A track is confirmed after ``confirm`` hits. Every track runs a constant-velocity Kalman
+    filter (:class:`VelocityFilter`) on its cluster centre; a track whose estimated speed exceeds
+    ``moving_speed`` once it lies more than ``moving_distance`` from where it was first seen is
+    :attr:`Track.moving` from then on: its position and velocity are the filter's, and it is
+    associated at its predicted position. Other tracks are static: position and radius are
+    smoothed (``smoothing``) and their velocity is zero, so the jitter of a fit seen from a moving
+    vehicle is never taken for motion.
+
+    A static track is dropped after ``max_misses`` scans without a detection within ``gate`` of it
+    while it lies within the sensing range: an obstacle the vehicle has driven away from stays on
+    the map. A moving track is dropped after ``max_misses`` scans without one, wherever it is.
     """
 
-    def __init__(self, gate: float = 1.5, confirm: int = 2, max_misses: int = 5, smoothing: float = 0.3):
+    def __init__(self, gate: float = 1.5, confirm: int = 2, max_misses: int = 5, smoothing: float = 0.3,
+                 moving_speed: float = 0.3, moving_distance: float = 1.0, accel: float = 1.0):
         self.gate, self.confirm, self.max_misses, self.alpha = gate, confirm, max_misses, smoothing
+        self.moving_speed, self.moving_distance, self.accel = moving_speed, moving_distance, accel
         self.tracks: list[Track] = []
         self._next_id = 0
+        self._last_time: float | None = None
 
     def update(self, detections: list[Detection], viewpoint: np.ndarray | None = None,
-               sensing_range: float = math.inf) -> list[Track]:
+               sensing_range: float = math.inf, time: float | None = None) -> list[Track]:
+        """Associate one scan's ``detections``; ``time`` [s] is the scan's stamp (the filters' step;
+        without it scans are taken 0.1 s apart)."""
+        dt = 0.1 if time is None or self._last_time is None else max(0.0, time - self._last_time)
+        if time is not None:
+            self._last_time = time
+        for t in self.tracks:
+            t.kf.predict(dt)
+            if t.moving:
+                t.x, t.y = float(t.kf.s[0]), float(t.kf.s[1])
         unmatched = list(range(len(detections)))
         pairs = []
         for ti, t in enumerate(self.tracks):
@@ -208,21 +273,31 @@ class ObstacleTracker:
             used_d.add(di)
             t, d = self.tracks[ti], detections[di]
             a = self.alpha
-            t.x, t.y = (1 - a) * t.x + a * d.x, (1 - a) * t.y + a * d.y
+            t.kf.correct(d.x, d.y)
             t.radius = (1 - a) * t.radius + a * d.radius
+            if not t.moving and t.kf.speed > self.moving_speed and \
+                    math.hypot(d.x - t.origin[0], d.y - t.origin[1]) > self.moving_distance:
+                t.moving = True
+            if t.moving:
+                t.x, t.y = float(t.kf.s[0]), float(t.kf.s[1])
+                t.vx, t.vy = float(t.kf.s[2]), float(t.kf.s[3])
+            else:
+                t.x, t.y = (1 - a) * t.x + a * d.x, (1 - a) * t.y + a * d.y
             t.hits += 1
             t.misses = 0
         for ti, t in enumerate(self.tracks):
             if ti in used_t:
                 continue
-            if viewpoint is None or math.hypot(t.x - viewpoint[0], t.y - viewpoint[1]) < sensing_range - t.radius:
+            if t.moving or viewpoint is None or \
+                    math.hypot(t.x - viewpoint[0], t.y - viewpoint[1]) < sensing_range - t.radius:
                 t.misses += 1
         self.tracks = [t for t in self.tracks if t.misses <= self.max_misses]
         for di, d in enumerate(detections):
             if di not in used_d and not any(math.hypot(d.x - t.x, d.y - t.y) < max(t.radius, d.radius)
                                             for t in self.tracks):
                 # a fragment of an obstacle already tracked (split by occlusion) starts no new track
-                self.tracks.append(Track(self._next_id, d.x, d.y, d.radius))
+                self.tracks.append(Track(self._next_id, d.x, d.y, d.radius, kf=VelocityFilter(d.x, d.y, self.accel),
+                                         origin=(d.x, d.y)))
                 self._next_id += 1
         self._merge()
         return self.confirmed()

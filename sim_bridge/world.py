@@ -3,6 +3,9 @@
 No rclpy here: :class:`SimWorld` is stepped by the ``sim_bridge`` node, by the fidelity
 tests and by the benchmark alike. Deterministic: a fixed physics step, a whole number of
 physics steps per control step, seeded noise, DIRECT mode unless ``gui=True``.
+
+Moving obstacles (:class:`tt_common.movers.MovingObstacle`) are kinematic cylinders: placed where
+their script says at every physics step, seen by both lidar backends, pushed by nothing.
 """
 
 from __future__ import annotations
@@ -15,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
+from tt_common.movers import circles_at
 from tt_common.vehicle import VehicleParams
-from sim_bridge.geometry import Box, Cylinder, World, cast_rays
+from sim_bridge.geometry import OBSTACLE_HEIGHT, Cylinder, World, cast_rays
 from sim_bridge.lidar import Lidar, LidarConfig
 from sim_bridge.urdf_gen import BodyParams, vehicle_urdf
 
@@ -89,8 +93,9 @@ class SimWorld:
 
     def __init__(self, vehicle: VehicleParams, world: World, physics: PhysicsConfig = PhysicsConfig(),
                  lidar: LidarConfig = LidarConfig(), body: BodyParams = BodyParams(), seed: int = 0,
-                 gui: bool = False):
+                 gui: bool = False, movers: tuple = ()):
         self.vehicle, self.world, self.physics, self.body = vehicle, world, physics, body
+        self.movers = tuple(movers)
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         self.rng = np.random.default_rng(seed)
         self.lidar = Lidar(lidar, seed=seed + 1)
@@ -135,7 +140,15 @@ class SimWorld:
                                               physicsClientId=c)
                 pos, yaw = (obj.x, obj.y, obj.size[2] / 2.0), obj.yaw
             self.static_ids.append(pb.createMultiBody(0, shape, visual, pos, _quat_yaw(yaw), physicsClientId=c))
-        for body in (self.ground, *self.static_ids):   # Bullet's default group for static bodies varies
+        self.mover_ids: list[int] = []
+        for m in self.movers:
+            shape = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=m.radius, height=OBSTACLE_HEIGHT, physicsClientId=c)
+            visual = pb.createVisualShape(pb.GEOM_CYLINDER, radius=m.radius, length=OBSTACLE_HEIGHT,
+                                          rgbaColor=(0.2, 0.5, 0.9, 1), physicsClientId=c)
+            x, y = m.position(0.0)
+            self.mover_ids.append(pb.createMultiBody(0, shape, visual, (x, y, OBSTACLE_HEIGHT / 2.0),
+                                                     physicsClientId=c))
+        for body in (self.ground, *self.static_ids, *self.mover_ids):   # Bullet's default group for static bodies varies
             pb.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, 0xFFFF, physicsClientId=c)
         self.robot = pb.loadURDF(str(_urdf_file(self.vehicle, self.body)), [0, 0, self.vehicle.wheel_radius],
                                  flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
@@ -259,8 +272,23 @@ class SimWorld:
             self._apply_motors()
             pb.stepSimulation(physicsClientId=self.client)
             self._physics_steps += 1
+            self._place_movers()
             self._update_contacts()
         return n
+
+    def _place_movers(self) -> None:
+        """Put every moving obstacle where its script says at the current time."""
+        for body, (x, y, _) in zip(self.mover_ids, circles_at(self.movers, self.time)):
+            pb.resetBasePositionAndOrientation(body, (float(x), float(y), OBSTACLE_HEIGHT / 2.0), (0, 0, 0, 1),
+                                               physicsClientId=self.client)
+
+    def mover_circles(self) -> np.ndarray:
+        """True centres and radii (K, 3) of the moving obstacles now."""
+        return circles_at(self.movers, self.time)
+
+    def world_now(self) -> World:
+        """The static world with the moving obstacles where they are now (what the lidar sees)."""
+        return self.world.with_obstacles(self.mover_circles()) if self.movers else self.world
 
     def _update_contacts(self) -> None:
         touching = any(c[2] != self.ground for c in pb.getContactPoints(bodyA=self.robot, physicsClientId=self.client)
@@ -275,7 +303,7 @@ class SimWorld:
         origin, rot = self.lidar_pose()
         dirs = self.lidar.directions(rot)
         if backend == "analytic":
-            dist, kind = cast_rays(self.world, origin, dirs, self.lidar.config.max_range)
+            dist, kind = cast_rays(self.world_now(), origin, dirs, self.lidar.config.max_range)
         elif backend == "pybullet":
             dist, kind = self.raycast(origin, dirs)
         else:
@@ -290,7 +318,7 @@ class SimWorld:
         dist = np.full(len(dirs), np.inf)
         kind = np.zeros(len(dirs), dtype=np.uint8)
         obstacle_ids = {sid for sid, obj in zip(self.static_ids, (*self.world.cylinders, *self.world.boxes))
-                        if obj.kind == "obstacle"}
+                        if obj.kind == "obstacle"} | set(self.mover_ids)
         batch = pb.MAX_RAY_INTERSECTION_BATCH_SIZE - 1
         for lo in range(0, len(dirs), batch):
             hits = pb.rayTestBatch(starts[lo:lo + batch].tolist(), ends[lo:lo + batch].tolist(), numThreads=0,

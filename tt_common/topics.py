@@ -69,6 +69,13 @@ TOPICS = (
 )
 OBJECTS_TOPIC = "/detection/lidar_detector/objects"
 """Obstacle markers of perception, read by the planner (Autoware.ai's topic name)."""
+OBSTACLES_NS = "obstacles"
+"""Marker namespace of the static obstacle cylinders on ``OBJECTS_TOPIC``."""
+MOVING_NS = "moving_obstacles"
+"""Marker namespace of the moving obstacle cylinders (a track seen to move)."""
+VELOCITY_NS = "obstacle_velocity"
+"""Marker namespace of the velocity ARROWs: same id as the moving cylinder, points = [centre, centre +
+velocity x 1 s] in the map frame."""
 SCAN_DONE_TOPIC = "lockstep/scan_done"
 """A scan consumer's answer, one per scan: the header has the scan's stamp and, as frame_id, the node's
 name. The simulator's lockstep and ``tt-play`` wait on it before sending the next scan."""

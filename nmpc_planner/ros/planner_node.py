@@ -66,7 +66,8 @@ from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.params import declare_fields, declare_vehicle, obstacle_triples
 from tt_common.ros.diagnostics import Diagnostics
 from tt_common.ros.watch import InputWatch
-from tt_common.ros.conversions import obstacles_from_markers, pose_stamped, pose_xy_yaw, seconds_of, stamp_of
+from tt_common.movers import advance
+from tt_common.ros.conversions import moving_from_markers, obstacles_from_markers, pose_stamped, pose_xy_yaw, seconds_of, stamp_of
 
 
 
@@ -160,10 +161,12 @@ class NmpcPlannerNode(LeanNode):
         self.hitch: tuple[float, float] | None = None               # (t, hitch)
         self.obstacles = self.fixed_obstacles
         self.obstacles_dirty = False
+        self.moving: tuple[float, np.ndarray] = (0.0, np.zeros((0, 5)))
+        """(stamp, rows x, y, radius, vx, vy) of the moving obstacles perceived last."""
         self.obstacles_received = not self.perceived
         self.input_timeouts = 0
         self.pose_history: collections.deque = collections.deque(maxlen=20)
-        self.obstacle_history: collections.deque = collections.deque(maxlen=20)   # (stamp, obstacles)
+        self.obstacle_history: collections.deque = collections.deque(maxlen=20)   # (stamp, static, moving)
         self._tick_pose = None
         self._tick_obstacles_stamp = None
         self._inputs_lost: set[str] = set()
@@ -256,17 +259,21 @@ class NmpcPlannerNode(LeanNode):
     def _on_obstacles(self, msg: MarkerArray) -> None:
         self.watch.seen(OBJECTS_TOPIC)
         obs = obstacles_from_markers(msg, self.map_frame)
-        if obs is None:
-            self._reject("obstacles", f"obstacle markers rejected: non-finite, bad scale or not in {self.map_frame!r}")
+        moving = moving_from_markers(msg, self.map_frame)
+        if obs is None or moving is None:
+            self._reject("obstacles", f"obstacle markers rejected: non-finite, bad scale or arrow, or not in "
+                                      f"{self.map_frame!r}")
             return
-        if self.perceived and self.input_lockstep > 0:      # the tick picks them by stamp
-            stamp = seconds_of(msg.markers[0].header.stamp) if msg.markers else self._newest_obstacles()
-            self.obstacle_history.append((stamp, np.vstack([self.fixed_obstacles, obs])))
-            self.obstacles_received = True
-        elif self.perceived:
+        if not self.perceived:
+            return
+        stamp = seconds_of(msg.markers[0].header.stamp) if msg.markers else self._newest_obstacles()
+        if self.input_lockstep > 0:      # the tick picks them by stamp
+            self.obstacle_history.append((stamp, np.vstack([self.fixed_obstacles, obs]), moving))
+        else:
             self.obstacles = np.vstack([self.fixed_obstacles, obs])
+            self.moving = (stamp, moving)
             self.obstacles_dirty = True
-            self.obstacles_received = True
+        self.obstacles_received = True
 
     def _on_path(self, msg: Path) -> None:
         self.watch.seen("global_path")
@@ -401,7 +408,7 @@ class NmpcPlannerNode(LeanNode):
 
     def _newest_obstacles(self) -> float:
         """Stamp of the newest obstacle set received (input lockstep); -inf before the first."""
-        return max((stamp for stamp, _ in list(self.obstacle_history)), default=-math.inf)
+        return max((stamp for stamp, *_ in list(self.obstacle_history)), default=-math.inf)
 
     def _wait_for_inputs(self, t: float) -> None:
         """Lockstep on the inputs: a tick uses the data stamped up to its time, not whichever of it the
@@ -432,6 +439,7 @@ class NmpcPlannerNode(LeanNode):
         obstacles = newest(self.obstacle_history, lambda h: h[0])
         if obstacles is not None and (self._tick_obstacles_stamp != obstacles[0]):
             self.obstacles, self._tick_obstacles_stamp = obstacles[1], obstacles[0]
+            self.moving = (obstacles[0], obstacles[2])
             self.obstacles_dirty = True
 
     def _tick(self, t: float) -> None:
@@ -489,6 +497,8 @@ class NmpcPlannerNode(LeanNode):
             self._set_mission("goal_reached")
             self._status(t, "goal", "goal reached", None, state)
             return
+        stamp, moving = self.moving       # where the moving obstacles are now, at their velocity
+        self.planner.set_moving(advance(moving, t - stamp) if len(moving) else moving)
         out = self.planner.step(state)
         if not out.result.success:
             self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
@@ -666,7 +676,7 @@ class NmpcPlannerNode(LeanNode):
                               level=DiagnosticStatus.OK if mode in ("track", "goal") else DiagnosticStatus.WARN)
         values = {"mode": mode, "mission": self.mission, "ticks": str(self.ticks), "stale_ticks": str(self.stale_ticks),
                   "missed_deadlines": str(self.missed_deadlines), "input_timeouts": str(self.input_timeouts),
-                  "obstacles": str(len(self.obstacles))}
+                  "obstacles": str(len(self.obstacles)), "moving_obstacles": str(len(self.moving[1]))}
         values.update({f"rejected_{k}": str(v) for k, v in self.rejected.items()})
         if out is not None:
             values.update({"solver_status": out.result.status, "solve_time_ms": f"{1e3 * out.result.solve_time_s:.2f}",

@@ -3,8 +3,10 @@
 Publishes ``/filtered_points`` and ``/points_no_ground`` (PointCloud2, ``velodyne``) and
 ``/detection/lidar_detector/objects`` (MarkerArray in ``map``: a DELETEALL, then one
 CYLINDER per confirmed obstacle track, pose = centre, scale.x = scale.y = diameter,
-id = track id). Obstacles go on the map with the lidar pose of ``/ndt/lidar_pose``
-matched to the scan by stamp.
+id = track id, namespace ``obstacles``; a track seen to move is in namespace
+``moving_obstacles`` instead, with an ARROW of the same id in ``obstacle_velocity`` whose points
+are the centre and the centre plus the velocity times 1 s). Obstacles go on the map with the
+lidar pose of ``/ndt/lidar_pose`` matched to the scan by stamp.
 
 Everything that needs no pose (filters, ground removal, clustering) runs when the scan
 arrives, while the localizer matches the same scan; the filtered clouds go out then. Only
@@ -31,8 +33,8 @@ from tt_common.ros.params import declare_vehicle
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.lockstep import ScanDone
 from tt_common.ros.watch import InputWatch
-from tt_common.topics import OBJECTS_TOPIC
-from tt_common.ros.conversions import cloud_xyz, pose_matrix, seconds_of, xyz_cloud_msg
+from tt_common.topics import MOVING_NS, OBJECTS_TOPIC, OBSTACLES_NS
+from tt_common.ros.conversions import cloud_xyz, pose_matrix, seconds_of, velocity_arrow, xyz_cloud_msg
 
 
 
@@ -62,7 +64,13 @@ class Perception(LeanNode):
         self.tracker = ObstacleTracker(gate=d("track.gate", 1.5, "association gate [m]", low=0.1, high=10.0),
                                        confirm=d("track.confirm", 2, "hits to confirm", low=1, high=100),
                                        max_misses=d("track.max_misses", 5, "misses in range to drop", low=1,
-                                                    high=1000))
+                                                    high=1000),
+                                       moving_speed=d("track.moving_speed", 0.3, "a track whose filtered speed "
+                                                      "exceeds this is moving [m/s]", low=0.01, high=20.0),
+                                       moving_distance=d("track.moving_distance", 1.0, "... once it is this far "
+                                                         "from where it was first seen [m]", low=0.0, high=100.0),
+                                       accel=d("track.accel", 1.0, "std of a moving obstacle's acceleration in "
+                                               "the constant-velocity filter [m/s^2]", low=0.01, high=50.0))
         self.pose_tolerance = d("pose_tolerance", 0.15, "max stamp gap between a scan and its pose [s]", low=0.0,
                                 high=1.0)
         self.pub_filtered = self.create_publisher(PointCloud2, "filtered_points", 5)
@@ -134,7 +142,7 @@ class Perception(LeanNode):
 
     def _process(self, stamp, prepared: PreparedScan, pose: np.ndarray) -> None:
         detections, _ = locate_obstacles(prepared, pose, self.config)
-        tracks = self.tracker.update(detections, pose[:2, 3], self.config.max_range)
+        tracks = self.tracker.update(detections, pose[:2, 3], self.config.max_range, time=seconds_of(stamp))
         markers = MarkerArray()
         clear = Marker()
         clear.header.frame_id = self.map_frame
@@ -145,7 +153,7 @@ class Perception(LeanNode):
             m = Marker()
             m.header.frame_id = self.map_frame
             m.header.stamp = stamp
-            m.ns = "obstacles"
+            m.ns = MOVING_NS if tr.moving else OBSTACLES_NS
             m.id = int(tr.id)
             m.type = Marker.CYLINDER
             m.action = Marker.ADD
@@ -153,8 +161,10 @@ class Perception(LeanNode):
             m.pose.orientation.w = 1.0
             m.scale.x = m.scale.y = float(2 * tr.radius)
             m.scale.z = 2.0
-            m.color.r, m.color.g, m.color.b, m.color.a = 1.0, 0.5, 0.0, 0.8
+            m.color.r, m.color.g, m.color.b, m.color.a = (0.2, 0.5, 0.9, 0.8) if tr.moving else (1.0, 0.5, 0.0, 0.8)
             markers.markers.append(m)
+            if tr.moving:
+                markers.markers.append(velocity_arrow(m, tr.vx, tr.vy))
         self.pub_objects.publish(markers)
         self.processed += 1
         self.last_processed, self.last_markers = seconds_of(stamp), markers

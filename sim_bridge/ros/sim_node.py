@@ -5,8 +5,9 @@ Publishes ``/clock``, ``points_raw``, ``imu_raw``, ``joint_states``, wheel odome
 ``ground_truth/pose``, ``ground_truth/tractor_pose``, ``sim/collisions`` and its health on
 ``/diagnostics`` (1 Hz sim time); subscribes ``ctrl_raw`` (ackermann_msgs/AckermannDriveStamped: drive.speed = tractor
 rear-axle speed [m/s, negative = reverse], drive.steering_angle = front steering angle [rad];
-the steering PD and wheel velocity loops act at once, so the rate fields are not used). The world, the start pose, the obstacles and
-the vehicle are parameters (``world``, ``start``, ``obstacles``, ``vehicle.*``).
+the steering PD and wheel velocity loops act at once, so the rate fields are not used). The world, the start pose, the obstacles, the
+moving obstacles and the vehicle are parameters (``world``, ``start``, ``obstacles``, ``moving_obstacles``,
+``vehicle.*``).
 
 The node owns simulated time. In ``lockstep`` mode (the default when not real time) it
 stops at every control tick until a command stamped at that tick arrives, so a run is
@@ -32,6 +33,8 @@ from tf2_msgs.msg import TFMessage
 
 from sim_bridge.geometry import load_world
 from sim_bridge.lidar import LidarConfig
+from tt_common.errors import ConfigError
+from tt_common.movers import parse_movers_text
 from tt_common.ros.qos import LATCHED
 from rclpy.parameter import Parameter
 
@@ -56,6 +59,9 @@ class SimBridge(LeanNode):
                   "frame [m, m, rad, rad]")
         obstacles = d("obstacles", Parameter.Type.DOUBLE_ARRAY, "obstacle cylinders added to the world, flat "
                       "[x1, y1, radius1, x2, ...] [m]; unset = none")
+        movers_text = d("moving_obstacles", "", "moving obstacle cylinders, YAML or JSON text: a list of "
+                        "{x, y, radius, velocity: [vx, vy]} or {x, y, radius, waypoints: [[t, x, y], ...]} "
+                        "(scenario format, times in sim seconds); empty = none")
         self.map_frame = d("map_frame", "map", "frame of the ground-truth poses")
         self.lidar_frame = d("lidar_frame", "velodyne", "frame id of points_raw")
         self.imu_frame = d("imu_frame", "imu_link", "frame id of imu_raw")
@@ -66,6 +72,10 @@ class SimBridge(LeanNode):
             raise ParamError(f"parameter 'start': expected finite [x, y, yaw, hitch] with |hitch| < pi/2, got "
                              f"{list(start)}")
         obstacles = obstacle_triples(obstacles)
+        try:
+            movers = parse_movers_text(movers_text, "parameter 'moving_obstacles'")
+        except ConfigError as exc:
+            raise ParamError(str(exc)) from None
         self.realtime = d("realtime", False, "pace the simulation at wall-clock speed")
         self.lockstep = d("lockstep", True, "when not real time, wait at each control tick for its command")
         self.control_period = d("control_period", 0.2, "planner period the lockstep waits on [s]", low=0.01,
@@ -114,7 +124,7 @@ class SimBridge(LeanNode):
             raise ParamError(f"parameter 'step_period': {self.step_period} is not a whole number of physics_dt "
                              f"{physics_dt}")
         world = load_world(world_name).with_obstacles(obstacles)
-        self.sim = SimWorld(vehicle, world, physics, lidar, seed=seed, gui=gui)
+        self.sim = SimWorld(vehicle, world, physics, lidar, seed=seed, gui=gui, movers=movers)
         self.sim.reset(np.array(start, dtype=float))
 
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)

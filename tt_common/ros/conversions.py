@@ -7,12 +7,13 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, PoseStamped, Quaternion, TransformStamped
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TransformStamped
 from sensor_msgs.msg import PointCloud2, PointField
 from visualization_msgs.msg import Marker, MarkerArray
 
 from tt_common.frames import matrix_of, quaternion_of
 from tt_common.points import POINT_DTYPE
+from tt_common.topics import MOVING_NS, VELOCITY_NS
 
 
 _NP_TO_FIELD = {np.dtype("<f4"): PointField.FLOAT32, np.dtype("<f8"): PointField.FLOAT64,
@@ -123,18 +124,66 @@ def xyz_cloud_msg(xyz: np.ndarray, frame: str, stamp: Time) -> PointCloud2:
 
 
 def obstacles_from_markers(msg: MarkerArray, frame: str = "map") -> np.ndarray | None:
-    """(K, 3) x, y, radius of the CYLINDER markers in ``frame``; None when the array is malformed."""
+    """(K, 3) x, y, radius of the static CYLINDER markers in ``frame`` (every namespace but
+    ``moving_obstacles``); None when the array is malformed."""
     rows = []
     for m in msg.markers:
-        if m.action != Marker.ADD or m.type != Marker.CYLINDER:
+        if m.action != Marker.ADD or m.type != Marker.CYLINDER or m.ns == MOVING_NS:
             continue
-        if m.header.frame_id != frame:
+        row = _cylinder_row(m, frame)
+        if row is None:
             return None
-        vals = (m.pose.position.x, m.pose.position.y, m.scale.x, m.scale.y)
-        if not all(math.isfinite(v) for v in vals) or m.scale.x <= 0:
-            return None
-        rows.append([m.pose.position.x, m.pose.position.y, 0.5 * max(m.scale.x, m.scale.y)])
+        rows.append(row)
     return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def _cylinder_row(m: Marker, frame: str) -> list[float] | None:
+    if m.header.frame_id != frame:
+        return None
+    vals = (m.pose.position.x, m.pose.position.y, m.scale.x, m.scale.y)
+    if not all(math.isfinite(v) for v in vals) or m.scale.x <= 0:
+        return None
+    return [m.pose.position.x, m.pose.position.y, 0.5 * max(m.scale.x, m.scale.y)]
+
+
+def moving_from_markers(msg: MarkerArray, frame: str = "map") -> np.ndarray | None:
+    """(K, 5) x, y, radius, vx, vy of the ``moving_obstacles`` CYLINDERs, each with the velocity of the
+    ``obstacle_velocity`` ARROW of the same id (zero without one); None when the array is malformed
+    (a bad cylinder, or an arrow that is not finite or not two points in ``frame``)."""
+    arrows: dict[int, tuple[float, float]] = {}
+    for m in msg.markers:
+        if m.action == Marker.ADD and m.type == Marker.ARROW and m.ns == VELOCITY_NS:
+            if m.header.frame_id != frame or len(m.points) != 2:
+                return None
+            a, b = m.points
+            v = (b.x - a.x, b.y - a.y)
+            if not all(math.isfinite(c) for c in (a.x, a.y, b.x, b.y)):
+                return None
+            arrows[m.id] = v
+    rows = []
+    for m in msg.markers:
+        if m.action != Marker.ADD or m.type != Marker.CYLINDER or m.ns != MOVING_NS:
+            continue
+        row = _cylinder_row(m, frame)
+        if row is None:
+            return None
+        rows.append(row + list(arrows.get(m.id, (0.0, 0.0))))
+    return np.array(rows, dtype=float).reshape(-1, 5)
+
+
+def velocity_arrow(cylinder: Marker, vx: float, vy: float) -> Marker:
+    """The ``obstacle_velocity`` ARROW of a moving obstacle's ``cylinder``: from its centre to where it
+    will be in 1 s."""
+    a = Marker()
+    a.header = cylinder.header
+    a.ns, a.id, a.type, a.action = VELOCITY_NS, cylinder.id, Marker.ARROW, Marker.ADD
+    p = cylinder.pose.position
+    a.points = [Point(x=float(p.x), y=float(p.y), z=float(p.z)),
+                Point(x=float(p.x + vx), y=float(p.y + vy), z=float(p.z))]
+    a.pose.orientation.w = 1.0
+    a.scale.x, a.scale.y, a.scale.z = 0.1, 0.2, 0.2      # shaft and head diameter, head length
+    a.color.r, a.color.g, a.color.b, a.color.a = 0.2, 0.5, 0.9, 1.0
+    return a
 
 
 def transform_msg(stamp, parent: str, child: str, m: np.ndarray):
