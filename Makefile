@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test demo paper bound bench fields faults fullstack fullstack-realtime localization detection map clean
+.PHONY: venv test demo paper bound bench fields faults moving fullstack fullstack-realtime localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -47,6 +47,10 @@ fields: venv
 # the demo scenario under each fault: docs/results/faults.md
 faults: venv
 	$(BATCH) config/suites/faults.yaml --out $(OUT)/faults
+
+# the moving-obstacle missions, headless and full stack (about 3 min): docs/results/moving.md
+moving: venv
+	$(BIN)/tt-moving --out $(OUT)/moving --report $(REPORTS)
 
 localization: venv
 	$(BIN)/tt-localization-eval --report $(REPORTS)

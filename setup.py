@@ -51,6 +51,7 @@ setup(
             "tt-sim-bench = evaluation.sim_bench:main",
             "tt-bench = evaluation.solver_bench:main",
             "tt-fields = evaluation.fields:main",
+            "tt-moving = evaluation.moving_table:main",
             "tt-batch = evaluation.batch:main",
             "tt-fault-relay = evaluation.fault_relay:main",
             "tt-ndt-mapping = evaluation.perception_eval:mapping_main",
