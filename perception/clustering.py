@@ -131,6 +131,8 @@ class Detection:
     points: int
     height: float = 0.0
     """Highest point of the cluster above the map's z = 0 [m]."""
+    xy: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
+    """The cluster's points (K, 2) in the map frame (at most 200, evenly subsampled)."""
 
 
 def detect_obstacles(points_map: np.ndarray, viewpoint: np.ndarray,
@@ -160,8 +162,9 @@ def classify_clusters(points_map: np.ndarray, clusters: list[np.ndarray], viewpo
         if 2.0 * radius > config.max_diameter:
             structures += 1
             continue
+        step = max(1, len(xy) // 200)
         detections.append(Detection(float(centre[0]), float(centre[1]), float(radius), len(idx),
-                                    float(points_map[idx, 2].max())))
+                                    float(points_map[idx, 2].max()), np.array(xy[::step], dtype=float)))
     return detections, structures
 
 
@@ -179,8 +182,8 @@ class Track:
     moving: bool = False
     """Seen to move (see :class:`ObstacleTracker`); stays so for the track's life."""
     kf: "VelocityFilter | None" = None
-    origin: tuple[float, float] = (0.0, 0.0)
-    """Where the track was first seen [m]."""
+    history: list = dataclasses.field(default_factory=list)
+    """``(time, x, y, points)`` of the detections of the last :attr:`ObstacleTracker.window` seconds."""
 
 
 class VelocityFilter:
@@ -225,12 +228,17 @@ class ObstacleTracker:
     velocity estimate per track.
 
     A track is confirmed after ``confirm`` hits. Every track runs a constant-velocity Kalman
-    filter (:class:`VelocityFilter`) on its cluster centre; a track whose estimated speed exceeds
-    ``moving_speed`` once it lies more than ``moving_distance`` from where it was first seen is
-    :attr:`Track.moving` from then on: its position and velocity are the filter's, and it is
-    associated at its predicted position. Other tracks are static: position and radius are
-    smoothed (``smoothing``) and their velocity is zero, so the jitter of a fit seen from a moving
-    vehicle is never taken for motion.
+    filter (:class:`VelocityFilter`) on its cluster centre, and keeps its detections of the last
+    ``window`` seconds. A track is :attr:`Track.moving` from the first scan where those detections,
+    spanning at least 0.75 ``window``, lie on a straight line at constant speed (least squares:
+    residual RMS below ``0.1 m + 0.1 radius``) faster than ``moving_speed``, over a distance of more
+    than ``moving_distance`` + its radius, and where the cluster's points themselves moved (their
+    median distance from the oldest detection's points is over half that distance); it stays
+    moving for its life: its position and velocity are the filter's, and it is associated at its
+    predicted position. Other tracks are static: position and radius are smoothed (``smoothing``)
+    and their velocity is zero. The centre of a circle fitted to a building corner or a wall's end
+    jumps and slides as the viewpoint changes, by up to about its radius, while its points stay on
+    the same walls; a cart's points walk with it.
 
     A static track is dropped after ``max_misses`` scans without a detection within ``gate`` of it
     while it lies within the sensing range: an obstacle the vehicle has driven away from stays on
@@ -238,9 +246,10 @@ class ObstacleTracker:
     """
 
     def __init__(self, gate: float = 1.5, confirm: int = 2, max_misses: int = 5, smoothing: float = 0.3,
-                 moving_speed: float = 0.3, moving_distance: float = 1.0, accel: float = 1.0):
+                 moving_speed: float = 0.3, moving_distance: float = 1.0, accel: float = 1.0, window: float = 2.0):
         self.gate, self.confirm, self.max_misses, self.alpha = gate, confirm, max_misses, smoothing
         self.moving_speed, self.moving_distance, self.accel = moving_speed, moving_distance, accel
+        self.window = window
         self.tracks: list[Track] = []
         self._next_id = 0
         self._last_time: float | None = None
@@ -275,8 +284,9 @@ class ObstacleTracker:
             a = self.alpha
             t.kf.correct(d.x, d.y)
             t.radius = (1 - a) * t.radius + a * d.radius
-            if not t.moving and t.kf.speed > self.moving_speed and \
-                    math.hypot(d.x - t.origin[0], d.y - t.origin[1]) > self.moving_distance:
+            now = time if time is not None else (t.history[-1][0] + 0.1 if t.history else 0.0)
+            t.history = [h for h in t.history if h[0] > now - self.window] + [(now, d.x, d.y, d.xy)]
+            if not t.moving and self._walks(t):
                 t.moving = True
             if t.moving:
                 t.x, t.y = float(t.kf.s[0]), float(t.kf.s[1])
@@ -296,11 +306,35 @@ class ObstacleTracker:
             if di not in used_d and not any(math.hypot(d.x - t.x, d.y - t.y) < max(t.radius, d.radius)
                                             for t in self.tracks):
                 # a fragment of an obstacle already tracked (split by occlusion) starts no new track
+                now = time if time is not None else 0.0
                 self.tracks.append(Track(self._next_id, d.x, d.y, d.radius, kf=VelocityFilter(d.x, d.y, self.accel),
-                                         origin=(d.x, d.y)))
+                                         history=[(now, d.x, d.y, d.xy)]))
                 self._next_id += 1
         self._merge()
         return self.confirmed()
+
+    def _walks(self, t: Track) -> bool:
+        """Whether the track's recent detections show steady motion (see the class docstring)."""
+        h = np.array([e[:3] for e in t.history], float)
+        if len(h) < 5 or h[-1, 0] - h[0, 0] < 0.75 * self.window:
+            return False
+        tc = h[:, 0] - h[:, 0].mean()
+        A = np.column_stack([np.ones(len(h)), tc])
+        coef, *_ = np.linalg.lstsq(A, h[:, 1:], rcond=None)      # (2, 2): offsets, velocities
+        residual = h[:, 1:] - A @ coef
+        rms = float(np.sqrt(np.mean(np.sum(residual ** 2, axis=1))))
+        speed = float(np.hypot(*coef[1]))
+        span = speed * (h[-1, 0] - h[0, 0])
+        if not (speed > self.moving_speed and rms < 0.1 + 0.1 * t.radius and span > self.moving_distance + t.radius):
+            return False
+        # the points themselves moved (not only the fitted centre, which slides along a building's
+        # corner as the viewpoint changes): the newest cluster's points lie, at the median, farther than
+        # half the distance travelled from the oldest one's
+        old, new = t.history[0][3], t.history[-1][3]
+        if old is None or new is None or not len(old) or not len(new):
+            return True
+        gap = np.sqrt(((new[:, None, :] - old[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+        return float(np.median(gap)) > 0.5 * span
 
     def _merge(self) -> None:
         """Tracks whose circles overlap by more than half the smaller radius are one obstacle: keep the oldest."""

@@ -201,3 +201,40 @@ def test_the_full_stack_lets_a_perceived_cart_cross_ahead_of_a_reversing_trailer
     assert m["collisions"] == 0 and m["sim_contacts"] == 0
     assert m["min_clearance_m"] >= 0.3                 # to the cart where it truly was, every step
     assert m["moving_tracked"] == 1 and m["moving_velocity_error_m_s"]["median"] < 0.1
+
+
+def test_the_tracker_flags_a_crossing_cart_and_no_structure_of_the_yard():
+    """60 m of the yard's lane loop at 1 m/s, past a container, the fence and a building and round a
+    corner: the fitted centres of their corners slide as the viewpoint changes; only the cart crossing
+    the lane moves."""
+    from perception.pipeline import PerceptionConfig, locate_obstacles, prepare_scan
+    from sim_bridge.geometry import load_world
+    from sim_bridge.lidar import LidarConfig, xyz
+    from sim_bridge.world import SimWorld
+    cart = MovingObstacle.constant(24.0, -11.0, 0.4, 0.0, 0.8)
+    sim = SimWorld(VEH, load_world("yard"), lidar=LidarConfig(), movers=(cart,))
+    config = PerceptionConfig(sensor_height=VEH.lidar_height)
+    tracker = ObstacleTracker()
+    flagged = {}
+    from nmpc_planner.path import read_waypoint_file
+    loop = ReferencePath.from_waypoints(read_waypoint_file(ROOT / "config" / "waypoints" / "yard_loop.csv", "loop"))
+    try:
+        for k in range(600):                          # 60 s at 10 Hz
+            t = 0.1 * k
+            i = loop.index_at(0.1 * k)
+            sim.reset_pose(np.array([*loop.points[i], loop.heading[i], 0.0]))
+            sim._physics_steps = int(round(t / sim.physics.physics_dt))
+            sim._place_movers()
+            origin, rot = sim.lidar_pose()
+            pose = np.eye(4)
+            pose[:3, :3], pose[:3, 3] = rot, origin
+            detections, _ = locate_obstacles(prepare_scan(xyz(sim.scan()), config), pose, config)
+            tracker.update(detections, origin[:2], config.max_range, time=t)
+            for tr in tracker.tracks:
+                if tr.moving and tr.id not in flagged:
+                    flagged[tr.id] = (t, cart.position(t), np.array([tr.x, tr.y]))
+    finally:
+        sim.close()
+    # every track ever flagged moving is the cart (a new track each time it comes back into view)
+    assert flagged and all(np.hypot(*(truth - seen)) < 0.3 for _, truth, seen in flagged.values()), flagged
+    assert min(t for t, _, _ in flagged.values()) < 4.0       # first within 4 s of setting off
