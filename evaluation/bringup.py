@@ -37,6 +37,7 @@ from evaluation.scenario import Scenario, load_scenario
 from nmpc_planner.ocp import NmpcSettings
 from tt_common.resources import find_executable, package_share
 from tt_common.stack import param_files, stack_nodes
+from tt_common.topics import DEFAULT_RECORD
 
 FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer",
           "kill_perception")
@@ -171,7 +172,7 @@ over the poses and ground truth the monitor received)."""
 class Monitor:
     """In-process rclpy node recording what the metrics need."""
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, lockstep: bool = True):
         from diagnostic_msgs.msg import DiagnosticArray
         from ackermann_msgs.msg import AckermannDriveStamped
         from geometry_msgs.msg import PoseStamped
@@ -193,6 +194,7 @@ class Monitor:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.scenario = scenario
+        self.lockstep = lockstep
         self.sim_time = 0.0
         self.gt: dict[int, tuple[float, float, float]] = {}
         self.hitch: dict[int, float] = {}
@@ -324,14 +326,20 @@ class Monitor:
 
         log.state.append(state_at(gt_keys[0]))
         dt = sc.settings.dt
-        for t, v, steer in cmds:
+        # every control tick from the first command to the last (a lockstep run has one each dt): a
+        # command this monitor did not hear (its subscription matched late) leaves a NaN control, not a gap
+        by_tick = {int(round(t / dt)): (v, steer) for t, v, steer in cmds}
+        first = 0 if self.lockstep else min(by_tick, default=0)     # in lockstep the first command is at t = 0
+        ticks = range(first, max(by_tick) + 1) if by_tick else range(0)
+        for k in ticks:
+            t = k * dt
             key = self._key(t + dt)
             if key > gt_keys[-1]:
                 break
             state = state_at(key)
             log.t.append(t + dt)
             log.state.append(state)
-            log.control.append(np.array([v, steer]))
+            log.control.append(np.array(by_tick.get(k, (math.nan, math.nan)), dtype=float))
             st = status_by_t.get(self._key(t), {})
             log.solve_time_s.append(float(st.get("solve_time_ms", "nan")) / 1e3)
             log.solver_ok.append(st.get("mode") == "track")
@@ -410,6 +418,9 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     lossy = any(f.kind != "pose_noise" for f in faults)     # lost, late or missing messages
     params = stack_parameters(scenario, known_obstacles=args.known_obstacles, realtime=args.realtime, gui=args.gui,
                               waypoints_file=csv, urdf_file=urdf, lossy=lossy)
+    # the simulator starts once this monitor (and the recorder) hear its ground truth: the run's first
+    # poses were otherwise lost, or not, with the speed of discovery
+    params["sim_bridge"]["startup_subscribers"] = 1 + int(bool(args.record) and "/ground_truth/pose" in DEFAULT_RECORD)
     files = {}
     for node, values in params.items():
         run_file = pdir / f"{node}.yaml"
@@ -521,7 +532,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     # SIGTERM (a CI timeout, `kill`, systemd) shuts the stack down as Ctrl-C does: the nodes run in
     # sessions of their own, so without this they outlived a terminated bringup
     signal.signal(signal.SIGTERM, _interrupt)
-    monitor = Monitor(scenario)
+    monitor = Monitor(scenario, lockstep=not args.realtime)
     procs: dict[str, subprocess.Popen] = {}
     outcome = "timeout"
     wall0 = time.monotonic()
