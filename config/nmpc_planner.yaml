@@ -30,7 +30,7 @@
       dt: 0.2  # Sampling time [s]. (range [0.01, 2]; read-only)
       horizon: 60  # Prediction horizon N [steps]. (range [2, 1000]; read-only)
       shooting: multiple  # Transcription: ``multiple`` (default) or ``single`` shooting. (one of multiple, single; read-only)
-      solver: ipopt  # NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp`` (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian QP per step) or ``rti`` (Gauss-Newton real-time iteration: a constant Hessian, one to ``rti_max_qps`` warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function). (one of ipopt, fatrop, sqp, sqp_rti, rti; read-only)
+      solver: ipopt  # NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp`` (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP). (one of ipopt, fatrop, sqp, sqp_rti, rti; read-only)
       integrator: rk4  # Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's). (one of rk4, euler; read-only)
       integrator_substeps: 1  # Integrator steps per ``dt``. (range [1, 100]; read-only)
       mode: preview  # Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2). (one of preview, lookahead; read-only)
@@ -67,6 +67,6 @@
       max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure. (range [0.001, 120])
       rti_max_qps: 3  # ``rti``: at most this many QPs (Gauss-Newton steps) per control step. (range [1, 100])
       rti_tolerance: 0.1  # ``rti``: no further QP once the largest step of the variables is below this. (range [1e-09, 10])
-      rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (active set), ``hpipm`` (Riccati interior point) or ``auto`` (hpipm when there are obstacle slots, qrqp otherwise). (one of auto, qrqp, hpipm; read-only)
+      rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; else hpipm when there are obstacle slots, qrqp otherwise). (one of auto, qrqp, hpipm, qpoases, daqp; read-only)
       codegen: false  # ``rti``: generate C for the step function, compile it with the system compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the CasADi virtual machine is used (logged once). (read-only)
     # -- end of the generated block --

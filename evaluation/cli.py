@@ -130,11 +130,12 @@ PAPER_MAX_ERROR_CM = {("forward_circle", "multiple"): 16.4, ("backward_circle", 
 PAPER_FINAL_ERROR_M = {"forward_obstacles": 0.05, "backward_obstacles": 0.05}
 
 
-def _paper_job(job: tuple[str, str, str, str]) -> dict:
-    kind, path, shooting, mode = job
+def _paper_job(job: tuple) -> dict:
+    kind, path, shooting, mode, *solver = job
+    solver = solver[0] if solver else None
     from evaluation.closed_loop import run_closed_loop
 
-    scenario = _load(path, shooting if kind == "nmpc" else None, None, mode if kind == "nmpc" else None)
+    scenario = _load(path, shooting if kind == "nmpc" else None, solver, mode if kind == "nmpc" else None)
     t0 = time.perf_counter()
     if kind == "pure_pursuit":
         from evaluation.baseline import run_pure_pursuit
@@ -145,6 +146,8 @@ def _paper_job(job: tuple[str, str, str, str]) -> dict:
     metrics["controller"] = "pure pursuit" if kind == "pure_pursuit" else f"NMPC {shooting}"
     if kind == "nmpc" and scenario.path is not None:
         metrics["controller"] += f" ({mode})"
+    if solver:
+        metrics["controller"] += f" ({solver})"
     metrics["wall_time_s"] = time.perf_counter() - t0
     return metrics
 
@@ -194,12 +197,14 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
     for name in args.scenarios:
         for shooting in ("multiple", "single"):
             jobs.append(("nmpc", str(sdir / f"{name}.yaml"), shooting, "preview"))
+        if "obstacles" in name:     # single shooting with its own real-time iteration (Gauss-Newton, dense QP)
+            jobs.append(("nmpc", str(sdir / f"{name}.yaml"), "single", "preview", "rti"))
         if "circle" in name:
             jobs.append(("nmpc", str(sdir / f"{name}.yaml"), "multiple", "lookahead"))
             jobs.append(("pure_pursuit", str(sdir / f"{name}.yaml"), "multiple", "preview"))
             jobs.append(("nmpc", str(sdir / f"{name}_paper_start.yaml"), "multiple", "preview"))
     try:
-        for _, path, _, _ in jobs:
+        for _, path, *_ in jobs:
             _load(path, None, None, None)
     except ConfigError as exc:
         return _fail_config(parser.prog, exc)
@@ -252,9 +257,13 @@ def paper_headline(rows: list[dict]) -> str:
     missions = [m for m in rows if m["controller"] == "NMPC multiple" and "obstacles" in m["scenario"]]
     if missions:
         parts.append(f"obstacle missions {sum(m['success'] for m in missions)}/{len(missions)} succeed")
-    single = [m for m in rows if m["controller"].startswith("NMPC single") and "obstacles" in m["scenario"]]
+    single = [m for m in rows if m["controller"] == "NMPC single" and "obstacles" in m["scenario"]]
+    single_rti = [m for m in rows if m["controller"] == "NMPC single (rti)" and "obstacles" in m["scenario"]]
     if single:
-        parts.append(f"single shooting {sum(m['success'] for m in single)}/{len(single)} of them")
+        part = f"single shooting {sum(m['success'] for m in single)}/{len(single)} of them (IPOPT)"
+        if single_rti:
+            part += f", {sum(m['success'] for m in single_rti)}/{len(single_rti)} with rti"
+        parts.append(part)
     return "; ".join(parts)
 
 

@@ -98,8 +98,9 @@ class NmpcSettings:
     solver: str = "ipopt"
     """NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp``
     (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian
-    QP per step) or ``rti`` (Gauss-Newton real-time iteration: a constant Hessian, one to ``rti_max_qps``
-    warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function)."""
+    QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs
+    (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple
+    shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP)."""
     integrator: str = "rk4"
     """Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's)."""
     integrator_substeps: int = 1
@@ -179,8 +180,9 @@ class NmpcSettings:
     rti_tolerance: float = 0.1
     """``rti``: no further QP once the largest step of the variables is below this."""
     rti_qp: str = "auto"
-    """``rti``: QP solver, ``qrqp`` (active set), ``hpipm`` (Riccati interior point) or ``auto``
-    (hpipm when there are obstacle slots, qrqp otherwise)."""
+    """``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or
+    ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; else hpipm when there are obstacle
+    slots, qrqp otherwise)."""
     codegen: bool = False
     """``rti``: generate C for the step function, compile it with the system compiler (``cc``) and
     cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the
@@ -218,8 +220,10 @@ class NmpcSettings:
         if not self.hitch_margin < 0.5 * self.hitch_max:
             raise ConfigError(f"planner.hitch_margin: must be below hitch_max / 2 = {0.5 * self.hitch_max:g}, "
                               f"got {self.hitch_margin!r}")
-        if self.solver in ("fatrop", "sqp_rti", "rti") and self.shooting != "multiple":
+        if self.solver in ("fatrop", "sqp_rti") and self.shooting != "multiple":
             raise ConfigError(f"planner.solver: {self.solver} needs shooting: multiple")
+        if self.solver == "rti" and self.shooting == "single" and self.rti_qp == "hpipm":
+            raise ConfigError("planner.rti_qp: hpipm needs shooting: multiple (single shooting has no stage structure)")
         return self
 
 
@@ -240,7 +244,7 @@ SETTINGS_RANGES: dict[str, tuple[float, float]] = {
 :meth:`NmpcSettings.validate` and by the planner node's parameter descriptors alike."""
 SETTINGS_CHOICES: dict[str, tuple[str, ...]] = {
     "shooting": SHOOTINGS, "solver": SOLVERS, "integrator": INTEGRATORS, "terminal_constraint": TERMINALS,
-    "mode": ("preview", "lookahead"), "rti_qp": ("auto", "qrqp", "hpipm"),
+    "mode": ("preview", "lookahead"), "rti_qp": ("auto", "qrqp", "hpipm", "qpoases", "daqp"),
 }
 """The allowed values of every text setting."""
 STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
@@ -280,7 +284,8 @@ class NmpcSolver:
         self.qp_solver = ""
         """The QP solver ``rti`` uses (``qrqp`` or ``hpipm``); empty for the other backends."""
         if s.solver == "rti":
-            self.qp_solver = s.rti_qp if s.rti_qp != "auto" else ("hpipm" if self.M > 0 else "qrqp")
+            self.qp_solver = s.rti_qp if s.rti_qp != "auto" else (
+                "qpoases" if s.shooting == "single" else "hpipm" if self.M > 0 else "qrqp")
         self.codegen_note = ""
         """How the ``rti`` step function runs when ``codegen`` is set: compiled, or why not."""
         self._build()
@@ -328,6 +333,12 @@ class NmpcSolver:
 
         inf = float("inf")
         cost = 0
+        # the cost again as least squares plus a linear slack term, cost = |resid|^2 + lin_cost (single
+        # shooting's real-time iteration takes its Gauss-Newton Hessian from the residuals)
+        resid: list = []
+        lin_cost = 0
+        sq = lambda m: ca.sqrt(ca.diag(m))   # noqa: E731  the weights are diagonal
+        sw = math.sqrt(s.slack_weight)
         multiple = s.shooting == "multiple"
         x_k = None
         # multiple shooting: the stage state is z_k = (x_k, u_{k-1}) so that the rate limit
@@ -350,13 +361,18 @@ class NmpcSolver:
                     s_N = ca.SX.sym("SN", n_slack)
                     add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
                     cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
+                    resid.append(sw * s_N)
+                    lin_cost += s.slack_weight * ca.sum1(s_N)
             x_next = self._F(x_k, u_k)
             e = x_k - p_ref[:, k]
             eu = u_k - p_uref[:, k]
             du = u_k - u_prev
             cost += ca.mtimes([e.T, Q, e]) + ca.mtimes([eu.T, R, eu]) + ca.mtimes([du.T, Rd, du])
+            resid += [sq(Q) * e, sq(R) * eu, sq(Rd) * du]
             if soft:
                 cost += s.slack_weight * (ca.sum1(s_k) + ca.sumsqr(s_k))
+                resid.append(sw * s_k)
+                lin_cost += s.slack_weight * ca.sum1(s_k)
             x_cur, u_cur_prev = x_k, u_prev
             if multiple:
                 # dynamics gap first, then the path constraints of stage k (fatrop's structure detection)
@@ -391,9 +407,13 @@ class NmpcSolver:
                 s_N = ca.SX.sym("SN", n_slack)
                 add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
                 cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
+                resid.append(sw * s_N)
+                lin_cost += s.slack_weight * ca.sum1(s_N)
             self._state_constraints(x_k, s_N, p_obs, N * s.dt, g, lbg, ubg)
         e_N = x_k - p_ref[:, N]
         cost += ca.mtimes([e_N.T, P, e_N])
+        resid.append(sq(P) * e_N)
+        self._resid, self._lin_cost, self._cost, self._params = ca.vertcat(*resid), lin_cost, cost, params
         if s.terminal_constraint == "equality":
             g.append(e_N)
             lbg.extend([0.0] * NX)
@@ -488,19 +508,33 @@ class NmpcSolver:
         ``infeasibility`` is the largest violation of the linearised constraints by ``dw`` (a failed QP
         shows there)."""
         w, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
-        hess = ca.hessian(f, w)[0]
-        if ca.depends_on(hess, ca.vertcat(w, p)):
-            raise ConfigError("planner.solver: rti needs a cost quadratic in the variables (multiple shooting)")
         n = w.shape[0]
-        H = ca.DM(ca.evalf(hess)) + 1e-8 * ca.DM.eye(n)    # the tiny diagonal keeps zero weights solvable
-        lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f])
+        if self.settings.shooting == "multiple":
+            hess = ca.hessian(f, w)[0]
+            if ca.depends_on(hess, ca.vertcat(w, p)):
+                raise ConfigError("planner.solver: rti needs a cost quadratic in the variables (multiple shooting)")
+            H = ca.DM(ca.evalf(hess)) + 1e-8 * ca.DM.eye(n)    # the tiny diagonal keeps zero weights solvable
+            lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f])
+        else:
+            # single shooting: the states are functions of the inputs, the cost is not quadratic in the
+            # variables; Gauss-Newton Hessian 2 J^T J of the residuals (cost = |resid|^2 + lin_cost)
+            lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f,
+                                                  ca.jacobian(self._resid, w)])
+            H = None
         W, P = ca.MX.sym("w", n), ca.MX.sym("p", p.shape[0])
         LX, LG = ca.MX.sym("lam_x", n), ca.MX.sym("lam_g", g.shape[0])
         LBW, UBW = ca.MX.sym("lbw", n), ca.MX.sym("ubw", n)       # variable bounds, per call (a fixed speed)
-        grad, gv, jac, fv = lin(W, P)
+        outs = lin(W, P)
+        grad, gv, jac, fv = outs[:4]
         lbg, ubg = ca.DM(self._lbg), ca.DM(self._ubg)
         name = self.qp_solver
-        qp = self._rti_qp(name, H, lin.sparsity_out(2))
+        if H is None:      # H = 2 J^T J, formed numerically at each call (symbolically it is huge)
+            ones = ca.DM(lin.sparsity_out(4), 1.0)
+            pattern = ca.mtimes(ones.T, ones) + ca.DM.eye(n)
+            qp = self._rti_qp(name, pattern, lin.sparsity_out(2))
+            H = 2 * ca.mtimes(outs[4].T, outs[4]) + 1e-8 * ca.DM.eye(n)
+        else:
+            qp = self._rti_qp(name, H, lin.sparsity_out(2))
         sol = qp(h=H, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=LBW - W, ubx=UBW - W, lam_x0=LX, lam_a0=LG)
         dw = sol["x"]
         g_lin = gv + ca.mtimes(jac, dw)
@@ -523,6 +557,11 @@ class NmpcSolver:
         if name == "hpipm":
             return ca.conic("rti_qp_hpipm", "hpipm", {"h": H.sparsity(), "a": a_sparsity},
                             {"error_on_fail": False, "hpipm": {"mode": "speed_abs", "warm_start": 1}})
+        if name == "qpoases":
+            return ca.conic("rti_qp_qpoases", "qpoases", {"h": H.sparsity(), "a": a_sparsity},
+                            {"error_on_fail": False, "printLevel": "none", "sparse": False})
+        if name == "daqp":
+            return ca.conic("rti_qp_daqp", "daqp", {"h": H.sparsity(), "a": a_sparsity}, {"error_on_fail": False})
         return ca.conic("rti_qp_qrqp", "qrqp", {"h": H.sparsity(), "a": a_sparsity},
                         {"print_iter": False, "print_header": False, "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
 

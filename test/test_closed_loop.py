@@ -38,12 +38,16 @@ def test_paper_start_error_is_near_the_physical_bound():
     assert 0.9 < m["path_max_error_m"] < 1.2
 
 
-@pytest.mark.parametrize("name, solver", [("forward_obstacles", "ipopt"), ("backward_obstacles", "rti")])
-def test_obstacle_missions(name, solver):
-    """The paper's obstacle missions: forward with its own settings (IPOPT), backward with RTI
-    (test_ocp runs forward with RTI; `make paper` runs both with IPOPT)."""
+@pytest.mark.parametrize("name, solver, shooting", [("forward_obstacles", "ipopt", "multiple"),
+                                                     ("backward_obstacles", "rti", "multiple"),
+                                                     ("forward_obstacles", "rti", "single")])
+def test_obstacle_missions(name, solver, shooting):
+    """The paper's obstacle missions: forward with its own settings (IPOPT), backward with RTI, and
+    forward in single shooting with its own real-time iteration (test_ocp runs forward with RTI;
+    `make paper` runs both with IPOPT, and with single shooting's RTI)."""
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
     sc.settings.solver = solver
+    sc.settings.shooting = shooting
     m, log = run_closed_loop(sc)
     assert m["success"], m
     assert m["collisions"] == 0 and m["min_clearance_m"] > 0.0

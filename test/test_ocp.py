@@ -72,19 +72,30 @@ def test_real_time_iteration_follows_the_backward_circle():
     assert metrics["success"] and metrics["path_max_error_m"] <= 0.05 and metrics["solver_failures"] == 0
 
 
-def test_gauss_newton_rti_iterated_reaches_the_ipopt_optimum():
-    """Iterated to convergence from a cold start, the RTI (hpipm QPs) lands on IPOPT's optimum and
-    within the constraints: it solves the same OCP, not an approximation of it."""
+@pytest.mark.parametrize("shooting, qp", [("multiple", "hpipm"), ("single", "qpoases")])
+def test_gauss_newton_rti_iterated_reaches_the_ipopt_optimum(shooting, qp):
+    """Iterated to convergence from a cold start, the RTI lands on IPOPT's optimum of the same
+    transcription and within the constraints: it solves the same OCP, not an approximation of it.
+    Single shooting's Gauss-Newton Hessian comes from residuals that reproduce the cost exactly."""
+    import casadi as ca
     obstacles = np.array([[7.2, 0.6, 0.8], [8.0, -3.0, 0.5]])
     x0 = np.array([0.0, 0.0, 0.0, 0.2])
     goal = [12.0, 0.0, 0.0, 0.0]
-    s = NmpcSettings(horizon=30, solver="rti", rti_qp="hpipm", max_obstacles=2, rti_max_qps=100,
+    s = NmpcSettings(horizon=30, shooting=shooting, solver="rti", max_obstacles=2, rti_max_qps=100,
                      rti_tolerance=1e-8, max_cpu_time=30.0)
     solver, res = solve(s, x0, goal, obstacles)
-    assert solver.qp_solver == "hpipm" and res.iterations > 1
+    assert solver.qp_solver == qp and res.iterations > 1
     check_constraints(s, res, x0, np.zeros(2), obstacles)
-    _, ref = solve(NmpcSettings(horizon=30, max_obstacles=2), x0, goal, obstacles)
+    _, ref = solve(NmpcSettings(horizon=30, shooting=shooting, max_obstacles=2), x0, goal, obstacles)
     assert res.cost == pytest.approx(ref.cost, rel=1e-4)
+    # cost = |residuals|^2 + the linear slack term, at any point
+    rng = np.random.default_rng(0)
+    packed = solver.pack_params(x0, np.zeros(2), np.tile(goal, (31, 1)), np.zeros((30, 2)), obstacles)
+    check = ca.Function("c", [solver._w, solver._params],
+                        [ca.sumsqr(solver._resid) + solver._lin_cost, solver._cost])
+    for _ in range(3):
+        a, b = (float(v) for v in check(rng.normal(0.0, 0.3, solver._w.shape[0]), packed))
+        assert a == pytest.approx(b, rel=1e-12)
 
 
 @pytest.mark.parametrize("name, qp", [("backward_circle", "qrqp"), ("forward_obstacles", "hpipm")])
@@ -192,7 +203,7 @@ def test_settings_validate_rejects_nonsense():
     from tt_common.errors import ConfigError
     for kw in ({"horizon": 1}, {"dt": 0.0}, {"solver": "nope"}, {"steering_max": 2.0},
                {"lookahead_distance": 0.5}, {"solver": "fatrop", "shooting": "single"},
-               {"solver": "rti", "shooting": "single"}, {"rti_qp": "osqp"}, {"rti_max_qps": 0},
+               {"rti_qp": "hpipm", "solver": "rti", "shooting": "single"}, {"rti_qp": "osqp"}, {"rti_max_qps": 0},
                {"rti_tolerance": -1.0}, {"codegen": "yes"}):
         with pytest.raises(ConfigError, match=f"planner.{next(iter(kw))}"):
             NmpcSettings(**kw).validate()
