@@ -39,6 +39,7 @@ fullstack-realtime: venv
 # the solver backends side by side: docs/results/bench.md
 bench: venv
 	$(BIN)/tt-bench --report $(REPORTS)
+	$(BIN)/tt-bench-step --report $(REPORTS)
 
 # 200 seeded random obstacle fields per direction (about 40 min on 2 cores): docs/results/fields.md
 fields: venv

@@ -90,6 +90,108 @@ def horizon_rows(solvers: Sequence[str], steps: int = 60, progress=None) -> list
     return rows
 
 
+BREAKDOWN = ("forward_circle", "forward_obstacles")
+
+
+class _Timed:
+    """Calls ``f`` and keeps ``(seconds, args)`` of every call."""
+
+    def __init__(self, f):
+        self.f, self.calls = f, []
+
+    def __call__(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        out = self.f(*args, **kwargs)
+        self.calls.append((time.perf_counter() - t0, args))
+        return out
+
+
+def step_breakdown(name: str, steps: int = 300) -> dict:
+    """Where one ``rti`` control step's time goes, over ``steps`` closed-loop steps of ``name`` (its
+    default horizon): the whole ``LocalPlanner.step``, the solver's ``solve``, its CasADi step calls,
+    the parameter packing, and the linearisation and the QP of the step's first call timed again on
+    their own with the same inputs."""
+    import casadi as ca
+    sc = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
+    sc.settings = dataclasses.replace(sc.settings, solver="rti")
+    solver = NmpcSolver(sc.settings, sc.vehicle)
+    planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start, solver)
+    plant = make_plant(sc.vehicle, sc.settings.dt)
+    solver._rti = calls = _Timed(solver._rti)
+    solver.solve = solve = _Timed(solver.solve)
+    solver.pack_params = pack = _Timed(solver.pack_params)
+    lin, qp, H = solver.rti_parts["lin"], solver.rti_parts["qp"], solver.rti_parts["H"]
+    lbg, ubg = ca.DM(solver._lbg), ca.DM(solver._ubg)
+    rec = {k: [] for k in ("step", "solve", "calls", "pack", "lin", "qp_time", "qps")}
+    x = sc.start.copy()
+    for _ in range(steps):
+        n_calls = len(calls.calls)
+        t0 = time.perf_counter()
+        out = planner.step(x)
+        rec["step"].append(time.perf_counter() - t0)
+        rec["solve"].append(solve.calls[-1][0])
+        rec["pack"].append(pack.calls[-1][0])
+        mine = calls.calls[n_calls:]
+        rec["calls"].append(sum(c[0] for c in mine))
+        rec["qps"].append(len(mine))
+        w, p, lam_x, lam_g, lbw, ubw = mine[0][1]
+        t1 = time.perf_counter()
+        grad, gv, jac, _, *extra = lin(w, p)
+        t2 = time.perf_counter()
+        h = H if H is not None else 2 * ca.mtimes(extra[0].T, extra[0]) + 1e-8 * ca.DM.eye(len(w))
+        t3 = time.perf_counter()
+        qp(h=h, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=lbw - w, ubx=ubw - w, lam_x0=lam_x, lam_a0=lam_g)
+        t4 = time.perf_counter()
+        rec["lin"].append(t2 - t1)
+        rec["qp_time"].append(t4 - t3)
+        x = plant(x, out.u)
+        if planner.after_move(x)[0]:
+            break
+    stats = {k: (1e3 * float(np.median(v[5:])), 1e3 * float(np.percentile(v[5:], 95))) for k, v in rec.items()
+             if k != "qps"}
+    return {"scenario": name, "horizon": sc.settings.horizon, "obstacle_slots": solver.M, "qp": solver.qp_solver,
+            "steps": len(rec["step"]), "qps_per_step": float(np.mean(rec["qps"])), **stats}
+
+
+def breakdown_table(rows: list[dict]) -> str:
+    lines = ["| scenario | N / obstacle slots / QP | QPs per step | planner step | solver solve | CasADi step calls | "
+             "of one call: linearisation | of one call: QP | parameter packing | Python outside the calls |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cell = lambda k: f"{r[k][0]:.3f} / {r[k][1]:.3f}"   # noqa: E731
+        rest = r["step"][0] - r["calls"][0]
+        lines.append(f"| {r['scenario']} | {r['horizon']} / {r['obstacle_slots']} / {r['qp']} | {r['qps_per_step']:.2f} | "
+                     f"{cell('step')} | {cell('solve')} | {cell('calls')} | {cell('lin')} | {cell('qp_time')} | "
+                     f"{cell('pack')} | {rest:.3f} |")
+    return "\n".join(lines)
+
+
+def breakdown_main(argv: Sequence[str] | None = None) -> int:
+    """``tt-bench-step``: the breakdown of an ``rti`` control step (docs/results/step.md)."""
+    parser = argparse.ArgumentParser(prog="tt-bench-step", description=breakdown_main.__doc__)
+    parser.add_argument("--steps", type=int, default=300, help="closed-loop steps per scenario")
+    parser.add_argument("--report", metavar="DIR", help="write the report DIR/step.md (make: docs/results)")
+    args = parser.parse_args(argv)
+    rows = [step_breakdown(name, args.steps) for name in BREAKDOWN]
+    text = breakdown_table(rows)
+    print(text)
+    if args.report:
+        from evaluation.reports import write_report
+        r0, r1 = rows
+        head = (f"rti step at N = 60: {r0['step'][0]:.2f} / {r1['step'][0]:.2f} ms without / with "
+                f"{r1['obstacle_slots']} obstacles; QP {100 * r0['qp_time'][0] / r0['step'][0]:.0f} / "
+                f"{100 * r1['qp_time'][0] / r1['step'][0]:.0f} %, Python outside CasADi "
+                f"{100 * (1 - r0['calls'][0] / r0['step'][0]):.0f} / {100 * (1 - r1['calls'][0] / r1['step'][0]):.0f} %")
+        write_report("step", "An rti control step, broken down", "make bench", head,
+                     f"Median / p95 [ms] over {args.steps} closed-loop steps of each mission (the first 5 left out), one run. "
+                     "'CasADi step calls' is the solver's fused step function (linearisation, QP and the step check "
+                     "in one call), summed over the step's QPs; the linearisation and the QP are the first call's "
+                     "two parts timed again on their own with the same inputs. 'Python outside the calls' is the "
+                     "planner step's median less the calls' median: the reference, the margins, the parameter "
+                     "packing, the warm start and the unpacking of the result.\n\n" + text, Path(args.report))
+    return 0
+
+
 def table(rows: list[dict]) -> str:
     base = {r["scenario"]: r["solve_time_ms"]["median"] for r in rows if r["solver"] == "ipopt"}
     lines = ["| scenario | solver | success | path max / final [cm] | clearance [m] | solve median / p95 / p99 / max [ms] "

@@ -543,6 +543,8 @@ class NmpcSolver:
                            [W + dw, sol["lam_x"], sol["lam_a"], fv, infeasibility, ca.mmax(ca.fabs(dw))],
                            ["w", "p", "lam_x", "lam_g", "lbw", "ubw"],
                            ["w_next", "lam_x_next", "lam_g_next", "f", "infeasibility", "step"])
+        self.rti_parts = {"lin": lin, "qp": qp, "H": H if isinstance(H, ca.DM) else None}
+        """The step's two parts on their own (linearisation, QP), for ``tt-bench``'s breakdown of a step."""
         if self.settings.codegen and name == "qrqp":
             from nmpc_planner.codegen import compiled
             step, self.codegen_note = compiled(step)

@@ -207,3 +207,15 @@ def test_settings_validate_rejects_nonsense():
                {"rti_tolerance": -1.0}, {"codegen": "yes"}):
         with pytest.raises(ConfigError, match=f"planner.{next(iter(kw))}"):
             NmpcSettings(**kw).validate()
+
+
+def test_the_step_breakdown_times_nested_parts_of_the_same_steps():
+    """``tt-bench-step``'s breakdown (its numbers are timings, never asserted): every part is measured
+    on the same steps, so the nested ones never exceed their whole, and each step made a QP."""
+    from evaluation.solver_bench import breakdown_table, step_breakdown
+    row = step_breakdown("forward_circle", steps=20)
+    assert row["qp"] == "qrqp" and row["horizon"] == 60 and row["qps_per_step"] >= 1.0
+    for stat in (0, 1):        # median, p95 of per-step values that are nested step by step
+        assert row["step"][stat] >= row["solve"][stat] >= row["calls"][stat] > 0.0
+        assert row["solve"][stat] >= row["pack"][stat] > 0.0
+    assert "| forward_circle | 60 / 0 / qrqp |" in breakdown_table([row])
