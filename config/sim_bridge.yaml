@@ -20,6 +20,7 @@
     lockstep_timeout: 2.0   # wall seconds to wait for a tick's command before braking on
     startup_timeout: 120.0  # wall seconds to wait for the first command
     startup_subscribers: 0  # before the first step, wait (at most startup_timeout) for this many subscribers of ground_truth/pose (tt-bringup: its monitor)
+    startup_scan_subscribers: 0  # ... and until points_raw has this many (tt-bringup --record: localizer, perception, recorder)
     lockstep_sensors: true  # in lockstep, a scan goes out only once localization and perception answered the last
     sensor_timeout: 0.3     # wall seconds to wait for those answers (a lost scan is never answered)
     step_period: 0.01       # publication step [s]: a whole number of physics steps

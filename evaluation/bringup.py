@@ -421,6 +421,8 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     # the simulator starts once this monitor (and the recorder) hear its ground truth: the run's first
     # poses were otherwise lost, or not, with the speed of discovery
     params["sim_bridge"]["startup_subscribers"] = 1 + int(bool(args.record) and "/ground_truth/pose" in DEFAULT_RECORD)
+    if args.record and not any(f.kind == "drop_points" for f in faults):   # localizer, perception, recorder
+        params["sim_bridge"]["startup_scan_subscribers"] = 3
     files = {}
     for node, values in params.items():
         run_file = pdir / f"{node}.yaml"

@@ -91,6 +91,8 @@ class SimBridge(LeanNode):
         self.startup_subscribers = d("startup_subscribers", 0, "before the first step, wait (at most "
                                      "startup_timeout) until ground_truth/pose has this many matched subscribers "
                                      "(an evaluation monitor that must not miss the start)", low=0, high=100)
+        self.startup_scan_subscribers = d("startup_scan_subscribers", 0, "... and until points_raw has this many "
+                                          "(a recorder that must not miss the first scans)", low=0, high=100)
         self.step_period = d("step_period", 0.01, "sim step between publications [s]", low=0.001, high=0.1)
         physics_dt = d("physics_dt", 0.005, "fixed physics step [s]", low=1e-4, high=0.05)
         self.cmd_timeout = d("cmd_timeout", 0.5, "a command older than this (sim time) brakes [s]", low=0.01,
@@ -299,8 +301,9 @@ class SimBridge(LeanNode):
         self._publish(0.0)
         if self.startup_subscribers:
             self.get_logger().info(f"waiting for {self.startup_subscribers} subscriber(s) of ground_truth/pose")
-            if not self._spin_until(executor, lambda: self.pub_gt.get_subscription_count() >= self.startup_subscribers,
-                                    self.startup_timeout, republish=0.5):
+            ready = lambda: (self.pub_gt.get_subscription_count() >= self.startup_subscribers  # noqa: E731
+                             and self.pub_points.get_subscription_count() >= self.startup_scan_subscribers)
+            if not self._spin_until(executor, ready, self.startup_timeout, republish=0.5):
                 self.get_logger().warn("ground_truth/pose subscribers missing after startup_timeout; starting anyway")
         self.get_logger().info("waiting for the first /ctrl_raw")
         if not self._spin_until(executor, lambda: self.cmd_received > 0, self.startup_timeout, republish=0.5):
