@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from tt_common.errors import ConfigError
-from tt_common.movers import COLUMNS as OBSTACLE_COLUMNS, as_rows, predict
+from tt_common.movers import COLUMNS as OBSTACLE_COLUMNS, as_rows, is_moving, predict
 from nmpc_planner.model import NU, NX, discretize, rates_casadi
 from tt_common.vehicle import VehicleParams
 
@@ -607,7 +607,7 @@ class NmpcSolver:
                 d = np.minimum(d, np.hypot(c[:, 0] - x0[0], c[:, 1] - x0[1]) - c[:, 2])
             keep = obstacles[np.argsort(d)[:M]]
             obs[: len(keep), :OBSTACLE_COLUMNS] = keep
-            moving = np.any(keep[:, 3:5] != 0.0, axis=1)
+            moving = is_moving(keep, speed=0.0)
             obs[: len(keep), 5] = np.where(moving, self.settings.moving_prediction, math.inf)
         return np.concatenate([np.asarray(x0, float), np.asarray(u_prev, float),
                                np.asarray(ref, float).reshape(N + 1, NX).ravel(),   # column-major of (NX, N+1)

@@ -49,18 +49,17 @@ def as_rows(obstacles) -> np.ndarray:
     raise ValueError(f"obstacles: rows of 3 (x, y, radius) or 5 (x, y, radius, vx, vy) values, got {a.shape[1]}")
 
 
-def predict(rows: np.ndarray, t: float) -> np.ndarray:
-    """Centres and radii ``(K, 3)`` of ``rows`` (see :func:`as_rows`) ``t`` seconds ahead at constant velocity."""
-    rows = as_rows(rows)
-    return np.column_stack([rows[:, 0] + t * rows[:, 3], rows[:, 1] + t * rows[:, 4], rows[:, 2]])
-
-
 def advance(rows: np.ndarray, t: float) -> np.ndarray:
     """``rows`` (see :func:`as_rows`) moved ``t`` seconds on at their velocities (still ``(K, 5)``)."""
     out = as_rows(rows).copy()
     out[:, 0] += t * out[:, 3]
     out[:, 1] += t * out[:, 4]
     return out
+
+
+def predict(rows: np.ndarray, t: float) -> np.ndarray:
+    """Centres and radii ``(K, 3)`` of ``rows`` (see :func:`as_rows`) ``t`` seconds ahead at constant velocity."""
+    return advance(rows, t)[:, :3]
 
 
 def is_moving(rows: np.ndarray, speed: float = 1e-6) -> np.ndarray:

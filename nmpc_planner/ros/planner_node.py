@@ -498,7 +498,7 @@ class NmpcPlannerNode(LeanNode):
             self._status(t, "goal", "goal reached", None, state)
             return
         stamp, moving = self.moving       # where the moving obstacles are now, at their velocity
-        self.planner.set_moving(advance(moving, t - stamp) if len(moving) else moving)
+        self.planner.set_moving(advance(moving, t - stamp))
         out = self.planner.step(state)
         if not out.result.success:
             self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
