@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test demo paper bound bench fields faults moving fullstack fullstack-realtime localization detection map clean
+.PHONY: venv test demo paper bound bench fields faults moving transients fullstack fullstack-realtime localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -48,6 +48,10 @@ fields: venv
 # the demo scenario under each fault: docs/results/faults.md
 faults: venv
 	$(BATCH) config/suites/faults.yaml --out $(OUT)/faults
+
+# path missions from starts off the steady state against the physical bound (about 6 min): docs/results/transients.md
+transients: venv
+	$(BIN)/tt-transients --report $(REPORTS)
 
 # the moving-obstacle missions, headless and full stack (about 3 min): docs/results/moving.md
 moving: venv

@@ -52,6 +52,7 @@ setup(
             "tt-bench = evaluation.solver_bench:main",
             "tt-fields = evaluation.fields:main",
             "tt-moving = evaluation.moving_table:main",
+            "tt-transients = evaluation.transient_table:main",
             "tt-bench-step = evaluation.solver_bench:breakdown_main",
             "tt-batch = evaluation.batch:main",
             "tt-fault-relay = evaluation.fault_relay:main",

@@ -273,7 +273,8 @@ def bound_main(argv: Sequence[str] | None = None) -> int:
     parser = _Parser(prog="tt-bound", description="Smallest achievable max path error of a scenario's "
                      "start (an OCP that minimises the max distance to the path over the whole mission).")
     parser.add_argument("scenario", help="scenario YAML file with a path")
-    parser.add_argument("--steps", type=int, default=300, help="stages of the bound OCP (dt of the scenario)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="stages of the bound OCP at the scenario's dt (default: the whole path)")
     args = parser.parse_args(argv)
     try:
         scenario = _load(args.scenario, None, None, None)
@@ -281,7 +282,7 @@ def bound_main(argv: Sequence[str] | None = None) -> int:
         return _fail_config(parser.prog, exc)
     if scenario.path is None:
         return _fail_config(parser.prog, ConfigError(f"{args.scenario}: path: the bound needs a path"))
-    if not 1 <= args.steps <= 5000:
+    if args.steps is not None and not 1 <= args.steps <= 5000:
         return _fail_config(parser.prog, ConfigError(f"--steps: must be within [1, 5000], got {args.steps}"))
     from evaluation.bound import BoundError, min_max_path_error
 

@@ -171,6 +171,12 @@ class NmpcSettings:
     route_optimize: bool = True
     """The coarse route is refined by one whole-mission trajectory optimisation into a feasible
     path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is."""
+    transient_plan: bool = True
+    """Path missions plan the transients that the path's steady state does not hold (a start off it, a
+    curvature change ahead) with the smallest possible max path error, and track the plans
+    (nmpc_planner.transient); false = the path's steady state from the first stage."""
+    transient_horizon: float = 60.0
+    """Longest planned transient [s] (never past 80 % of the path left)."""
     max_iter: int = 200
     """Iteration cap of the NLP solver per step."""
     max_cpu_time: float = 1.0
@@ -238,6 +244,7 @@ SETTINGS_RANGES: dict[str, tuple[float, float]] = {
     "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6),
     "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),
     "slack_weight": (0.0, 1e9), "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0),
+    "transient_horizon": (1.0, 600.0),
     "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0),
 }
 """The allowed range [low, high] of every numeric setting (units as in :class:`NmpcSettings`); used by

@@ -49,6 +49,9 @@ class ReferencePath:
     None: the tracker uses the steady-state hitch of the curvature."""
     steer: np.ndarray | None = None
     """(K,) steering along a feasible path [rad], the feed-forward; None: steady state."""
+    pace: np.ndarray | None = None
+    """(K,) trailer-axle arc length per metre the tractor drives along a feasible path (its own timing,
+    see :meth:`from_trajectory`); None: that of the steady turn at the path's hitch and steering."""
 
     @property
     def length(self) -> float:
@@ -82,9 +85,11 @@ class ReferencePath:
         return cls(pts, s, heading, curvature)
 
     @classmethod
-    def from_trajectory(cls, states: np.ndarray, steer: np.ndarray, points: int = MIN_POINTS) -> "ReferencePath":
+    def from_trajectory(cls, states: np.ndarray, steer: np.ndarray, points: int = MIN_POINTS,
+                        travel: np.ndarray | None = None) -> "ReferencePath":
         """Path of the trailer axle of a feasible trajectory (states (M+1, 4), steering (M,)),
-        resampled to at least ``points`` points, carrying its hitch and steering."""
+        resampled to at least ``points`` points, carrying its hitch and steering. ``travel`` (M,): the
+        tractor's distance driven per step [m], which gives the path its own :attr:`pace`."""
         states = np.asarray(states, float)
         path = cls.from_waypoints(states[:, :2], points)
         seg = np.hypot(*np.diff(states[:, :2], axis=0).T)
@@ -93,6 +98,9 @@ class ReferencePath:
         steer_wp = np.append(np.asarray(steer, float), float(steer[-1]))
         path.hitch = np.interp(path.s, s_wp, states[:, 3])
         path.steer = np.interp(path.s, s_wp, steer_wp)
+        if travel is not None:
+            pace = seg / np.maximum(np.abs(np.asarray(travel, float)), 1e-9)
+            path.pace = np.interp(path.s, s_wp, np.append(pace, pace[-1]))
         return path
 
     # -- queries ---------------------------------------------------------------------
@@ -168,6 +176,9 @@ class PathTracker:
         self.lookahead_distance = lookahead_distance
         self.index: int | None = None
         self.target_index: int | None = None
+        self.transient = None
+        """The planned transient that starts ``path`` (:class:`nmpc_planner.transient.Transient`), the
+        :class:`~nmpc_planner.transient.TransientError` of a failed plan, or None (none was needed)."""
         # steady-state hitch/steer per path point, with respect to the vehicle heading
         if path.hitch is not None and path.steer is not None:   # a feasible trajectory
             self._hitch, self._steer = path.hitch, path.steer
@@ -180,6 +191,8 @@ class PathTracker:
         # speed of the trailer axle per unit tractor speed in the steady turn: cos(b) + M t sin(b)
         t = np.tan(self._steer) / vehicle.tractor_wheelbase
         self._speed_ratio = np.cos(self._hitch) + vehicle.hitch_offset * t * np.sin(self._hitch)
+        if path.pace is not None:
+            self._speed_ratio = path.pace
 
     def reset(self) -> None:
         self.index = None

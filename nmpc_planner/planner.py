@@ -28,6 +28,7 @@ from nmpc_planner.model import steady_curvature, wrap_angle
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver, SolveResult, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route
+from nmpc_planner import transient
 from nmpc_planner.mission import Goal, Mission
 from nmpc_planner.trajopt import RouteRefiner
 from tt_common.movers import COLUMNS, as_rows
@@ -44,6 +45,9 @@ REAPPROACH_DISTANCE = 1.5
 """A re-approach pulls forward this many trailer lengths before reversing in again."""
 REAPPROACH_MAX_TIME = 30.0
 """... or for at most this long (something in the way) [s]."""
+TRANSIENT_LOOKAHEAD = 0.3
+"""A curvature change of a given path gets its planned transient once it is this fraction of the
+transient's length (``transient_horizon`` at ``speed_max``) ahead."""
 SETTLE_FRACTION = 0.5
 """Inside the goal tolerance, a mission that is still closing in runs on until it is within this
 fraction of the tolerance or stops getting closer. Stopping at the first tick inside left the
@@ -190,13 +194,53 @@ def needs_route(settings: NmpcSettings, path: ReferencePath | None, obstacles: n
     return path is None and settings.global_route and len(obstacles) > 0
 
 
+def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: int, path: ReferencePath,
+                   start: np.ndarray, steer0: float | None = None, index: int | None = None
+                   ) -> tuple[ReferencePath, transient.Transient | transient.TransientError | None]:
+    """``(path to track, plan)``: ``path`` preceded by a planned transient from ``start``
+    (:mod:`nmpc_planner.transient`) when ``start`` is off the path's steady state. ``(path, None)``
+    when it is on it, or when the path left is too short to plan on; ``(path, plan)`` when the plan
+    does not settle on the path before the path ends; ``(path, TransientError)`` when the transient
+    OCP fails. In these cases the path is tracked from the first stage.
+
+    ``steer0`` None: a start at rest (the wheels turned first, at a standstill). A number: the
+    steering of a vehicle driving on the path, planning for a curvature change ahead; the plan is
+    made whatever the state's offset. ``index``: the path index near ``start`` to search from (a path
+    that passes close to itself); default: the whole path. A plan that does not settle is tried
+    once more over twice the stages, where the path is long enough."""
+    start = np.asarray(start, float)
+    offset = transient.steady_offset(path, vehicle, direction, start, index)
+    if steer0 is None and all(o <= lim for o, lim in zip(offset, transient.OFF_STEADY)):
+        return path, None
+    s = settings
+    limits = transient.Limits(s.dt, s.speed_max, s.steering_max, s.steer_rate_max, s.hitch_max - s.hitch_margin)
+    nearest = path.nearest(start[:2], index)
+    steps = transient.steps_for(path, limits, nearest, s.transient_horizon)
+    if steps < 10:
+        return path, None
+    try:
+        plan = transient.plan(path, vehicle, limits, start, direction, steps, steer0=steer0, start_index=nearest)
+        longest = transient.steps_for(path, limits, nearest, 2.0 * s.transient_horizon)
+        if not plan.settled and longest > 1.3 * steps:
+            plan = transient.plan(path, vehicle, limits, start, direction, longest, steer0=steer0,
+                                  start_index=nearest)
+    except transient.TransientError as exc:
+        return path, exc
+    if not plan.settled:
+        return path, plan
+    return transient.join(path, vehicle, direction, plan, s.hitch_max), plan
+
+
 def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission, start: np.ndarray,
                     path: ReferencePath | None,
-                    obstacles: np.ndarray, refiner: RouteRefiner | None = None, force_route: bool = False
+                    obstacles: np.ndarray, refiner: RouteRefiner | None = None, force_route: bool = False,
+                    steer0: float | None = None, path_index: int | None = None
                     ) -> tuple[PathTracker | None, np.ndarray | None]:
     """``(tracker, route)`` of a mission: the given path, or a route from ``start`` around
     ``obstacles`` (returned as points), or ``(None, None)`` for the paper's goal-only reference.
     ``force_route``: a route even without obstacles (the final approach after a re-approach).
+    ``steer0``, ``path_index``: plan a transient from ``start`` driving with this steering, near this
+    path index (see :func:`with_transient`).
 
     The route is the coarse visibility-graph route, refined by ``refiner`` (when given and
     ``planner.route_optimize``) into a feasible trajectory that ends on the goal pose; when
@@ -220,8 +264,12 @@ def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mis
         else:
             path = ReferencePath.from_waypoints(points, points=max(2000, int(20 * len(points))))
         route = path.points
+    plan = None
+    if route is None and s.transient_plan and s.mode == "preview":
+        path, plan = with_transient(s, vehicle, mission.direction_sign(), path, start, steer0, path_index)
     tracker = PathTracker(path, vehicle, mission.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
                           s.lookahead_distance, s.hitch_max)
+    tracker.transient = plan
     return tracker, route
 
 
@@ -243,10 +291,14 @@ class RouteJob:
     """Drop the solver's warm start when installed (a new goal)."""
     force_route: bool = False
     """A route even without obstacles (see :func:`mission_tracker`)."""
+    steer0: float | None = None
+    """A transient planned from ``start`` while driving with this steering (a curvature change ahead)."""
+    path_index: int | None = None
+    """... from near this index of ``path``."""
 
     def run(self) -> tuple[PathTracker | None, np.ndarray | None]:
         return mission_tracker(self.settings, self.vehicle, self.mission, self.start, self.path, self.obstacles,
-                               self.refiner, self.force_route)
+                               self.refiner, self.force_route, self.steer0, self.path_index)
 
 
 class LocalPlanner:
@@ -294,6 +346,15 @@ class LocalPlanner:
         """With True, the re-plans of a stall or of a recovery's end are not run in place but left in
         :attr:`deferred` for the caller's route thread (the planner node); the current route is kept meanwhile."""
         self.deferred: list[RouteJob] = []
+        self._path_hitch: np.ndarray | None = None
+        self._path_index: int | None = None
+        self._asked_until = 0.0
+        """Arc length of the given path up to which curvature changes have been planned for [m]."""
+        self.transients: list = []
+        """Every transient planned in this mission (:class:`nmpc_planner.transient.Transient`)."""
+        self.presteer: float | None = None
+        """The steering a planned transient starts with, while the wheels are still being turned to it
+        at a standstill (:mod:`nmpc_planner.transient`); None otherwise."""
         self.refiner = refiner or RouteRefiner(self.settings, self.vehicle)
         self.obstacles = self._relevant(self.obstacles)
         job = self._job(np.asarray(start, float), replan=False)
@@ -381,6 +442,15 @@ class LocalPlanner:
     def install(self, job: RouteJob, result: tuple[PathTracker | None, np.ndarray | None]) -> None:
         """Put the result of ``job.run()`` in place (on the control thread)."""
         self.tracker, self.route = result
+        plan = None if self.tracker is None else self.tracker.transient
+        self.presteer = (float(plan.steer[0]) if isinstance(plan, transient.Transient) and plan.settled
+                         and plan.presteer else None)
+        if isinstance(plan, transient.Transient):
+            self.transients.append(plan)
+            if plan.presteer and self.path is not None:   # a start's plan has seen the first stretch
+                here = float(self.path.s[self.path.nearest(plan.states[0, :2])])
+                s = self.settings
+                self._asked_until = here + TRANSIENT_LOOKAHEAD * s.transient_horizon * s.speed_max
         if self.route is not None:
             self._route_obstacles = job.obstacles.copy()
         if job.replan:
@@ -509,7 +579,17 @@ class LocalPlanner:
         sign = self.mission.direction_sign()
         no_retreat = sign if (fixed is None and not self.recovering and not reapproach
                               and self.u_prev[0] * sign >= 0.0 and self.moving_near(state)) else 0
+        presteer = self.presteer is not None and fixed is None and not (self.recovering or reapproach)
+        if presteer:    # a planned transient begins with its wheels turned: turn them at a standstill
+            fixed = 0.0
         result = self.solver.solve(state, self.u_prev, ref, uref, obstacles, fixed_speed=fixed, no_retreat=no_retreat)
+        if presteer:
+            rate = s.steer_rate_max * s.dt
+            u = np.array([0.0, self.u_prev[1] + np.clip(self.presteer - self.u_prev[1], -rate, rate)])
+            if abs(u[1] - self.presteer) < 1e-9:
+                self.presteer = None
+            self.u_prev = u
+            return StepOutput(u, result, "presteer", False, *self._progress_after(state), False, None)
         if result.success:
             self.plan, self.plan_age, self.consecutive = result.u, 0, 0
             self.last_prediction = result.x
@@ -548,6 +628,8 @@ class LocalPlanner:
         """
         pos_err, _, reached = self.goal_status(state)
         replanned = False
+        if not reached:
+            self._transient_update(state)
         if self.moving_near(state):
             self.stall.history.clear()           # waiting for a moving obstacle is not a stall
         elif not reached and not self.recovering and self.reapproach_from is None:
@@ -563,6 +645,30 @@ class LocalPlanner:
                     self._reapproach_steps = 0
                     self.reapproaches += 1
         return reached, replanned
+
+    def _transient_update(self, state: np.ndarray) -> None:
+        """Plan the transient of a curvature change ahead on a given path (``planner.transient_plan``):
+        from here, driving, over ``transient_horizon``, once the change is within
+        :data:`TRANSIENT_LOOKAHEAD` of that distance. Each stretch of the path is asked about once."""
+        s = self.settings
+        if (not s.transient_plan or s.mode != "preview" or self.path is None or self.tracker is None
+                or self.recovering or self.reapproach_from is not None or self.presteer is not None):
+            return
+        if self._path_hitch is None:
+            self._path_hitch = np.clip(transient.steady_hitches(self.path, self.vehicle, self.mission.direction_sign()),
+                                       -0.95 * s.hitch_max, 0.95 * s.hitch_max)
+        self._path_index = self.path.nearest(state[:2], self._path_index)
+        here = float(self.path.s[self._path_index])
+        lookahead = TRANSIENT_LOOKAHEAD * s.transient_horizon * s.speed_max
+        if not transient.change_ahead(self.path, self._path_hitch, self._path_index, lookahead, self._asked_until):
+            return
+        self._asked_until = here + 2.0 * lookahead      # the change and the stretch after it: planned for
+        job = dataclasses.replace(self._job(state, replan=False), steer0=float(self.u_prev[1]),
+                                  path_index=self._path_index)
+        if self.defer_routes:
+            self.deferred.append(job)
+        else:
+            self.install(job, job.run())
 
     @property
     def failed(self) -> bool:

@@ -504,8 +504,8 @@ class NmpcPlannerNode(LeanNode):
             self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
                                    f"{out.mode}", throttle_duration_sec=1.0)
         self.planner.after_move(state)
-        while self.planner.deferred:       # a stall's or a recovery's re-plan: on the route thread too
-            self._submit_route(self.planner.deferred.pop(0))
+        while self.planner.deferred:       # a stall's, a recovery's or a curvature change's re-plan: on the route thread
+            self._submit_route(self._lead_transient(self.planner.deferred.pop(0)))
         if self.planner.failed:
             self._set_mission("failed: solver")
         elif self.mission != "goal_reached":
@@ -591,6 +591,17 @@ class NmpcPlannerNode(LeanNode):
         # in route lockstep the route is in place at the next tick; else after about a median solve
         lead = (0.0 if self.route_lockstep else float(np.median(times)) if times else 1.0) + self.dt
         return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.dt))].copy()
+
+    def _lead_transient(self, job: RouteJob) -> RouteJob:
+        """A transient planned while driving starts where the current plan puts the vehicle once it is
+        solved (median of the transient solves so far, else 3 s), with the steering planned there."""
+        if job.steer0 is None or self.route_lockstep or self.planner.plan is None \
+                or self.planner.last_prediction is None:
+            return job
+        times = [p.solve_time_s for p in self.planner.transients if not p.presteer]
+        k = min(len(self.planner.plan) - 1, 1 + math.ceil((float(np.median(times)) if times else 3.0) / self.dt))
+        return dataclasses.replace(job, start=self.planner.last_prediction[k].copy(),
+                                   steer0=float(self.planner.plan[k - 1][1]))
 
     def _wait_for_route(self, future: Future) -> None:
         """Lockstep: hold this tick (and so the sim) until a route job (the start's or a running one)
