@@ -149,6 +149,10 @@ def _paper_job(job: tuple) -> dict:
     if solver:
         metrics["controller"] += f" ({solver})"
     metrics["wall_time_s"] = time.perf_counter() - t0
+    if scenario.path is not None:      # the physical bound of the start, beside the tracking figures
+        from evaluation.bound import min_max_path_error
+
+        metrics["bound_m"] = min_max_path_error(scenario)[0]
     return metrics
 
 
@@ -160,8 +164,8 @@ def _fmt(v, scale=1.0, digits=1):
 
 def paper_table(rows: list[dict]) -> str:
     head = ("| scenario | controller | success | final error [cm] | path max [cm] | path RMSE [cm] | paper max [cm] "
-            "| min clearance [m] | max abs hitch / limit [rad] | solve median / p95 [ms] |")
-    lines = [head, "|" + "---|" * 10]
+            "| bound [cm] | min clearance [m] | max abs hitch / limit [rad] | solve median / p95 [ms] |")
+    lines = [head, "|" + "---|" * 11]
     for m in rows:
         shooting = m["shooting"]
         paper = PAPER_MAX_ERROR_CM.get((m["scenario"], shooting)) if m["controller"].startswith("NMPC") else None
@@ -173,7 +177,8 @@ def paper_table(rows: list[dict]) -> str:
         lines.append(
             f"| {m['scenario']} | {m['controller']} | {'yes' if m['success'] else 'no (' + m['outcome'] + ')'} "
             f"| {_fmt(m['final_position_error_m'], 100)} | {_fmt(m['path_max_error_m'], 100)} "
-            f"| {_fmt(m['path_rmse_m'], 100)} | {paper_s} | {_fmt(m['min_clearance_m'], 1, 2)} "
+            f"| {_fmt(m['path_rmse_m'], 100)} | {paper_s} | {_fmt(m.get('bound_m'), 100)} "
+            f"| {_fmt(m['min_clearance_m'], 1, 2)} "
             f"| {m['max_abs_hitch_rad']:.3f} / {m['hitch_limit_rad']:.2f} "
             f"| {_fmt(st['median'])} / {_fmt(st['p95'])} |")
     return "\n".join(lines)
@@ -241,8 +246,11 @@ def paper_main(argv: Sequence[str] | None = None) -> int:
 
 PAPER_NOTE = ("The paper's four scenarios on the headless plant (the kinematic model integrated with RK4 at 20 "
               "substeps per control step), with the paper's planner settings, against the figures of its results "
-              "tables. Columns: path errors against the reference path, final error at the goal, clearance from "
-              "the obstacles' true circles, the largest hitch angle against its limit, and the solve time.")
+              "tables. Columns: path errors against the reference path, final error at the goal, the physical "
+              "bound on the max path error from the start (`tt-bound` over the whole path: no controller beats it; "
+              "0 for a start in the path's steady state), clearance from the obstacles' true circles, the largest "
+              "hitch angle against its limit, and the solve time. The `_paper_start` rows start on the path with "
+              "the hitch straight, as the paper does; the planner plans that transient (docs/results/transients.md).")
 
 
 def paper_headline(rows: list[dict]) -> str:

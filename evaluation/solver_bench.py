@@ -178,8 +178,8 @@ def breakdown_main(argv: Sequence[str] | None = None) -> int:
     if args.report:
         from evaluation.reports import write_report
         r0, r1 = rows
-        head = (f"rti step at N = 60: {r0['step'][0]:.2f} / {r1['step'][0]:.2f} ms without / with "
-                f"{r1['obstacle_slots']} obstacles; QP {100 * r0['qp_time'][0] / r0['step'][0]:.0f} / "
+        head = (f"rti step at N = 60: {r0['step'][0]:.2f} / {r1['step'][0]:.2f} ms (0 / "
+                f"{r1['obstacle_slots']} obstacles); QP {100 * r0['qp_time'][0] / r0['step'][0]:.0f} / "
                 f"{100 * r1['qp_time'][0] / r1['step'][0]:.0f} %, Python outside CasADi "
                 f"{100 * (1 - r0['calls'][0] / r0['step'][0]):.0f} / {100 * (1 - r1['calls'][0] / r1['step'][0]):.0f} %")
         write_report("step", "An rti control step, broken down", "make bench", head,
@@ -263,7 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                   if r["solver"] == fastest and r["scenario"] in ipopt and r["solve_time_ms"]["median"]]
         best = [r["solve_time_ms"]["median"] for r in rows if r["solver"] == fastest]
         head = (f"{fastest}: median control solve {min(best):.2f}-{max(best):.2f} ms, "
-                f"{min(ratios):.1f}-{max(ratios):.1f}x faster than IPOPT in the same run"
+                f"{min(ratios):.1f}-{max(ratios):.1f}x faster than IPOPT"
                 if ratios else f"fastest backend: {fastest}")
         write_report("bench", "Solve speed of the backends", "make bench", head,
                      "The headless closed loop of each scenario with each backend, one after the other in one run "

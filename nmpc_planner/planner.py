@@ -48,6 +48,10 @@ REAPPROACH_MAX_TIME = 30.0
 TRANSIENT_LOOKAHEAD = 0.3
 """A curvature change of a given path gets its planned transient once it is this fraction of the
 transient's length (``transient_horizon`` at ``speed_max``) ahead."""
+TRANSIENT_MIN_ERROR = 0.02
+"""A curvature change whose bound is below this [m] is left to the preview reference (which takes
+such a change within a few centimetres): in the PyBullet full stack, tracking plans of the yard loop's
+corners (bounds of 3 mm) made the reversing loop's max path error 17.5 cm instead of 10.3 cm."""
 SETTLE_FRACTION = 0.5
 """Inside the goal tolerance, a mission that is still closing in runs on until it is within this
 fraction of the tolerance or stops getting closer. Stopping at the first tick inside left the
@@ -200,8 +204,9 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     """``(path to track, plan)``: ``path`` preceded by a planned transient from ``start``
     (:mod:`nmpc_planner.transient`) when ``start`` is off the path's steady state. ``(path, None)``
     when it is on it, or when the path left is too short to plan on; ``(path, plan)`` when the plan
-    does not settle on the path before the path ends; ``(path, TransientError)`` when the transient
-    OCP fails. In these cases the path is tracked from the first stage.
+    does not settle on the path before the path ends, or when a curvature change's bound is below
+    :data:`TRANSIENT_MIN_ERROR`; ``(path, TransientError)`` when the transient OCP fails. In these
+    cases the path is tracked from the first stage.
 
     ``steer0`` None: a start at rest (the wheels turned first, at a standstill). A number: the
     steering of a vehicle driving on the path, planning for a curvature change ahead; the plan is
@@ -226,7 +231,7 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
                                   start_index=nearest)
     except transient.TransientError as exc:
         return path, exc
-    if not plan.settled:
+    if not plan.settled or (steer0 is not None and plan.error < TRANSIENT_MIN_ERROR):
         return path, plan
     return transient.join(path, vehicle, direction, plan, s.hitch_max), plan
 

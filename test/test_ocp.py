@@ -6,6 +6,7 @@ import shutil
 import numpy as np
 import pytest
 
+from conftest import SCENARIOS
 from evaluation.closed_loop import vehicle_clearance
 from nmpc_planner.model import discretize, rates_casadi
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver
@@ -219,3 +220,20 @@ def test_the_step_breakdown_times_nested_parts_of_the_same_steps():
         assert row["step"][stat] >= row["solve"][stat] >= row["calls"][stat] > 0.0
         assert row["solve"][stat] >= row["pack"][stat] > 0.0
     assert "| forward_circle | 60 / 0 / qrqp |" in breakdown_table([row])
+
+
+def test_the_scaling_bench_fields_and_growth_rates():
+    """``tt-bench-scaling``'s obstacle fields and its growth estimate (its timings are never asserted)."""
+    from evaluation.scaling_bench import field, growth, slope
+    from evaluation.scenario import load_scenario
+    sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
+    rows = field(40)
+    assert len(rows) == 40 and np.array_equal(rows[:len(sc.obstacles)], sc.obstacles)
+    a, b = sc.start[:2], sc.goal.state[:2]
+    for x, y, r in rows[len(sc.obstacles):]:
+        t = np.clip(np.dot([x, y] - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        assert np.hypot(*([x, y] - (a + t * (b - a)))) >= 4.0 + r     # off the mission's line
+    assert np.array_equal(field(40), rows)                              # seeded
+    quadratic = [{"count": k, "median_ms": 0.1 * k ** 2} for k in (5, 10, 20, 40)]
+    assert slope(quadratic) == pytest.approx(2.0) and growth(2.0) == "about quadratic"
+    assert growth(slope([{"count": k, "median_ms": 3.0 * k} for k in (5, 10, 20)])) == "about linear"

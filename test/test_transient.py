@@ -103,3 +103,27 @@ def test_a_planned_transient_brings_the_reversing_paper_start_within_ten_percent
     assert planned["path_max_error_m"] <= 1.10 * bound
     assert unplanned["transients_planned"] == 0
     assert unplanned["path_max_error_m"] > 1.10 * bound      # the plan is what gets it there
+
+
+def test_a_curvature_change_ahead_is_planned_from_the_driving_state_on_the_route_thread():
+    sc = load_scenario(SCENARIOS / "transient_backward_scurve_offset.yaml")
+    path = sc.path
+    i = path.index_at(8.5)                        # on the left bend, 2.9 m before the right one
+    hitch = transient.steady_hitches(path, sc.vehicle, -1)[i]
+    state = np.array([*path.points[i], path.heading[i] + np.pi, hitch])
+    settings = dataclasses.replace(sc.settings, solver="rti")
+    planner = LocalPlanner(sc.vehicle, settings, sc.mission, state)
+    assert planner.transients == [] and planner.presteer is None      # on the steady state: nothing
+    planner.defer_routes = True
+    out = planner.step(state)
+    planner.after_move(state)
+    assert len(planner.deferred) == 1
+    job = planner.deferred.pop()
+    assert job.steer0 == pytest.approx(out.u[1])
+    planner.install(job, job.run())
+    plan = planner.transients[-1]
+    assert plan.settled and not plan.presteer and planner.presteer is None
+    assert abs(plan.steer[0] - out.u[1]) <= settings.steer_rate_max * settings.dt + 1e-6
+    assert planner.tracker.path is not sc.path
+    planner.after_move(state)                     # the same stretch is not asked about again
+    assert planner.deferred == []

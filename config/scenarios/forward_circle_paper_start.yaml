@@ -1,8 +1,8 @@
 name: forward_circle_paper_start
 description: >
   The paper's own start pose for this circle: on the path with the hitch at 0. The trailer
-  runs along the tangent until the hitch builds up, so no controller can stay within the
-  bound printed by `tt-bound` (1.00 m forward, 0.41 m backward).
+  runs along the tangent until the hitch builds up, so no controller keeps the path error
+  below what `tt-bound` prints (1.00 m forward, 0.41 m backward).
 direction: forward
 limits: {speed_max: 0.2, steering_max: 0.5, hitch_max: 0.89, x_range: [-5.0, 25.0], y_range: [-5.0, 20.0]}
 planner: {dt: 0.2, horizon: 60, shooting: multiple, solver: ipopt}
