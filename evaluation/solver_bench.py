@@ -241,7 +241,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     medians = {}
     for r in rows:
         medians.setdefault(r["solver"], []).append(r["solve_time_ms"]["median"])
-    fastest = min(medians, key=lambda k: float(np.median(medians[k])))
+    # the fastest backend that completes every scenario (one that fails a mission is no candidate)
+    complete = {r["solver"] for r in rows} - {r["solver"] for r in rows if not r["success"]}
+    fastest = min(complete or medians, key=lambda k: float(np.median(medians[k])))
     swept = sorted({"ipopt", fastest} | ({"rti/qrqp", "rti/hpipm"} & set(medians)))
     progress.total = progress.done + len(swept) * len(HORIZONS)
     hrows = horizon_rows(swept, progress=progress)
