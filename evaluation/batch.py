@@ -36,6 +36,7 @@ from evaluation.cli import _Parser
 from evaluation.scenario import parse_scenario
 from tt_common.errors import ConfigError, check_keys, read_yaml_mapping
 from tt_common.resources import package_share
+from evaluation.reports import cm
 
 MODES = ("headless", "fullstack")
 SUITE_KEYS = ("suite", "description", "mode", "timeout", "realtime", "workers", "report", "cases")
@@ -395,9 +396,6 @@ def read_results(path: Path) -> dict[str, dict]:
 
 
 # -- summaries ------------------------------------------------------------------------------------
-def _cm(v) -> str:
-    return "-" if v is None else f"{100 * v:.1f}"
-
 
 def summary_cases(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
     """One row per case, and the success rate per grid value when the suite has a grid."""
@@ -407,8 +405,8 @@ def summary_cases(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
         m = r["metrics"] or {}
         clear = m.get("min_clearance_m")
         hitch = m.get("max_abs_hitch_rad")
-        lines.append(f"| {r['case']} | {r['outcome']} | {_cm(m.get('final_position_error_m'))} | "
-                     f"{_cm(m.get('path_max_error_m'))} | {'-' if clear is None else f'{clear:.2f}'} | "
+        lines.append(f"| {r['case']} | {r['outcome']} | {cm(m.get('final_position_error_m'))} | "
+                     f"{cm(m.get('path_max_error_m'))} | {'-' if clear is None else f'{clear:.2f}'} | "
                      f"{'-' if hitch is None else f'{hitch:.3f}'} | {r['wall_s'] if r['wall_s'] is not None else '-'} |")
     ok = sum(r["success"] for r in rows)
     head = f"{ok}/{len(rows)} cases succeed, {sum((r['metrics'] or {}).get('collisions', 0) for r in rows)} collisions"

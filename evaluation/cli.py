@@ -7,6 +7,7 @@ naming the file and the key, no traceback, no output folder left behind).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import shutil
@@ -150,10 +151,17 @@ def _paper_job(job: tuple) -> dict:
         metrics["controller"] += f" ({solver})"
     metrics["wall_time_s"] = time.perf_counter() - t0
     if scenario.path is not None:      # the physical bound of the start, beside the tracking figures
-        from evaluation.bound import min_max_path_error
-
-        metrics["bound_m"] = min_max_path_error(scenario)[0]
+        metrics["bound_m"] = _scenario_bound(path)
     return metrics
+
+
+@functools.lru_cache(maxsize=None)
+def _scenario_bound(path: str) -> float:
+    """``tt-bound``'s figure of a scenario file: the same for all of its rows (it depends on the start,
+    the path and the limits, not on the shooting, solver or mode), so solved once per worker."""
+    from evaluation.bound import min_max_path_error
+
+    return min_max_path_error(_load(path, None, None, None))[0]
 
 
 def _fmt(v, scale=1.0, digits=1):

@@ -4,6 +4,7 @@ mission's result, and the CPU each process spent per simulated second."""
 from __future__ import annotations
 
 from tt_common.stack import stack_nodes
+from evaluation.reports import cm
 
 FULLSTACK_NOTE = ("Each scenario through tt-bringup: PyBullet world and lidar, NDT localization against "
                   "config/maps/yard.pcd, perception's obstacles, the NMPC planner, each node its own process. "
@@ -12,9 +13,6 @@ FULLSTACK_NOTE = ("Each scenario through tt-bringup: PyBullet world and lidar, N
 PROCESSES = tuple(n.executable for n in stack_nodes("sim")) + ("tt-bringup",)
 """Every process of the simulated stack (tt_common/stack.py) and the launcher itself."""
 
-
-def _cm(v):
-    return "-" if v is None else f"{100 * v:.1f}"
 
 
 def table(rows: list[dict]) -> str:
@@ -27,9 +25,9 @@ def table(rows: list[dict]) -> str:
         clear = m.get("min_clearance_m")
         lines.append(
             f"| {m['scenario']} | {'yes' if m['success'] else 'NO (' + m['outcome'] + ')'} | "
-            f"{_cm(m['final_position_error_m'])} | {_cm(m['path_max_error_m'])} | "
+            f"{cm(m['final_position_error_m'])} | {cm(m['path_max_error_m'])} | "
             f"{'-' if clear is None else f'{clear:.2f}'} | {m['max_abs_hitch_rad']:.3f} / {m['hitch_limit_rad']} | "
-            f"{_cm(m['localization_rmse_m'])} / {_cm(m['localization_max_m'])} | "
+            f"{cm(m['localization_rmse_m'])} / {cm(m['localization_max_m'])} | "
             f"{m['obstacles_detected']} / {m['obstacles_total']} | "
             f"{st.get('median') or float('nan'):.0f} / {st.get('p95') or float('nan'):.0f} | "
             f"{m['missed_deadlines']} | {m['real_time_factor']:.2f} |")

@@ -16,13 +16,12 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from evaluation.reports import cm
+
 HEADLESS = ("moving_crossing_backward", "moving_overtaking_forward", "moving_headon_forward")
 FULLSTACK = ("fullstack_moving_crossing", "fullstack_moving_overtaking", "fullstack_moving_headon")
 KNOWLEDGE_LABEL = {"velocity": "position + velocity", "position": "position only", "blind": "nothing"}
 
-
-def _cm(v) -> str:
-    return "-" if v is None else f"{100 * v:.1f}"
 
 
 def _m(v) -> str:
@@ -71,7 +70,7 @@ def headless_table(rows: list[dict]) -> str:
              "mission time [s] |", "|---|---|---|---|---|---|---|---|"]
     for m in rows:
         lines.append(f"| {m['scenario']} | {KNOWLEDGE_LABEL[m['movers']]} | {'yes' if m['success'] else 'NO'} | "
-                     f"{m['outcome']} | {_m(m['min_clearance_m'])} | {_cm(m['path_max_error_m'])} | "
+                     f"{m['outcome']} | {_m(m['min_clearance_m'])} | {cm(m['path_max_error_m'])} | "
                      f"{m['max_abs_hitch_rad']:.3f} | {m['sim_time_s']:.1f} |")
     return "\n".join(lines)
 
@@ -85,9 +84,9 @@ def fullstack_table(rows: list[dict]) -> str:
         vel = m.get("moving_velocity_error_m_s") or {}
         lines.append(
             f"| {m['scenario']} | {'yes' if m['success'] else 'NO (' + m['outcome'] + ')'} | "
-            f"{_m(m['min_clearance_m'])} | {_cm(m['path_max_error_m'])} | {_cm(m['final_position_error_m'])} | "
+            f"{_m(m['min_clearance_m'])} | {cm(m['path_max_error_m'])} | {cm(m['final_position_error_m'])} | "
             f"{m['max_abs_hitch_rad']:.3f} | {m.get('moving_tracked', 0)} / {m.get('moving_total', 0)} | "
-            f"{_cm(pos.get('median'))} / {_cm(pos.get('max'))} | {_m(vel.get('median'))} / {_m(vel.get('max'))} | "
+            f"{cm(pos.get('median'))} / {cm(pos.get('max'))} | {_m(vel.get('median'))} / {_m(vel.get('max'))} | "
             f"{m['sim_time_s']:.1f} | {m['real_time_factor']:.2f} |")
     return "\n".join(lines)
 

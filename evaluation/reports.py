@@ -40,6 +40,11 @@ def machine() -> str:
             f"Python {platform.python_version()}")
 
 
+def cm(v) -> str:
+    """A length [m] as centimetres with one decimal for the report tables; ``-`` for None."""
+    return "-" if v is None else f"{100 * v:.1f}"
+
+
 def reports_dir() -> Path:
     return package_share("docs", "results")
 

@@ -14,6 +14,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Sequence
 
+from evaluation.reports import cm
+
 SCENARIOS = ("forward_circle_paper_start", "backward_circle_paper_start",
              "transient_forward_circle_r8_offset", "transient_backward_circle_r8_cw_hitch",
              "transient_backward_circle_r6_heading", "transient_forward_scurve_heading",
@@ -24,9 +26,6 @@ MARGIN = 0.10
 MARGIN_ABS = 0.03
 """... or within this many metres."""
 
-
-def _cm(v) -> str:
-    return "-" if v is None else f"{100 * v:.1f}"
 
 
 def within(nmpc: float, bound: float) -> bool:
@@ -62,11 +61,11 @@ def table(rows: list[dict]) -> str:
         d, yaw, hitch = r["offset"]
         solve = p["transient_solve_time_s"]
         lines.append(
-            f"| {r['scenario']} | {r['direction']} | {d:.2f} / {yaw:.2f} / {hitch:.2f} | {_cm(b)} | "
-            f"{_cm(p['path_max_error_m'])} ({p['path_max_error_m'] / b:.2f}) | "
-            f"{'yes' if p['success'] else 'NO (' + p['outcome'] + ')'}, {_cm(p['final_position_error_m'])} | "
+            f"| {r['scenario']} | {r['direction']} | {d:.2f} / {yaw:.2f} / {hitch:.2f} | {cm(b)} | "
+            f"{cm(p['path_max_error_m'])} ({p['path_max_error_m'] / b:.2f}) | "
+            f"{'yes' if p['success'] else 'NO (' + p['outcome'] + ')'}, {cm(p['final_position_error_m'])} | "
             f"{p['transients_planned']}, {'-' if solve is None else f'{solve:.1f}'} | "
-            f"{_cm(u['path_max_error_m'])} ({u['path_max_error_m'] / b:.2f}) | "
+            f"{cm(u['path_max_error_m'])} ({u['path_max_error_m'] / b:.2f}) | "
             f"{'yes' if u['success'] else 'NO (' + u['outcome'] + ')'} |")
     return "\n".join(lines)
 
@@ -107,9 +106,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = []
         for row in pool.map(measure, args.scenarios):
             p = row["planned"]
-            print(f"{row['scenario']}: bound {_cm(row['bound_m'])} cm, planned {_cm(p['path_max_error_m'])} cm "
+            print(f"{row['scenario']}: bound {cm(row['bound_m'])} cm, planned {cm(p['path_max_error_m'])} cm "
                   f"({'success' if p['success'] else p['outcome']}), unplanned "
-                  f"{_cm(row['unplanned']['path_max_error_m'])} cm", flush=True)
+                  f"{cm(row['unplanned']['path_max_error_m'])} cm", flush=True)
             rows.append(row)
     headline, body = report(rows)
     print(headline)

@@ -86,10 +86,10 @@ class ReferencePath:
 
     @classmethod
     def from_trajectory(cls, states: np.ndarray, steer: np.ndarray, points: int = MIN_POINTS,
-                        travel: np.ndarray | None = None) -> "ReferencePath":
+                        pace: np.ndarray | None = None) -> "ReferencePath":
         """Path of the trailer axle of a feasible trajectory (states (M+1, 4), steering (M,)),
-        resampled to at least ``points`` points, carrying its hitch and steering. ``travel`` (M,): the
-        tractor's distance driven per step [m], which gives the path its own :attr:`pace`."""
+        resampled to at least ``points`` points, carrying its hitch and steering. ``pace`` (M,): the
+        trailer-axle distance per tractor metre of each step, the path's own :attr:`pace`."""
         states = np.asarray(states, float)
         path = cls.from_waypoints(states[:, :2], points)
         seg = np.hypot(*np.diff(states[:, :2], axis=0).T)
@@ -98,8 +98,8 @@ class ReferencePath:
         steer_wp = np.append(np.asarray(steer, float), float(steer[-1]))
         path.hitch = np.interp(path.s, s_wp, states[:, 3])
         path.steer = np.interp(path.s, s_wp, steer_wp)
-        if travel is not None:
-            pace = seg / np.maximum(np.abs(np.asarray(travel, float)), 1e-9)
+        if pace is not None:
+            pace = np.asarray(pace, float)
             path.pace = np.interp(path.s, s_wp, np.append(pace, pace[-1]))
         return path
 
@@ -156,6 +156,25 @@ def unwrap_to(angle: np.ndarray | float, reference: float) -> np.ndarray:
     return reference + wrap_angle(np.asarray(angle) - reference)
 
 
+def hitch_and_steer(path: ReferencePath, vehicle: VehicleParams, direction: int, hitch_max: float | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(K,) hitch and steering along ``path`` [rad], with respect to the vehicle heading: the path's own
+    (a feasible trajectory), else the steady turn's at its curvature, the hitch within 0.95
+    ``hitch_max`` when given (corners tighter than the vehicle can turn: aim at the limit)."""
+    if path.hitch is not None and path.steer is not None:
+        return path.hitch, path.steer
+    hitch = np.array([steady_hitch(direction * k, vehicle) for k in path.curvature])
+    if hitch_max is not None:
+        hitch = np.clip(hitch, -0.95 * hitch_max, 0.95 * hitch_max)
+    return hitch, np.array([steady_steer(h, vehicle) for h in hitch])
+
+
+def speed_ratio(hitch: np.ndarray, steer: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
+    """Speed of the trailer axle per unit tractor speed in the steady turn at ``hitch`` and ``steer``:
+    ``cos(b) + M tan(d) / L1 sin(b)``."""
+    return np.cos(hitch) + vehicle.hitch_offset * np.tan(steer) / vehicle.tractor_wheelbase * np.sin(hitch)
+
+
 class PathTracker:
     """Turns a :class:`ReferencePath` into stage references for the NMPC.
 
@@ -179,20 +198,8 @@ class PathTracker:
         self.transient = None
         """The planned transient that starts ``path`` (:class:`nmpc_planner.transient.Transient`), the
         :class:`~nmpc_planner.transient.TransientError` of a failed plan, or None (none was needed)."""
-        # steady-state hitch/steer per path point, with respect to the vehicle heading
-        if path.hitch is not None and path.steer is not None:   # a feasible trajectory
-            self._hitch, self._steer = path.hitch, path.steer
-        else:
-            kappa_vehicle = self.direction * path.curvature
-            self._hitch = np.array([steady_hitch(k, vehicle) for k in kappa_vehicle])
-            if hitch_max is not None:  # corners tighter than the vehicle can turn: aim at the limit
-                self._hitch = np.clip(self._hitch, -0.95 * hitch_max, 0.95 * hitch_max)
-            self._steer = np.array([steady_steer(h, vehicle) for h in self._hitch])
-        # speed of the trailer axle per unit tractor speed in the steady turn: cos(b) + M t sin(b)
-        t = np.tan(self._steer) / vehicle.tractor_wheelbase
-        self._speed_ratio = np.cos(self._hitch) + vehicle.hitch_offset * t * np.sin(self._hitch)
-        if path.pace is not None:
-            self._speed_ratio = path.pace
+        self._hitch, self._steer = hitch_and_steer(path, vehicle, self.direction, hitch_max)
+        self._speed_ratio = path.pace if path.pace is not None else speed_ratio(self._hitch, self._steer, vehicle)
 
     def reset(self) -> None:
         self.index = None

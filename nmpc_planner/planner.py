@@ -454,8 +454,7 @@ class LocalPlanner:
             self.transients.append(plan)
             if plan.presteer and self.path is not None:   # a start's plan has seen the first stretch
                 here = float(self.path.s[self.path.nearest(plan.states[0, :2])])
-                s = self.settings
-                self._asked_until = here + TRANSIENT_LOOKAHEAD * s.transient_horizon * s.speed_max
+                self._asked_until = here + self._transient_lookahead()
         if self.route is not None:
             self._route_obstacles = job.obstacles.copy()
         if job.replan:
@@ -651,6 +650,11 @@ class LocalPlanner:
                     self.reapproaches += 1
         return reached, replanned
 
+    def _transient_lookahead(self) -> float:
+        """How far ahead a curvature change gets its planned transient [m]."""
+        s = self.settings
+        return TRANSIENT_LOOKAHEAD * s.transient_horizon * s.speed_max
+
     def _transient_update(self, state: np.ndarray) -> None:
         """Plan the transient of a curvature change ahead on a given path (``planner.transient_plan``):
         from here, driving, over ``transient_horizon``, once the change is within
@@ -660,11 +664,11 @@ class LocalPlanner:
                 or self.recovering or self.reapproach_from is not None or self.presteer is not None):
             return
         if self._path_hitch is None:
-            self._path_hitch = np.clip(transient.steady_hitches(self.path, self.vehicle, self.mission.direction_sign()),
-                                       -0.95 * s.hitch_max, 0.95 * s.hitch_max)
+            self._path_hitch = transient.steady_hitches(self.path, self.vehicle, self.mission.direction_sign(),
+                                                        s.hitch_max)
         self._path_index = self.path.nearest(state[:2], self._path_index)
         here = float(self.path.s[self._path_index])
-        lookahead = TRANSIENT_LOOKAHEAD * s.transient_horizon * s.speed_max
+        lookahead = self._transient_lookahead()
         if not transient.change_ahead(self.path, self._path_hitch, self._path_index, lookahead, self._asked_until):
             return
         self._asked_until = here + 2.0 * lookahead      # the change and the stretch after it: planned for

@@ -30,8 +30,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.model import discretize, rates_casadi, steady_hitch, steady_steer, wrap_angle
-from nmpc_planner.path import ReferencePath
+from nmpc_planner.model import discretize, rates_casadi, steady_hitch, wrap_angle
+from nmpc_planner.path import ReferencePath, hitch_and_steer, speed_ratio
 from tt_common.vehicle import VehicleParams
 
 
@@ -88,11 +88,10 @@ class Limits:
     hitch_max: float
 
 
-def steady_hitches(path: ReferencePath, vehicle: VehicleParams, direction: int) -> np.ndarray:
-    """(K,) hitch along ``path``: its own (a feasible path) or the steady turn's at its curvature [rad]."""
-    if path.hitch is not None:
-        return np.asarray(path.hitch, float)
-    return np.array([steady_hitch(direction * k, vehicle) for k in path.curvature])
+def steady_hitches(path: ReferencePath, vehicle: VehicleParams, direction: int,
+                   hitch_max: float | None = None) -> np.ndarray:
+    """(K,) hitch along ``path`` [rad] (:func:`nmpc_planner.path.hitch_and_steer`)."""
+    return hitch_and_steer(path, vehicle, direction, hitch_max)[0]
 
 
 def steady_offset(path: ReferencePath, vehicle: VehicleParams, direction: int, state: np.ndarray,
@@ -155,8 +154,9 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
         squared = [(X[0, k] - px(sigma[k])) ** 2 + (X[1, k] - py(sigma[k])) ** 2 for k in range(steps + 1)]
         for d2 in squared:
             opti.subject_to(d2 <= e ** 2)
+        hitches = steady_hitches(path, vehicle, direction)
         heading_end = ca.interpolant("path_heading", "bspline", [path.s], np.unwrap(path.heading))(sigma[-1])
-        hitch_end = ca.interpolant("path_hitch", "bspline", [path.s], steady_hitches(path, vehicle, direction))(sigma[-1])
+        hitch_end = ca.interpolant("path_hitch", "bspline", [path.s], hitches)(sigma[-1])
         # initial guess: on the path from the start's nearest point on, at full speed
         s0 = float(path.s[path.nearest(start[:2], start_index)])
         guess = np.minimum(path.length, s0 + abs(v) * limits.dt * np.arange(steps + 1))
@@ -164,8 +164,7 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
         yaw = np.unwrap(path.heading[idx] + (0.0 if v > 0 else np.pi))
         yaw += float(start[2]) - yaw[0] + float(wrap_angle(yaw[0] - start[2]))
         opti.set_initial(sigma, guess.reshape(1, -1))
-        hitch_guess = steady_hitches(path, vehicle, direction)[idx]
-        opti.set_initial(X, np.vstack([path.points[idx, 0], path.points[idx, 1], yaw, hitch_guess]))
+        opti.set_initial(X, np.vstack([path.points[idx, 0], path.points[idx, 1], yaw, hitches[idx]]))
     opti.minimize(e)
     opti.set_initial(e, 1.0)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "max_iter": 3000})
@@ -215,23 +214,15 @@ def join(path: ReferencePath, vehicle: VehicleParams, direction: int, transient:
     offset = float(np.hypot(*(path.points[end] - transient.states[-1, :2])))
     end = max(end + 1, path.index_at(min(path.s[end] + BLEND * offset, path.s[-1] - 1.0)))
     rest = slice(min(end, len(path.s) - 1), len(path.s))
-    if path.hitch is not None and path.steer is not None:
-        hitch, steer = path.hitch[rest], path.steer[rest]
-    else:
-        hitch = np.array([steady_hitch(direction * k, vehicle) for k in path.curvature[rest]])
-        if hitch_max is not None:
-            hitch = np.clip(hitch, -0.95 * hitch_max, 0.95 * hitch_max)
-        steer = np.array([steady_steer(h, vehicle) for h in hitch])
+    hitch, steer = (a[rest] for a in hitch_and_steer(path, vehicle, direction, hitch_max))
     tail = np.column_stack([path.points[rest], np.zeros(len(hitch)), hitch])
     states = np.vstack([transient.states, tail])
     steering = np.concatenate([transient.steer, steer])[:len(states) - 1]
     # the transient's own timing, then the steady turn's: trailer-axle travel per tractor metre
-    t = np.tan(steer) / vehicle.tractor_wheelbase
-    ratio = np.cos(hitch) + vehicle.hitch_offset * t * np.sin(hitch)
-    seg = np.hypot(*np.diff(states[:, :2], axis=0).T)
-    travel = np.concatenate([np.full(len(transient.steer), transient.speed * transient.dt),
-                             seg[len(transient.steer):] / np.maximum(ratio[:len(seg) - len(transient.steer)], 1e-9)])
-    return ReferencePath.from_trajectory(states, steering, points=max(len(path.s), 2000), travel=travel)
+    k = len(transient.steer)
+    planned = np.hypot(*np.diff(transient.states[:, :2], axis=0).T) / (transient.speed * transient.dt)
+    pace = np.concatenate([planned, speed_ratio(hitch, steer, vehicle)[:len(states) - 1 - k]])
+    return ReferencePath.from_trajectory(states, steering, points=max(len(path.s), 2000), pace=pace)
 
 
 def change_ahead(path: ReferencePath, hitch: np.ndarray, index: int, lookahead: float, after: float = 0.0) -> bool:
