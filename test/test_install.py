@@ -55,7 +55,9 @@ def test_colcon_style_install_runs_a_mission_from_its_prefix(tmp_path):
     for name, command in started.items():
         assert command.startswith(str(lib / name)), command                       # the prefix's executable
         assert str(ROOT) not in command, command                                  # no file of the checkout
-    assert all(code == 0 for code in metrics["exit_codes"].values()), (metrics["exit_codes"], res.stdout[-2000:])
+    failed = {name: code for name, code in metrics["exit_codes"].items() if code != 0}
+    assert not failed, (failed, res.stdout[-1000:], {name: (out / "logs" / f"{name}.log").read_text()[-3000:]
+                                                    for name in failed if (out / "logs" / f"{name}.log").is_file()})
     assert metrics["outcome"] == "timeout" and metrics["sim_time_s"] >= 7.0, res.stdout[-2000:]
     assert metrics["localization_rmse_m"] is not None and metrics["localization_rmse_m"] < 0.05
     assert metrics["path_max_error_m"] < 0.5, metrics                        # on the lane loop

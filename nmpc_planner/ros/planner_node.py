@@ -33,9 +33,10 @@ import bisect
 import collections
 import dataclasses
 import math
+import queue
 import threading
 import time
-from concurrent.futures import Future, ThreadPoolExecutor, wait
+from concurrent.futures import Future, wait
 from typing import Sequence
 
 import numpy as np
@@ -74,6 +75,37 @@ from tt_common.ros.conversions import moving_from_markers, obstacles_from_marker
 ROUTE_LOCKSTEP_TIMEOUT = 8.0
 """With ``route_lockstep``, the longest a tick waits for a route job [wall s] (route solves take
 0.2-5 s here; tt-bringup gives the sim's tick wait, ``lockstep_timeout``, 10 s)."""
+
+
+class _RouteThread:
+    """One daemon thread that runs route jobs in turn and hands back Futures.
+
+    Not a ThreadPoolExecutor: the interpreter joins its workers at exit, so a node asked to stop
+    during a route solve (several seconds of IPOPT, more on a loaded machine) would not exit
+    until the solve ends. The jobs are pure computations; dropping one at exit loses nothing.
+    """
+
+    def __init__(self) -> None:
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        threading.Thread(target=self._run, name="route", daemon=True).start()
+
+    def submit(self, fn, *args, **kwargs) -> Future:
+        future: Future = Future()
+        self._jobs.put((future, fn, args, kwargs))
+        return future
+
+    def shutdown(self) -> None:
+        self._jobs.put(None)
+
+    def _run(self) -> None:
+        while (item := self._jobs.get()) is not None:
+            future, fn, args, kwargs = item
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(fn(*args, **kwargs))
+            except BaseException as exc:  # handed to whoever reads the future, as an executor does
+                future.set_exception(exc)
 
 
 class NmpcPlannerNode(LeanNode):
@@ -197,7 +229,7 @@ class NmpcPlannerNode(LeanNode):
             self.watch.expect("global_path", "wait_for_path is true: is waypoint_loader running?")
         # route (re-)plans (the whole-mission optimisation, ~1 s) run here, off the control thread:
         # the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile
-        self._route_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="route")
+        self._route_pool = _RouteThread()
         self._start_future: Future | None = None
         self._route: tuple[Future, RouteJob, LocalPlanner, float] | None = None
         """The running route job: its future, the job, the planner it is for, when it started."""
@@ -344,6 +376,8 @@ class NmpcPlannerNode(LeanNode):
             try:
                 self._tick(t)
             except Exception as exc:   # never let the control thread die: stop the vehicle and say why
+                if not self.context.ok():
+                    return             # shut down (SIGINT) during the tick: nothing left to publish to
                 self.get_logger().error(f"control tick at {t:.2f} s failed: {exc!r}; commanding a stop")
                 self._send(t, 0.0, 0.0, None)
             finally:
@@ -351,10 +385,11 @@ class NmpcPlannerNode(LeanNode):
                     self._busy = self._pending_tick is not None
 
     def _send_fallback(self, t: float) -> None:
-        plan = self.planner.plan if self.planner is not None else None
-        if plan is not None and self.planner.plan_age + 1 < len(plan):
-            self.planner.plan_age += 1
-            u = plan[self.planner.plan_age]
+        planner = self.planner       # one read: the solver thread may end the mission meanwhile
+        plan = planner.plan if planner is not None else None
+        if plan is not None and planner.plan_age + 1 < len(plan):
+            planner.plan_age += 1
+            u = plan[min(planner.plan_age, len(plan) - 1)]
             self._send(t, float(u[0]), float(u[1]), None)
         else:
             self._send(t, 0.0, 0.0, None)
@@ -364,7 +399,7 @@ class NmpcPlannerNode(LeanNode):
             self._stopping = True
             self._cv.notify()
         self._thread.join(timeout=5.0)
-        self._route_pool.shutdown(wait=False, cancel_futures=True)
+        self._route_pool.shutdown()
 
     def _set_mission(self, text: str) -> None:
         if text != self.mission:

@@ -98,4 +98,7 @@ def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[
                 node.destroy_node()
             except Exception:  # the context may already be gone on Ctrl-C
                 pass
-        rclpy.try_shutdown()
+        try:
+            rclpy.try_shutdown()
+        except Exception:  # rclpy's signal handler may be shutting the context down at the same moment
+            pass
