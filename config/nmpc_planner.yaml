@@ -69,6 +69,6 @@
       max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure. (range [0.001, 120])
       rti_max_qps: 3  # ``rti``: at most this many QPs (Gauss-Newton steps) per control step. (range [1, 100])
       rti_tolerance: 0.1  # ``rti``: no further QP once the largest step of the variables is below this. (range [1e-09, 10])
-      rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; else hpipm when there are obstacle slots, qrqp otherwise). (one of auto, qrqp, hpipm, qpoases, daqp; read-only)
+      rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; multiple shooting: hpipm, which also completes the planned transients that ride the steering and hitch limits, where qrqp can declare the QP infeasible). (one of auto, qrqp, hpipm, qpoases, daqp; read-only)
       codegen: false  # ``rti``: generate C for the step function, compile it with the system compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the CasADi virtual machine is used (logged once). (read-only)
     # -- end of the generated block --

@@ -122,7 +122,7 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
     solver.pack_params = pack = _Timed(solver.pack_params)
     lin, qp, H = solver.rti_parts["lin"], solver.rti_parts["qp"], solver.rti_parts["H"]
     lbg, ubg = ca.DM(solver._lbg), ca.DM(solver._ubg)
-    rec = {k: [] for k in ("step", "solve", "calls", "pack", "lin", "qp_time", "qps")}
+    rec = {k: [] for k in ("step", "solve", "calls", "pack", "lin", "qp_time", "qps", "qp_iters")}
     x = sc.start.copy()
     for _ in range(steps):
         n_calls = len(calls.calls)
@@ -142,27 +142,29 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
         t3 = time.perf_counter()
         qp(h=h, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=lbw - w, ubx=ubw - w, lam_x0=lam_x, lam_a0=lam_g)
         t4 = time.perf_counter()
+        rec["qp_iters"].append(qp.stats().get("iter_count", -1))
         rec["lin"].append(t2 - t1)
         rec["qp_time"].append(t4 - t3)
         x = plant(x, out.u)
         if planner.after_move(x)[0]:
             break
     stats = {k: (1e3 * float(np.median(v[5:])), 1e3 * float(np.percentile(v[5:], 95))) for k, v in rec.items()
-             if k != "qps"}
+             if k not in ("qps", "qp_iters")}
     return {"scenario": name, "horizon": sc.settings.horizon, "obstacle_slots": solver.M, "qp": solver.qp_solver,
-            "steps": len(rec["step"]), "qps_per_step": float(np.mean(rec["qps"])), **stats}
+            "steps": len(rec["step"]), "qps_per_step": float(np.mean(rec["qps"])),
+            "qp_iterations": float(np.median(rec["qp_iters"][5:])), **stats}
 
 
 def breakdown_table(rows: list[dict]) -> str:
     lines = ["| scenario | N / obstacle slots / QP | QPs per step | planner step | solver solve | CasADi step calls | "
-             "of one call: linearisation | of one call: QP | parameter packing | Python outside the calls |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "of one call: linearisation | of one call: QP | QP iterations | parameter packing | Python outside the calls |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cell = lambda k: f"{r[k][0]:.3f} / {r[k][1]:.3f}"   # noqa: E731
         rest = r["step"][0] - r["calls"][0]
         lines.append(f"| {r['scenario']} | {r['horizon']} / {r['obstacle_slots']} / {r['qp']} | {r['qps_per_step']:.2f} | "
                      f"{cell('step')} | {cell('solve')} | {cell('calls')} | {cell('lin')} | {cell('qp_time')} | "
-                     f"{cell('pack')} | {rest:.3f} |")
+                     f"{r['qp_iterations']:g} | {cell('pack')} | {rest:.3f} |")
     return "\n".join(lines)
 
 
@@ -184,7 +186,7 @@ def breakdown_main(argv: Sequence[str] | None = None) -> int:
                 f"{100 * (1 - r0['calls'][0] / r0['step'][0]):.0f} / {100 * (1 - r1['calls'][0] / r1['step'][0]):.0f} %")
         write_report("step", "An rti control step, broken down", "make bench", head,
                      f"Median / p95 [ms] over {args.steps} closed-loop steps of each mission (the first 5 left out), one run. "
-                     "'CasADi step calls' is the solver's fused step function (linearisation, QP and the step check "
+                     "'QP iterations': the median count of the QP solver's iterations in that timed QP. 'CasADi step calls' is the solver's fused step function (linearisation, QP and the step check "
                      "in one call), summed over the step's QPs; the linearisation and the QP are the first call's "
                      "two parts timed again on their own with the same inputs. 'Python outside the calls' is the "
                      "planner step's median less the calls' median: the reference, the margins, the parameter "
@@ -271,10 +273,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                      "The headless closed loop of each scenario with each backend, one after the other in one run "
                      "(medians, p95/p99 over the mission's control steps).\n\n" + full, Path(args.report))
     # a backend that fails is a measurement; the bench fails when IPOPT or the RTI variant that
-    # `rti_qp: auto` picks (qrqp without obstacle slots, hpipm with) fails a paper scenario
-    def picked(r):
-        return r["solver"] == "ipopt" or r["solver"] == ("rti/hpipm" if "obstacles" in r["scenario"] else "rti/qrqp")
-    return 0 if all(r["success"] for r in rows if "paper_start" not in r["scenario"] and picked(r)) else 1
+    # `rti_qp: auto` picks (hpipm in multiple shooting) fails a paper scenario
+    return 0 if all(r["success"] for r in rows if r["solver"] in ("ipopt", "rti/hpipm")) else 1
 
 
 if __name__ == "__main__":

@@ -187,8 +187,9 @@ class NmpcSettings:
     """``rti``: no further QP once the largest step of the variables is below this."""
     rti_qp: str = "auto"
     """``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or
-    ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; else hpipm when there are obstacle
-    slots, qrqp otherwise)."""
+    ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; multiple shooting: hpipm, which
+    also completes the planned transients that ride the steering and hitch limits, where qrqp can
+    declare the QP infeasible)."""
     codegen: bool = False
     """``rti``: generate C for the step function, compile it with the system compiler (``cc``) and
     cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the
@@ -292,7 +293,7 @@ class NmpcSolver:
         """The QP solver ``rti`` uses (``qrqp`` or ``hpipm``); empty for the other backends."""
         if s.solver == "rti":
             self.qp_solver = s.rti_qp if s.rti_qp != "auto" else (
-                "qpoases" if s.shooting == "single" else "hpipm" if self.M > 0 else "qrqp")
+                "qpoases" if s.shooting == "single" else "hpipm")
         self.codegen_note = ""
         """How the ``rti`` step function runs when ``codegen`` is set: compiled, or why not."""
         self._build()
@@ -432,6 +433,7 @@ class NmpcSolver:
 
         self._w = ca.vertcat(*w)
         self._yaw_idx = np.array([a + 2 for a, _ in self._idx["x"]], dtype=int)   # yaw of each stage state
+        self._gather_indices()
         self._lbw = np.array(lbw, dtype=float)
         self._ubw = np.array(ubw, dtype=float)
         self._lbg = np.array(lbg, dtype=float)
@@ -635,6 +637,21 @@ class NmpcSolver:
             w0[a:b] = np.concatenate([xs[k], u_prev])
         return w0
 
+    def _gather_indices(self) -> None:
+        """Index arrays that read the inputs, slacks and (multiple shooting) states out of the
+        variables, and shift them a stage, in one numpy take each instead of a loop of slices."""
+        n = self._w.shape[0]
+        self._u_at = np.array([np.arange(a, b) for a, b in self._idx["u"]], dtype=int).reshape(-1, NU)
+        self._s_at = np.concatenate([np.arange(a, b) for a, b in self._idx["s"]] or [np.zeros(0)]).astype(int)
+        self._x_at = (np.array([np.arange(a, a + NX) for a, _ in self._idx["x"]], dtype=int)
+                      if self.settings.shooting == "multiple" else None)
+        shift = np.arange(n)
+        for kind in ("x", "u", "s"):
+            idx = self._idx[kind]
+            for (a, b), (c, d) in zip(idx[:-1], idx[1:]):
+                shift[a:b] = np.arange(c, d)
+        self._shift_at = shift
+
     def reset(self) -> None:
         """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
         self._warm = None
@@ -702,9 +719,9 @@ class NmpcSolver:
             lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
         if elapsed > self.settings.max_cpu_time:
             ok, status = False, f"late ({status})"
-        u = np.array([w[a:b] for a, b in self._idx["u"]])
-        x = np.asarray(self._traj(w, p)).T
-        slack = max((float(np.max(w[a:b])) for a, b in self._idx["s"]), default=0.0)
+        u = w[self._u_at]
+        x = w[self._x_at] if self._x_at is not None else np.asarray(self._traj(w, p)).T
+        slack = float(np.max(w[self._s_at])) if len(self._s_at) else 0.0
         finite = np.all(np.isfinite(w))
         if ok and finite:
             self._warm = {"w": self._shift(w), "lam_x": lam_x, "lam_g": lam_g}
@@ -719,11 +736,4 @@ class NmpcSolver:
 
     def _shift(self, w: np.ndarray) -> np.ndarray:
         """Shift a solution one stage ahead, repeating the last stage."""
-        out = w.copy()
-        for kind in ("x", "u", "s"):
-            idx = self._idx[kind]
-            for i in range(len(idx) - 1):
-                a, b = idx[i]
-                c, d = idx[i + 1]
-                out[a:b] = w[c:d]
-        return out
+        return w[self._shift_at]

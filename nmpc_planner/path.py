@@ -14,6 +14,7 @@ Two ways of turning a path into an NMPC reference:
 
 from __future__ import annotations
 
+import bisect
 import csv
 import dataclasses
 import math
@@ -200,6 +201,9 @@ class PathTracker:
         :class:`~nmpc_planner.transient.TransientError` of a failed plan, or None (none was needed)."""
         self._hitch, self._steer = hitch_and_steer(path, vehicle, self.direction, hitch_max)
         self._speed_ratio = path.pace if path.pace is not None else speed_ratio(self._hitch, self._steer, vehicle)
+        # plain lists for the stage loop of reference(): a bisect on a list is several times faster
+        # than numpy's searchsorted on one scalar (same left-side index)
+        self._s_list, self._ratio_list = path.s.tolist(), np.asarray(self._speed_ratio, float).tolist()
 
     def reset(self) -> None:
         self.index = None
@@ -231,16 +235,19 @@ class PathTracker:
         s_k = np.empty(self.N + 1)
         idx = np.empty(self.N + 1, dtype=int)
         pace = np.ones(self.N)
-        s_k[0], idx[0] = self.path.s[i0], i0
-        last = len(self.path.s) - 1
+        s_list, ratio, last = self._s_list, self._ratio_list, len(self._s_list) - 1
+        s_k[0], idx[0] = s_list[i0], i0
+        s, i, per_stage = s_list[i0], i0, self.speed * self.dt
         for k in range(1, self.N + 1):
-            step = self.speed * self.dt * self._speed_ratio[idx[k - 1]]
-            s_k[k] = s_k[k - 1] + step
-            if stop is not None and s_k[k] > stop[k]:
-                s_k[k] = max(s_k[k - 1], float(stop[k]))
-                pace[k - 1] = (s_k[k] - s_k[k - 1]) / step if step > 0 else 0.0
-            idx[k] = min(int(np.searchsorted(self.path.s, s_k[k])), last)
-        ref = np.array([self._pose(i) for i in idx])
+            step = per_stage * ratio[i]
+            s_next = s + step
+            if stop is not None and s_next > stop[k]:
+                s_next = max(s, float(stop[k]))
+                pace[k - 1] = (s_next - s) / step if step > 0 else 0.0
+            s, i = s_next, min(bisect.bisect_left(s_list, s_next), last)
+            s_k[k], idx[k] = s, i
+        yaw = self.path.heading[idx] + (0.0 if self.direction > 0 else math.pi)
+        ref = np.column_stack([self.path.points[idx, 0], self.path.points[idx, 1], yaw, self._hitch[idx]])
         ref[:, 2] = np.unwrap(unwrap_to(ref[:, 2], float(state[2])))
         moving = (s_k[:-1] < self.path.s[-1]).astype(float) * pace
         uref = np.column_stack([self.direction * self.speed * moving, self._steer[idx[:-1]]])

@@ -99,10 +99,9 @@ def test_gauss_newton_rti_iterated_reaches_the_ipopt_optimum(shooting, qp):
         assert a == pytest.approx(b, rel=1e-12)
 
 
-@pytest.mark.parametrize("name, qp", [("backward_circle", "qrqp"), ("forward_obstacles", "hpipm")])
-def test_gauss_newton_rti_closed_loop(name, qp):
-    """``rti`` with its automatic QP choice (qrqp without obstacle slots, hpipm with) completes a
-    paper mission without a failed solve, as accurately as IPOPT does (README: 1.4 cm, 4.5 cm)."""
+@pytest.mark.parametrize("name", ["backward_circle", "forward_obstacles"])
+def test_gauss_newton_rti_closed_loop(name):
+    """``rti`` with its automatic QP choice (hpipm) completes a paper mission without a failed solve, as accurately as IPOPT does (README: 1.4 cm, 4.5 cm)."""
     from conftest import SCENARIOS
     from evaluation.closed_loop import run_closed_loop
     from evaluation.scenario import load_scenario
@@ -215,11 +214,12 @@ def test_the_step_breakdown_times_nested_parts_of_the_same_steps():
     on the same steps, so the nested ones never exceed their whole, and each step made a QP."""
     from evaluation.solver_bench import breakdown_table, step_breakdown
     row = step_breakdown("forward_circle", steps=20)
-    assert row["qp"] == "qrqp" and row["horizon"] == 60 and row["qps_per_step"] >= 1.0
+    assert row["qp"] == "hpipm" and row["horizon"] == 60 and row["qps_per_step"] >= 1.0
     for stat in (0, 1):        # median, p95 of per-step values that are nested step by step
         assert row["step"][stat] >= row["solve"][stat] >= row["calls"][stat] > 0.0
         assert row["solve"][stat] >= row["pack"][stat] > 0.0
-    assert "| forward_circle | 60 / 0 / qrqp |" in breakdown_table([row])
+    assert row["qp_iterations"] >= 1
+    assert "| forward_circle | 60 / 0 / hpipm |" in breakdown_table([row])
 
 
 def test_the_scaling_bench_fields_and_growth_rates():
