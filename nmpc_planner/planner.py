@@ -52,6 +52,13 @@ TRANSIENT_MIN_ERROR = 0.02
 """A curvature change whose bound is below this [m] is left to the preview reference (which takes
 such a change within a few centimetres): in the PyBullet full stack, tracking plans of the yard loop's
 corners (bounds of 3 mm) made the reversing loop's max path error 17.5 cm instead of 10.3 cm."""
+PRECHECK_COARSEN = 4
+"""A curvature change's plan is first bounded with stages this many times longer: a quarter of the
+stages, 4-12x less IPOPT time. That bound was within 1.1 mm of the fine one on the yard loop's
+corners, the figure eight's crossing and the S-curve's reversal (``scripts/transient_precheck.py``)."""
+PRECHECK_MARGIN = 0.5
+"""The change is left to the preview reference without the fine plan when the coarse bound is below
+this fraction of :data:`TRANSIENT_MIN_ERROR` (the coarse bound may lie a little below the fine one)."""
 SETTLE_FRACTION = 0.5
 """Inside the goal tolerance, a mission that is still closing in runs on until it is within this
 fraction of the tolerance or stops getting closer. Stopping at the first tick inside left the
@@ -205,7 +212,8 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     (:mod:`nmpc_planner.transient`) when ``start`` is off the path's steady state. ``(path, None)``
     when it is on it, or when the path left is too short to plan on; ``(path, plan)`` when the plan
     does not settle on the path before the path ends, or when a curvature change's bound is below
-    :data:`TRANSIENT_MIN_ERROR`; ``(path, TransientError)`` when the transient OCP fails. In these
+    :data:`TRANSIENT_MIN_ERROR` (then possibly only the coarse bound of :data:`PRECHECK_COARSEN`
+    times longer stages, when that is well below it); ``(path, TransientError)`` when the transient OCP fails. In these
     cases the path is tracked from the first stage.
 
     ``steer0`` None: a start at rest (the wheels turned first, at a standstill). A number: the
@@ -224,6 +232,12 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     if steps < 10:
         return path, None
     try:
+        if steer0 is not None:
+            coarse = dataclasses.replace(limits, dt=PRECHECK_COARSEN * limits.dt)
+            check = transient.plan(path, vehicle, coarse, start, direction, steps // PRECHECK_COARSEN,
+                                   steer0=steer0, settle=False, start_index=nearest)
+            if check.error < PRECHECK_MARGIN * TRANSIENT_MIN_ERROR:
+                return path, check
         plan = transient.plan(path, vehicle, limits, start, direction, steps, steer0=steer0, start_index=nearest)
         longest = transient.steps_for(path, limits, nearest, 2.0 * s.transient_horizon)
         if not plan.settled and longest > 1.3 * steps:
