@@ -41,7 +41,7 @@ fullstack-realtime: venv
 bench: venv
 	$(BIN)/tt-bench --report $(REPORTS)
 	$(BIN)/tt-bench-step --report $(REPORTS)
-	$(BIN)/tt-bench-scaling --report $(REPORTS)
+	$(BIN)/tt-bench-scaling --stack --report $(REPORTS)
 
 # 200 seeded random obstacle fields per direction (about 40 min on 2 cores): docs/results/fields.md
 fields: venv

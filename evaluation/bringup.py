@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import difflib
 import json
 import math
 import os
@@ -157,10 +158,10 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
     return {node: {**vehicle, **p} for node, p in params.items()}
 
 
-def node_param_files(node: str, run_file: Path) -> list[Path]:
-    """The shipped parameter files of a node of the simulated stack, then the run's own."""
+def node_param_files(node: str, run_file: Path | None) -> list[Path]:
+    """The shipped parameter files of a node of the simulated stack, then the run's own (if any)."""
     spec = next(n for n in stack_nodes("sim") if n.executable == node)
-    return [package_share(*f.split("/")) for f in param_files("sim", spec)] + [run_file]
+    return [package_share(*f.split("/")) for f in param_files("sim", spec)] + ([run_file] if run_file else [])
 
 
 MONITOR_DEPTH = 5000
@@ -423,12 +424,52 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     params["sim_bridge"]["startup_subscribers"] = 1 + int(bool(args.record) and "/ground_truth/pose" in DEFAULT_RECORD)
     if args.record and not any(f.kind == "drop_points" for f in faults):   # localizer, perception, recorder
         params["sim_bridge"]["startup_scan_subscribers"] = 3
+    for node, name, value in getattr(args, "set", ()):
+        params[node][name] = value
     files = {}
     for node, values in params.items():
         run_file = pdir / f"{node}.yaml"
         run_file.write_text(yaml.safe_dump({f"/**/{node}": {"ros__parameters": values}}, sort_keys=False))
         files[node] = node_param_files(node, run_file)
     return files
+
+
+def _flat(values: dict, prefix: str = "") -> dict:
+    """Nested ROS parameters as dotted names (``{lidar: {channels: 16}}`` -> ``lidar.channels``)."""
+    out = {}
+    for key, value in values.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def parse_set(text: str) -> tuple[str, str, object]:
+    """``NODE:PARAM=VALUE`` of ``--set``: a parameter of one node of the simulated stack that its
+    shipped parameter files declare, the value as YAML (``0.4``, ``true``, ``[1, 2]``)."""
+    node, _, rest = text.partition(":")
+    name, eq, value = rest.partition("=")
+    nodes = [n.executable for n in stack_nodes("sim")]
+    if not (node and name and eq):
+        raise ConfigError(f"--set: expected NODE:PARAM=VALUE, got {text!r}")
+    if node not in nodes:
+        close = difflib.get_close_matches(node, nodes, n=1)
+        raise ConfigError(f"--set: unknown node {node!r}" + (f" (did you mean '{close[0]}'?)" if close else
+                                                             f" (one of {', '.join(nodes)})"))
+    known: set[str] = set()
+    for f in node_param_files(node, None):
+        for values in (yaml.safe_load(f.read_text()) or {}).values():
+            known.update(_flat((values or {}).get("ros__parameters", {})))
+    if name not in known:
+        close = difflib.get_close_matches(name, sorted(known), n=1)
+        raise ConfigError(f"--set: {node} has no parameter {name!r} in its parameter files"
+                          + (f" (did you mean '{close[0]}'?)" if close else ""))
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise ConfigError(f"--set: {node}:{name}: value {value!r} is not YAML") from None
+    return node, name, parsed
 
 
 def _start(name: str, params: Path | Sequence[Path], logs: Path, env: dict, extra: Sequence[str] = (),
@@ -494,10 +535,14 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--max-time", type=float, default=None,
                         help="end the mission after this many sim seconds (default: the scenario's max_time)")
     parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
+    parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM=VALUE",
+                        help="a node's parameter for this run, after the shipped files and the scenario's "
+                        "(e.g. sim_bridge:lidar.resolution_deg=0.4); repeatable")
     args = parser.parse_args(argv)
     scenario_file = Path(args.scenario).resolve()
     try:
         faults = [parse_fault(f) for f in args.fault]
+        args.set = [parse_set(s) for s in args.set]
         scenario = load_scenario(scenario_file)
         if args.max_time is not None:
             if not (math.isfinite(args.max_time) and args.max_time > 0):

@@ -1,11 +1,22 @@
-"""``tt-bench-scaling``: how the control solve and the route solve grow with the number of obstacles
-(run by ``make bench``; docs/results/scaling.md and docs/solve_time_vs_obstacles.png).
+"""``tt-bench-scaling``: how the solves and the stack's CPU grow with the problem (run by ``make bench``;
+docs/results/scaling.md and docs/scaling.png).
 
-The paper's forward obstacle mission with its five obstacles plus seeded random ones off its straight
-line, ``K`` of them in the OCP's slots (``planner.max_obstacles = K``): the median control solve over
-closed-loop steps for IPOPT and ``rti`` (hpipm with slots, qrqp without), one after the other in one
-run, and the route optimisation's solve (``nmpc_planner.trajopt``, its slots filled likewise). The
-growth rate is the least-squares slope of log(time) against log(K) over K >= 5.
+Each sweep varies one size, one after the other in one run:
+
+- obstacles: the paper's forward obstacle mission with its five obstacles plus seeded random ones off its
+  straight line, ``K`` of them in the OCP's slots (``planner.max_obstacles = K``): the median control solve
+  over closed-loop steps for IPOPT and ``rti`` (its automatic QP, hpipm), and the route optimisation's
+  solve (``nmpc_planner.trajopt``, its slots filled likewise);
+- horizon: the same mission with its five obstacles, the control solve at horizon ``N``;
+- route length: the route optimisation of a straight obstacle-free mission of ``L`` metres (the stage
+  count grows with the length in buckets of ``nmpc_planner.trajopt.STAGE_BUCKETS``);
+- NDT: one match (tracking: the finest cell only) of scans along the yard loop against the yard map
+  tiled ``n x n`` times (map points), and of scans of a finer or coarser lidar (scan points);
+- full stack (``--stack``, part of ``make bench``): the CPU seconds per sim second of all the processes
+  of ``tt-bringup`` on the forward yard loop with a finer or coarser lidar (rays per scan).
+
+The growth rate is the least-squares slope of log(time) against log(size) over the sweep's points
+(obstacles: K >= 5).
 """
 
 from __future__ import annotations
@@ -20,6 +31,8 @@ from typing import Sequence
 import numpy as np
 
 COUNTS = (0, 5, 10, 20, 40)
+HORIZONS = (20, 40, 60, 90, 120)
+ROUTE_LENGTHS = (12.0, 24.0, 48.0, 96.0)
 BACKENDS = ("ipopt", "rti")
 
 
@@ -45,8 +58,9 @@ def field(count: int, seed: int = 0) -> np.ndarray:
     return np.array(rows, float)
 
 
-def control_row(backend: str, count: int, steps: int) -> dict:
-    """Median / p95 control solve [ms] over ``steps`` closed-loop steps with ``count`` obstacle slots."""
+def control_row(backend: str, count: int, steps: int, horizon: int | None = None) -> dict:
+    """Median / p95 control solve [ms] over ``steps`` closed-loop steps with ``count`` obstacle slots
+    (``horizon``: the OCP's N instead of the scenario's; then the mission's own obstacles)."""
     from evaluation.scenario import load_scenario
     from nmpc_planner.model import make_plant
     from nmpc_planner.ocp import NmpcSolver
@@ -54,7 +68,8 @@ def control_row(backend: str, count: int, steps: int) -> dict:
     from tt_common.resources import package_share
 
     sc = load_scenario(package_share("config", "scenarios", "forward_obstacles.yaml"))
-    settings = dataclasses.replace(sc.settings, solver=backend, max_obstacles=count, route_optimize=False)
+    settings = dataclasses.replace(sc.settings, solver=backend, max_obstacles=count, route_optimize=False,
+                                   **({"horizon": horizon} if horizon else {}))
     mission = dataclasses.replace(sc.mission, obstacles=field(count))
     solver = NmpcSolver(settings, sc.vehicle)
     planner = LocalPlanner(sc.vehicle, settings, mission, sc.start, solver)
@@ -65,36 +80,125 @@ def control_row(backend: str, count: int, steps: int) -> dict:
         times.append(out.result.solve_time_s)
         x = plant(x, out.u)
     t = 1e3 * np.array(times[5:])
-    return {"kind": "control", "backend": backend, "count": count, "slots": solver.M,
-            "median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95))}
+    return {"x": horizon or count, "slots": solver.M, "median_ms": float(np.median(t)),
+            "p95_ms": float(np.percentile(t, 95))}
 
 
-def route_row(count: int, repeats: int = 3) -> dict:
-    """Median route-optimisation solve [ms] of the mission with ``count`` obstacles (as many slots)."""
+def route_row(count: int, repeats: int = 3, length: float | None = None) -> dict:
+    """Median route-optimisation solve [ms] of the mission with ``count`` obstacles (as many slots),
+    or (``length``) of a straight obstacle-free mission of that many metres from the same start."""
     from evaluation.scenario import load_scenario
     from nmpc_planner.route import mission_route
     from nmpc_planner.model import steady_curvature
-    from nmpc_planner.trajopt import RouteRefiner
+    from nmpc_planner.trajopt import RouteRefiner, stages_for
     from tt_common.resources import package_share
 
     sc = load_scenario(package_share("config", "scenarios", "forward_obstacles.yaml"))
     s = dataclasses.replace(sc.settings, max_obstacles=max(count, 1))
+    goal = sc.goal.state.copy()
     obstacles = field(count)[:max(count, 0)]
+    if length is not None:
+        goal = sc.start.copy()
+        goal[:2] += length * np.array([np.cos(sc.start[2]), np.sin(sc.start[2])])
+        lo, hi = np.minimum(sc.start[:2], goal[:2]) - 10.0, np.maximum(sc.start[:2], goal[:2]) + 10.0
+        s = dataclasses.replace(s, x_range=(float(lo[0]), float(hi[0])), y_range=(float(lo[1]), float(hi[1])))
+        obstacles = np.zeros((0, 3))
     kappa = steady_curvature(s.hitch_max, sc.vehicle)
-    route = mission_route(sc.start, sc.goal.state, 1, obstacles, s.route_clearance, 1.03 / kappa,
+    route = mission_route(sc.start, goal, 1, obstacles, s.route_clearance, 1.03 / kappa,
                           bounds=(s.x_range, s.y_range), min_clearance=0.5 * sc.vehicle.width + s.safety_margin)
     refiner = RouteRefiner(s, sc.vehicle)
     ok = 0
     for _ in range(repeats):
-        ok += refiner.refine(sc.start, sc.goal.state[:3], 1, route, obstacles) is not None
+        ok += refiner.refine(sc.start, goal[:3], 1, route, obstacles) is not None
     t = 1e3 * np.array(refiner.solve_times[1:] or refiner.solve_times)
-    return {"kind": "route", "backend": "ipopt", "count": count, "slots": refiner.slots,
+    return {"x": length if length is not None else count, "slots": refiner.slots, "stages": stages_for(route),
             "median_ms": float(np.median(t)), "p95_ms": float(np.max(t)), "solved": f"{ok}/{repeats}"}
 
 
-def slope(rows: list[dict]) -> float:
-    """Least-squares slope of log(median) against log(count) over count >= 5."""
-    pts = [(r["count"], r["median_ms"]) for r in rows if r["count"] >= 5]
+NDT_TILES = (1, 2, 3, 4)
+"""The yard map tiled n x n times (the map points grow as n^2)."""
+NDT_RESOLUTIONS = (0.8, 0.4, 0.2, 0.1)
+"""Lidar azimuth steps [deg] of the scan-points sweep (16 channels; 0.2 is the simulated VLP-16)."""
+NDT_SCANS = 30
+
+
+def _yard_scans(resolution: float, scans: int = NDT_SCANS, spacing: float = 0.1):
+    """(sensor-frame points, true lidar pose) of ``scans`` scans along the yard loop, driven forward."""
+    from evaluation.perception_eval import lane_states, scans_along
+    from sim_bridge.geometry import load_world
+    from sim_bridge.lidar import LidarConfig
+    from sim_bridge.world import SimWorld
+    from tt_common.vehicle import VehicleParams
+
+    vehicle = VehicleParams()
+    sim = SimWorld(vehicle, load_world("yard"), lidar=LidarConfig(resolution_deg=resolution), seed=3)
+    try:
+        return list(scans_along(sim, lane_states(vehicle, +1, spacing)[:scans]))
+    finally:
+        sim.close()
+
+
+def ndt_row(map_xyz: np.ndarray, scans: list, spacing: float = 0.1) -> dict:
+    """Median / p95 match [ms] of ``scans`` (a scan every ``spacing`` m at 1 m/s, so the matcher
+    tracks) against the map ``map_xyz``, and the matcher's set-up (map thinning and index) [ms]."""
+    from perception.ndt import NdtMatcher, to_cloud
+
+    t0 = time.perf_counter()
+    matcher = NdtMatcher(to_cloud(map_xyz))
+    setup = time.perf_counter() - t0
+    times, ok = [], 0
+    for k, (pts, truth) in enumerate(scans):
+        if k == 0:
+            matcher.initialise(truth, 0.0)
+        result = matcher.match(pts, k * spacing)
+        times.append(result.seconds)
+        ok += result.ok
+    t = 1e3 * np.array(times[2:])         # the first two run every pass (no velocity yet)
+    return {"map_points": len(map_xyz), "scan_points": float(np.median([len(p) for p, _ in scans])),
+            "median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95)), "setup_ms": 1e3 * setup,
+            "matched": f"{ok}/{len(scans)}"}
+
+
+def tiled(xyz: np.ndarray, n: int, gap: float = 10.0) -> np.ndarray:
+    """``xyz`` repeated on an n x n grid of copies ``gap`` metres apart (the original at the corner)."""
+    span = xyz[:, :2].max(axis=0) - xyz[:, :2].min(axis=0) + gap
+    return np.concatenate([xyz + np.array([i * span[0], j * span[1], 0.0]) for i in range(n) for j in range(n)])
+
+
+STACK_RESOLUTIONS = (0.8, 0.4, 0.2)
+STACK_SECONDS = 20.0
+SENSING = ("sim_bridge", "ndt_localizer", "perception")
+"""The processes whose work grows with the rays (ray casting, scan matching, clustering)."""
+
+
+def stack_row(resolution: float, out: Path, seconds: float = STACK_SECONDS) -> dict:
+    """CPU seconds per sim second of every process of ``tt-bringup`` on the forward yard loop for
+    ``seconds`` of sim time, the lidar's azimuth step ``resolution`` [deg]."""
+    import json
+    import subprocess
+    from tt_common.resources import find_executable, package_share
+
+    run = out / f"stack_{resolution:g}"
+    cmd = [find_executable("tt-bringup") or "tt-bringup", str(package_share("config", "scenarios",
+           "fullstack_forward_loop.yaml")), "--out", str(run), "--no-plots", "--max-time", str(seconds),
+           "--set", f"sim_bridge:lidar.resolution_deg={resolution}"]
+    subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=900)
+    m = json.loads((run / "metrics.json").read_text())
+    cpu = m["cpu_s_per_sim_s"]
+    rays = 16 * int(round(360.0 / resolution))
+    sensing = sum(cpu.get(k, 0.0) for k in SENSING)
+    return {"x": rays, "median_ms": 1e3 * float(sum(cpu.values())), "sensing_ms": 1e3 * float(sensing),
+            "cpu": cpu, "rtf": m["real_time_factor"],
+            "path_max_cm": 100 * float(m["path_max_error_m"] or 0.0), "localization_rmse_cm":
+            100 * float(m["localization_rmse_m"] or 0.0)}
+
+
+def slope(rows: list[dict], key: str = "x", low: float = 0.0) -> float:
+    """Least-squares slope of log(median) against log(``key``) over the rows with ``key`` >= ``low``
+    (and > 0)."""
+    pts = [(r[key], r["median_ms"]) for r in rows if r[key] >= low and r[key] > 0]
+    if len({p[0] for p in pts}) < 2:
+        return float("nan")
     k, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
     return float(np.polyfit(k, t, 1)[0])
 
@@ -105,65 +209,126 @@ def growth(exponent: float) -> str:
             "about quadratic" if exponent < 2.3 else "faster than quadratic")
 
 
-def plot(curves: dict[str, list[dict]], out: Path) -> None:
+def plot(sweeps: list[dict], out: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for label, rows in curves.items():
-        pts = [(r["count"], r["median_ms"]) for r in rows if r["count"] > 0]
-        ax.loglog(*zip(*pts), "o-", label=label)
-    ax.set_xlabel("obstacles in the OCP (slots)")
-    ax.set_ylabel("median solve [ms]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    fig, axes = plt.subplots(1, len(sweeps), figsize=(4.2 * len(sweeps), 3.8))
+    for ax, sweep in zip(np.atleast_1d(axes), sweeps):
+        for label, rows in sweep["curves"].items():
+            pts = [(r[sweep["key"]], r["median_ms"]) for r in rows if r[sweep["key"]] > 0]
+            ax.loglog(*zip(*pts), "o-", label=label)
+        ax.set_xlabel(sweep["axis"])
+        ax.set_ylabel(sweep["unit"])
+        ax.set_title(sweep["title"], fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=100)
     plt.close(fig)
+
+
+def table(sweep: dict) -> str:
+    """One sweep's table: a row per curve, a column per size, then the slope and the growth."""
+    key, low = sweep["key"], sweep.get("low", 0.0)
+    sizes = sorted({r[key] for rows in sweep["curves"].values() for r in rows})
+    fmt = sweep.get("fmt", "{:g}")
+    lines = [f"| {sweep['title']} (cells: {sweep['unit']}) | " + " | ".join(fmt.format(x) for x in sizes) + " | slope (log-log) | growth |",
+             "|---|" + "---|" * (len(sizes) + 2)]
+    for label, rows in sweep["curves"].items():
+        by = {r[key]: r["median_ms"] for r in rows}
+        e = slope(rows, key, low)
+        lines.append(f"| {label} | " + " | ".join(f"{by[x]:.2f}" if x in by else "-" for x in sizes)
+                     + (f" | {e:.2f} | {growth(e)} |" if np.isfinite(e) else " | - | - |"))
+    return "\n".join(lines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tt-bench-scaling", description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=60, help="closed-loop steps per control measurement")
-    parser.add_argument("--plot", default="docs/solve_time_vs_obstacles.png")
+    parser.add_argument("--stack", action="store_true", help="also the full-stack sweep (tt-bringup runs)")
+    parser.add_argument("--plot", default="docs/scaling.png")
     parser.add_argument("--report", metavar="DIR", help="write the report DIR/scaling.md (make: docs/results)")
     args = parser.parse_args(argv)
-    curves: dict[str, list[dict]] = {}
     t0 = time.perf_counter()
-    for backend in BACKENDS:
-        for count in COUNTS:
-            row = control_row(backend, count, args.steps)
-            curves.setdefault(f"control solve, {backend}", []).append(row)
-            print(f"control {backend:6s} K={count:3d}: median {row['median_ms']:.2f} ms", flush=True)
-    for count in COUNTS[1:]:
-        row = route_row(count)
-        curves.setdefault("route optimisation, ipopt", []).append(row)
-        print(f"route          K={count:3d}: median {row['median_ms']:.0f} ms ({row['solved']} solved)", flush=True)
-    plot(curves, Path(args.plot))
-    lines = ["| curve | " + " | ".join(f"K = {k}" for k in COUNTS) + " | slope (log-log, K >= 5) | growth |",
-             "|---|" + "---|" * (len(COUNTS) + 2)]
-    for label, rows in curves.items():
-        by = {r["count"]: r["median_ms"] for r in rows}
-        e = slope(rows)
-        lines.append(f"| {label} | " + " | ".join(f"{by[k]:.2f}" if k in by else "-" for k in COUNTS)
-                     + f" | {e:.2f} | {growth(e)} |")
-    text = "\n".join(lines)
+
+    def say(what: str, row: dict) -> dict:
+        print(f"{what}: median {row['median_ms']:.2f}", flush=True)
+        return row
+
+    obstacles = {f"control solve, {b}": [say(f"control {b} K={k}", control_row(b, k, args.steps)) for k in COUNTS]
+                 for b in BACKENDS}
+    obstacles["route optimisation, ipopt"] = [say(f"route K={k}", route_row(k)) for k in COUNTS[1:]]
+    horizon = {f"control solve, {b}": [say(f"control {b} N={n}", control_row(b, 5, args.steps, horizon=n))
+                                       for n in HORIZONS] for b in BACKENDS}
+    length = {"route optimisation, ipopt": [say(f"route L={v}", route_row(0, length=v)) for v in ROUTE_LENGTHS]}
+
+    from perception.ndt import load_map
+    from tt_common.resources import package_share
+    yard = np.asarray(load_map(package_share("config", "maps", "yard.pcd")).points)
+    base = _yard_scans(0.2)
+    maps = [say(f"ndt map x{n * n}", ndt_row(tiled(yard, n), base)) for n in NDT_TILES]
+    for r in maps:
+        r["x"] = r["map_points"]
+    scans = [say(f"ndt scan {res} deg", ndt_row(yard, base if res == 0.2 else _yard_scans(res)))
+             for res in NDT_RESOLUTIONS]
+    for r in scans:
+        r["x"] = r["scan_points"]
+    setup = [{"x": r["x"], "median_ms": r["setup_ms"]} for r in maps]
+    sweeps = [
+        {"title": "obstacle slots K", "axis": "obstacles in the OCP (slots)", "unit": "median solve [ms]",
+         "key": "x", "low": 5, "curves": obstacles},
+        {"title": "horizon N", "axis": "horizon N (5 obstacles)", "unit": "median solve [ms]", "key": "x",
+         "curves": horizon},
+        {"title": "route length [m]", "axis": "straight route [m]", "unit": "median solve [ms]", "key": "x",
+         "curves": length},
+        {"title": "map points", "axis": "NDT map points", "unit": "[ms]", "key": "x", "fmt": "{:.0f}",
+         "curves": {"NDT match": maps, "matcher set-up (thinning, index)": setup}},
+        {"title": "scan points", "axis": "lidar points per scan", "unit": "median match [ms]", "key": "x",
+         "fmt": "{:.0f}", "curves": {"NDT match": scans}},
+    ]
+    if args.stack:
+        import tempfile
+        with tempfile.TemporaryDirectory() as tmp:
+            stack = [say(f"stack {res} deg", stack_row(res, Path(tmp))) for res in STACK_RESOLUTIONS]
+        sweeps.append({"title": "lidar rays per scan", "axis": "lidar rays per scan", "unit": "CPU ms per sim s",
+                       "key": "x", "curves": {"all processes": stack, " + ".join(SENSING): [
+                           {"x": r["x"], "median_ms": r["sensing_ms"]} for r in stack]}})
+    plot(sweeps, Path(args.plot))
+    text = "\n\n".join(table(sw) for sw in sweeps)
+    notes = [f"- route length: stages {', '.join(str(r['stages']) for r in length['route optimisation, ipopt'])} "
+             f"for L = {', '.join(f'{v:g}' for v in ROUTE_LENGTHS)} m; solved "
+             f"{', '.join(r['solved'] for r in length['route optimisation, ipopt'])}.",
+             f"- NDT: {NDT_SCANS} scans 0.1 m apart along the yard loop (the first two left out), matched "
+             f"{', '.join(r['matched'] for r in maps)} (map sweep), {', '.join(r['matched'] for r in scans)} "
+             f"(scan sweep); lidar azimuth steps {', '.join(f'{v:g}' for v in NDT_RESOLUTIONS)} deg, 16 channels."]
+    if args.stack:
+        notes.append("- full stack: " + "; ".join(
+            f"{r['x']} rays: real-time factor {r['rtf']:.2f}, path max {r['path_max_cm']:.1f} cm, localization "
+            f"RMSE {r['localization_rmse_cm']:.1f} cm, per process " + ", ".join(
+                f"{k} {1e3 * v:.0f}" for k, v in r["cpu"].items()) for r in stack) + " (CPU ms per sim s).")
+    text += "\n\n" + "\n".join(notes)
     print(text)
     print(f"{time.perf_counter() - t0:.0f} s")
     if args.report:
         from evaluation.reports import write_report
-        short = {"control solve, ipopt": "control ipopt", "control solve, rti": "rti",
-                 "route optimisation, ipopt": "route"}
-        head = "log-log slopes against the obstacle count: " + ", ".join(
-            f"{short.get(label, label)} {slope(rows):.2f}" for label, rows in curves.items())
-        write_report("scaling", "Scaling with obstacles", "make bench", head,
-                     "Median solve time [ms] with K obstacles in the OCP's slots, the paper's forward obstacle "
-                     f"mission plus seeded random obstacles off its straight line ({args.steps} closed-loop steps "
-                     "per control measurement, the first 5 left out; the route optimisation solved three times "
-                     f"with K slots, the first left out), one run, `{args.plot}`. The growth is the slope of "
-                     "log(time) against log(K) over K >= 5: 1 is linear, 2 quadratic.\n\n" + text, Path(args.report))
+        def k(i: int, label: str) -> str:
+            sw = sweeps[i]
+            return f"{slope(sw['curves'][label], sw['key'], sw.get('low', 0.0)):.2f}"
+        ipopt, rti = "control solve, ipopt", "control solve, rti"
+        head = (f"log-log slopes: control vs obstacles {k(0, ipopt)} / {k(0, rti)} (IPOPT / rti), vs horizon "
+                f"{k(1, ipopt)} / {k(1, rti)}; route vs obstacles {k(0, 'route optimisation, ipopt')}, vs length "
+                f"{k(2, 'route optimisation, ipopt')}; NDT vs map points {k(3, 'NDT match')}, vs scan points "
+                f"{k(4, 'NDT match')}" + (f"; sensing CPU vs rays {k(5, ' + '.join(SENSING))}" if args.stack else ""))
+        write_report("scaling", "Scaling", "make bench", head,
+                     "Median time [ms] against the size of the problem, one sweep after the other in one run, "
+                     f"`{args.plot}`. Control solves: {args.steps} closed-loop steps of the paper's forward "
+                     "obstacle mission (the first 5 left out), K slots filled with its obstacles and seeded random "
+                     "ones off its line; the route optimisation solved three times, the first left out. The growth "
+                     "is the slope of log(time) against log(size) (obstacles: over K >= 5): 1 is linear, 2 "
+                     "quadratic.\n\n" + text, Path(args.report))
     return 0
 
 

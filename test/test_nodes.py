@@ -353,6 +353,31 @@ def test_bringup_rejects_a_bad_fault_before_writing_anything(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("bad, needle", [("sim_bridg:lidar.channels=8", "did you mean 'sim_bridge'"),
+                                         ("sim_bridge:lidar.chanels=8", "did you mean 'lidar.channels'"),
+                                         ("sim_bridge=8", "NODE:PARAM=VALUE")])
+def test_bringup_rejects_a_bad_set_before_writing_anything(tmp_path, bad, needle):
+    out = tmp_path / "never"
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--set", bad],
+                         capture_output=True, text=True, timeout=120, env=env_for(domain_id()))
+    assert res.returncode == 2 and needle in res.stderr and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_bringup_set_reaches_the_nodes_run_parameters(tmp_path):
+    import argparse
+    import yaml
+    from evaluation.bringup import _write_params, parse_set
+    from evaluation.scenario import load_scenario
+    args = argparse.Namespace(known_obstacles=False, realtime=False, gui=False, record=False,
+                              set=[parse_set("sim_bridge:lidar.resolution_deg=0.4"),
+                                   parse_set("nmpc_planner:planner.transient_plan=false")])
+    files = _write_params(tmp_path, load_scenario(SHORT), args)
+    sim = yaml.safe_load(files["sim_bridge"][-1].read_text())["/**/sim_bridge"]["ros__parameters"]
+    planner = yaml.safe_load(files["nmpc_planner"][-1].read_text())["/**/nmpc_planner"]["ros__parameters"]
+    assert sim["lidar.resolution_deg"] == 0.4 and planner["planner.transient_plan"] is False
+
+
 def test_bringup_stops_every_node_on_sigterm(tmp_path):
     import os
     import signal

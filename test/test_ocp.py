@@ -234,6 +234,21 @@ def test_the_scaling_bench_fields_and_growth_rates():
         t = np.clip(np.dot([x, y] - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
         assert np.hypot(*([x, y] - (a + t * (b - a)))) >= 4.0 + r     # off the mission's line
     assert np.array_equal(field(40), rows)                              # seeded
-    quadratic = [{"count": k, "median_ms": 0.1 * k ** 2} for k in (5, 10, 20, 40)]
+    quadratic = [{"x": k, "median_ms": 0.1 * k ** 2} for k in (0, 5, 10, 20, 40)]
     assert slope(quadratic) == pytest.approx(2.0) and growth(2.0) == "about quadratic"
-    assert growth(slope([{"count": k, "median_ms": 3.0 * k} for k in (5, 10, 20)])) == "about linear"
+    # the obstacle sweep's slope is taken over K >= 5: a K = 0 point off the line does not move it
+    assert slope([{"x": 1, "median_ms": 50.0}] + quadratic[1:], low=5) == pytest.approx(2.0)
+    assert growth(slope([{"x": k, "median_ms": 3.0 * k} for k in (5, 10, 20)])) == "about linear"
+
+
+def test_the_scaling_bench_tiles_the_map_and_tabulates_each_sweep():
+    from evaluation.scaling_bench import table, tiled
+    xyz = np.array([[0.0, 0.0, 0.0], [4.0, 2.0, 1.0]])
+    four = tiled(xyz, 2, gap=10.0)
+    assert len(four) == 8 and np.array_equal(four[:2], xyz)
+    assert {tuple(p) for p in four[:, :2] - np.tile(xyz[:, :2], (4, 1))} == {(0, 0), (0, 12), (14, 0), (14, 12)}
+    sweep = {"title": "horizon N", "unit": "ms", "key": "x", "curves": {
+        "a": [{"x": 20, "median_ms": 1.0}, {"x": 40, "median_ms": 2.0}], "b": [{"x": 40, "median_ms": 4.0}]}}
+    rows = table(sweep).splitlines()
+    assert rows[0].startswith("| horizon N (cells: ms) | 20 | 40 |")
+    assert rows[2] == "| a | 1.00 | 2.00 | 1.00 | about linear |" and rows[3] == "| b | - | 4.00 | - | - |"
