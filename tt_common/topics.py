@@ -61,9 +61,10 @@ TOPICS = (
           "ndt_localizer", "RViz"),
     Topic("/initialpose", "geometry_msgs/msg/PoseWithCovarianceStamped", "map", "on demand", "reliable",
           "RViz / user", "ndt_localizer"),
-    Topic("/filtered_points", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz", "reliable", "perception", "RViz"),
-    Topic("/points_no_ground", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz", "reliable", "perception",
-          "RViz"),
+    Topic("/filtered_points", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz, while subscribed", "reliable",
+          "perception", "RViz"),
+    Topic("/points_no_ground", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz, while subscribed", "reliable",
+          "perception", "RViz"),
     Topic("/detection/lidar_detector/objects", "visualization_msgs/msg/MarkerArray", "map", "10 Hz", "reliable",
           "perception", "nmpc_planner, RViz"),
 )

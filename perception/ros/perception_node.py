@@ -108,8 +108,11 @@ class Perception(LeanNode):
             self._answer(msg.header.stamp, WARN, f"scan rejected: {exc}", {})
             return
         prepared = prepare_scan(xyz, self.config)
-        self.pub_filtered.publish(xyz_cloud_msg(prepared.filtered, msg.header.frame_id, msg.header.stamp))
-        self.pub_no_ground.publish(xyz_cloud_msg(prepared.no_ground, msg.header.frame_id, msg.header.stamp))
+        # the derived clouds (for RViz, or a bag with --topics) only when something listens: each is
+        # a PointCloud2 of some ten thousand points to build and send on every scan
+        for pub, cloud in ((self.pub_filtered, prepared.filtered), (self.pub_no_ground, prepared.no_ground)):
+            if pub.get_subscription_count() > 0:
+                pub.publish(xyz_cloud_msg(cloud, msg.header.frame_id, msg.header.stamp))
         self.scans.append((seconds_of(msg.header.stamp), msg.header.stamp, prepared))
         self._drain()
 
