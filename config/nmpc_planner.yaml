@@ -70,5 +70,5 @@
       rti_max_qps: 3  # ``rti``: at most this many QPs (Gauss-Newton steps) per control step. (range [1, 100])
       rti_tolerance: 0.1  # ``rti``: no further QP once the largest step of the variables is below this. (range [1e-09, 10])
       rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; multiple shooting: hpipm, which also completes the planned transients that ride the steering and hitch limits, where qrqp can declare the QP infeasible). (one of auto, qrqp, hpipm, qpoases, daqp; read-only)
-      codegen: false  # ``rti``: generate C for the step function, compile it with the system compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the CasADi virtual machine is used (logged once). (read-only)
+      codegen: false  # ``rti`` with ``rti_qp: qrqp``: generate C for the step function, compile it with the system compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler, or with another QP solver, the CasADi virtual machine is used (logged once). (read-only)
     # -- end of the generated block --

@@ -191,9 +191,9 @@ class NmpcSettings:
     also completes the planned transients that ride the steering and hitch limits, where qrqp can
     declare the QP infeasible)."""
     codegen: bool = False
-    """``rti``: generate C for the step function, compile it with the system compiler (``cc``) and
-    cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler the
-    CasADi virtual machine is used (logged once)."""
+    """``rti`` with ``rti_qp: qrqp``: generate C for the step function, compile it with the system
+    compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a
+    compiler, or with another QP solver, the CasADi virtual machine is used (logged once)."""
 
     def validate(self) -> "NmpcSettings":
         """Check every field against :data:`SETTINGS_RANGES` and :data:`SETTINGS_CHOICES` and the rules
