@@ -434,17 +434,6 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     return files
 
 
-def _flat(values: dict, prefix: str = "") -> dict:
-    """Nested ROS parameters as dotted names (``{lidar: {channels: 16}}`` -> ``lidar.channels``)."""
-    out = {}
-    for key, value in values.items():
-        if isinstance(value, dict):
-            out.update(_flat(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
 def parse_set(text: str) -> tuple[str, str, object]:
     """``NODE:PARAM=VALUE`` of ``--set``: a parameter of one node of the simulated stack that its
     shipped parameter files declare, the value as YAML (``0.4``, ``true``, ``[1, 2]``)."""
@@ -457,10 +446,8 @@ def parse_set(text: str) -> tuple[str, str, object]:
         close = difflib.get_close_matches(node, nodes, n=1)
         raise ConfigError(f"--set: unknown node {node!r}" + (f" (did you mean '{close[0]}'?)" if close else
                                                              f" (one of {', '.join(nodes)})"))
-    known: set[str] = set()
-    for f in node_param_files(node, None):
-        for values in (yaml.safe_load(f.read_text()) or {}).values():
-            known.update(_flat((values or {}).get("ros__parameters", {})))
+    from evaluation.docs_tables import param_rows
+    known = {name for f in node_param_files(node, None) for name, _, _ in param_rows(f.read_text())}
     if name not in known:
         close = difflib.get_close_matches(name, sorted(known), n=1)
         raise ConfigError(f"--set: {node} has no parameter {name!r} in its parameter files"

@@ -36,13 +36,18 @@ ROUTE_LENGTHS = (12.0, 24.0, 48.0, 96.0)
 BACKENDS = ("ipopt", "rti")
 
 
-def field(count: int, seed: int = 0) -> np.ndarray:
-    """The mission's obstacles and seeded random ones (radius 0.5-1.5 m, at least 4 m off the
-    start-goal line and 1 m apart), ``max(count, 5)`` rows ``x, y, r``."""
+def _mission():
+    """The paper's forward obstacle mission, the scenario every control and route sweep starts from."""
     from evaluation.scenario import load_scenario
     from tt_common.resources import package_share
 
-    sc = load_scenario(package_share("config", "scenarios", "forward_obstacles.yaml"))
+    return load_scenario(package_share("config", "scenarios", "forward_obstacles.yaml"))
+
+
+def field(count: int, seed: int = 0) -> np.ndarray:
+    """The mission's obstacles and seeded random ones (radius 0.5-1.5 m, at least 4 m off the
+    start-goal line and 1 m apart), ``max(count, 5)`` rows ``x, y, r``."""
+    sc = _mission()
     rng = np.random.default_rng(seed)
     rows = [tuple(o) for o in sc.obstacles]
     a, b = sc.start[:2], sc.goal.state[:2]
@@ -61,13 +66,11 @@ def field(count: int, seed: int = 0) -> np.ndarray:
 def control_row(backend: str, count: int, steps: int, horizon: int | None = None) -> dict:
     """Median / p95 control solve [ms] over ``steps`` closed-loop steps with ``count`` obstacle slots
     (``horizon``: the OCP's N instead of the scenario's; then the mission's own obstacles)."""
-    from evaluation.scenario import load_scenario
     from nmpc_planner.model import make_plant
     from nmpc_planner.ocp import NmpcSolver
     from nmpc_planner.planner import LocalPlanner
-    from tt_common.resources import package_share
 
-    sc = load_scenario(package_share("config", "scenarios", "forward_obstacles.yaml"))
+    sc = _mission()
     settings = dataclasses.replace(sc.settings, solver=backend, max_obstacles=count, route_optimize=False,
                                    **({"horizon": horizon} if horizon else {}))
     mission = dataclasses.replace(sc.mission, obstacles=field(count))
@@ -87,13 +90,11 @@ def control_row(backend: str, count: int, steps: int, horizon: int | None = None
 def route_row(count: int, repeats: int = 3, length: float | None = None) -> dict:
     """Median route-optimisation solve [ms] of the mission with ``count`` obstacles (as many slots),
     or (``length``) of a straight obstacle-free mission of that many metres from the same start."""
-    from evaluation.scenario import load_scenario
     from nmpc_planner.route import mission_route
     from nmpc_planner.model import steady_curvature
     from nmpc_planner.trajopt import RouteRefiner, stages_for
-    from tt_common.resources import package_share
 
-    sc = load_scenario(package_share("config", "scenarios", "forward_obstacles.yaml"))
+    sc = _mission()
     s = dataclasses.replace(sc.settings, max_obstacles=max(count, 1))
     goal = sc.goal.state.copy()
     obstacles = field(count)[:max(count, 0)]
@@ -138,9 +139,10 @@ def _yard_scans(resolution: float, scans: int = NDT_SCANS, spacing: float = 0.1)
         sim.close()
 
 
-def ndt_row(map_xyz: np.ndarray, scans: list, spacing: float = 0.1) -> dict:
+def ndt_row(map_xyz: np.ndarray, scans: list, size: str, spacing: float = 0.1) -> dict:
     """Median / p95 match [ms] of ``scans`` (a scan every ``spacing`` m at 1 m/s, so the matcher
-    tracks) against the map ``map_xyz``, and the matcher's set-up (map thinning and index) [ms]."""
+    tracks) against the map ``map_xyz``, and the matcher's set-up (map thinning and index) [ms];
+    ``x`` is the row's ``size`` (``map_points`` or ``scan_points``)."""
     from perception.ndt import NdtMatcher, to_cloud
 
     t0 = time.perf_counter()
@@ -154,9 +156,10 @@ def ndt_row(map_xyz: np.ndarray, scans: list, spacing: float = 0.1) -> dict:
         times.append(result.seconds)
         ok += result.ok
     t = 1e3 * np.array(times[2:])         # the first two run every pass (no velocity yet)
-    return {"map_points": len(map_xyz), "scan_points": float(np.median([len(p) for p, _ in scans])),
-            "median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95)), "setup_ms": 1e3 * setup,
-            "matched": f"{ok}/{len(scans)}"}
+    row = {"map_points": len(map_xyz), "scan_points": float(np.median([len(p) for p, _ in scans])),
+           "median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95)), "setup_ms": 1e3 * setup,
+           "matched": f"{ok}/{len(scans)}"}
+    return {**row, "x": row[size]}
 
 
 def tiled(xyz: np.ndarray, n: int, gap: float = 10.0) -> np.ndarray:
@@ -193,10 +196,10 @@ def stack_row(resolution: float, out: Path, seconds: float = STACK_SECONDS) -> d
             100 * float(m["localization_rmse_m"] or 0.0)}
 
 
-def slope(rows: list[dict], key: str = "x", low: float = 0.0) -> float:
-    """Least-squares slope of log(median) against log(``key``) over the rows with ``key`` >= ``low``
+def slope(rows: list[dict], low: float = 0.0) -> float:
+    """Least-squares slope of log(median) against log(size ``x``) over the rows with ``x`` >= ``low``
     (and > 0)."""
-    pts = [(r[key], r["median_ms"]) for r in rows if r[key] >= low and r[key] > 0]
+    pts = [(r["x"], r["median_ms"]) for r in rows if r["x"] >= low and r["x"] > 0]
     if len({p[0] for p in pts}) < 2:
         return float("nan")
     k, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
@@ -217,7 +220,7 @@ def plot(sweeps: list[dict], out: Path) -> None:
     fig, axes = plt.subplots(1, len(sweeps), figsize=(4.2 * len(sweeps), 3.8))
     for ax, sweep in zip(np.atleast_1d(axes), sweeps):
         for label, rows in sweep["curves"].items():
-            pts = [(r[sweep["key"]], r["median_ms"]) for r in rows if r[sweep["key"]] > 0]
+            pts = [(r["x"], r["median_ms"]) for r in rows if r["x"] > 0]
             ax.loglog(*zip(*pts), "o-", label=label)
         ax.set_xlabel(sweep["axis"])
         ax.set_ylabel(sweep["unit"])
@@ -232,14 +235,15 @@ def plot(sweeps: list[dict], out: Path) -> None:
 
 def table(sweep: dict) -> str:
     """One sweep's table: a row per curve, a column per size, then the slope and the growth."""
-    key, low = sweep["key"], sweep.get("low", 0.0)
-    sizes = sorted({r[key] for rows in sweep["curves"].values() for r in rows})
+    low = sweep.get("low", 0.0)
+    sizes = sorted({r["x"] for rows in sweep["curves"].values() for r in rows})
     fmt = sweep.get("fmt", "{:g}")
-    lines = [f"| {sweep['title']} (cells: {sweep['unit']}) | " + " | ".join(fmt.format(x) for x in sizes) + " | slope (log-log) | growth |",
+    lines = [f"| {sweep['title']} (cells: {sweep['unit']}) | " + " | ".join(fmt.format(x) for x in sizes)
+             + " | slope (log-log) | growth |",
              "|---|" + "---|" * (len(sizes) + 2)]
     for label, rows in sweep["curves"].items():
-        by = {r[key]: r["median_ms"] for r in rows}
-        e = slope(rows, key, low)
+        by = {r["x"]: r["median_ms"] for r in rows}
+        e = slope(rows, low)
         lines.append(f"| {label} | " + " | ".join(f"{by[x]:.2f}" if x in by else "-" for x in sizes)
                      + (f" | {e:.2f} | {growth(e)} |" if np.isfinite(e) else " | - | - |"))
     return "\n".join(lines)
@@ -268,25 +272,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     from perception.ndt import load_map
     from tt_common.resources import package_share
     yard = np.asarray(load_map(package_share("config", "maps", "yard.pcd")).points)
-    base = _yard_scans(0.2)
-    maps = [say(f"ndt map x{n * n}", ndt_row(tiled(yard, n), base)) for n in NDT_TILES]
-    for r in maps:
-        r["x"] = r["map_points"]
-    scans = [say(f"ndt scan {res} deg", ndt_row(yard, base if res == 0.2 else _yard_scans(res)))
-             for res in NDT_RESOLUTIONS]
-    for r in scans:
-        r["x"] = r["scan_points"]
+    from sim_bridge.lidar import LidarConfig
+    simulated = LidarConfig().resolution_deg
+    base = _yard_scans(simulated)
+    maps = [say(f"ndt map x{n * n}", ndt_row(tiled(yard, n), base, "map_points")) for n in NDT_TILES]
+    scans = [say(f"ndt scan {res} deg", ndt_row(yard, base if res == simulated else _yard_scans(res),
+                                                "scan_points")) for res in NDT_RESOLUTIONS]
     setup = [{"x": r["x"], "median_ms": r["setup_ms"]} for r in maps]
     sweeps = [
         {"title": "obstacle slots K", "axis": "obstacles in the OCP (slots)", "unit": "median solve [ms]",
-         "key": "x", "low": 5, "curves": obstacles},
-        {"title": "horizon N", "axis": "horizon N (5 obstacles)", "unit": "median solve [ms]", "key": "x",
+         "low": 5, "curves": obstacles},
+        {"title": "horizon N", "axis": "horizon N (5 obstacles)", "unit": "median solve [ms]",
          "curves": horizon},
-        {"title": "route length [m]", "axis": "straight route [m]", "unit": "median solve [ms]", "key": "x",
+        {"title": "route length [m]", "axis": "straight route [m]", "unit": "median solve [ms]",
          "curves": length},
-        {"title": "map points", "axis": "NDT map points", "unit": "[ms]", "key": "x", "fmt": "{:.0f}",
+        {"title": "map points", "axis": "NDT map points", "unit": "[ms]", "fmt": "{:.0f}",
          "curves": {"NDT match": maps, "matcher set-up (thinning, index)": setup}},
-        {"title": "scan points", "axis": "lidar points per scan", "unit": "median match [ms]", "key": "x",
+        {"title": "scan points", "axis": "lidar points per scan", "unit": "median match [ms]",
          "fmt": "{:.0f}", "curves": {"NDT match": scans}},
     ]
     if args.stack:
@@ -294,7 +296,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             stack = [say(f"stack {res} deg", stack_row(res, Path(tmp))) for res in STACK_RESOLUTIONS]
         sweeps.append({"title": "lidar rays per scan", "axis": "lidar rays per scan", "unit": "CPU ms per sim s",
-                       "key": "x", "curves": {"all processes": stack, " + ".join(SENSING): [
+                       "curves": {"all processes": stack, " + ".join(SENSING): [
                            {"x": r["x"], "median_ms": r["sensing_ms"]} for r in stack]}})
     plot(sweeps, Path(args.plot))
     text = "\n\n".join(table(sw) for sw in sweeps)
@@ -316,7 +318,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from evaluation.reports import write_report
         def k(i: int, label: str) -> str:
             sw = sweeps[i]
-            return f"{slope(sw['curves'][label], sw['key'], sw.get('low', 0.0)):.2f}"
+            return f"{slope(sw['curves'][label], sw.get('low', 0.0)):.2f}"
         ipopt, rti = "control solve, ipopt", "control solve, rti"
         head = (f"log-log slopes: control vs obstacles {k(0, ipopt)} / {k(0, rti)} (IPOPT / rti), vs horizon "
                 f"{k(1, ipopt)} / {k(1, rti)}; route vs obstacles {k(0, 'route optimisation, ipopt')}, vs length "

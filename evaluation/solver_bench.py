@@ -186,7 +186,8 @@ def breakdown_main(argv: Sequence[str] | None = None) -> int:
                 f"{100 * (1 - r0['calls'][0] / r0['step'][0]):.0f} / {100 * (1 - r1['calls'][0] / r1['step'][0]):.0f} %")
         write_report("step", "An rti control step, broken down", "make bench", head,
                      f"Median / p95 [ms] over {args.steps} closed-loop steps of each mission (the first 5 left out), one run. "
-                     "'QP iterations': the median count of the QP solver's iterations in that timed QP. 'CasADi step calls' is the solver's fused step function (linearisation, QP and the step check "
+                     "'QP iterations': the median count of the QP solver's iterations in that timed QP. "
+                     "'CasADi step calls' is the solver's fused step function (linearisation, QP and the step check "
                      "in one call), summed over the step's QPs; the linearisation and the QP are the first call's "
                      "two parts timed again on their own with the same inputs. 'Python outside the calls' is the "
                      "planner step's median less the calls' median: the reference, the margins, the parameter "

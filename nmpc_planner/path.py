@@ -209,9 +209,10 @@ class PathTracker:
         self.index = None
         self.target_index = None
 
-    def _pose(self, i: int) -> np.ndarray:
+    def _pose(self, i: int | np.ndarray) -> np.ndarray:
+        """Reference state (x, y, vehicle yaw, hitch) at path index ``i``, or one row per index of an array."""
         yaw = self.path.heading[i] + (0.0 if self.direction > 0 else math.pi)
-        return np.array([self.path.points[i, 0], self.path.points[i, 1], yaw, self._hitch[i]])
+        return np.stack([self.path.points[i, 0], self.path.points[i, 1], yaw, self._hitch[i]], axis=-1)
 
     def progress(self, state: np.ndarray) -> int:
         """Update and return the nearest path index of the trailer axle."""
@@ -246,8 +247,7 @@ class PathTracker:
                 pace[k - 1] = (s_next - s) / step if step > 0 else 0.0
             s, i = s_next, min(bisect.bisect_left(s_list, s_next), last)
             s_k[k], idx[k] = s, i
-        yaw = self.path.heading[idx] + (0.0 if self.direction > 0 else math.pi)
-        ref = np.column_stack([self.path.points[idx, 0], self.path.points[idx, 1], yaw, self._hitch[idx]])
+        ref = self._pose(idx)
         ref[:, 2] = np.unwrap(unwrap_to(ref[:, 2], float(state[2])))
         moving = (s_k[:-1] < self.path.s[-1]).astype(float) * pace
         uref = np.column_stack([self.direction * self.speed * moving, self._steer[idx[:-1]]])

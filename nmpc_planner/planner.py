@@ -213,8 +213,8 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     when it is on it, or when the path left is too short to plan on; ``(path, plan)`` when the plan
     does not settle on the path before the path ends, or when a curvature change's bound is below
     :data:`TRANSIENT_MIN_ERROR` (then possibly only the coarse bound of :data:`PRECHECK_COARSEN`
-    times longer stages, when that is well below it); ``(path, TransientError)`` when the transient OCP fails. In these
-    cases the path is tracked from the first stage.
+    times longer stages, when that is well below it); ``(path, TransientError)`` when the transient
+    OCP fails. In these cases the path is tracked from the first stage.
 
     ``steer0`` None: a start at rest (the wheels turned first, at a standstill). A number: the
     steering of a vehicle driving on the path, planning for a curvature change ahead; the plan is

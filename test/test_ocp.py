@@ -247,7 +247,7 @@ def test_the_scaling_bench_tiles_the_map_and_tabulates_each_sweep():
     four = tiled(xyz, 2, gap=10.0)
     assert len(four) == 8 and np.array_equal(four[:2], xyz)
     assert {tuple(p) for p in four[:, :2] - np.tile(xyz[:, :2], (4, 1))} == {(0, 0), (0, 12), (14, 0), (14, 12)}
-    sweep = {"title": "horizon N", "unit": "ms", "key": "x", "curves": {
+    sweep = {"title": "horizon N", "unit": "ms", "curves": {
         "a": [{"x": 20, "median_ms": 1.0}, {"x": 40, "median_ms": 2.0}], "b": [{"x": 40, "median_ms": 4.0}]}}
     rows = table(sweep).splitlines()
     assert rows[0].startswith("| horizon N (cells: ms) | 20 | 40 |")

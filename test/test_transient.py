@@ -127,3 +127,20 @@ def test_a_curvature_change_ahead_is_planned_from_the_driving_state_on_the_route
     assert planner.tracker.path is not sc.path
     planner.after_move(state)                     # the same stretch is not asked about again
     assert planner.deferred == []
+
+
+def test_a_gentle_curvature_change_is_left_to_the_reference_after_the_coarse_bound_alone():
+    """The yard loop's corner: the bound on stages four times longer is a few millimetres, so no fine
+    plan is made and the path is tracked as given."""
+    from nmpc_planner.path import hitch_and_steer
+    from nmpc_planner.planner import PRECHECK_COARSEN, PRECHECK_MARGIN, TRANSIENT_MIN_ERROR
+    sc = load_scenario(SCENARIOS / "fullstack_forward_loop.yaml")
+    path, s = sc.path, sc.settings
+    hitch, steer = hitch_and_steer(path, sc.vehicle, +1, s.hitch_max)
+    corner = int(np.argmax(np.abs(hitch - hitch[0]) > transient.OFF_STEADY[2]))
+    i = path.index_at(path.s[corner] - 6.0)
+    start = np.array([*path.points[i], path.heading[i], hitch[i]])
+    tracked, plan = with_transient(s, sc.vehicle, +1, path, start, steer0=float(steer[i]), index=i)
+    assert tracked is path and not plan.settled                 # the bound alone, not a settling plan
+    assert plan.dt == pytest.approx(PRECHECK_COARSEN * s.dt)
+    assert 0.0 < plan.error < PRECHECK_MARGIN * TRANSIENT_MIN_ERROR

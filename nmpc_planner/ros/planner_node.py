@@ -389,7 +389,7 @@ class NmpcPlannerNode(LeanNode):
         plan = planner.plan if planner is not None else None
         if plan is not None and planner.plan_age + 1 < len(plan):
             planner.plan_age += 1
-            u = plan[min(planner.plan_age, len(plan) - 1)]
+            u = plan[planner.plan_age]
             self._send(t, float(u[0]), float(u[1]), None)
         else:
             self._send(t, 0.0, 0.0, None)
