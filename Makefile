@@ -36,11 +36,12 @@ fullstack: venv
 fullstack-realtime: venv
 	$(BATCH) config/suites/fullstack_realtime.yaml --out $(OUT)/fullstack_realtime
 
-# the solver backends side by side, a control step broken down, solve time against the obstacle count:
-# docs/results/bench.md, step.md, scaling.md
+# the solver backends side by side, a control step broken down, the route solvers side by side, how
+# the costs grow: docs/results/bench.md, step.md, route.md, scaling.md
 bench: venv
 	$(BIN)/tt-bench --report $(REPORTS)
 	$(BIN)/tt-bench-step --report $(REPORTS)
+	$(BIN)/tt-bench-route --report $(REPORTS)
 	$(BIN)/tt-bench-scaling --stack --report $(REPORTS)
 
 # 200 seeded random obstacle fields per direction (about 40 min on 2 cores): docs/results/fields.md

@@ -54,6 +54,7 @@ setup(
             "tt-moving = evaluation.moving_table:main",
             "tt-transients = evaluation.transient_table:main",
             "tt-bench-scaling = evaluation.scaling_bench:main",
+            "tt-bench-route = evaluation.route_bench:main",
             "tt-bench-step = evaluation.solver_bench:breakdown_main",
             "tt-batch = evaluation.batch:main",
             "tt-fault-relay = evaluation.fault_relay:main",

@@ -146,6 +146,7 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     metrics["reapproaches"] = planner.reapproaches
     metrics["route_optimizations"] = planner.refiner.attempts
     metrics["route_optimization_failures"] = planner.refiner.failures
+    metrics["route_solver_fallbacks"] = planner.refiner.fallbacks
     metrics["route_solve_time_s"] = max(planner.refiner.solve_times, default=None)
     metrics["transients_planned"] = len(planner.transients)
     metrics["transient_solve_time_s"] = max((p.solve_time_s for p in planner.transients), default=None)

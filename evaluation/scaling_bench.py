@@ -90,8 +90,7 @@ def control_row(backend: str, count: int, steps: int, horizon: int | None = None
 def route_row(count: int, repeats: int = 3, length: float | None = None) -> dict:
     """Median route-optimisation solve [ms] of the mission with ``count`` obstacles (as many slots),
     or (``length``) of a straight obstacle-free mission of that many metres from the same start."""
-    from nmpc_planner.route import mission_route
-    from nmpc_planner.model import steady_curvature
+    from nmpc_planner.planner import coarse_route
     from nmpc_planner.trajopt import RouteRefiner, stages_for
 
     sc = _mission()
@@ -104,9 +103,7 @@ def route_row(count: int, repeats: int = 3, length: float | None = None) -> dict
         lo, hi = np.minimum(sc.start[:2], goal[:2]) - 10.0, np.maximum(sc.start[:2], goal[:2]) + 10.0
         s = dataclasses.replace(s, x_range=(float(lo[0]), float(hi[0])), y_range=(float(lo[1]), float(hi[1])))
         obstacles = np.zeros((0, 3))
-    kappa = steady_curvature(s.hitch_max, sc.vehicle)
-    route = mission_route(sc.start, goal, 1, obstacles, s.route_clearance, 1.03 / kappa,
-                          bounds=(s.x_range, s.y_range), min_clearance=0.5 * sc.vehicle.width + s.safety_margin)
+    route = coarse_route(s, sc.vehicle, sc.start, goal, 1, obstacles)
     refiner = RouteRefiner(s, sc.vehicle)
     ok = 0
     for _ in range(repeats):

@@ -171,6 +171,10 @@ class NmpcSettings:
     route_optimize: bool = True
     """The coarse route is refined by one whole-mission trajectory optimisation into a feasible
     path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is."""
+    route_solver: str = "ipopt"
+    """Solver of that optimisation: ``ipopt`` or ``fatrop`` (the same problem stated stage-wise for a
+    Riccati interior point, several times faster on long routes; IPOPT takes over a route that fatrop
+    does not solve)."""
     transient_plan: bool = True
     """Path missions plan the transients that the path's steady state does not hold (a start off it, a
     curvature change ahead) with the smallest possible max path error, and track the plans
@@ -253,11 +257,12 @@ SETTINGS_RANGES: dict[str, tuple[float, float]] = {
 SETTINGS_CHOICES: dict[str, tuple[str, ...]] = {
     "shooting": SHOOTINGS, "solver": SOLVERS, "integrator": INTEGRATORS, "terminal_constraint": TERMINALS,
     "mode": ("preview", "lookahead"), "rti_qp": ("auto", "qrqp", "hpipm", "qpoases", "daqp"),
+    "route_solver": ("ipopt", "fatrop"),
 }
 """The allowed values of every text setting."""
 STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
               "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
-              "codegen")
+              "codegen", "route_solver")
 """Settings that shape the NLP: fixed once a solver is built (read-only ROS parameters)."""
 
 

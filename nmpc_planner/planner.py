@@ -250,6 +250,18 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     return transient.join(path, vehicle, direction, plan, s.hitch_max), plan
 
 
+def coarse_route(settings: NmpcSettings, vehicle: VehicleParams, start: np.ndarray, goal: np.ndarray,
+                 direction: int, obstacles: np.ndarray) -> np.ndarray:
+    """The coarse visibility-graph route (K, 2) of the trailer axle from ``start`` to ``goal`` around
+    ``obstacles``, as the planner builds it before refining it."""
+    s = settings
+    # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
+    kappa = steady_curvature(s.hitch_max, vehicle)
+    # the narrowest passage the trailer axle may take: half the body width plus the safety margin
+    return mission_route(start, goal, direction, obstacles, s.route_clearance, 1.03 / kappa,
+                         bounds=(s.x_range, s.y_range), min_clearance=0.5 * vehicle.width + s.safety_margin)
+
+
 def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission, start: np.ndarray,
                     path: ReferencePath | None,
                     obstacles: np.ndarray, refiner: RouteRefiner | None = None, force_route: bool = False,
@@ -269,12 +281,7 @@ def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mis
     if path is None:
         if not (needs_route(s, path, obstacles) or (force_route and s.global_route)):
             return None, None
-        # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
-        kappa = steady_curvature(s.hitch_max, vehicle)
-        # the narrowest passage the trailer axle may take: half the body width plus the safety margin
-        points = mission_route(start, mission.goal.state, mission.direction_sign(), obstacles,
-                               s.route_clearance, 1.03 / kappa, bounds=(s.x_range, s.y_range),
-                               min_clearance=0.5 * vehicle.width + s.safety_margin)
+        points = coarse_route(s, vehicle, start, mission.goal.state, mission.direction_sign(), obstacles)
         refined = None
         if refiner is not None and s.route_optimize:
             refined = refiner.refine(start, mission.goal.state[:3], mission.direction_sign(), points, obstacles)

@@ -78,8 +78,17 @@ def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np
     return states, steer
 
 
+FATROP_MU_INIT = 1e-2
+"""fatrop's initial barrier parameter: the warm start from the coarse route is close enough that
+fatrop's default (0.1) only adds iterations (about three times as many on the paper's obstacle
+missions, to the same solution)."""
+
+
 class MissionOptimizer:
-    """Builds the mission OCP for ``stages`` and a number of obstacle slots; solves it per route."""
+    """Builds the mission OCP for ``stages`` and a number of obstacle slots; solves it per route with
+    IPOPT (the total travel ``T`` is one variable that all stages share)."""
+
+    solver = "ipopt"
 
     def __init__(self, settings, vehicle: VehicleParams, stages: int, n_obstacles: int,
                  hitch_fraction: float = 0.97, margin: float | None = None, steer_weight: float = 5.0):
@@ -138,26 +147,31 @@ class MissionOptimizer:
         lx[:, 0], ux[:, 0], lx[:, 1], ux[:, 1] = x0, x1, y0, y1
         self._lx, self._ux = lx, ux
 
+    def _inputs(self, start, goal, direction: int, route, obstacles):
+        """``(start, states, steer, length, p)``: the warm start from the coarse route, its length and
+        the parameter vector (obstacle slots beyond the given obstacles sit far away)."""
+        start = np.asarray(start, float)
+        states, steer = initial_guess(route, direction, start, np.asarray(goal, float), self.M, self.vehicle,
+                                      self.hitch_bound, self.steer_bound)
+        length = float(np.sum(np.hypot(*np.diff(states[:, :2], axis=0).T)))
+        obs = np.zeros((3, self.K))
+        obs[0:2, :] = 1.0e4
+        obstacles = np.asarray(obstacles, float).reshape(-1, 3)[:self.K]
+        obs[:, :len(obstacles)] = obstacles.T
+        p = np.concatenate([start, [goal[0], goal[1], states[-1, 2]], [float(direction)], obs.T.ravel()])
+        return start, states, steer, length, p
+
     def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
               obstacles: np.ndarray) -> MissionTrajectory | None:
         """The mission from ``start`` (4,) to ``goal`` (x, y, yaw) warm-started on ``route`` (K, 2)."""
-        M, K = self.M, self.K
-        start = np.asarray(start, float)
-        states, steer = initial_guess(route, direction, start, np.asarray(goal, float), M, self.vehicle,
-                                      self.hitch_bound, self.steer_bound)
-        goal_yaw = states[-1, 2]
-        length = float(np.sum(np.hypot(*np.diff(states[:, :2], axis=0).T)))
-        obs = np.zeros((3, K))
-        obs[0:2, :] = 1.0e4
-        obstacles = np.asarray(obstacles, float).reshape(-1, 3)[:K]
-        obs[:, :len(obstacles)] = obstacles.T
+        M = self.M
+        start, states, steer, length, p = self._inputs(start, goal, direction, route, obstacles)
         lx, ux = self._lx.copy(), self._ux.copy()
         # the start may sit outside the bounds (a jackknife, a start at the box edge)
         lx[0], ux[0] = np.minimum(lx[0], start), np.maximum(ux[0], start)
         lbw = np.concatenate([lx.ravel(), np.full(M, -self.steer_bound), np.zeros(M + 1), [max(0.5 * length, 0.5)]])
         ubw = np.concatenate([ux.ravel(), np.full(M, self.steer_bound), np.full(M + 1, np.inf), [4.0 * length + 10.0]])
         w0 = np.concatenate([np.clip(states, lx, ux).ravel(), steer, np.zeros(M + 1), [max(length, 0.5)]])
-        p = np.concatenate([start, [goal[0], goal[1], goal_yaw], [float(direction)], obs.T.ravel()])
         sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
         stats = self._solver.stats()
         if not stats.get("success", False):
@@ -168,6 +182,121 @@ class MissionOptimizer:
         D = w[nx:nx + M]
         S = w[nx + M:nx + M + M + 1]
         return MissionTrajectory(X, D, float(w[-1]), int(stats.get("iter_count", -1)), float(np.max(S)))
+
+
+class StagewiseMission(MissionOptimizer):
+    """The same mission problem stated stage-wise, as an optimal control problem with the structure
+    that fatrop's Riccati recursion exploits, solved by fatrop.
+
+    The state of stage k is ``z_k = (x_k, d_{k-1}, T, s_k)``: the vehicle state, the previous
+    steering (for the rate limit), the total travel carried along as a constant state (instead of
+    one variable coupling all stages), the stage's obstacle slack (set by the previous stage's
+    control); the control is ``(d_k, s_{k+1})``. Same cost, constraints and solution as
+    :class:`MissionOptimizer`'s problem."""
+
+    solver = "fatrop"
+    NZ = NX + 3
+
+    def _build(self, steer_weight: float) -> None:
+        s, veh, M, K, NZ = self.settings, self.vehicle, self.M, self.K, self.NZ
+        f = rates_casadi(veh)
+        p_start, p_goal, p_dir = ca.SX.sym("start", NX), ca.SX.sym("goal", 3), ca.SX.sym("dir")
+        p_obs = ca.SX.sym("obs", 3, K)
+        rate_per_m = 0.7 * s.steer_rate_max / max(s.speed_max, 1e-6)
+        # one stage's dynamics and clearance rows as Functions, called per stage (fast to build)
+        zs, vs, dirs = ca.SX.sym("z", NZ), ca.SX.sym("v", 2), ca.SX.sym("dir")
+        x_next = rk4_step(f, zs[:NX], ca.vertcat(dirs, vs[0]), zs[NX + 1] / M)
+        step = ca.Function("step", [zs, vs, dirs], [ca.vertcat(x_next, vs[0], zs[NX + 1], vs[1])])
+        clear = None
+        if K:
+            circles = circle_list(veh, s.tractor_circles, s.trailer_circles)
+            obs = ca.SX.sym("o", 3, K)
+            rows = [c + zs[NX + 2] for c in obstacle_clearances(zs[:NX], veh, circles, obs, self.margin)]
+            clear = ca.Function("clear", [zs, obs], [ca.vertcat(*rows)])
+        # variables z_0, v_0, z_1, ..., z_M; per stage the dynamics gap first, then its path rows
+        z = ca.SX.sym("z0", NZ)
+        w, g, lbg, ubg, cost = [z], [], [], [], 0
+        for k in range(M):
+            v = ca.SX.sym(f"v{k}", 2)
+            z_next = ca.SX.sym(f"z{k + 1}", NZ)
+            w += [v, z_next]
+            g.append(z_next - step(z, v, p_dir))
+            lbg.append(np.zeros(NZ))
+            ubg.append(np.zeros(NZ))
+            if k == 0:   # the start; no previous steering, no slack
+                g.append(ca.vertcat(z[:NX + 1], z[NX + 2]) - ca.vertcat(p_start, 0.0, 0.0))
+                lbg.append(np.zeros(NX + 2))
+                ubg.append(np.zeros(NX + 2))
+            else:
+                h = z[NX + 1] / M
+                dd = v[0] - z[NX]
+                g += [dd - rate_per_m * h, dd + rate_per_m * h]
+                lbg.append([-np.inf, 0.0])
+                ubg.append([0.0, np.inf])
+                cost += steer_weight * dd ** 2 / h
+                if K:
+                    g.append(clear(z, p_obs))
+                    lbg.append(np.zeros(clear.size1_out(0)))
+                    ubg.append(np.full(clear.size1_out(0), np.inf))
+            cost += 1.0e3 * v[1]
+            z = z_next
+        g.append(z[0:3] - p_goal)
+        lbg.append(np.zeros(3))
+        ubg.append(np.zeros(3))
+        if K:
+            g.append(clear(z, p_obs))
+            lbg.append(np.zeros(clear.size1_out(0)))
+            ubg.append(np.full(clear.size1_out(0), np.inf))
+        cost += z[NX + 1]
+        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
+        nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(p_start, p_goal, p_dir, ca.vec(p_obs)), "f": cost,
+               "g": ca.vertcat(*g)}
+        self._solver = ca.nlpsol("mission_fatrop", "fatrop", nlp, {
+            "expand": True, "print_time": False, "error_on_fail": False, "structure_detection": "auto",
+            "equality": [bool(lo == hi) for lo, hi in zip(self._lbg, self._ubg)],
+            "fatrop": {"print_level": 0, "max_iter": 400, "tol": 1e-6, "mu_init": FATROP_MU_INIT}})
+
+    def _bounds(self, start: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds (z_0, v_0, z_1, ..., z_M stacked); the start state may sit outside the
+        box (a jackknife, a start at the box edge)."""
+        s, M, inf = self.settings, self.M, np.inf
+        (x0, x1), (y0, y1) = s.x_range, s.y_range
+        t_lo, t_hi = max(0.5 * length, 0.5), 4.0 * length + 10.0
+        lz = np.tile([x0, y0, -inf, -self.hitch_bound, -inf, t_lo, 0.0], (M + 1, 1))
+        uz = np.tile([x1, y1, inf, self.hitch_bound, inf, t_hi, inf], (M + 1, 1))
+        lz[0, :NX], uz[0, :NX] = np.minimum(lz[0, :NX], start), np.maximum(uz[0, :NX], start)
+        lv = np.tile([-self.steer_bound, 0.0], (M, 1))
+        uv = np.tile([self.steer_bound, inf], (M, 1))
+        return self._stack(lz, lv), self._stack(uz, uv)
+
+    def _stack(self, z: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """z (M+1, NZ) and v (M, 2) in the variable order z_0, v_0, z_1, ..., z_M."""
+        return np.concatenate([np.hstack([z[:-1], v]).ravel(), z[-1]])
+
+    def _states(self, w: np.ndarray) -> np.ndarray:
+        """The stage states z (M+1, NZ) of a solution vector."""
+        head = w[:-self.NZ].reshape(self.M, self.NZ + 2)
+        return np.vstack([head[:, :self.NZ], w[-self.NZ:]])
+
+    def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
+              obstacles: np.ndarray) -> MissionTrajectory | None:
+        M = self.M
+        start, states, steer, length, p = self._inputs(start, goal, direction, route, obstacles)
+        lbw, ubw = self._bounds(start, length)
+        z0 = np.column_stack([states, np.concatenate([[0.0], steer]), np.full(M + 1, max(length, 0.5)),
+                              np.zeros(M + 1)])
+        w0 = np.clip(self._stack(z0, np.column_stack([steer, np.zeros(M)])), lbw, ubw)
+        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
+        stats = self._solver.stats()
+        if not stats.get("success", False):
+            return None
+        z = self._states(np.asarray(sol["x"]).ravel())
+        return MissionTrajectory(z[:, :NX], z[1:, NX], float(z[0, NX + 1]), int(stats.get("iter_count", -1)),
+                                 float(np.max(z[:, NX + 2])))
+
+
+ROUTE_SOLVERS = {"ipopt": MissionOptimizer, "fatrop": StagewiseMission}
+"""The mission problem per ``planner.route_solver``."""
 
 
 STAGE_BUCKETS = (60, 120, 180, 240)
@@ -195,21 +324,26 @@ def nearest_to_route(obstacles: np.ndarray, route: np.ndarray, count: int) -> np
 class RouteRefiner:
     """Turns coarse routes into feasible mission trajectories. One problem is built per stage
     bucket (lazily, or all at once by :meth:`prepare`), with ``planner.max_obstacles`` slots
-    filled by the obstacles nearest to the route."""
+    filled by the obstacles nearest to the route, for ``planner.route_solver``; when fatrop does
+    not converge, IPOPT solves the route (its problem is built on the first such route)."""
 
     def __init__(self, settings, vehicle: VehicleParams):
         self.settings, self.vehicle = settings, vehicle
         self.slots = max(1, int(settings.max_obstacles))
-        self._cache: dict[int, MissionOptimizer] = {}
+        self.solver = settings.route_solver
+        self._cache: dict[tuple[str, int], MissionOptimizer] = {}
         self.attempts = 0
         self.failures = 0
+        self.fallbacks = 0
+        """Routes that fatrop did not solve and IPOPT was asked to."""
         self.solve_times: list[float] = []
         self._lock = threading.Lock()
 
-    def _optimizer(self, stages: int) -> MissionOptimizer:
-        if stages not in self._cache:
-            self._cache[stages] = MissionOptimizer(self.settings, self.vehicle, stages, self.slots)
-        return self._cache[stages]
+    def _optimizer(self, stages: int, solver: str | None = None) -> MissionOptimizer:
+        key = (solver or self.solver, stages)
+        if key not in self._cache:
+            self._cache[key] = ROUTE_SOLVERS[key[0]](self.settings, self.vehicle, stages, self.slots)
+        return self._cache[key]
 
     def prepare(self) -> float:
         """Build every bucket's problem now (a node does this at start-up, so that a re-plan costs a
@@ -225,10 +359,14 @@ class RouteRefiner:
         """The refined trajectory, or None. Thread-safe: one solve at a time (a planner node runs
         re-plans on a worker thread while a stall re-plan may come from the control thread)."""
         with self._lock:
-            optimizer = self._optimizer(stages_for(route))
+            stages = stages_for(route)
+            obstacles = nearest_to_route(obstacles, route, self.slots)
             self.attempts += 1
             t0 = time.perf_counter()
-            trajectory = optimizer.solve(start, goal, direction, route, nearest_to_route(obstacles, route, self.slots))
+            trajectory = self._optimizer(stages).solve(start, goal, direction, route, obstacles)
+            if trajectory is None and self.solver != "ipopt":
+                self.fallbacks += 1
+                trajectory = self._optimizer(stages, "ipopt").solve(start, goal, direction, route, obstacles)
             self.solve_times.append(time.perf_counter() - t0)
             if trajectory is None:
                 self.failures += 1

@@ -9,19 +9,37 @@ from nmpc_planner.model import make_plant, steady_curvature
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.route import mission_route
 from evaluation.scenario import load_scenario
-from nmpc_planner.trajopt import MissionOptimizer, stages_for
+import dataclasses
+
+from nmpc_planner.ocp import SETTINGS_CHOICES
+from nmpc_planner.trajopt import ROUTE_SOLVERS, RouteRefiner, StagewiseMission, stages_for
 
 
-@pytest.fixture(scope="module", params=["forward_obstacles", "backward_obstacles"])
-def solved(request):
-    sc = load_scenario(SCENARIOS / f"{request.param}.yaml")
+def _route(sc):
     s = sc.settings
-    route = mission_route(sc.start, sc.goal.state, sc.direction_sign(), sc.obstacles, s.route_clearance,
-                          1.03 / steady_curvature(s.hitch_max, sc.vehicle), bounds=(s.x_range, s.y_range))
-    opt = MissionOptimizer(s, sc.vehicle, stages_for(route), len(sc.obstacles))
-    traj = opt.solve(sc.start, sc.goal.state[:3], sc.direction_sign(), route, sc.obstacles)
-    assert traj is not None
-    return sc, opt, traj
+    return mission_route(sc.start, sc.goal.state, sc.direction_sign(), sc.obstacles, s.route_clearance,
+                         1.03 / steady_curvature(s.hitch_max, sc.vehicle), bounds=(s.x_range, s.y_range))
+
+
+_SOLVED = {}
+
+
+def _solve(name: str, solver: str):
+    if (name, solver) not in _SOLVED:
+        sc = load_scenario(SCENARIOS / f"{name}.yaml")
+        route = _route(sc)
+        opt = ROUTE_SOLVERS[solver](sc.settings, sc.vehicle, stages_for(route), len(sc.obstacles))
+        traj = opt.solve(sc.start, sc.goal.state[:3], sc.direction_sign(), route, sc.obstacles)
+        assert traj is not None
+        _SOLVED[name, solver] = sc, opt, traj
+    return _SOLVED[name, solver]
+
+
+@pytest.fixture(scope="module", params=[("forward_obstacles", "ipopt"), ("backward_obstacles", "ipopt"),
+                                        ("forward_obstacles", "fatrop"), ("backward_obstacles", "fatrop")],
+                ids=lambda p: "-".join(p))
+def solved(request):
+    return _solve(*request.param)
 
 
 def test_trajectory_ends_on_the_goal_pose_within_the_limits(solved):
@@ -65,3 +83,52 @@ def test_tracker_uses_the_trajectory_hitch_and_steering(solved):
     end = path.index_at(path.length)
     assert path.hitch[end] == pytest.approx(traj.states[-1, 3], abs=1e-6)
     assert np.abs(uref[:, 1]).max() <= np.abs(traj.steer).max() + 1e-9
+
+
+@pytest.mark.parametrize("name", ["forward_obstacles", "backward_obstacles"])
+def test_the_stagewise_problem_has_the_same_solution_as_the_ipopt_one(name):
+    # two statements of one problem: fatrop on the stage-wise one lands where IPOPT does
+    _, _, ipopt = _solve(name, "ipopt")
+    _, _, fatrop = _solve(name, "fatrop")
+    assert fatrop.travel == pytest.approx(ipopt.travel, abs=1e-4)
+    assert np.abs(fatrop.states - ipopt.states).max() < 1e-3
+    assert np.abs(fatrop.steer - ipopt.steer).max() < 1e-3
+
+
+def test_every_route_solver_setting_has_a_problem():
+    assert set(ROUTE_SOLVERS) == set(SETTINGS_CHOICES["route_solver"])
+
+
+def test_ipopt_takes_over_a_route_that_fatrop_does_not_solve(monkeypatch):
+    sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
+    route = _route(sc)
+    monkeypatch.setattr(StagewiseMission, "solve", lambda self, *args: None)
+    refiner = RouteRefiner(dataclasses.replace(sc.settings, route_solver="fatrop"), sc.vehicle)
+    traj = refiner.refine(sc.start, sc.goal.state[:3], sc.direction_sign(), route, sc.obstacles)
+    assert traj is not None and refiner.fallbacks == 1 and refiner.failures == 0
+    assert ("ipopt", stages_for(route)) in refiner._cache
+
+
+def test_the_route_bench_re_plans_from_along_the_solved_route_and_summarises_per_group():
+    """``tt-bench-route``'s routes and tables (its timings are never asserted)."""
+    from evaluation.route_bench import REPLAN_FRACTIONS, main, routes, summary, tables
+    items = routes(fields=1)
+    groups = [r.group for r in items]
+    assert groups.count("paper missions") == 2 and groups.count("random fields") == 2
+    assert groups.count("paper re-plans") == 2 * len(REPLAN_FRACTIONS)
+    replans = [r for r in items if r.group == "paper re-plans"]
+    # each re-plan starts further along towards the goal
+    to_goal = [np.hypot(*(r.start[:2] - r.scenario.goal.state[:2])) for r in replans[:len(REPLAN_FRACTIONS)]]
+    assert to_goal == sorted(to_goal, reverse=True) and to_goal[-1] > 1.0
+    row = {"group": "paper missions", "route": "a", "stages": 60, "difference_m": 2e-5, "fatrop_fallback": False}
+    rows = [dict(row, ipopt_ms=100.0, fatrop_ms=20.0, ipopt_solved=True, fatrop_solved=True, ipopt_iterations=40,
+                 fatrop_iterations=20),
+            dict(row, route="b", group="random fields", ipopt_ms=30.0, fatrop_ms=30.0, ipopt_solved=True,
+                 fatrop_solved=False, fatrop_fallback=True, difference_m=None, ipopt_iterations=9, fatrop_iterations=None)]
+    by = {g["group"]: g for g in summary(rows)}
+    assert by["paper missions"]["ratio"] == pytest.approx(5.0)
+    assert by["all routes"]["routes"] == 2 and by["all routes"]["fatrop_solved"] == 1
+    assert by["all routes"]["fallbacks"] == 1 and by["all routes"]["difference_m"] == pytest.approx(2e-5)
+    text = tables(rows, summary(rows))
+    assert "| a | 60 | 100 | 40 | 20 | 20 | 0.02 |" in text and "| b |" not in text   # fields: summary only
+    assert main(["--fields", "-1"]) == 2

@@ -730,6 +730,7 @@ class NmpcPlannerNode(LeanNode):
                            "to_go": f"{out.to_go:.3f}", "solver_failures": str(self.planner.failures),
                            "replans": str(self.planner.replans),
                            "route_optimizations": str(self.planner.refiner.attempts),
+                           "route_solver_fallbacks": str(self.planner.refiner.fallbacks),
                            "route_pending": "yes" if self._route is not None else "no"})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
