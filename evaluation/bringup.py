@@ -403,6 +403,28 @@ class Monitor:
         self.node.destroy_node()
 
 
+def put_param(tree: dict, name: str, value) -> None:
+    """Set the dotted parameter ``name`` in a node's parameter mapping, nested (``planner.horizon``
+    as ``planner: {horizon: ...}``), in place of any spelling of it already there: a parameter file
+    that holds one parameter both nested and flat gives the node the nested value."""
+    parts = name.split(".")
+
+    def drop(t: dict, rest: list[str]) -> None:
+        for i in range(1, len(rest) + 1):
+            key = ".".join(rest[:i])
+            if i == len(rest):
+                t.pop(key, None)
+            elif isinstance(t.get(key), dict):
+                drop(t[key], rest[i:])
+
+    drop(tree, parts)
+    for p in parts[:-1]:
+        if not isinstance(tree.get(p), dict):
+            tree[p] = {}
+        tree = tree[p]
+    tree[parts[-1]] = value
+
+
 def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, list[Path]]:
     pdir = out / "params"
     pdir.mkdir(parents=True, exist_ok=True)
@@ -425,7 +447,7 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     if args.record and not any(f.kind == "drop_points" for f in faults):   # localizer, perception, recorder
         params["sim_bridge"]["startup_scan_subscribers"] = 3
     for node, name, value in getattr(args, "set", ()):
-        params[node][name] = value
+        put_param(params[node], name, value)
     files = {}
     for node, values in params.items():
         run_file = pdir / f"{node}.yaml"

@@ -6,7 +6,7 @@ Each sweep varies one size, one after the other in one run:
 - obstacles: the paper's forward obstacle mission with its five obstacles plus seeded random ones off its
   straight line, ``K`` of them in the OCP's slots (``planner.max_obstacles = K``): the median control solve
   over closed-loop steps for IPOPT and ``rti`` (its automatic QP, hpipm), and the route optimisation's
-  solve (``nmpc_planner.trajopt``, its slots filled likewise);
+  solve by each route solver (``nmpc_planner.trajopt``, its slots filled likewise);
 - horizon: the same mission with its five obstacles, the control solve at horizon ``N``;
 - route length: the route optimisation of a straight obstacle-free mission of ``L`` metres (the stage
   count grows with the length in buckets of ``nmpc_planner.trajopt.STAGE_BUCKETS``);
@@ -34,6 +34,7 @@ COUNTS = (0, 5, 10, 20, 40)
 HORIZONS = (20, 40, 60, 90, 120)
 ROUTE_LENGTHS = (12.0, 24.0, 48.0, 96.0)
 BACKENDS = ("ipopt", "rti")
+ROUTE_SOLVERS = ("fatrop", "ipopt")
 
 
 def _mission():
@@ -87,14 +88,15 @@ def control_row(backend: str, count: int, steps: int, horizon: int | None = None
             "p95_ms": float(np.percentile(t, 95))}
 
 
-def route_row(count: int, repeats: int = 3, length: float | None = None) -> dict:
-    """Median route-optimisation solve [ms] of the mission with ``count`` obstacles (as many slots),
-    or (``length``) of a straight obstacle-free mission of that many metres from the same start."""
+def route_row(count: int, repeats: int = 3, length: float | None = None, solver: str = "fatrop") -> dict:
+    """Median route-optimisation solve [ms] by ``solver`` of the mission with ``count`` obstacles (as
+    many slots), or (``length``) of a straight obstacle-free mission of that many metres from the same
+    start."""
     from nmpc_planner.planner import coarse_route
     from nmpc_planner.trajopt import RouteRefiner, stages_for
 
     sc = _mission()
-    s = dataclasses.replace(sc.settings, max_obstacles=max(count, 1))
+    s = dataclasses.replace(sc.settings, max_obstacles=max(count, 1), route_solver=solver)
     goal = sc.goal.state.copy()
     obstacles = field(count)[:max(count, 0)]
     if length is not None:
@@ -261,10 +263,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     obstacles = {f"control solve, {b}": [say(f"control {b} K={k}", control_row(b, k, args.steps)) for k in COUNTS]
                  for b in BACKENDS}
-    obstacles["route optimisation, ipopt"] = [say(f"route K={k}", route_row(k)) for k in COUNTS[1:]]
+    for sv in ROUTE_SOLVERS:
+        obstacles[f"route optimisation, {sv}"] = [say(f"route {sv} K={k}", route_row(k, solver=sv))
+                                                  for k in COUNTS[1:]]
     horizon = {f"control solve, {b}": [say(f"control {b} N={n}", control_row(b, 5, args.steps, horizon=n))
                                        for n in HORIZONS] for b in BACKENDS}
-    length = {"route optimisation, ipopt": [say(f"route L={v}", route_row(0, length=v)) for v in ROUTE_LENGTHS]}
+    length = {f"route optimisation, {sv}": [say(f"route {sv} L={v}", route_row(0, length=v, solver=sv))
+                                            for v in ROUTE_LENGTHS] for sv in ROUTE_SOLVERS}
 
     from perception.ndt import load_map
     from tt_common.resources import package_share
@@ -297,9 +302,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                            {"x": r["x"], "median_ms": r["sensing_ms"]} for r in stack]}})
     plot(sweeps, Path(args.plot))
     text = "\n\n".join(table(sw) for sw in sweeps)
-    notes = [f"- route length: stages {', '.join(str(r['stages']) for r in length['route optimisation, ipopt'])} "
-             f"for L = {', '.join(f'{v:g}' for v in ROUTE_LENGTHS)} m; solved "
-             f"{', '.join(r['solved'] for r in length['route optimisation, ipopt'])}.",
+    first = length[f"route optimisation, {ROUTE_SOLVERS[0]}"]
+    notes = [f"- route length: stages {', '.join(str(r['stages']) for r in first)} "
+             f"for L = {', '.join(f'{v:g}' for v in ROUTE_LENGTHS)} m; solved " + "; ".join(
+                 f"{sv} {', '.join(r['solved'] for r in length[f'route optimisation, {sv}'])}" for sv in ROUTE_SOLVERS)
+             + ".",
              f"- NDT: {NDT_SCANS} scans 0.1 m apart along the yard loop (the first two left out), matched "
              f"{', '.join(r['matched'] for r in maps)} (map sweep), {', '.join(r['matched'] for r in scans)} "
              f"(scan sweep); lidar azimuth steps {', '.join(f'{v:g}' for v in NDT_RESOLUTIONS)} deg, 16 channels."]
@@ -318,8 +325,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return f"{slope(sw['curves'][label], sw.get('low', 0.0)):.2f}"
         ipopt, rti = "control solve, ipopt", "control solve, rti"
         head = (f"log-log slopes: control vs obstacles {k(0, ipopt)} / {k(0, rti)} (IPOPT / rti), vs horizon "
-                f"{k(1, ipopt)} / {k(1, rti)}; route vs obstacles {k(0, 'route optimisation, ipopt')}, vs length "
-                f"{k(2, 'route optimisation, ipopt')}; NDT vs map points {k(3, 'NDT match')}, vs scan points "
+                f"{k(1, ipopt)} / {k(1, rti)}; route vs obstacles {k(0, 'route optimisation, fatrop')} / "
+                f"{k(0, 'route optimisation, ipopt')}, vs length {k(2, 'route optimisation, fatrop')} / "
+                f"{k(2, 'route optimisation, ipopt')} (fatrop / IPOPT); NDT vs map points {k(3, 'NDT match')}, vs scan points "
                 f"{k(4, 'NDT match')}" + (f"; sensing CPU vs rays {k(5, ' + '.join(SENSING))}" if args.stack else ""))
         write_report("scaling", "Scaling", "make bench", head,
                      "Median time [ms] against the size of the problem, one sweep after the other in one run, "

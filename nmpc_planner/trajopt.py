@@ -337,6 +337,8 @@ class RouteRefiner:
         self.fallbacks = 0
         """Routes that fatrop did not solve and IPOPT was asked to."""
         self.solve_times: list[float] = []
+        self.last = ""
+        """The last refinement in words: solver, travel, iterations, largest slack (or that it failed)."""
         self._lock = threading.Lock()
 
     def _optimizer(self, stages: int, solver: str | None = None) -> MissionOptimizer:
@@ -363,11 +365,16 @@ class RouteRefiner:
             obstacles = nearest_to_route(obstacles, route, self.slots)
             self.attempts += 1
             t0 = time.perf_counter()
+            solver = self.solver
             trajectory = self._optimizer(stages).solve(start, goal, direction, route, obstacles)
             if trajectory is None and self.solver != "ipopt":
                 self.fallbacks += 1
+                solver = f"ipopt after {self.solver}"
                 trajectory = self._optimizer(stages, "ipopt").solve(start, goal, direction, route, obstacles)
             self.solve_times.append(time.perf_counter() - t0)
+            self.last = (f"{solver}: {stages} stages, travel {trajectory.travel:.1f} m, {trajectory.iterations} "
+                         f"iterations, largest slack {trajectory.max_slack:.3f} m" if trajectory is not None
+                         else f"{solver}: not solved, the coarse route kept")
             if trajectory is None:
                 self.failures += 1
             return trajectory

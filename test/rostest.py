@@ -106,13 +106,14 @@ def node_args(node: str, scenario: Path, tmp_path: Path, known_obstacles: bool =
     files, then the scenario's parameters as tt-bringup writes them, then ``overrides``."""
     import yaml
 
-    from evaluation.bringup import node_param_files, stack_parameters
+    from evaluation.bringup import node_param_files, put_param, stack_parameters
     from evaluation.scenario import load_scenario
     values = stack_parameters(load_scenario(scenario), known_obstacles=known_obstacles)[node]
     if node == "nmpc_planner":
         # the tests' stand-ins for the simulator publish poses on their own schedule, not in lockstep
         values.update(input_lockstep=0.0)
-    values.update(overrides)
+    for name, value in overrides.items():
+        put_param(values, name, value)
     run = tmp_path / f"{node}.run.yaml"
     run.write_text(yaml.safe_dump({f"/**/{node}": {"ros__parameters": values}}))
     return [a for f in node_param_files(node, run) for a in ("--params-file", str(f))]

@@ -3,6 +3,7 @@
 import json
 import math
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -241,8 +242,8 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     assert code == 0, log
 
 
-def _goal_mid_mission(tmp_path, lockstep: bool):
-    """The planner on short_goal.yaml, a stand-in sim; once it tracks, a new /goal_pose 30 m away.
+def _goal_mid_mission(tmp_path, lockstep: bool, **overrides):
+    """The planner on short_goal.yaml, a stand-in sim; once it tracks, a new /goal_pose 50 m away.
     Returns (the last status before the goal and all after it, commanded tick stamps, sim time of
     the goal, end time, log)."""
     dom = domain_id()
@@ -252,13 +253,15 @@ def _goal_mid_mission(tmp_path, lockstep: bool):
     goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
     stand_in = _StandIn(probe, lockstep=lockstep)
     proc = start("nmpc_planner", dom, *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
-                                                 route_lockstep=lockstep), log=tmp_path / "planner.log")
+                                                 route_lockstep=lockstep, **overrides),
+                 log=tmp_path / "planner.log")
     try:
         while not any(s.get("mode") == "track" for s in status):   # the first route, then tracking
             stand_in.advance(stand_in.t + 0.5)
             assert stand_in.t < 60.0, "the planner never started tracking"
         before, t_goal = len(status), stand_in.t
-        goal_pub.publish(pose_stamped("map", stand_in.t, 30.0, -5.0, 0.0))   # a long route: a long solve
+        # a long route (over 48 m: the 180-stage problem), so its solve outlasts a tick on any machine
+        goal_pub.publish(pose_stamped("map", stand_in.t, 40.0, 30.0, 0.0))
         while not any(s.get("route_pending") == "yes" for s in status[before:]) or status[-1].get(
                 "route_pending") != "no":
             stand_in.advance(stand_in.t + 0.2)
@@ -282,10 +285,10 @@ def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
     assert pending and all(s["mode"] == "track" and s["solver_status"] for s in pending), after
     # (no assertion on missed deadlines here: with the stand-in running free, a busy machine can make a
     # control solve outlast a tick whatever the route thread does; the lockstep test below asserts it)
-    # the distance is to the new goal (30.4 m; the old one was 10 m away). Latency compensation moves the
+    # the distance is to the new goal (50 m; the old one was 10 m away). Latency compensation moves the
     # standing stand-in by the commands sent since its pose's stamp, which depends on message timing
     # (up to about 0.1 s at 1 m/s, and more on a loaded machine): hence not a centimetre tolerance
-    assert float(after[-1]["distance_to_goal"]) == pytest.approx(math.hypot(30.0, 5.0), abs=0.3)
+    assert float(after[-1]["distance_to_goal"]) == pytest.approx(math.hypot(40.0, 30.0), abs=0.3)
     assert re.search(r"route to the new goal in ([0-9.]+) s \(off the control thread\)", log), log
     expected = [round(0.2 * k, 2) for k in range(math.ceil(5 * t_goal), int(5 * t_end) - 1)]
     assert set(expected) <= ticks, sorted(set(expected) - ticks)      # a command for every tick
@@ -294,7 +297,9 @@ def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
 def test_planner_in_route_lockstep_holds_the_tick_for_the_route(tmp_path):
     import re
 
-    after, ticks, t_goal, t_end, log = _goal_mid_mission(tmp_path, lockstep=True)
+    # eight obstacle slots in the route problem (one obstacle, the rest far away): a solve of several
+    # ticks, so that holding the tick for it shows
+    after, ticks, t_goal, t_end, log = _goal_mid_mission(tmp_path, lockstep=True, **{"planner.max_obstacles": 8})
     solve = float(re.search(r"route to the new goal in ([0-9.]+) s", log).group(1))
     assert solve > 0.2, log                                  # longer than a tick in wall time, and yet
     pending = [s for s in after if s.get("route_pending") == "yes"]
@@ -371,11 +376,25 @@ def test_bringup_set_reaches_the_nodes_run_parameters(tmp_path):
     from evaluation.scenario import load_scenario
     args = argparse.Namespace(known_obstacles=False, realtime=False, gui=False, record=False,
                               set=[parse_set("sim_bridge:lidar.resolution_deg=0.4"),
-                                   parse_set("nmpc_planner:planner.transient_plan=false")])
+                                   parse_set("nmpc_planner:planner.transient_plan=false"),
+                                   parse_set("nmpc_planner:planner.route_solver=fatrop")])
     files = _write_params(tmp_path, load_scenario(SHORT), args)
     sim = yaml.safe_load(files["sim_bridge"][-1].read_text())["/**/sim_bridge"]["ros__parameters"]
     planner = yaml.safe_load(files["nmpc_planner"][-1].read_text())["/**/nmpc_planner"]["ros__parameters"]
-    assert sim["lidar.resolution_deg"] == 0.4 and planner["planner.transient_plan"] is False
+    # one spelling of each, nested where the run file nests its section (it held planner.* nested:
+    # a flat duplicate lost to it)
+    assert sim["lidar"]["resolution_deg"] == 0.4 and "lidar.resolution_deg" not in sim
+    assert planner["planner"]["transient_plan"] is False and planner["planner"]["route_solver"] == "fatrop"
+    assert not any(k.startswith("planner.") for k in planner)
+    # and the node's parameters, read the way rclpy reads the node's parameter files, carry them
+    probe = ("import sys, rclpy\nfrom rclpy.node import Node\n"
+             "rclpy.init(args=['--ros-args'] + [a for f in sys.argv[1:] for a in ('--params-file', f)])\n"
+             "n = Node('nmpc_planner')\n"
+             "print(n.declare_parameter('planner.route_solver', 'none').value, "
+             "n.declare_parameter('planner.transient_plan', True).value)\n")
+    res = subprocess.run([sys.executable, "-c", probe, *map(str, files["nmpc_planner"])], capture_output=True,
+                         text=True, timeout=120, env=env_for(domain_id()))
+    assert res.stdout.split() == ["fatrop", "False"], res.stderr
 
 
 def test_bringup_stops_every_node_on_sigterm(tmp_path):

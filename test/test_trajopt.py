@@ -107,6 +107,7 @@ def test_ipopt_takes_over_a_route_that_fatrop_does_not_solve(monkeypatch):
     traj = refiner.refine(sc.start, sc.goal.state[:3], sc.direction_sign(), route, sc.obstacles)
     assert traj is not None and refiner.fallbacks == 1 and refiner.failures == 0
     assert ("ipopt", stages_for(route)) in refiner._cache
+    assert refiner.last.startswith(f"ipopt after fatrop: {stages_for(route)} stages, travel {traj.travel:.1f} m")
 
 
 def test_the_route_bench_re_plans_from_along_the_solved_route_and_summarises_per_group():

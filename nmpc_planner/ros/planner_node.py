@@ -660,10 +660,15 @@ class NmpcPlannerNode(LeanNode):
         (future, job, owner, t0), self._route = self._route, None
         if owner is self.planner:
             try:
-                self.planner.install(job, future.result())
+                result = future.result()
+                self.planner.install(job, result)
                 what = (f"re-planned around {len(job.obstacles)} obstacles" if job.replan else
                         "to the new goal" if job.reset else "updated")
-                self.get_logger().info(f"route {what} in {time.perf_counter() - t0:.2f} s (off the control thread)")
+                # a new route (not a transient) was refined by this job: say how
+                optimised = (f"; {job.refiner.last}" if result[1] is not None and job.refiner is not None
+                             and job.settings.route_optimize else "")
+                self.get_logger().info(f"route {what} in {time.perf_counter() - t0:.2f} s (off the control thread)"
+                                       f"{optimised}")
             except NoRouteError as exc:
                 self._end_mission(t, f"failed: no_route: {exc}")
                 return False
