@@ -93,7 +93,7 @@ def measure(items: list[Route], repeats: int) -> list[dict]:
                 solutions[solver] = refiner.refine(item.start, sc.goal.state[:3], sc.direction_sign(), route,
                                                    sc.obstacles)
                 times[solver].append(refiner.solve_times[-1])
-                row[f"{solver}_fallback"] = refiner.fallbacks > fallbacks
+                row[f"{solver}_fallback"] = row.get(f"{solver}_fallback", False) or refiner.fallbacks > fallbacks
         for solver in SOLVERS:
             sol = solutions[solver]
             row[f"{solver}_ms"] = 1e3 * float(np.median(times[solver]))

@@ -78,6 +78,10 @@ def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np
     return states, steer
 
 
+RATE_FRACTION = 0.7
+"""Share of the steering-rate limit (per metre of travel) that a route may use; the tracker keeps the rest."""
+SLACK_WEIGHT = 1.0e3
+"""Cost per metre of obstacle-margin slack, per stage."""
 FATROP_MU_INIT = 1e-2
 """fatrop's initial barrier parameter: the warm start from the coarse route is close enough that
 fatrop's default (0.1) only adds iterations (about three times as many on the paper's obstacle
@@ -117,8 +121,8 @@ class MissionOptimizer:
         gaps = X[:, 1:] - step.map(M)(X[:, :-1], D.T, h, p_dir)
         rate_per_m = s.steer_rate_max / max(s.speed_max, 1e-6)
         dd = D[1:] - D[:-1]
-        g = [ca.vec(X[:, 0] - p_start), ca.vec(gaps), dd - 0.7 * rate_per_m * h, dd + 0.7 * rate_per_m * h,
-             X[0:3, M] - p_goal]
+        g = [ca.vec(X[:, 0] - p_start), ca.vec(gaps), dd - RATE_FRACTION * rate_per_m * h,
+             dd + RATE_FRACTION * rate_per_m * h, X[0:3, M] - p_goal]
         lbg = [np.zeros(NX), np.zeros(NX * M), np.full(M - 1, -np.inf), np.zeros(M - 1), np.zeros(3)]
         ubg = [np.zeros(NX), np.zeros(NX * M), np.zeros(M - 1), np.full(M - 1, np.inf), np.zeros(3)]
         cost = T + steer_weight * ca.sumsqr(dd) / h
@@ -130,7 +134,7 @@ class MissionOptimizer:
             g.append(ca.vec(clear.map(M)(X[:, 1:], S[1:].T, p_obs)))
             lbg.append(np.zeros(len(rows) * M))
             ubg.append(np.full(len(rows) * M, np.inf))
-        cost += 1.0e3 * ca.sum1(S)
+        cost += SLACK_WEIGHT * ca.sum1(S)
         w = ca.vertcat(ca.vec(X), D, S, T)
         p = ca.vertcat(p_start, p_goal, p_dir, ca.vec(p_obs))
         nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}
@@ -139,13 +143,20 @@ class MissionOptimizer:
                           "acceptable_tol": 1e-4, "mu_strategy": "adaptive", "linear_solver": "mumps"}}
         self._solver = ca.nlpsol("mission", "ipopt", nlp, opts)
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
-        # variable bounds
-        inf = np.inf
-        lx = np.tile([-inf, -inf, -inf, -self.hitch_bound], (M + 1, 1))
-        ux = np.tile([inf, inf, inf, self.hitch_bound], (M + 1, 1))
-        (x0, x1), (y0, y1) = s.x_range, s.y_range
-        lx[:, 0], ux[:, 0], lx[:, 1], ux[:, 1] = x0, x1, y0, y1
-        self._lx, self._ux = lx, ux
+
+    def _state_box(self, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds (M+1, NX) of the vehicle states: the position box, the hitch bound; the first row
+        widened to hold the start, which may sit outside them (a jackknife, a start at the box edge)."""
+        (x0, x1), (y0, y1), inf = self.settings.x_range, self.settings.y_range, np.inf
+        lx = np.tile([x0, y0, -inf, -self.hitch_bound], (self.M + 1, 1))
+        ux = np.tile([x1, y1, inf, self.hitch_bound], (self.M + 1, 1))
+        lx[0], ux[0] = np.minimum(lx[0], start), np.maximum(ux[0], start)
+        return lx, ux
+
+    @staticmethod
+    def _travel(length: float) -> tuple[float, float, float]:
+        """Lower bound, upper bound and first guess [m] of the total travel of a coarse route of ``length``."""
+        return max(0.5 * length, 0.5), 4.0 * length + 10.0, max(length, 0.5)
 
     def _inputs(self, start, goal, direction: int, route, obstacles):
         """``(start, states, steer, length, p)``: the warm start from the coarse route, its length and
@@ -166,12 +177,11 @@ class MissionOptimizer:
         """The mission from ``start`` (4,) to ``goal`` (x, y, yaw) warm-started on ``route`` (K, 2)."""
         M = self.M
         start, states, steer, length, p = self._inputs(start, goal, direction, route, obstacles)
-        lx, ux = self._lx.copy(), self._ux.copy()
-        # the start may sit outside the bounds (a jackknife, a start at the box edge)
-        lx[0], ux[0] = np.minimum(lx[0], start), np.maximum(ux[0], start)
-        lbw = np.concatenate([lx.ravel(), np.full(M, -self.steer_bound), np.zeros(M + 1), [max(0.5 * length, 0.5)]])
-        ubw = np.concatenate([ux.ravel(), np.full(M, self.steer_bound), np.full(M + 1, np.inf), [4.0 * length + 10.0]])
-        w0 = np.concatenate([np.clip(states, lx, ux).ravel(), steer, np.zeros(M + 1), [max(length, 0.5)]])
+        lx, ux = self._state_box(start)
+        t_lo, t_hi, t_guess = self._travel(length)
+        lbw = np.concatenate([lx.ravel(), np.full(M, -self.steer_bound), np.zeros(M + 1), [t_lo]])
+        ubw = np.concatenate([ux.ravel(), np.full(M, self.steer_bound), np.full(M + 1, np.inf), [t_hi]])
+        w0 = np.concatenate([np.clip(states, lx, ux).ravel(), steer, np.zeros(M + 1), [t_guess]])
         sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
         stats = self._solver.stats()
         if not stats.get("success", False):
@@ -202,7 +212,7 @@ class StagewiseMission(MissionOptimizer):
         f = rates_casadi(veh)
         p_start, p_goal, p_dir = ca.SX.sym("start", NX), ca.SX.sym("goal", 3), ca.SX.sym("dir")
         p_obs = ca.SX.sym("obs", 3, K)
-        rate_per_m = 0.7 * s.steer_rate_max / max(s.speed_max, 1e-6)
+        rate_per_m = RATE_FRACTION * s.steer_rate_max / max(s.speed_max, 1e-6)
         # one stage's dynamics and clearance rows as Functions, called per stage (fast to build)
         zs, vs, dirs = ca.SX.sym("z", NZ), ca.SX.sym("v", 2), ca.SX.sym("dir")
         x_next = rk4_step(f, zs[:NX], ca.vertcat(dirs, vs[0]), zs[NX + 1] / M)
@@ -216,37 +226,31 @@ class StagewiseMission(MissionOptimizer):
         # variables z_0, v_0, z_1, ..., z_M; per stage the dynamics gap first, then its path rows
         z = ca.SX.sym("z0", NZ)
         w, g, lbg, ubg, cost = [z], [], [], [], 0
+
+        def rows(expr, lo, hi) -> None:
+            g.append(expr)
+            lbg.append(np.broadcast_to(lo, expr.shape[0]))
+            ubg.append(np.broadcast_to(hi, expr.shape[0]))
+
         for k in range(M):
             v = ca.SX.sym(f"v{k}", 2)
             z_next = ca.SX.sym(f"z{k + 1}", NZ)
             w += [v, z_next]
-            g.append(z_next - step(z, v, p_dir))
-            lbg.append(np.zeros(NZ))
-            ubg.append(np.zeros(NZ))
+            rows(z_next - step(z, v, p_dir), 0.0, 0.0)
             if k == 0:   # the start; no previous steering, no slack
-                g.append(ca.vertcat(z[:NX + 1], z[NX + 2]) - ca.vertcat(p_start, 0.0, 0.0))
-                lbg.append(np.zeros(NX + 2))
-                ubg.append(np.zeros(NX + 2))
+                rows(ca.vertcat(z[:NX + 1], z[NX + 2]) - ca.vertcat(p_start, 0.0, 0.0), 0.0, 0.0)
             else:
                 h = z[NX + 1] / M
                 dd = v[0] - z[NX]
-                g += [dd - rate_per_m * h, dd + rate_per_m * h]
-                lbg.append([-np.inf, 0.0])
-                ubg.append([0.0, np.inf])
+                rows(ca.vertcat(dd - rate_per_m * h, dd + rate_per_m * h), [-np.inf, 0.0], [0.0, np.inf])
                 cost += steer_weight * dd ** 2 / h
                 if K:
-                    g.append(clear(z, p_obs))
-                    lbg.append(np.zeros(clear.size1_out(0)))
-                    ubg.append(np.full(clear.size1_out(0), np.inf))
-            cost += 1.0e3 * v[1]
+                    rows(clear(z, p_obs), 0.0, np.inf)
+            cost += SLACK_WEIGHT * v[1]
             z = z_next
-        g.append(z[0:3] - p_goal)
-        lbg.append(np.zeros(3))
-        ubg.append(np.zeros(3))
+        rows(z[0:3] - p_goal, 0.0, 0.0)
         if K:
-            g.append(clear(z, p_obs))
-            lbg.append(np.zeros(clear.size1_out(0)))
-            ubg.append(np.full(clear.size1_out(0), np.inf))
+            rows(clear(z, p_obs), 0.0, np.inf)
         cost += z[NX + 1]
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
         nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(p_start, p_goal, p_dir, ca.vec(p_obs)), "f": cost,
@@ -257,14 +261,13 @@ class StagewiseMission(MissionOptimizer):
             "fatrop": {"print_level": 0, "max_iter": 400, "tol": 1e-6, "mu_init": FATROP_MU_INIT}})
 
     def _bounds(self, start: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
-        """Variable bounds (z_0, v_0, z_1, ..., z_M stacked); the start state may sit outside the
-        box (a jackknife, a start at the box edge)."""
-        s, M, inf = self.settings, self.M, np.inf
-        (x0, x1), (y0, y1) = s.x_range, s.y_range
-        t_lo, t_hi = max(0.5 * length, 0.5), 4.0 * length + 10.0
-        lz = np.tile([x0, y0, -inf, -self.hitch_bound, -inf, t_lo, 0.0], (M + 1, 1))
-        uz = np.tile([x1, y1, inf, self.hitch_bound, inf, t_hi, inf], (M + 1, 1))
-        lz[0, :NX], uz[0, :NX] = np.minimum(lz[0, :NX], start), np.maximum(uz[0, :NX], start)
+        """Variable bounds (z_0, v_0, z_1, ..., z_M stacked): the vehicle states' box, the travel's
+        bounds, the slack non-negative."""
+        M, inf = self.M, np.inf
+        lx, ux = self._state_box(start)
+        t_lo, t_hi, _ = self._travel(length)
+        lz = np.column_stack([lx, np.full(M + 1, -inf), np.full(M + 1, t_lo), np.zeros(M + 1)])
+        uz = np.column_stack([ux, np.full(M + 1, inf), np.full(M + 1, t_hi), np.full(M + 1, inf)])
         lv = np.tile([-self.steer_bound, 0.0], (M, 1))
         uv = np.tile([self.steer_bound, inf], (M, 1))
         return self._stack(lz, lv), self._stack(uz, uv)
@@ -283,7 +286,7 @@ class StagewiseMission(MissionOptimizer):
         M = self.M
         start, states, steer, length, p = self._inputs(start, goal, direction, route, obstacles)
         lbw, ubw = self._bounds(start, length)
-        z0 = np.column_stack([states, np.concatenate([[0.0], steer]), np.full(M + 1, max(length, 0.5)),
+        z0 = np.column_stack([states, np.concatenate([[0.0], steer]), np.full(M + 1, self._travel(length)[2]),
                               np.zeros(M + 1)])
         w0 = np.clip(self._stack(z0, np.column_stack([steer, np.zeros(M)])), lbw, ubw)
         sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
