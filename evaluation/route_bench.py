@@ -99,6 +99,7 @@ def measure(items: list[Route], repeats: int) -> list[dict]:
             row[f"{solver}_ms"] = 1e3 * float(np.median(times[solver]))
             row[f"{solver}_solved"] = sol is not None
             row[f"{solver}_iterations"] = sol.iterations if sol is not None else None
+            row[f"{solver}_solves"] = sol.solves if sol is not None else None
         a, b = (solutions[s] for s in SOLVERS)
         row["difference_m"] = (float(np.max(np.hypot(*(a.states[:, :2] - b.states[:, :2]).T)))
                                if a is not None and b is not None else None)
@@ -120,6 +121,7 @@ def summary(rows: list[dict]) -> list[dict]:
             entry[s] = (float(np.median(t)), float(np.percentile(t, 95)), float(t.max()))
             entry[f"{s}_solved"] = sum(r[f"{s}_solved"] for r in sel)
         entry["fallbacks"] = sum(r["fatrop_fallback"] for r in sel)
+        entry["resolved"] = sum((r["fatrop_solves"] or 1) > 1 for r in sel)
         diffs = [r["difference_m"] for r in sel if r["difference_m"] is not None]
         entry["difference_m"] = max(diffs, default=None)
         entry["ratio"] = entry["ipopt"][0] / entry["fatrop"][0]
@@ -132,12 +134,12 @@ def tables(rows: list[dict], groups: list[dict]) -> str:
         return " / ".join(f"{x:.0f}" for x in v)
 
     lines = ["| routes | count | IPOPT median / p95 / max [ms] | fatrop median / p95 / max [ms] | IPOPT / fatrop "
-             "(medians) | solved IPOPT / fatrop | fatrop fell back to IPOPT | largest difference [mm] |",
-             "|---|---|---|---|---|---|---|---|"]
+             "(medians) | solved IPOPT / fatrop | fatrop solved again | fatrop fell back to IPOPT | largest difference [mm] |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for g in groups:
         diff = "-" if g["difference_m"] is None else f"{1e3 * g['difference_m']:.2f}"
         lines.append(f"| {g['group']} | {g['routes']} | {ms(g['ipopt'])} | {ms(g['fatrop'])} | {g['ratio']:.1f}x | "
-                     f"{g['ipopt_solved']} / {g['fatrop_solved']} | {g['fallbacks']} | {diff} |")
+                     f"{g['ipopt_solved']} / {g['fatrop_solved']} | {g['resolved']} | {g['fallbacks']} | {diff} |")
     lines += ["", "| route | stages | IPOPT [ms] | iterations | fatrop [ms] | iterations | difference [mm] |",
               "|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -167,7 +169,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(body)
     if args.report:
         from evaluation.reports import write_report
-        from nmpc_planner.trajopt import STAGE_BUCKETS
+        from nmpc_planner.trajopt import STAGE_BUCKETS, STAGE_OBSTACLES
         by = {g["group"]: g for g in groups}
         paper, every = by["paper missions"], by["all routes"]
         headline = (f"route optimisation median {every['fatrop'][0]:.0f} / {every['ipopt'][0]:.0f} ms (fatrop / IPOPT) "
@@ -177,8 +179,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"each `planner.route_solver`, every route solved {args.repeats} times by each in turn in one run "
                 f"(median per route): the paper's obstacle missions, their re-plans from 25 / 50 / 75 % along the "
                 f"route, and {args.fields} random fields per direction (`tt-fields`). fatrop solves the same "
-                f"problem stated stage-wise; the difference is the largest distance between the two solutions' "
-                f"trailer axle positions. Problems are built before the timing, as a node builds them at start-up: "
+                f"problem stated stage-wise, each stage with the clearance rows of its {STAGE_OBSTACLES} nearest "
+                f"obstacle slots (of `planner.max_obstacles`); a solution that a left-out slot's obstacle "
+                f"comes too close to is solved again (\"solved again\": routes that needed it). The difference is "
+                f"the largest distance between the two solutions' trailer axle positions. Problems are built before the timing, as a node builds them at start-up: "
                 f"all {len(STAGE_BUCKETS)} stage buckets in " + " / ".join(f"{builds[s]:.1f}" for s in SOLVERS) +
                 f" s (IPOPT / fatrop, median over the {len(refiners_measured)} settings measured). "
                 f"Run time {time.perf_counter() - t0:.0f} s.\n\n{body}")

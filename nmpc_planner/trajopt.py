@@ -56,6 +56,8 @@ class MissionTrajectory:
     iterations: int
     max_slack: float
     """Largest obstacle-margin violation the solution needed [m] (0 when the margin holds)."""
+    solves: int = 1
+    """NLP solves it took (the stage-wise problem solves again when a screened-out obstacle came too close)."""
 
 
 def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np.ndarray, stages: int,
@@ -82,6 +84,11 @@ RATE_FRACTION = 0.7
 """Share of the steering-rate limit (per metre of travel) that a route may use; the tracker keeps the rest."""
 SLACK_WEIGHT = 1.0e3
 """Cost per metre of obstacle-margin slack, per stage."""
+STAGE_OBSTACLES = 3
+"""Obstacle slots per stage in the stage-wise problem: each stage keeps the clearance rows of the slots
+nearest to it, which is all a route's stage comes near; the others are checked on the solution."""
+SCREEN_TOLERANCE = 1e-5
+"""How far [m] a solution may violate the route margin of an obstacle its stages left out."""
 FATROP_MU_INIT = 1e-2
 """fatrop's initial barrier parameter: the warm start from the coarse route is close enough that
 fatrop's default (0.1) only adds iterations (about three times as many on the paper's obstacle
@@ -202,16 +209,22 @@ class StagewiseMission(MissionOptimizer):
     steering (for the rate limit), the total travel carried along as a constant state (instead of
     one variable coupling all stages), the stage's obstacle slack (set by the previous stage's
     control); the control is ``(d_k, s_{k+1})``. Same cost, constraints and solution as
-    :class:`MissionOptimizer`'s problem."""
+    :class:`MissionOptimizer`'s problem, except that each stage states the clearance of its
+    :data:`STAGE_OBSTACLES` nearest obstacle slots only (the rest are checked on the solution): an
+    interior-point iteration's work grows with the inequality rows, and a stage of a route comes near
+    a few obstacles at most."""
 
     solver = "fatrop"
     NZ = NX + 3
+    SCREEN_ROUNDS = 3
+    """Solves of one route at most: the first, and re-solves after a screened-out obstacle came too close."""
 
     def _build(self, steer_weight: float) -> None:
         s, veh, M, K, NZ = self.settings, self.vehicle, self.M, self.K, self.NZ
+        self.J = J = min(K, STAGE_OBSTACLES)
         f = rates_casadi(veh)
         p_start, p_goal, p_dir = ca.SX.sym("start", NX), ca.SX.sym("goal", 3), ca.SX.sym("dir")
-        p_obs = ca.SX.sym("obs", 3, K)
+        p_obs = ca.SX.sym("obs", 3 * J, M)   # column k - 1: the obstacles of stage k
         rate_per_m = RATE_FRACTION * s.steer_rate_max / max(s.speed_max, 1e-6)
         # one stage's dynamics and clearance rows as Functions, called per stage (fast to build)
         zs, vs, dirs = ca.SX.sym("z", NZ), ca.SX.sym("v", 2), ca.SX.sym("dir")
@@ -220,9 +233,14 @@ class StagewiseMission(MissionOptimizer):
         clear = None
         if K:
             circles = circle_list(veh, s.tractor_circles, s.trailer_circles)
-            obs = ca.SX.sym("o", 3, K)
-            rows = [c + zs[NX + 2] for c in obstacle_clearances(zs[:NX], veh, circles, obs, self.margin)]
-            clear = ca.Function("clear", [zs, obs], [ca.vertcat(*rows)])
+            obs = ca.SX.sym("o", 3 * J)
+            rows_j = obstacle_clearances(zs[:NX], veh, circles, ca.reshape(obs, 3, J), self.margin)
+            clear = ca.Function("clear", [zs, obs], [ca.vertcat(*rows_j) + zs[NX + 2]])
+            # every slot's clearance per circle, to choose each stage's obstacles and to check them all
+            obs_k = ca.SX.sym("o", 3, K)
+            every = ca.Function("every", [zs, obs_k],
+                                [ca.vertcat(*obstacle_clearances(zs[:NX], veh, circles, obs_k, self.margin))])
+            self._every, self._circles = every.map(M + 1), len(circles)
         # variables z_0, v_0, z_1, ..., z_M; per stage the dynamics gap first, then its path rows
         z = ca.SX.sym("z0", NZ)
         w, g, lbg, ubg, cost = [z], [], [], [], 0
@@ -245,12 +263,12 @@ class StagewiseMission(MissionOptimizer):
                 rows(ca.vertcat(dd - rate_per_m * h, dd + rate_per_m * h), [-np.inf, 0.0], [0.0, np.inf])
                 cost += steer_weight * dd ** 2 / h
                 if K:
-                    rows(clear(z, p_obs), 0.0, np.inf)
+                    rows(clear(z, p_obs[:, k - 1]), 0.0, np.inf)
             cost += SLACK_WEIGHT * v[1]
             z = z_next
         rows(z[0:3] - p_goal, 0.0, 0.0)
         if K:
-            rows(clear(z, p_obs), 0.0, np.inf)
+            rows(clear(z, p_obs[:, M - 1]), 0.0, np.inf)
         cost += z[NX + 1]
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
         nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(p_start, p_goal, p_dir, ca.vec(p_obs)), "f": cost,
@@ -281,21 +299,50 @@ class StagewiseMission(MissionOptimizer):
         head = w[:-self.NZ].reshape(self.M, self.NZ + 2)
         return np.vstack([head[:, :self.NZ], w[-self.NZ:]])
 
+    def clearances(self, z: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        """(K, M+1): per obstacle slot and stage, the clearance of the closest covering circle less the
+        route margin (>= 0 where the margin holds), for the stage states ``z`` (M+1, NZ) or (M+1, NX)."""
+        z = np.column_stack([z[:, :NX], np.zeros((self.M + 1, self.NZ - NX))])
+        rows = np.asarray(self._every(z.T, obstacles.T))
+        return rows.reshape(self._circles, self.K, self.M + 1).min(axis=0)
+
+    def _stage_obstacles(self, z: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        """Per stage 1..M the :data:`STAGE_OBSTACLES` slots closest to the vehicle in states ``z``, as the
+        parameter block (3 J, M)."""
+        if self.J == self.K:
+            return np.tile(obstacles.ravel()[:, None], (1, self.M))
+        nearest = np.argsort(self.clearances(z, obstacles)[:, 1:], axis=0, kind="stable")[:self.J]
+        return obstacles[nearest.T].reshape(self.M, 3 * self.J).T
+
     def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
               obstacles: np.ndarray) -> MissionTrajectory | None:
+        """As :meth:`MissionOptimizer.solve`. Each stage holds the clearance rows of its
+        :data:`STAGE_OBSTACLES` nearest slots only (nearest to the warm start); the solution is then
+        checked against every slot, and solved again from itself, each stage with the slots nearest to
+        it, while one that was left out violates the margin (at most :attr:`SCREEN_ROUNDS` solves;
+        None when the last still does)."""
         M = self.M
         start, states, steer, length, p = self._inputs(start, goal, direction, route, obstacles)
+        head, slots = p[:NX + 4], p[NX + 4:].reshape(self.K, 3)
         lbw, ubw = self._bounds(start, length)
         z0 = np.column_stack([states, np.concatenate([[0.0], steer]), np.full(M + 1, self._travel(length)[2]),
                               np.zeros(M + 1)])
-        w0 = np.clip(self._stack(z0, np.column_stack([steer, np.zeros(M)])), lbw, ubw)
-        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
-        stats = self._solver.stats()
-        if not stats.get("success", False):
-            return None
-        z = self._states(np.asarray(sol["x"]).ravel())
-        return MissionTrajectory(z[:, :NX], z[1:, NX], float(z[0, NX + 1]), int(stats.get("iter_count", -1)),
-                                 float(np.max(z[:, NX + 2])))
+        w = np.clip(self._stack(z0, np.column_stack([steer, np.zeros(M)])), lbw, ubw)
+        z, iterations = self._states(w), 0
+        for solves in range(1, self.SCREEN_ROUNDS + 1):
+            stage_obs = self._stage_obstacles(z, slots) if self.K else np.zeros((0, M))
+            sol = self._solver(x0=w, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg,
+                               p=np.concatenate([head, stage_obs.T.ravel()]))
+            stats = self._solver.stats()
+            iterations += int(stats.get("iter_count", 0))
+            if not stats.get("success", False):
+                return None
+            w = np.asarray(sol["x"]).ravel()
+            z = self._states(w)
+            if self.J == self.K or np.min(self.clearances(z, slots)[:, 1:] + z[1:, NX + 2]) >= -SCREEN_TOLERANCE:
+                return MissionTrajectory(z[:, :NX], z[1:, NX], float(z[0, NX + 1]), iterations,
+                                         float(np.max(z[:, NX + 2])), solves)
+        return None
 
 
 ROUTE_SOLVERS = {"ipopt": MissionOptimizer, "fatrop": StagewiseMission}
@@ -376,7 +423,8 @@ class RouteRefiner:
                 trajectory = self._optimizer(stages, "ipopt").solve(start, goal, direction, route, obstacles)
             self.solve_times.append(time.perf_counter() - t0)
             self.last = (f"{solver}: {stages} stages, travel {trajectory.travel:.1f} m, {trajectory.iterations} "
-                         f"iterations, largest slack {trajectory.max_slack:.3f} m" if trajectory is not None
+                         f"iterations" + (f" in {trajectory.solves} solves" if trajectory.solves > 1 else "") +
+                         f", largest slack {trajectory.max_slack:.3f} m" if trajectory is not None
                          else f"{solver}: not solved, the coarse route kept")
             if trajectory is None:
                 self.failures += 1

@@ -121,15 +121,40 @@ def test_the_route_bench_re_plans_from_along_the_solved_route_and_summarises_per
     # each re-plan starts further along towards the goal
     to_goal = [np.hypot(*(r.start[:2] - r.scenario.goal.state[:2])) for r in replans[:len(REPLAN_FRACTIONS)]]
     assert to_goal == sorted(to_goal, reverse=True) and to_goal[-1] > 1.0
-    row = {"group": "paper missions", "route": "a", "stages": 60, "difference_m": 2e-5, "fatrop_fallback": False}
+    row = {"group": "paper missions", "route": "a", "stages": 60, "difference_m": 2e-5, "fatrop_fallback": False,
+           "fatrop_solves": 2}
     rows = [dict(row, ipopt_ms=100.0, fatrop_ms=20.0, ipopt_solved=True, fatrop_solved=True, ipopt_iterations=40,
                  fatrop_iterations=20),
             dict(row, route="b", group="random fields", ipopt_ms=30.0, fatrop_ms=30.0, ipopt_solved=True,
-                 fatrop_solved=False, fatrop_fallback=True, difference_m=None, ipopt_iterations=9, fatrop_iterations=None)]
+                 fatrop_solved=False, fatrop_fallback=True, difference_m=None, ipopt_iterations=9, fatrop_iterations=None,
+                 fatrop_solves=None)]
     by = {g["group"]: g for g in summary(rows)}
     assert by["paper missions"]["ratio"] == pytest.approx(5.0)
     assert by["all routes"]["routes"] == 2 and by["all routes"]["fatrop_solved"] == 1
     assert by["all routes"]["fallbacks"] == 1 and by["all routes"]["difference_m"] == pytest.approx(2e-5)
+    assert by["paper missions"]["resolved"] == 1 and by["random fields"]["resolved"] == 0
     text = tables(rows, summary(rows))
     assert "| a | 60 | 100 | 40 | 20 | 20 | 0.02 |" in text and "| b |" not in text   # fields: summary only
     assert main(["--fields", "-1"]) == 2
+
+
+@pytest.mark.parametrize("rounds, solved", [(StagewiseMission.SCREEN_ROUNDS, True), (1, False)])
+def test_a_screened_out_obstacle_that_comes_too_close_is_solved_again(monkeypatch, rounds, solved):
+    # one obstacle per stage, chosen on the warm start: the first solution cuts past an obstacle its
+    # stages left out; the check catches it and the re-solve (each stage with the obstacle nearest
+    # to that solution) lands on IPOPT's solution; with no re-solve allowed, the route is refused
+    name = "forward_obstacles"
+    sc, _, ipopt = _solve(name, "ipopt")
+    route = _route(sc)
+    monkeypatch.setattr("nmpc_planner.trajopt.STAGE_OBSTACLES", 1)
+    monkeypatch.setattr(StagewiseMission, "SCREEN_ROUNDS", rounds)
+    opt = StagewiseMission(sc.settings, sc.vehicle, stages_for(route), len(sc.obstacles))
+    assert opt.J == 1
+    traj = opt.solve(sc.start, sc.goal.state[:3], sc.direction_sign(), route, sc.obstacles)
+    if not solved:
+        assert traj is None
+        return
+    assert traj.solves >= 2 and traj.max_slack < 1e-6
+    assert np.min(opt.clearances(traj.states, sc.obstacles)) >= -1e-5
+    assert traj.travel == pytest.approx(ipopt.travel, abs=1e-4)
+    assert np.abs(traj.states - ipopt.states).max() < 1e-3
