@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test demo paper bound bench fields faults moving transients fullstack fullstack-realtime localization detection map clean
+.PHONY: venv test demo paper bound bench fields faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -35,6 +35,10 @@ fullstack: venv
 # the same, paced at wall-clock time (--realtime): real-time factor 1 and missed control deadlines
 fullstack-realtime: venv
 	$(BATCH) config/suites/fullstack_realtime.yaml --out $(OUT)/fullstack_realtime
+
+# the same, each run recording a rosbag2 (--record): docs/results/fullstack-record.md
+fullstack-record: venv
+	$(BATCH) config/suites/fullstack_record.yaml --out $(OUT)/fullstack_record
 
 # the solver backends side by side, a control step broken down, the route solvers side by side, how
 # the costs grow: docs/results/bench.md, step.md, route.md, scaling.md

@@ -63,7 +63,7 @@
       global_route: true  # Point-to-point missions with obstacles follow a coarse visibility-graph route (avoids the local minima of a short horizon); false = the paper's goal-only reference.
       route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m]. (range [0.05, 20])
       route_optimize: true  # The coarse route is refined by one whole-mission trajectory optimisation into a feasible path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is.
-      route_solver: ipopt  # Solver of that optimisation: ``ipopt`` (the problem with the total travel as one variable) or ``fatrop`` (the problem stated stage-wise for a Riccati interior point, several times faster on long routes; IPOPT takes over a route that fatrop does not solve). (one of ipopt, fatrop; read-only)
+      route_solver: fatrop  # Solver of that optimisation: ``fatrop`` (the problem stated stage-wise for a Riccati interior point, each stage with its nearest obstacles, about ten times faster on long routes; IPOPT takes over a route that fatrop does not solve) or ``ipopt`` (the problem with the total travel as one variable and every obstacle on every stage). (one of ipopt, fatrop; read-only)
       transient_plan: true  # Path missions plan the transients that the path's steady state does not hold (a start off it, a curvature change ahead) with the smallest possible max path error, and track the plans (nmpc_planner.transient); false = the path's steady state from the first stage.
       transient_horizon: 60.0  # Longest planned transient [s] (never past 80 % of the path left). (range [1, 600])
       max_iter: 200  # Iteration cap of the NLP solver per step. (range [1, 10000])

@@ -39,8 +39,8 @@ from tt_common.resources import package_share
 from evaluation.reports import cm
 
 MODES = ("headless", "fullstack")
-SUITE_KEYS = ("suite", "description", "mode", "timeout", "realtime", "workers", "report", "cases")
-CASE_KEYS = ("scenario", "fields", "mode", "set", "grid", "faults", "timeout", "realtime", "name")
+SUITE_KEYS = ("suite", "description", "mode", "timeout", "realtime", "record", "workers", "report", "cases")
+CASE_KEYS = ("scenario", "fields", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name")
 REPORT_KEYS = ("name", "title", "command", "summary")
 FAILED = ("crash", "wall_timeout")
 """Outcomes of a case whose process did not end with its own verdict (a mission's own "timeout",
@@ -62,10 +62,12 @@ class Case:
     timeout: float = DEFAULT_TIMEOUT
     labels: dict = field(default_factory=dict, hash=False)
     """What the summary groups by: the scenario, the field's seed and direction, the grid values."""
+    record: bool = False
+    """Full stack: record a rosbag2 of the run (``tt-bringup --record``)."""
 
     def as_dict(self) -> dict:
         return {"id": self.id, "mode": self.mode, "scenario": self.scenario, "fault": self.fault,
-                "realtime": self.realtime, "timeout": self.timeout, "labels": self.labels}
+                "realtime": self.realtime, "record": self.record, "timeout": self.timeout, "labels": self.labels}
 
 
 @dataclass
@@ -148,6 +150,12 @@ def _fields_cases(spec: Any, where: str) -> list[tuple[str, dict, dict]]:
     return out
 
 
+def _flag(value: Any, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(f"{where}: expected true or false, got {value!r}")
+    return value
+
+
 def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[Case]:
     where = f"{where}: cases[{i}]"
     if not isinstance(entry, Mapping):
@@ -159,9 +167,9 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
     if mode not in MODES:
         raise ConfigError(f"{where}.mode: must be one of {', '.join(MODES)}, got {mode!r}")
     timeout = _positive(entry.get("timeout", defaults["timeout"]), f"{where}.timeout")
-    realtime = entry.get("realtime", defaults["realtime"])
-    if not isinstance(realtime, bool):
-        raise ConfigError(f"{where}.realtime: expected true or false, got {realtime!r}")
+    realtime, record = (_flag(entry.get(k, defaults[k]), f"{where}.{k}") for k in ("realtime", "record"))
+    if record and mode != "fullstack":
+        raise ConfigError(f"{where}.record: recording needs mode: fullstack (a rosbag2 of the ROS stack)")
     if "fields" in entry:
         bases = _fields_cases(entry["fields"], f"{where}.fields")
     else:
@@ -206,7 +214,7 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
                 case_id = _safe(label + suffix + (f"+{fault}" if fault else ""))
                 parse_scenario(scenario, source=f"{where} ({case_id})", base_dir=base)
                 cases.append(Case(case_id, mode, scenario, fault, realtime, timeout,
-                                  {**labels, **combo, "fault": fault}))
+                                  {**labels, **combo, "fault": fault}, record))
     return cases
 
 
@@ -226,11 +234,8 @@ def parse_suite(data: Mapping[str, Any], where: str, base: Path) -> Suite:
     mode = data.get("mode", "headless")
     if mode not in MODES:
         raise ConfigError(f"{where}: mode: must be one of {', '.join(MODES)}, got {mode!r}")
-    realtime = data.get("realtime", False)
-    if not isinstance(realtime, bool):
-        raise ConfigError(f"{where}: realtime: expected true or false, got {realtime!r}")
     defaults = {"mode": mode, "timeout": _positive(data.get("timeout", DEFAULT_TIMEOUT), f"{where}: timeout"),
-                "realtime": realtime}
+                **{k: _flag(data.get(k, False), f"{where}: {k}") for k in ("realtime", "record")}}
     report = data.get("report")
     if report is not None:
         if not isinstance(report, Mapping):
@@ -272,6 +277,8 @@ def case_command(case: Mapping, scenario_file: Path, out: Path) -> list[str]:
         cmd += ["--fault", str(case["fault"])]
     if case.get("realtime"):
         cmd.append("--realtime")
+    if case.get("record"):
+        cmd.append("--record")
     return cmd
 
 
@@ -438,6 +445,8 @@ def summary_fullstack(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
     metrics = [r["metrics"] for r in rows if r["metrics"]]
     realtime = any(r["metrics"] and r["metrics"].get("realtime") for r in rows)
     pace = "paced at wall-clock time" if realtime else "as fast as possible, lockstep"
+    if any(r["metrics"] and r["metrics"].get("recorded") for r in rows):
+        pace += ", recording a rosbag2 (tt-bringup --record)"
     text = (FULLSTACK_NOTE + "\n\n" + table(metrics) + f"\n\n({pace}; one case at a time.) CPU seconds per sim "
             "second of each process while the sim ran (from /proc):\n\n" + cpu_table(metrics))
     rtf = [m["real_time_factor"] for m in metrics if m.get("real_time_factor")]

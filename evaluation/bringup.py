@@ -699,7 +699,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             # CPU per sim second of each process while the sim ran (start-up builds excluded)
             "cpu_s_per_sim_s": {n: round((cpu1[n] - cpu0[n]) / sim_span, 4) for n in cpu1
                                 if n in cpu0 and cpu1[n] >= cpu0[n] and sim_span > 0},
-            "realtime": bool(args.realtime), "exit_codes": codes, "mission": monitor.mission,
+            "realtime": bool(args.realtime), "recorded": bool(args.record), "exit_codes": codes,
+            "mission": monitor.mission,
             "faults": [dataclasses.asdict(f) for f in faults],
             "diagnostics": monitor.diagnostics,
         })

@@ -12,6 +12,8 @@ FULLSTACK_NOTE = ("Each scenario through tt-bringup: PyBullet world and lidar, N
 
 PROCESSES = tuple(n.executable for n in stack_nodes("sim")) + ("tt-bringup",)
 """Every process of the simulated stack (tt_common/stack.py) and the launcher itself."""
+OPTIONAL = ("tt-record",)
+"""Processes of some runs only (the rosbag2 recorder): a column when a row has them."""
 
 
 
@@ -37,9 +39,10 @@ def table(rows: list[dict]) -> str:
 def cpu_table(rows: list[dict]) -> str:
     """CPU seconds each process spends per sim second (measured by tt-bringup from /proc): what
     bounds the real-time factor on this machine's two cores."""
-    lines = ["| scenario | " + " | ".join(PROCESSES) + " | total |", "|---|" + "---|" * (len(PROCESSES) + 1)]
+    names = PROCESSES + tuple(p for p in OPTIONAL if any(p in (m.get("cpu_s_per_sim_s") or {}) for m in rows))
+    lines = ["| scenario | " + " | ".join(names) + " | total |", "|---|" + "---|" * (len(names) + 1)]
     for m in rows:
         cpu = m.get("cpu_s_per_sim_s") or {}
-        cells = [f"{cpu[p]:.3f}" if p in cpu else "-" for p in PROCESSES]
+        cells = [f"{cpu[p]:.3f}" if p in cpu else "-" for p in names]
         lines.append(f"| {m['scenario']} | " + " | ".join(cells) + f" | {sum(cpu.values()):.3f} |")
     return "\n".join(lines)

@@ -171,10 +171,11 @@ class NmpcSettings:
     route_optimize: bool = True
     """The coarse route is refined by one whole-mission trajectory optimisation into a feasible
     path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is."""
-    route_solver: str = "ipopt"
-    """Solver of that optimisation: ``ipopt`` (the problem with the total travel as one variable) or
-    ``fatrop`` (the problem stated stage-wise for a Riccati interior point, several times faster on long
-    routes; IPOPT takes over a route that fatrop does not solve)."""
+    route_solver: str = "fatrop"
+    """Solver of that optimisation: ``fatrop`` (the problem stated stage-wise for a Riccati interior
+    point, each stage with its nearest obstacles, about ten times faster on long routes; IPOPT takes
+    over a route that fatrop does not solve) or ``ipopt`` (the problem with the total travel as one
+    variable and every obstacle on every stage)."""
     transient_plan: bool = True
     """Path missions plan the transients that the path's steady state does not hold (a start off it, a
     curvature change ahead) with the smallest possible max path error, and track the plans

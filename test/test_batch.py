@@ -38,6 +38,14 @@ def test_a_suite_expands_fields_grids_and_faults_into_named_cases(tmp_path):
     assert grid.scenario["planner"]["solver"] == "rti"               # the rest of the file is kept
     faulty = [c for c in suite.cases if c.mode == "fullstack"]
     assert [c.fault for c in faulty] == [None, "drop_pose:0.5"]
+    assert not any(c.record for c in suite.cases)
+    # a suite's record: true reaches each full-stack case's tt-bringup as --record, with the real-time pace
+    recorded = load_suite(_suite(tmp_path, [{"scenario": "fullstack_backward_obstacles"},
+                                            {"scenario": "fullstack_forward_loop", "record": False}],
+                                 mode="fullstack", record=True, realtime=True)).cases
+    assert [c.record for c in recorded] == [True, False]
+    commands = [batch.case_command(c.as_dict(), tmp_path / "s.yaml", tmp_path / "o") for c in recorded]
+    assert ["--record" in cmd for cmd in commands] == [True, False] and all("--realtime" in c for c in commands)
     # a waypoint file named relative to its scenario still resolves from the case's own folder
     loop = load_suite(_suite(tmp_path, [{"scenario": "fullstack_forward_loop", "mode": "fullstack"}])).cases[0]
     assert loop.scenario["path"]["file"].startswith("/")
@@ -48,6 +56,9 @@ def test_a_suite_expands_fields_grids_and_faults_into_named_cases(tmp_path):
     ([{"scenario": str(SHORT), "set": {"planer.horizon": 20}}], "planer"),
     ([{"fields": {"seeds": [5, 2]}}], "seeds"),
     ([{"scenario": str(SHORT), "faults": ["drop_pose:0.5"]}], "faults need mode: fullstack"),
+    ([{"scenario": str(SHORT), "record": True}], "recording needs mode: fullstack"),
+    ([{"scenario": "fullstack_backward_obstacles", "mode": "fullstack", "record": "yes"}],
+     "cases[0].record: expected true or false"),
     ([{"scenario": "fullstack_backward_obstacles", "mode": "fullstack", "faults": ["explode:1"]}], "explode"),
     ([{"scenario": str(SHORT)}, {"scenario": str(SHORT)}], "appears twice"),
     ([{"scenario": "no_such_scenario"}], "no_such_scenario"),
@@ -145,3 +156,14 @@ def test_progress_of_a_resumed_batch_paces_only_the_cases_run_now(monkeypatch):
     now[0] += 10.0
     p.update(70)              # 10 cases in 10 s: 30 left take 30 s
     assert p.eta() == 30.0
+
+
+def test_the_cpu_table_has_a_recorder_column_only_when_a_run_recorded():
+    from evaluation.fullstack_table import PROCESSES, cpu_table
+    plain = {"scenario": "a", "cpu_s_per_sim_s": {p: 0.1 for p in PROCESSES}}
+    recorded = {"scenario": "b", "cpu_s_per_sim_s": {**plain["cpu_s_per_sim_s"], "tt-record": 0.25}}
+    assert "tt-record" not in cpu_table([plain])
+    head, _, row_a, row_b = cpu_table([plain, recorded]).splitlines()
+    assert head.endswith("| tt-record | total |")
+    assert row_a.endswith(f"| - | {0.1 * len(PROCESSES):.3f} |")
+    assert row_b.endswith(f"| 0.250 | {0.1 * len(PROCESSES) + 0.25:.3f} |")

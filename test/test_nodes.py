@@ -259,6 +259,10 @@ def _goal_mid_mission(tmp_path, lockstep: bool, **overrides):
         while not any(s.get("mode") == "track" for s in status):   # the first route, then tracking
             stand_in.advance(stand_in.t + 0.5)
             assert stand_in.t < 60.0, "the planner never started tracking"
+        # a second of tracking first: without input lockstep the stand-in can outpace the planner's first
+        # ticks (a deadline missed at the start); what follows the goal is what these tests look at
+        stand_in.advance(stand_in.t + 1.0)
+        probe.spin_for(0.3)
         before, t_goal = len(status), stand_in.t
         # a long route (over 48 m: the 180-stage problem), so its solve outlasts a tick on any machine
         goal_pub.publish(pose_stamped("map", stand_in.t, 40.0, 30.0, 0.0))
