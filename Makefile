@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test demo paper bound bench fields faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper bound bench fields faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -18,6 +18,10 @@ $(VENV)/.installed: requirements.txt setup.py pyproject.toml scripts/setup_venv.
 
 test: venv
 	$(BIN)/python -m pytest -q test
+
+# the tests the default run leaves out (marked slow: long missions of backends other than the defaults)
+test-slow: venv
+	$(BIN)/python -m pytest -q test -m slow
 
 # the full stack on the default scenario: PyBullet + lidar + NDT + perception + NMPC, recorded
 demo: venv

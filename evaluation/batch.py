@@ -167,7 +167,9 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
     if mode not in MODES:
         raise ConfigError(f"{where}.mode: must be one of {', '.join(MODES)}, got {mode!r}")
     timeout = _positive(entry.get("timeout", defaults["timeout"]), f"{where}.timeout")
-    realtime, record = (_flag(entry.get(k, defaults[k]), f"{where}.{k}") for k in ("realtime", "record"))
+    realtime = _flag(entry.get("realtime", defaults["realtime"]), f"{where}.realtime")
+    # a suite's record: true is the default of its full-stack cases; a headless one asking for it is refused
+    record = _flag(entry.get("record", defaults["record"] and mode == "fullstack"), f"{where}.record")
     if record and mode != "fullstack":
         raise ConfigError(f"{where}.record: recording needs mode: fullstack (a rosbag2 of the ROS stack)")
     if "fields" in entry:

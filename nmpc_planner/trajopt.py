@@ -166,30 +166,32 @@ class MissionOptimizer:
         return max(0.5 * length, 0.5), 4.0 * length + 10.0, max(length, 0.5)
 
     def _inputs(self, start, goal, direction: int, route, obstacles):
-        """``(start, states, steer, length, p)``: the warm start from the coarse route, its length and
-        the parameter vector (obstacle slots beyond the given obstacles sit far away)."""
+        """``(start, states, steer, length, head, slots)``: the warm start from the coarse route, its
+        length, the parameters before the obstacles (start, goal, direction) and the obstacle slots
+        (K, 3) rows ``x, y, radius`` (slots beyond the given obstacles sit far away)."""
         start = np.asarray(start, float)
         states, steer = initial_guess(route, direction, start, np.asarray(goal, float), self.M, self.vehicle,
                                       self.hitch_bound, self.steer_bound)
         length = float(np.sum(np.hypot(*np.diff(states[:, :2], axis=0).T)))
-        obs = np.zeros((3, self.K))
-        obs[0:2, :] = 1.0e4
+        slots = np.zeros((self.K, 3))
+        slots[:, 0:2] = 1.0e4
         obstacles = np.asarray(obstacles, float).reshape(-1, 3)[:self.K]
-        obs[:, :len(obstacles)] = obstacles.T
-        p = np.concatenate([start, [goal[0], goal[1], states[-1, 2]], [float(direction)], obs.T.ravel()])
-        return start, states, steer, length, p
+        slots[:len(obstacles)] = obstacles
+        head = np.concatenate([start, [goal[0], goal[1], states[-1, 2]], [float(direction)]])
+        return start, states, steer, length, head, slots
 
     def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
               obstacles: np.ndarray) -> MissionTrajectory | None:
         """The mission from ``start`` (4,) to ``goal`` (x, y, yaw) warm-started on ``route`` (K, 2)."""
         M = self.M
-        start, states, steer, length, p = self._inputs(start, goal, direction, route, obstacles)
+        start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles)
         lx, ux = self._state_box(start)
         t_lo, t_hi, t_guess = self._travel(length)
         lbw = np.concatenate([lx.ravel(), np.full(M, -self.steer_bound), np.zeros(M + 1), [t_lo]])
         ubw = np.concatenate([ux.ravel(), np.full(M, self.steer_bound), np.full(M + 1, np.inf), [t_hi]])
         w0 = np.concatenate([np.clip(states, lx, ux).ravel(), steer, np.zeros(M + 1), [t_guess]])
-        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg, p=p)
+        sol = self._solver(x0=w0, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg,
+                           p=np.concatenate([head, slots.ravel()]))
         stats = self._solver.stats()
         if not stats.get("success", False):
             return None
@@ -237,9 +239,9 @@ class StagewiseMission(MissionOptimizer):
             rows_j = obstacle_clearances(zs[:NX], veh, circles, ca.reshape(obs, 3, J), self.margin)
             clear = ca.Function("clear", [zs, obs], [ca.vertcat(*rows_j) + zs[NX + 2]])
             # every slot's clearance per circle, to choose each stage's obstacles and to check them all
-            obs_k = ca.SX.sym("o", 3, K)
-            every = ca.Function("every", [zs, obs_k],
-                                [ca.vertcat(*obstacle_clearances(zs[:NX], veh, circles, obs_k, self.margin))])
+            xs, obs_k = ca.SX.sym("x", NX), ca.SX.sym("o", 3, K)
+            every = ca.Function("every", [xs, obs_k],
+                                [ca.vertcat(*obstacle_clearances(xs, veh, circles, obs_k, self.margin))])
             self._every, self._circles = every.map(M + 1), len(circles)
         # variables z_0, v_0, z_1, ..., z_M; per stage the dynamics gap first, then its path rows
         z = ca.SX.sym("z0", NZ)
@@ -302,16 +304,13 @@ class StagewiseMission(MissionOptimizer):
     def clearances(self, z: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
         """(K, M+1): per obstacle slot and stage, the clearance of the closest covering circle less the
         route margin (>= 0 where the margin holds), for the stage states ``z`` (M+1, NZ) or (M+1, NX)."""
-        z = np.column_stack([z[:, :NX], np.zeros((self.M + 1, self.NZ - NX))])
-        rows = np.asarray(self._every(z.T, obstacles.T))
+        rows = np.asarray(self._every(z[:, :NX].T, obstacles.T))
         return rows.reshape(self._circles, self.K, self.M + 1).min(axis=0)
 
-    def _stage_obstacles(self, z: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
-        """Per stage 1..M the :data:`STAGE_OBSTACLES` slots closest to the vehicle in states ``z``, as the
-        parameter block (3 J, M)."""
-        if self.J == self.K:
-            return np.tile(obstacles.ravel()[:, None], (1, self.M))
-        nearest = np.argsort(self.clearances(z, obstacles)[:, 1:], axis=0, kind="stable")[:self.J]
+    def _stage_obstacles(self, clearances: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+        """Per stage 1..M the :data:`STAGE_OBSTACLES` slots of the least ``clearances`` (K, M+1, from
+        :meth:`clearances`), as the parameter block (3 J, M)."""
+        nearest = np.argsort(clearances[:, 1:], axis=0, kind="stable")[:self.J]
         return obstacles[nearest.T].reshape(self.M, 3 * self.J).T
 
     def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
@@ -322,15 +321,20 @@ class StagewiseMission(MissionOptimizer):
         it, while one that was left out violates the margin (at most :attr:`SCREEN_ROUNDS` solves;
         None when the last still does)."""
         M = self.M
-        start, states, steer, length, p = self._inputs(start, goal, direction, route, obstacles)
-        head, slots = p[:NX + 4], p[NX + 4:].reshape(self.K, 3)
+        start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles)
         lbw, ubw = self._bounds(start, length)
         z0 = np.column_stack([states, np.concatenate([[0.0], steer]), np.full(M + 1, self._travel(length)[2]),
                               np.zeros(M + 1)])
         w = np.clip(self._stack(z0, np.column_stack([steer, np.zeros(M)])), lbw, ubw)
-        z, iterations = self._states(w), 0
+        screened = 0 < self.J < self.K
+        if not self.K:
+            stage_obs = np.zeros((0, M))
+        elif not screened:
+            stage_obs = np.tile(slots.ravel()[:, None], (1, M))
+        else:
+            stage_obs = self._stage_obstacles(self.clearances(self._states(w), slots), slots)
+        iterations = 0
         for solves in range(1, self.SCREEN_ROUNDS + 1):
-            stage_obs = self._stage_obstacles(z, slots) if self.K else np.zeros((0, M))
             sol = self._solver(x0=w, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg,
                                p=np.concatenate([head, stage_obs.T.ravel()]))
             stats = self._solver.stats()
@@ -339,9 +343,13 @@ class StagewiseMission(MissionOptimizer):
                 return None
             w = np.asarray(sol["x"]).ravel()
             z = self._states(w)
-            if self.J == self.K or np.min(self.clearances(z, slots)[:, 1:] + z[1:, NX + 2]) >= -SCREEN_TOLERANCE:
-                return MissionTrajectory(z[:, :NX], z[1:, NX], float(z[0, NX + 1]), iterations,
-                                         float(np.max(z[:, NX + 2])), solves)
+            if screened:
+                clearances = self.clearances(z, slots)
+                if np.min(clearances[:, 1:] + z[1:, NX + 2]) < -SCREEN_TOLERANCE:
+                    stage_obs = self._stage_obstacles(clearances, slots)
+                    continue
+            return MissionTrajectory(z[:, :NX], z[1:, NX], float(z[0, NX + 1]), iterations,
+                                     float(np.max(z[:, NX + 2])), solves)
         return None
 
 

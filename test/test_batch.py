@@ -46,6 +46,9 @@ def test_a_suite_expands_fields_grids_and_faults_into_named_cases(tmp_path):
     assert [c.record for c in recorded] == [True, False]
     commands = [batch.case_command(c.as_dict(), tmp_path / "s.yaml", tmp_path / "o") for c in recorded]
     assert ["--record" in cmd for cmd in commands] == [True, False] and all("--realtime" in c for c in commands)
+    mixed = load_suite(_suite(tmp_path, [{"scenario": "fullstack_backward_obstacles", "mode": "fullstack"},
+                                         {"scenario": str(SHORT)}], record=True)).cases
+    assert [c.record for c in mixed] == [True, False]       # the suite's default reaches full-stack cases only
     # a waypoint file named relative to its scenario still resolves from the case's own folder
     loop = load_suite(_suite(tmp_path, [{"scenario": "fullstack_forward_loop", "mode": "fullstack"}])).cases[0]
     assert loop.scenario["path"]["file"].startswith("/")

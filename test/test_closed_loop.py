@@ -40,11 +40,13 @@ def test_paper_start_error_is_near_the_physical_bound():
 
 @pytest.mark.parametrize("name, solver, shooting", [("forward_obstacles", "ipopt", "multiple"),
                                                      ("backward_obstacles", "rti", "multiple"),
-                                                     ("forward_obstacles", "rti", "single")])
+                                                     pytest.param("forward_obstacles", "rti", "single",
+                                                                  marks=pytest.mark.slow)])
 def test_obstacle_missions(name, solver, shooting):
     """The paper's obstacle missions: forward with its own settings (IPOPT), backward with RTI, and
-    forward in single shooting with its own real-time iteration (test_ocp runs forward with RTI;
-    `make paper` runs both with IPOPT, and with single shooting's RTI)."""
+    forward in single shooting with its own real-time iteration (slow: a dense QP per step, in
+    `make test-slow`; test_ocp runs forward with RTI; `make paper` runs both with IPOPT, and with
+    single shooting's RTI)."""
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
     sc.settings.solver = solver
     sc.settings.shooting = shooting
