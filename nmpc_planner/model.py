@@ -39,7 +39,7 @@ NU = 2
 
 
 def _rates(state, control, vehicle: VehicleParams, sin, cos, tan):
-    x, y, yaw, hitch = state[0], state[1], state[2], state[3]
+    yaw, hitch = state[2], state[3]      # the rates do not depend on the position
     v, steer = control[0], control[1]
     L1, L2, M = vehicle.tractor_wheelbase, vehicle.trailer_length, vehicle.hitch_offset
     t = tan(steer) / L1

@@ -79,8 +79,9 @@ class ReferencePath:
         d = np.gradient(pts, s, axis=0)
         heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
         curvature = np.gradient(heading, s)
-        # corners of a polyline are Dirac spikes in curvature: smooth over ~0.5 m
-        width = max(1, int(0.5 / max(s[1] - s[0], 1e-9)))
+        # corners of a polyline are Dirac spikes in curvature: smooth over ~0.5 m, over the whole path
+        # at most (a path of a micrometre would otherwise ask for a window of millions of points)
+        width = max(1, min(int(0.5 / max(s[1] - s[0], 1e-9)), len(s)))
         kernel = np.ones(2 * width + 1) / (2 * width + 1)
         curvature = np.convolve(np.pad(curvature, width, mode="edge"), kernel, mode="valid")
         return cls(pts, s, heading, curvature)

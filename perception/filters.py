@@ -22,10 +22,16 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     keys = np.floor(points.T / voxel, order="C").astype(np.int64)
     lo, hi = keys.min(axis=1), keys.max(axis=1)
     span = hi - lo + 1
-    flat = ((keys[0] - lo[0]) * span[1] + (keys[1] - lo[1])) * span[2] + (keys[2] - lo[2])
-    order = np.argsort(flat)
-    sorted_keys = flat[order]
-    starts = np.concatenate([[0], np.flatnonzero(sorted_keys[1:] != sorted_keys[:-1]) + 1])
+    if float(span[0]) * float(span[1]) * float(span[2]) < 2.0 ** 62:
+        flat = ((keys[0] - lo[0]) * span[1] + (keys[1] - lo[1])) * span[2] + (keys[2] - lo[2])
+        order = np.argsort(flat)
+        sorted_keys = flat[order]
+        change = sorted_keys[1:] != sorted_keys[:-1]
+    else:    # too many voxels for one int64 key: sort on the three indices
+        order = np.lexsort(keys[::-1])
+        sorted_rows = keys[:, order]
+        change = np.any(sorted_rows[:, 1:] != sorted_rows[:, :-1], axis=0)
+    starts = np.concatenate([[0], np.flatnonzero(change) + 1])
     counts = np.diff(np.append(starts, len(points)))
     return np.add.reduceat(points[order], starts, axis=0) / counts[:, None]
 

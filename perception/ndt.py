@@ -100,6 +100,11 @@ def to_cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
     return o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=float)))
 
 
+MAP_COORDINATE_MAX = 1.0e5
+"""Largest map coordinate [m] a map file may hold: the map frame's bound, as the planner's (a map
+in UTM coordinates is shifted to a local origin first)."""
+
+
 def load_map(path: str | Path) -> o3d.geometry.PointCloud:
     path = Path(path)
     if not path.is_file():
@@ -107,6 +112,11 @@ def load_map(path: str | Path) -> o3d.geometry.PointCloud:
     cloud = o3d.io.read_point_cloud(str(path))
     if len(cloud.points) == 0:
         raise ValueError(f"map file {str(path)!r} holds no points")
+    xyz = np.asarray(cloud.points)
+    bad = int(np.count_nonzero(~np.all(np.isfinite(xyz), axis=1) | np.any(np.abs(xyz) > MAP_COORDINATE_MAX, axis=1)))
+    if bad:
+        raise ValueError(f"map file {str(path)!r}: {bad} of its {len(xyz)} points are not finite or lie "
+                         f"beyond +-{MAP_COORDINATE_MAX:g} m")
     return cloud
 
 
@@ -140,7 +150,8 @@ def trailer_axle_pose(lidar: np.ndarray, trailer_length: float) -> tuple[float, 
 
 class MapIndex:
     """The map's points bucketed by (x, y) cell: the points near a set of (x, y) positions come
-    out in one gather, with no per-query search tree."""
+    out in one gather, with no per-query search tree. Only occupied cells are stored (sorted cell
+    keys), so a site map of any extent costs memory in its points, not in its area."""
 
     def __init__(self, xyz: np.ndarray, cell: float = 1.0):
         xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
@@ -151,7 +162,11 @@ class MapIndex:
         key = ij[:, 0] * self.shape[1] + ij[:, 1]
         order = np.argsort(key, kind="stable")
         self.points = xyz[order]
-        self.starts = np.concatenate([[0], np.cumsum(np.bincount(key, minlength=int(np.prod(self.shape))))])
+        self.keys, first = np.unique(key[order], return_index=True)
+        """The occupied cells' keys (row-major in :attr:`shape`), ascending; :attr:`first` and
+        :attr:`count` give each one's points in :attr:`points`."""
+        self.first = first
+        self.count = np.diff(np.append(first, len(key)))
 
     def near(self, xy: np.ndarray, reach: float) -> np.ndarray:
         """Every map point within ``reach`` (per axis, so also in distance) of some row of ``xy``;
@@ -178,7 +193,9 @@ class MapIndex:
         window = occupied[lo[0] - w0[0]:hi[0] - w0[0], lo[1] - w0[1]:hi[1] - w0[1]]
         ci, cj = np.nonzero(window)
         keys = (ci + lo[0]) * self.shape[1] + (cj + lo[1])
-        first, count = self.starts[keys], self.starts[keys + 1] - self.starts[keys]
+        at = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+        hit = at[self.keys[at] == keys]          # the window's cells that hold map points
+        first, count = self.first[hit], self.count[hit]
         total = int(count.sum())
         if total == 0:
             return np.zeros((0, 3))

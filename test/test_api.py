@@ -3,6 +3,7 @@
 import re
 
 import numpy as np
+import pytest
 
 from conftest import ROOT
 from nmpc_planner import Goal, LocalPlanner, Mission, NmpcSettings, ReferencePath, VehicleParams
@@ -65,3 +66,12 @@ def test_steering_only_mode_asks_for_the_speed_it_needs_to_recover_a_jackknife()
     assert out.u[0] == out.requested_speed                      # the steering was planned for that speed
     normal = planner.step(np.array([0.0, 0.0, 0.0, 0.0]), speed=-0.3)   # folded back in: its speed again
     assert normal.requested_speed is None and normal.u[0] == -0.3
+
+
+@pytest.mark.parametrize("length", [1e-6, 0.05, 1.0, 1e5])
+def test_a_path_of_any_length_is_resampled_with_finite_curvature(length):
+    # the curvature is smoothed over about 0.5 m, at most over the path's own points
+    path = ReferencePath.from_waypoints(np.array([[0.0, 0.0], [length, 0.0], [length, length]]))
+    assert len(path.s) == 2000 and path.length == pytest.approx(2 * length)
+    assert np.all(np.isfinite(path.curvature)) and np.all(np.isfinite(path.heading))
+    assert path.heading[0] == pytest.approx(0.0) and path.heading[-1] == pytest.approx(np.pi / 2)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import yaml
 from geometry_msgs.msg import PoseStamped
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState, PointCloud2, PointField
@@ -179,6 +179,7 @@ def test_planner_pose_and_goal_handlers_keep_only_finite_map_poses(planner, xyya
 
 @FAST
 @given(st.lists(st.tuples(any_float, any_float), max_size=30), st.sampled_from(["map", "odom"]), st.booleans())
+@example([(0.0, 0.0), (1e-6, 0.0)], "map", False)        # a micrometre long: its smoothing once hung the node
 def test_planner_path_handler_keeps_only_finite_paths_of_two_distinct_points(planner, points, frame, duplicate):
     msg = Path()
     msg.header.frame_id = frame

@@ -321,6 +321,8 @@ def test_planner_in_route_lockstep_holds_the_tick_for_the_route(tmp_path):
     ("sim_bridge", ["-p", "physics_dt:=1.0"], "physics_dt"),
     ("sim_bridge", ["-p", "obstacles:=[1.0, 2.0]"], "obstacles"),
     ("ndt_localizer", ["-p", "initial_pose:=[1.0, 2.0]"], "initial_pose"),
+    ("ndt_localizer", ["-p", "map_file:=/nonexistent/site.pcd"], "map_file"),
+    ("ndt_localizer", ["-p", f"map_file:={ROOT / 'test' / 'data' / 'bad_map.pcd'}"], "not finite"),
 ])
 def test_nodes_reject_bad_parameters_with_one_line_and_status_2(script, args, key):
     res = subprocess.run([str(BIN / script), "--ros-args", *args], env=env_for(domain_id()), capture_output=True,

@@ -9,7 +9,7 @@ from perception.clustering import ClusterConfig, Detection, ObstacleTracker, det
     fit_circle, is_straight
 from perception.filters import crop_range, fit_plane_ransac, ground_by_height, ground_by_plane, remove_box, \
     voxel_downsample
-from perception.ndt import NdtConfig, NdtMatcher, se2, set_threads, to_cloud, trailer_axle_pose, yaw_of
+from perception.ndt import NdtConfig, NdtMatcher, load_map, se2, set_threads, to_cloud, trailer_axle_pose, yaw_of
 from perception.pipeline import process_scan
 from sim_bridge.geometry import Box, Cylinder, World, cast_rays
 from sim_bridge.lidar import Lidar, LidarConfig, xyz
@@ -30,6 +30,20 @@ def test_voxel_downsample_keeps_one_centroid_per_cell():
     out = voxel_downsample(pts, 0.1)
     assert len(out) == 2
     assert any(np.allclose(p, [0.05, 0.05, 0.05]) for p in out)
+
+
+def test_voxel_downsample_groups_exactly_when_the_voxels_outnumber_an_int64_key():
+    # 2**32 voxels along y and z: one int64 key of (x, y, z) would wrap x's step to 0 and merge the
+    # first two points; 4e6 voxels per axis at 5 cm over +-1e5 m are 6.4e19 voxels, past it too
+    v = 2.0 ** -20
+    span = 2.0 ** 12 - v
+    wrap = np.array([[0.0, 0.0, 0.0], [v, 0.0, 0.0], [0.0, span, span]])
+    corners = np.array([[-1e5, -1e5, -1e5], [1e5, 1e5, 1e5], [1e5, -1e5, 1e5], [-1e5, 1e5, -1e5]])
+    for pts, voxel in ((wrap, v), (np.vstack([corners, corners + 0.01, corners + [0.0, 0.0, 0.07]]), 0.05)):
+        out = voxel_downsample(pts, voxel)
+        cells = {tuple(c) for c in np.floor(pts / voxel).astype(np.int64)}
+        assert len(out) == len(cells)
+        assert {tuple(c) for c in np.floor(out / voxel).astype(np.int64)} == cells
 
 
 def test_crop_and_box_removal():
@@ -182,6 +196,31 @@ def test_ndt_target_is_the_map_near_the_scan_placed_at_the_guess():
     assert np.max(kept) <= reach + 2.0 * matcher._index.cell          # and no far cells
     assert len(np.unique(target, axis=0)) == len(target)              # each map point once
     assert len(matcher.target(se2(500.0, 500.0, 0.0), scan, reach).points) == 0   # off the map: nothing
+
+
+def test_a_map_of_two_sites_far_apart_costs_memory_in_its_points_and_finds_each_site():
+    # two 20 m yards 180 km apart (corner to corner): a dense grid of 1 m cells would be 3e10 cells
+    grid = np.stack(np.meshgrid(np.arange(0.0, 20.0, 0.5), np.arange(0.0, 20.0, 0.5)), -1).reshape(-1, 2)
+    yard = np.column_stack([grid, np.full(len(grid), 0.5)])
+    far = yard + [-9.0e4, -9.0e4, 0.0], yard + [8.9e4, 8.9e4, 0.0]
+    matcher = NdtMatcher(to_cloud(np.vstack(far)), NdtConfig())
+    assert len(matcher._index.keys) <= len(matcher._index.points)
+    scan = np.array([[0.0, 0.0, -1.0], [3.0, 2.0, 0.0]])
+    for site in far:
+        centre = site[:, :2].mean(axis=0)
+        target = np.asarray(matcher.target(se2(*centre, 0.0), scan, 3.0).points)
+        placed = scan[:, :2] + centre
+        gap = np.abs(target[:, None, :2] - placed[None]).max(axis=2).min(axis=1)   # Chebyshev, to the nearest
+        assert len(target) and np.max(gap) <= 3.0 + 2.0 * matcher._index.cell      # this site's points only
+
+
+@pytest.mark.parametrize("bad", [[np.nan, 0.0, 0.0], [2.0e5, 0.0, 0.0]])
+def test_a_map_file_with_a_point_not_finite_or_off_the_map_frame_is_refused(tmp_path, bad):
+    import open3d as o3d
+    path = tmp_path / "site.pcd"
+    o3d.io.write_point_cloud(str(path), to_cloud(np.vstack([RNG.uniform(0.0, 10.0, (50, 3)), [bad]])))
+    with pytest.raises(ValueError, match="1 of its 51 points are not finite or lie beyond"):
+        load_map(path)
 
 
 def test_ndt_runs_one_pass_only_while_tracking():

@@ -1,7 +1,6 @@
 """Scenario parsing: every shipped file loads, and bad input names the key."""
 
 import copy
-import math
 
 import numpy as np
 import pytest

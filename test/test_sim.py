@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from nmpc_planner.model import make_plant, steady_hitch, steady_steer
+from nmpc_planner.model import make_plant, steady_hitch
 from tt_common.vehicle import VehicleParams
 from sim_bridge.geometry import Box, Cylinder, World, cast_rays, load_world
 from sim_bridge.lidar import Lidar, LidarConfig, xyz

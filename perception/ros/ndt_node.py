@@ -82,7 +82,11 @@ class NdtLocalizer(LeanNode):
         if self.lidar_height < 0:
             self.lidar_height = self.vehicle.lidar_height
         path = map_file or str(package_share("config", "maps", "yard.pcd"))
-        self.matcher = NdtMatcher(load_map(path), self.config)
+        try:
+            the_map = load_map(path)
+        except ValueError as exc:
+            raise ParamError(f"parameter 'map_file': {exc}") from None
+        self.matcher = NdtMatcher(the_map, self.config)
         self.initialised = False
         if len(initial) == 3:
             self._initialise(*initial)
