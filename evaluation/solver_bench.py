@@ -122,7 +122,7 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
     solver.pack_params = pack = _Timed(solver.pack_params)
     lin, qp, H = solver.rti_parts["lin"], solver.rti_parts["qp"], solver.rti_parts["H"]
     lbg, ubg = ca.DM(solver._lbg), ca.DM(solver._ubg)
-    rec = {k: [] for k in ("step", "solve", "calls", "pack", "lin", "qp_time", "qps", "qp_iters")}
+    rec = {k: [] for k in ("step", "solve", "calls", "plain", "pack", "lin", "qp_time", "qps", "qp_iters")}
     x = sc.start.copy()
     for _ in range(steps):
         n_calls = len(calls.calls)
@@ -135,6 +135,9 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
         rec["calls"].append(sum(c[0] for c in mine))
         rec["qps"].append(len(mine))
         w, p, lam_x, lam_g, lbw, ubw = mine[0][1]
+        t0 = time.perf_counter()
+        calls.f.fn(w, p, lam_x, lam_g, lbw, ubw)         # the same call the plain way: DM conversions
+        rec["plain"].append(time.perf_counter() - t0)
         t1 = time.perf_counter()
         grad, gv, jac, _, *extra = lin(w, p)
         t2 = time.perf_counter()
@@ -157,13 +160,14 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
 
 def breakdown_table(rows: list[dict]) -> str:
     lines = ["| scenario | N / obstacle slots / QP | QPs per step | planner step | solver solve | CasADi step calls | "
-             "of one call: linearisation | of one call: QP | QP iterations | parameter packing | Python outside the calls |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "one call, plain | of one call: linearisation | of one call: QP | QP iterations | parameter packing | "
+             "Python outside the calls |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cell = lambda k: f"{r[k][0]:.3f} / {r[k][1]:.3f}"   # noqa: E731
         rest = r["step"][0] - r["calls"][0]
         lines.append(f"| {r['scenario']} | {r['horizon']} / {r['obstacle_slots']} / {r['qp']} | {r['qps_per_step']:.2f} | "
-                     f"{cell('step')} | {cell('solve')} | {cell('calls')} | {cell('lin')} | {cell('qp_time')} | "
+                     f"{cell('step')} | {cell('solve')} | {cell('calls')} | {cell('plain')} | {cell('lin')} | {cell('qp_time')} | "
                      f"{r['qp_iterations']:g} | {cell('pack')} | {rest:.3f} |")
     return "\n".join(lines)
 
@@ -188,8 +192,10 @@ def breakdown_main(argv: Sequence[str] | None = None) -> int:
                      f"Median / p95 [ms] over {args.steps} closed-loop steps of each mission (the first 5 left out), one run. "
                      "'QP iterations': the median count of the QP solver's iterations in that timed QP. "
                      "'CasADi step calls' is the solver's fused step function (linearisation, QP and the step check "
-                     "in one call), summed over the step's QPs; the linearisation and the QP are the first call's "
-                     "two parts timed again on their own with the same inputs. 'Python outside the calls' is the "
+                     "in one call) called through its buffer (preallocated arrays), summed over the step's QPs; "
+                     "'one call, plain' is the first of them again as a plain CasADi call (its inputs and outputs "
+                     "converted to and from DM); the linearisation and the QP are the first call's "
+                     "two parts timed again on their own (plain calls) with the same inputs. 'Python outside the calls' is the "
                      "planner step's median less the calls' median: the reference, the margins, the parameter "
                      "packing, the warm start and the unpacking of the result.\n\n" + text, Path(args.report))
     return 0

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from typing import Any
 
@@ -83,6 +84,38 @@ def obstacle_clearances(x, vehicle: VehicleParams, circles, obstacles, margin: f
             dist = ca.sqrt((cx - obstacles[0, j]) ** 2 + (cy - obstacles[1, j]) ** 2 + 1e-9)
             rows.append(dist - (radius + obstacles[2, j] + margin))
     return rows
+
+
+class BufferedFunction:
+    """A CasADi Function with dense inputs and outputs called through its buffer: the arguments are
+    copied into preallocated arrays and the results come out of others, with none of the DM
+    conversions of a plain call (0.3-0.5 ms less per ``rti`` step call at N = 60: ``tt-bench-step``).
+    One call at a time (a lock); the results are copies. A Function with a sparse input or output
+    is called the plain way."""
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        dense = all(fn.sparsity_in(i).is_dense() for i in range(fn.n_in())) and \
+            all(fn.sparsity_out(i).is_dense() for i in range(fn.n_out()))
+        self._eval = None
+        if dense:
+            self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+            self._outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+            self._buffer, self._eval = fn.buffer()
+            for i, a in enumerate(self._args):
+                self._buffer.set_arg(i, memoryview(a))
+            for i, o in enumerate(self._outs):
+                self._buffer.set_res(i, memoryview(o))
+        self._lock = threading.Lock()
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        if self._eval is None:
+            return [np.asarray(v).ravel() for v in self.fn.call([ca.DM(np.ravel(a)) for a in args])]
+        with self._lock:
+            for dst, src in zip(self._args, args):
+                dst[:] = np.ravel(src)
+            self._eval()
+            return [o.copy() for o in self._outs]
 
 
 @dataclasses.dataclass
@@ -294,7 +327,7 @@ class NmpcSolver:
         self.M = s.max_obstacles
         self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
-        self._rti: ca.Function | None = None
+        self._rti: BufferedFunction | None = None
         self.qp_solver = ""
         """The QP solver ``rti`` uses (``qrqp`` or ``hpipm``); empty for the other backends."""
         if s.solver == "rti":
@@ -486,8 +519,8 @@ class NmpcSolver:
         s = self.settings
         common = {"expand": True, "print_time": False, "error_on_fail": False}
         if s.solver == "rti":
-            self._rti = self._make_rti(nlp)
-            return self._rti
+            self._rti = BufferedFunction(self._make_rti(nlp))
+            return self._rti.fn
         if s.solver == "ipopt":
             opts = dict(common)
             opts["ipopt"] = {
@@ -590,7 +623,7 @@ class NmpcSolver:
         s = self.settings
         cost, qps, status, ok = float("nan"), 0, "rti:no_step", False
         while qps < s.rti_max_qps:
-            out = [np.asarray(v).ravel() for v in self._rti(w, p, lam_x, lam_g, lbw, ubw)]
+            out = self._rti(w, p, lam_x, lam_g, lbw, ubw)
             qps += 1
             w_next, infeasible, step = out[0], float(out[4][0]), float(out[5][0])
             if not (np.all(np.isfinite(w_next)) and infeasible <= RTI_QP_INFEASIBILITY and step < 1e3):

@@ -9,7 +9,7 @@ import pytest
 from conftest import SCENARIOS
 from evaluation.closed_loop import vehicle_clearance
 from nmpc_planner.model import discretize, rates_casadi
-from nmpc_planner.ocp import NmpcSettings, NmpcSolver
+from nmpc_planner.ocp import BufferedFunction, NmpcSettings, NmpcSolver
 from tt_common.vehicle import VehicleParams
 
 VEH = VehicleParams()
@@ -115,6 +115,28 @@ def test_gauss_newton_rti_closed_loop(name):
         assert metrics["final_position_error_m"] <= 0.05 and metrics["collisions"] == 0
 
 
+def test_the_buffered_rti_step_returns_what_a_plain_call_returns():
+    import casadi as ca
+    settings = NmpcSettings(solver="rti", horizon=20, max_obstacles=2)
+    solver = NmpcSolver(settings, VehicleParams.load())
+    x0 = np.array([0.0, 0.0, 0.0, 0.1])
+    ref = np.column_stack([np.linspace(0.0, 4.0, 21), np.zeros((21, 3))])
+    p = solver.pack_params(x0, np.zeros(2), ref, np.tile([1.0, 0.0], (20, 1)), np.array([[2.0, 1.5, 0.4]]))
+    w = solver.initial_guess(x0, ref, np.zeros(2))
+    n, ng = len(w), len(solver._lbg)
+    lbw, ubw = np.asarray(solver._lbw, float), np.asarray(solver._ubw, float)
+    args = (w, p, np.zeros(n), np.zeros(ng), lbw, ubw)
+    buffered = solver._rti
+    plain = [np.asarray(v).ravel() for v in buffered.fn(*args)]
+    first = buffered(*args)
+    assert all(np.array_equal(a, b) for a, b in zip(plain, first))
+    again = buffered(*(a.copy() for a in args))                      # results are copies, not the buffer
+    assert all(np.array_equal(a, b) for a, b in zip(first, again)) and first[0] is not again[0]
+    x = ca.SX.sym("x", 2)
+    sparse = BufferedFunction(ca.Function("f", [x], [ca.vertcat(2 * x[0], ca.SX(1, 1))]))   # a structural zero
+    assert sparse._eval is None and np.array_equal(sparse(np.array([1.0, 2.0]))[0], [2.0, 0.0])
+
+
 @pytest.mark.parametrize("qp", ["qrqp", "hpipm"])
 def test_rti_takes_a_measured_yaw_wrapped_past_pi(qp):
     """A pose topic wraps yaw to (-pi, pi]; the warm start may sit a whole turn away. The solver
@@ -218,6 +240,7 @@ def test_the_step_breakdown_times_nested_parts_of_the_same_steps():
     for stat in (0, 1):        # median, p95 of per-step values that are nested step by step
         assert row["step"][stat] >= row["solve"][stat] >= row["calls"][stat] > 0.0
         assert row["solve"][stat] >= row["pack"][stat] > 0.0
+        assert row["plain"][stat] > 0.0 and row["lin"][stat] > 0.0 and row["qp_time"][stat] > 0.0
     assert row["qp_iterations"] >= 1
     assert "| forward_circle | 60 / 0 / hpipm |" in breakdown_table([row])
 
