@@ -106,22 +106,47 @@ class _Timed:
         return out
 
 
+class _Nonzeros:
+    """Calls ``fn`` through its buffer on the nonzeros of its inputs, given by name, as the solver
+    calls its step function: the parts of a step timed without DM conversions."""
+
+    def __init__(self, fn):
+        self.fn = fn
+        self.args = {fn.name_in(i): np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())}
+        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._buffer, self._eval = fn.buffer()
+        for i in range(fn.n_in()):
+            self._buffer.set_arg(i, memoryview(self.args[fn.name_in(i)]))
+        for i, o in enumerate(self.outs):
+            self._buffer.set_res(i, memoryview(o))
+
+    def __call__(self, **nonzeros) -> list[np.ndarray]:
+        for k, v in nonzeros.items():
+            self.args[k][:] = v
+        self._eval()
+        return self.outs
+
+
 def step_breakdown(name: str, steps: int = 300) -> dict:
     """Where one ``rti`` control step's time goes, over ``steps`` closed-loop steps of ``name`` (its
     default horizon): the whole ``LocalPlanner.step``, the solver's ``solve``, its CasADi step calls,
-    the parameter packing, and the linearisation and the QP of the step's first call timed again on
-    their own with the same inputs."""
+    the first of them again as a plain call, the parameter packing, and the linearisation and the QP
+    of the step's first call timed again on their own with the same inputs, each through its buffer
+    as the step function is called (multiple shooting: a constant Hessian)."""
     import casadi as ca
     sc = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
     sc.settings = dataclasses.replace(sc.settings, solver="rti")
     solver = NmpcSolver(sc.settings, sc.vehicle)
+    if solver.rti_parts["H"] is None:
+        raise ValueError(f"{name}: the step breakdown needs multiple shooting (a constant QP Hessian)")
     planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start, solver)
     plant = make_plant(sc.vehicle, sc.settings.dt)
     solver._rti = calls = _Timed(solver._rti)
     solver.solve = solve = _Timed(solver.solve)
     solver.pack_params = pack = _Timed(solver.pack_params)
-    lin, qp, H = solver.rti_parts["lin"], solver.rti_parts["qp"], solver.rti_parts["H"]
-    lbg, ubg = ca.DM(solver._lbg), ca.DM(solver._ubg)
+    lin, qp = _Nonzeros(solver.rti_parts["lin"]), _Nonzeros(solver.rti_parts["qp"])
+    qp.args["h"][:] = solver.rti_parts["H"].nonzeros()
+    lbg, ubg = solver._lbg, solver._ubg
     rec = {k: [] for k in ("step", "solve", "calls", "plain", "pack", "lin", "qp_time", "qps", "qp_iters")}
     x = sc.start.copy()
     for _ in range(steps):
@@ -139,15 +164,19 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
         calls.f.fn(w, p, lam_x, lam_g, lbw, ubw)         # the same call the plain way: DM conversions
         rec["plain"].append(time.perf_counter() - t0)
         t1 = time.perf_counter()
-        grad, gv, jac, _, *extra = lin(w, p)
+        grad, gv, jac = (v.copy() for v in lin(i0=w, i1=p)[:3])
         t2 = time.perf_counter()
-        h = H if H is not None else 2 * ca.mtimes(extra[0].T, extra[0]) + 1e-8 * ca.DM.eye(len(w))
+        inputs = {"g": grad, "a": jac, "lba": lbg - gv, "uba": ubg - gv, "lbx": lbw - w, "ubx": ubw - w,
+                  "lam_x0": lam_x, "lam_a0": lam_g}
         t3 = time.perf_counter()
-        qp(h=h, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=lbw - w, ubx=ubw - w, lam_x0=lam_x, lam_a0=lam_g)
+        qp(**inputs)
         t4 = time.perf_counter()
-        rec["qp_iters"].append(qp.stats().get("iter_count", -1))
         rec["lin"].append(t2 - t1)
         rec["qp_time"].append(t4 - t3)
+        # the iteration count from a plain call with the same inputs (untimed)
+        qp.fn(h=solver.rti_parts["H"], **{k: v for k, v in inputs.items() if k != "a"},
+              a=ca.DM(solver.rti_parts["lin"].sparsity_out(2), jac))
+        rec["qp_iters"].append(qp.fn.stats().get("iter_count", -1))
         x = plant(x, out.u)
         if planner.after_move(x)[0]:
             break
@@ -195,7 +224,7 @@ def breakdown_main(argv: Sequence[str] | None = None) -> int:
                      "in one call) called through its buffer (preallocated arrays), summed over the step's QPs; "
                      "'one call, plain' is the first of them again as a plain CasADi call (its inputs and outputs "
                      "converted to and from DM); the linearisation and the QP are the first call's "
-                     "two parts timed again on their own (plain calls) with the same inputs. 'Python outside the calls' is the "
+                     "two parts timed again on their own with the same inputs, each through its buffer. 'Python outside the calls' is the "
                      "planner step's median less the calls' median: the reference, the margins, the parameter "
                      "packing, the warm start and the unpacking of the result.\n\n" + text, Path(args.report))
     return 0

@@ -89,7 +89,7 @@ def obstacle_clearances(x, vehicle: VehicleParams, circles, obstacles, margin: f
 class BufferedFunction:
     """A CasADi Function with dense inputs and outputs called through its buffer: the arguments are
     copied into preallocated arrays and the results come out of others, with none of the DM
-    conversions of a plain call (0.3-0.5 ms less per ``rti`` step call at N = 60: ``tt-bench-step``).
+    conversions of a plain call (0.3-0.4 ms less per ``rti`` step call at N = 60: ``tt-bench-step``).
     One call at a time (a lock); the results are copies. A Function with a sparse input or output
     is called the plain way."""
 
