@@ -28,6 +28,17 @@ from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
 MIN_POINTS = 2000
+MAX_SPACING = 0.1
+"""Largest spacing [m] of a path's points: a path longer than ``MIN_POINTS`` of it gets more points
+(a 5 km path at 2000 points would cut a right-angle corner by up to 0.9 m)."""
+MAX_POINTS = 1_000_000
+"""Most points of a path (100 km at :data:`MAX_SPACING`)."""
+
+
+def point_count(length: float, points: int = MIN_POINTS) -> int:
+    """Points for a path of ``length`` [m]: at least ``points`` and :data:`MIN_POINTS`, at most
+    :data:`MAX_SPACING` apart up to :data:`MAX_POINTS`."""
+    return max(int(points), MIN_POINTS, min(int(math.ceil(length / MAX_SPACING)) + 1, MAX_POINTS))
 
 
 @dataclasses.dataclass
@@ -63,7 +74,7 @@ class ReferencePath:
             points: int = MIN_POINTS) -> "ReferencePath":
         """Circular arc from ``start_angle`` to ``end_angle`` [rad]: counter-clockwise when
         ``end_angle > start_angle``, clockwise when smaller."""
-        n = max(int(points), MIN_POINTS)
+        n = point_count(abs(radius * (end_angle - start_angle)), points)
         ang = np.linspace(start_angle, end_angle, n)
         pts = np.column_stack([center[0] + radius * np.cos(ang), center[1] + radius * np.sin(ang)])
         sign = 1.0 if end_angle > start_angle else -1.0
@@ -74,8 +85,10 @@ class ReferencePath:
 
     @classmethod
     def from_waypoints(cls, waypoints: np.ndarray, points: int = MIN_POINTS) -> "ReferencePath":
-        """Linear interpolation of (K, 2) waypoints, resampled to at least ``points`` points."""
-        pts, s = resample_polyline(waypoints, max(int(points), MIN_POINTS))
+        """Linear interpolation of (K, 2) waypoints, resampled to at least ``points`` points (more on a
+        long path: see :func:`point_count`)."""
+        wp = np.asarray(waypoints, dtype=float)[:, :2]
+        pts, s = resample_polyline(wp, point_count(float(np.sum(np.hypot(*np.diff(wp, axis=0).T))), points))
         d = np.gradient(pts, s, axis=0)
         heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
         curvature = np.gradient(heading, s)

@@ -71,7 +71,21 @@ def test_steering_only_mode_asks_for_the_speed_it_needs_to_recover_a_jackknife()
 @pytest.mark.parametrize("length", [1e-6, 0.05, 1.0, 1e5])
 def test_a_path_of_any_length_is_resampled_with_finite_curvature(length):
     # the curvature is smoothed over about 0.5 m, at most over the path's own points
+    from nmpc_planner.path import point_count
     path = ReferencePath.from_waypoints(np.array([[0.0, 0.0], [length, 0.0], [length, length]]))
-    assert len(path.s) == 2000 and path.length == pytest.approx(2 * length)
+    assert len(path.s) == point_count(2 * length) and path.length == pytest.approx(2 * length)
     assert np.all(np.isfinite(path.curvature)) and np.all(np.isfinite(path.heading))
     assert path.heading[0] == pytest.approx(0.0) and path.heading[-1] == pytest.approx(np.pi / 2)
+
+
+def test_a_long_path_keeps_its_points_close_enough_to_hold_a_corner():
+    # two 2.5 km legs at a right angle: at 2000 points (2.5 m apart) the reference would cut the corner by
+    # up to 0.9 m; points at most 0.1 m apart cut it by at most 0.1 / (2 sqrt 2) m
+    from nmpc_planner.path import MAX_SPACING, polyline_distance
+    path = ReferencePath.from_waypoints(np.array([[0.0, 0.0], [2500.0, 0.0], [2500.0, 2500.0]]))
+    assert np.max(np.diff(path.s)) <= MAX_SPACING + 1e-9
+    assert polyline_distance(np.array([[2500.0, 0.0]]), path.points)[0] <= MAX_SPACING / (2 * np.sqrt(2)) + 1e-9
+    arc = ReferencePath.arc((0.0, 0.0), 1000.0, 0.0, 2.0)        # 2 km of a circle
+    assert np.max(np.diff(arc.s)) <= MAX_SPACING + 1e-9
+    short = ReferencePath.from_waypoints(np.array([[0.0, 0.0], [150.0, 0.0]]))   # short paths keep 2000 points
+    assert len(short.s) == 2000
