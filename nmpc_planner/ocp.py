@@ -115,6 +115,8 @@ class BufferedFunction:
             for dst, src in zip(self._args, args):
                 dst[:] = np.ravel(src)
             self._eval()
+            if self._buffer.ret():      # a failed evaluation: no results (NaN) rather than the last call's
+                return [np.full_like(o, np.nan) for o in self._outs]
             return [o.copy() for o in self._outs]
 
 
