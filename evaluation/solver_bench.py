@@ -21,7 +21,7 @@ import numpy as np
 
 from evaluation.closed_loop import run_closed_loop
 from nmpc_planner.model import make_plant
-from nmpc_planner.ocp import SOLVERS, NmpcSolver
+from nmpc_planner.ocp import SOLVERS, NmpcSolver, bind_buffer
 from nmpc_planner.planner import LocalPlanner
 from evaluation.scenario import load_scenario
 from tt_common.resources import package_share
@@ -112,13 +112,8 @@ class _Nonzeros:
 
     def __init__(self, fn):
         self.fn = fn
-        self.args = {fn.name_in(i): np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())}
-        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-        self._buffer, self._eval = fn.buffer()
-        for i in range(fn.n_in()):
-            self._buffer.set_arg(i, memoryview(self.args[fn.name_in(i)]))
-        for i, o in enumerate(self.outs):
-            self._buffer.set_res(i, memoryview(o))
+        inputs, self.outs, self._eval, self._buffer = bind_buffer(fn)
+        self.args = dict(zip(fn.name_in(), inputs))
 
     def __call__(self, **nonzeros) -> list[np.ndarray]:
         for k, v in nonzeros.items():

@@ -86,12 +86,27 @@ def obstacle_clearances(x, vehicle: VehicleParams, circles, obstacles, margin: f
     return rows
 
 
+def bind_buffer(fn: ca.Function) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
+    """``(inputs, outputs, evaluate, buffer)``: arrays for the nonzeros of each of ``fn``'s inputs and
+    outputs, bound to its buffer: fill the inputs, call ``evaluate()``, read the outputs
+    (``buffer.ret()``: the evaluation's return code). Keep ``buffer`` as long as ``evaluate``: it
+    holds the memory that ``evaluate`` runs in (dropping it crashed the interpreter)."""
+    inputs = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+    outputs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+    buffer, evaluate = fn.buffer()
+    for i, a in enumerate(inputs):
+        buffer.set_arg(i, memoryview(a))
+    for i, o in enumerate(outputs):
+        buffer.set_res(i, memoryview(o))
+    return inputs, outputs, evaluate, buffer
+
+
 class BufferedFunction:
-    """A CasADi Function with dense inputs and outputs called through its buffer: the arguments are
-    copied into preallocated arrays and the results come out of others, with none of the DM
-    conversions of a plain call (0.3-0.4 ms less per ``rti`` step call at N = 60: ``tt-bench-step``).
-    One call at a time (a lock); the results are copies. A Function with a sparse input or output
-    is called the plain way."""
+    """A CasADi Function with dense inputs and outputs called through its buffer (:func:`bind_buffer`):
+    the arguments are copied into preallocated arrays and the results come out of others, with none
+    of the DM conversions of a plain call (0.3-0.4 ms less per ``rti`` step call at N = 60:
+    ``tt-bench-step``). One call at a time (a lock); the results are copies. A Function with a sparse
+    input or output is called the plain way."""
 
     def __init__(self, fn: ca.Function):
         self.fn = fn
@@ -99,13 +114,7 @@ class BufferedFunction:
             all(fn.sparsity_out(i).is_dense() for i in range(fn.n_out()))
         self._eval = None
         if dense:
-            self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
-            self._outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-            self._buffer, self._eval = fn.buffer()
-            for i, a in enumerate(self._args):
-                self._buffer.set_arg(i, memoryview(a))
-            for i, o in enumerate(self._outs):
-                self._buffer.set_res(i, memoryview(o))
+            self._args, self._outs, self._eval, self._buffer = bind_buffer(fn)
         self._lock = threading.Lock()
 
     def __call__(self, *args) -> list[np.ndarray]:

@@ -87,8 +87,8 @@ class ReferencePath:
     def from_waypoints(cls, waypoints: np.ndarray, points: int = MIN_POINTS) -> "ReferencePath":
         """Linear interpolation of (K, 2) waypoints, resampled to at least ``points`` points (more on a
         long path: see :func:`point_count`)."""
-        wp = np.asarray(waypoints, dtype=float)[:, :2]
-        pts, s = resample_polyline(wp, point_count(float(np.sum(np.hypot(*np.diff(wp, axis=0).T))), points))
+        wp, s_wp = polyline_arc(waypoints)
+        pts, s = _resample(wp, s_wp, point_count(float(s_wp[-1]), points))
         d = np.gradient(pts, s, axis=0)
         heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
         curvature = np.gradient(heading, s)
@@ -139,17 +139,26 @@ class ReferencePath:
         return polyline_distance(positions, self.points)
 
 
-def resample_polyline(points: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` points (n, 2) evenly spaced in arc length along a polyline (K, 2), and their arc
-    length ``s`` (n,) [m]. Repeated points are dropped; fewer than 2 distinct ones raise ValueError."""
+def polyline_arc(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct points (K, 2) of a polyline, repeated ones dropped, and the arc length at each
+    (K,) [m]; fewer than 2 distinct points raise ValueError."""
     wp = np.asarray(points, dtype=float)[:, :2]
     keep = np.concatenate([[True], np.hypot(*np.diff(wp, axis=0).T) > 1e-9])
     wp = wp[keep]
     if len(wp) < 2:
         raise ValueError("path needs at least 2 distinct points")
-    s_wp = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(wp, axis=0).T))])
+    return wp, np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(wp, axis=0).T))])
+
+
+def _resample(wp: np.ndarray, s_wp: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     s = np.linspace(0.0, s_wp[-1], n)
     return np.column_stack([np.interp(s, s_wp, wp[:, 0]), np.interp(s, s_wp, wp[:, 1])]), s
+
+
+def resample_polyline(points: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` points (n, 2) evenly spaced in arc length along a polyline (K, 2), and their arc
+    length ``s`` (n,) [m]. Repeated points are dropped; fewer than 2 distinct ones raise ValueError."""
+    return _resample(*polyline_arc(points), n)
 
 
 def polyline_distance(positions: np.ndarray, polyline: np.ndarray) -> np.ndarray:
