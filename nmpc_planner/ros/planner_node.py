@@ -179,6 +179,8 @@ class NmpcPlannerNode(LeanNode):
         self.create_subscription(PoseStamped, "goal_pose", self._on_goal, 10, callback_group=sensors)
         self.dt = settings.dt
         self._cv = threading.Condition()
+        self._inputs_cv = threading.Condition()
+        """Notified by the input callbacks: a tick in input lockstep sleeps on it until its inputs are in."""
         self._busy = False
         self._stopping = False
         self._pending_tick: float | None = None
@@ -277,6 +279,7 @@ class NmpcPlannerNode(LeanNode):
             return
         self.pose = (t, *pose)
         self.pose_history.append(self.pose)
+        self._inputs_arrived()
 
     def _on_joints(self, msg: JointState) -> None:
         if self.hitch_joint not in msg.name:
@@ -287,6 +290,7 @@ class NmpcPlannerNode(LeanNode):
             self._reject("joint_states", f"joint_states rejected: {self.hitch_joint} position missing or non-finite")
             return
         self.hitch = (seconds_of(msg.header.stamp), float(msg.position[i]))
+        self._inputs_arrived()
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
         self.watch.seen(OBJECTS_TOPIC)
@@ -301,11 +305,17 @@ class NmpcPlannerNode(LeanNode):
         stamp = seconds_of(msg.markers[0].header.stamp) if msg.markers else self._newest_obstacles()
         if self.input_lockstep > 0:      # the tick picks them by stamp
             self.obstacle_history.append((stamp, np.vstack([self.fixed_obstacles, obs]), moving))
+            self._inputs_arrived()
         else:
             self.obstacles = np.vstack([self.fixed_obstacles, obs])
             self.moving = (stamp, moving)
             self.obstacles_dirty = True
         self.obstacles_received = True
+
+    def _inputs_arrived(self) -> None:
+        if self.input_lockstep > 0:
+            with self._inputs_cv:
+                self._inputs_cv.notify_all()
 
     def _on_path(self, msg: Path) -> None:
         self.watch.seen("global_path")
@@ -461,13 +471,11 @@ class NmpcPlannerNode(LeanNode):
         # an input that timed out (its producer stalled or died) is not waited for again until it is back
         self._inputs_lost -= {name for name, ok in checks.items() if ok()}
         waited = {name: ok for name, ok in checks.items() if name not in self._inputs_lost}
-        deadline = time.monotonic() + self.input_wait
-        while not all(ok() for ok in waited.values()):
-            if time.monotonic() > deadline:
-                self.input_timeouts += 1
-                self._inputs_lost |= {name for name, ok in waited.items() if not ok()}
-                break
-            time.sleep(0.0005)
+        with self._inputs_cv:
+            arrived = self._inputs_cv.wait_for(lambda: all(ok() for ok in waited.values()), self.input_wait)
+        if not arrived:
+            self.input_timeouts += 1
+            self._inputs_lost |= {name for name, ok in waited.items() if not ok()}
         newest = lambda history, stamp_of: max((h for h in list(history) if stamp_of(h) <= scan + 1e-6),  # noqa: E731
                                                key=stamp_of, default=None)
         self._tick_pose = newest(self.pose_history, lambda h: h[0])
