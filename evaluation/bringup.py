@@ -186,13 +186,11 @@ class Monitor:
         from tt_common.topics import OBJECTS_TOPIC
         from tt_common.ros.conversions import moving_from_markers, obstacles_from_markers, pose_xy_yaw, seconds_of
 
-        from rclpy.executors import SingleThreadedExecutor
-
-        from tt_common.ros.node import LeanNode
+        from tt_common.ros.node import LeanNode, make_executor
 
         self.node = LeanNode("tt_bringup_monitor")
         # one executor for the whole run: rclpy.spin_once(node) adds and removes the node on every call
-        self.executor = SingleThreadedExecutor()
+        self.executor = make_executor()
         self.executor.add_node(self.node)
         self.scenario = scenario
         self.lockstep = lockstep

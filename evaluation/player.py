@@ -69,17 +69,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(f"--topics: not in the bag: {missing}; the bag has {sorted(in_bag)}")
 
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.serialization import deserialize_message
     from evaluation.recorder import get_message
     from tt_common.ros.conversions import seconds_of
     from tt_common.ros.lockstep import ScanAnswers
-    from tt_common.ros.node import LeanNode
+    from tt_common.ros.node import LeanNode, make_executor
     from tt_common.ros.qos import QOS
 
     rclpy.init(args=["tt-play"])
     node = LeanNode("tt_play")
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
     pubs, classes = {}, {}
     for t in topics:

@@ -332,6 +332,14 @@ def test_nodes_reject_bad_parameters_with_one_line_and_status_2(script, args, ke
     assert len(lines) == 1 and key in lines[0] and "Traceback" not in res.stderr, res.stderr
 
 
+def test_a_node_refuses_an_unknown_executor_with_one_line_and_status_2():
+    env = {**env_for(domain_id()), "TT_EXECUTOR": "multi"}
+    res = subprocess.run([str(BIN / "state_publisher")], env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip() and "build time" not in ln]
+    assert lines == ["state_publisher: error: TT_EXECUTOR: must be events or single, got 'multi'"], res.stderr
+
+
 def test_bringup_survives_a_stalled_localizer(tmp_path):
     out = tmp_path / "stall"
     res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--fault", "stall_localizer:1.5@3",
@@ -471,11 +479,11 @@ def test_every_node_is_a_lean_node_without_default_qos_event_handlers():
 _RUN_NODE_SCRIPT = """
 import sys, rclpy
 from tt_common.ros.node import run_node
-def spin(node):
+def run(node, executor):
     if sys.argv[1] == "shutdown":
         rclpy.shutdown()          # what rclpy's SIGINT handler does, here at a known moment
     raise RuntimeError("Unable to convert call argument '0' to Python object")
-sys.exit(run_node("probe", lambda args: object(), ["probe"], spin=spin))
+sys.exit(run_node("probe", lambda args: object(), ["probe"], run=run))
 """
 
 

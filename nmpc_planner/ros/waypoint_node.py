@@ -45,7 +45,8 @@ class WaypointLoader(LeanNode):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_node("waypoint_loader", lambda args: WaypointLoader(args), argv)
+    # its diagnostics timer runs on the node's (sim-time) clock: not under the events executor
+    return run_node("waypoint_loader", lambda args: WaypointLoader(args), argv, executor="single")
 
 
 if __name__ == "__main__":

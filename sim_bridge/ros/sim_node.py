@@ -344,14 +344,11 @@ class SimBridge(LeanNode):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from rclpy.executors import SingleThreadedExecutor
-
-    def spin(node: SimBridge) -> None:
-        executor = SingleThreadedExecutor()
+    def run(node: SimBridge, executor) -> None:
         executor.add_node(node)
         node.run(executor)
 
-    return run_node("sim_bridge", lambda args: SimBridge(args), argv, spin=spin)
+    return run_node("sim_bridge", lambda args: SimBridge(args), argv, run=run)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Any, Callable, Sequence
 
@@ -29,6 +30,45 @@ class LeanNode(Node):
     def create_subscription(self, *args, **kwargs):
         kwargs.setdefault("event_callbacks", SubscriptionEventCallbacks(use_default_callbacks=False))
         return super().create_subscription(*args, **kwargs)
+
+
+EXECUTOR_ENV = "TT_EXECUTOR"
+"""Environment variable naming the executor every node of the package spins in: ``events`` (the
+default) or ``single``."""
+
+
+def make_executor(kind: str | None = None):
+    """A new executor: rclpy's C++ events executor (``events``) or its Python SingleThreadedExecutor
+    (``single``); ``kind`` None reads :data:`EXECUTOR_ENV` (default ``events``).
+
+    The events executor publishes and takes a message for a fifth to a third of the CPU time
+    (``scripts/executor_check.py``); ``make bench-stack`` measures the full stack on each. It comes
+    from ``rclpy.experimental`` and is used only as :func:`spin` uses it, from the main thread: in
+    this rclpy its ``spin()`` keeps the CPU busy while idle, and ``spin_once`` from another thread
+    aborts the process. A timer on a node's sim-time clock fires irregularly under it, so a node with
+    one (waypoint_loader) asks for ``single``. Where ``rclpy.experimental`` is missing (an older
+    rclpy), ``events`` falls back to ``single``.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    kind = os.environ.get(EXECUTOR_ENV, "events") if kind is None else kind
+    if kind not in ("events", "single"):
+        raise ParamError(f"{EXECUTOR_ENV}: must be events or single, got {kind!r}")
+    if kind == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            return SingleThreadedExecutor()
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def spin(executor) -> None:
+    """Spin ``executor`` on this (the main) thread until the context shuts down."""
+    import rclpy
+
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=0.5)
 
 
 class ParamError(ValueError):
@@ -60,25 +100,29 @@ def declare(node, name: str, default: Any, description: str, *, low: float | Non
 
 
 def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[str] | None = None,
-             spin: Callable[[Any], None] | None = None) -> int:
-    """Common ``main`` of the nodes: init, build, spin, clean shutdown; bad config -> exit 2."""
+             run: Callable[[Any, Any], None] | None = None, executor: str | None = None) -> int:
+    """Common ``main`` of the nodes: init, build, spin, clean shutdown; bad config -> exit 2.
+
+    ``run(node, executor)`` replaces adding the node to the executor and spinning it (the simulator
+    runs its own loop); ``executor`` is a :func:`make_executor` kind."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-
 
     args = list(sys.argv if argv is None else argv)
     rclpy.init(args=args)
     node = None
     try:
         try:
+            ex = make_executor(executor)
             node = factory(args)
         except (ParamError, ConfigError, ValueError) as exc:
             print(f"{prog}: error: {exc}", file=sys.stderr)
             return 2
-        if spin is not None:
-            spin(node)
+        if run is not None:
+            run(node, ex)
         else:
-            rclpy.spin(node)
+            ex.add_node(node)
+            spin(ex)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
