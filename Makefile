@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper bound bench fields faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper bound bench bench-stack fields faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -51,6 +51,11 @@ bench: venv
 	$(BIN)/tt-bench-step --report $(REPORTS)
 	$(BIN)/tt-bench-route --report $(REPORTS)
 	$(BIN)/tt-bench-scaling --stack --report $(REPORTS)
+
+# the four full-stack scenarios on each rclpy executor, and each node's algorithm alone on the runs'
+# inputs (about 7 min): docs/results/stack.md
+bench-stack: venv
+	$(BIN)/tt-bench-stack --report $(REPORTS)
 
 # 200 seeded random obstacle fields per direction (about 40 min on 2 cores): docs/results/fields.md
 fields: venv

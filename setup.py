@@ -56,6 +56,7 @@ setup(
             "tt-bench-scaling = evaluation.scaling_bench:main",
             "tt-bench-route = evaluation.route_bench:main",
             "tt-bench-step = evaluation.solver_bench:breakdown_main",
+            "tt-bench-stack = evaluation.stack_bench:main",
             "tt-batch = evaluation.batch:main",
             "tt-fault-relay = evaluation.fault_relay:main",
             "tt-ndt-mapping = evaluation.perception_eval:mapping_main",

@@ -272,3 +272,22 @@ def test_a_lockstep_run_repeats_to_the_millimetre(run, tmp_path):
     # RMSE up to 8e-5 m apart), so these are held to a bound of that size, not to the bit
     for key, bound in (("localization_rmse_m", 1e-3), ("localization_max_m", 3e-3)):
         assert abs(first[key] - second[key]) < bound, (key, first[key], second[key])
+
+
+def test_the_stack_bench_reads_back_each_nodes_inputs(run):
+    """tt-bench-stack replays each node's algorithm on what the run's bag recorded: every scan once (the
+    start-up re-sends dropped), the lidar pose the localizer published for it, the commands and the
+    planner's solve times."""
+    from evaluation import stack_bench
+
+    out, _ = run
+    bag = stack_bench.read_bag(out / "bag")
+    stamps = [t for t, _ in bag["scans"]]
+    recorded = {round(seconds_of(m.header.stamp), 6) for _, m in messages(out / "bag", "/points_raw")}
+    assert stamps == sorted(set(stamps)) and len(stamps) == len(recorded)
+    assert all(xyz.ndim == 2 and xyz.shape[1] == 3 and len(xyz) > 1000 for _, xyz in bag["scans"])
+    assert sum(t in bag["lidar_poses"] for t in stamps) >= len(stamps) - 1     # the localizer answered each
+    assert len(bag["commands"]) == len(messages(out / "bag", "/ctrl_raw"))
+    assert len(bag["solve_s"]) > 0.5 * len(bag["commands"]) and min(bag["solve_s"]) > 0.0
+    with Reader(out / "bag") as reader:
+        assert len(bag["sizes"]) == reader.message_count                        # the recorder compresses all
