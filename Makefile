@@ -52,8 +52,8 @@ bench: venv
 	$(BIN)/tt-bench-route --report $(REPORTS)
 	$(BIN)/tt-bench-scaling --stack --report $(REPORTS)
 
-# the four full-stack scenarios on each rclpy executor, and each node's algorithm alone on the runs'
-# inputs (about 7 min): docs/results/stack.md
+# the four full-stack scenarios, twice on each rclpy executor, and each node's algorithm alone on the
+# runs' inputs (about 20 min): docs/results/stack.md
 bench-stack: venv
 	$(BIN)/tt-bench-stack --report $(REPORTS)
 

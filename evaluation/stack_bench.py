@@ -218,17 +218,21 @@ OUTCOME = ("success", "final_position_error_m", "path_max_error_m", "min_clearan
 """What must not depend on the executor: a lockstep run is the same mission on either."""
 
 
-def measure(name: str, out: Path) -> dict:
-    """The scenario ``name`` recorded once per executor, and its algorithms replayed on the last run's
-    bag: CPU s per sim s of each process."""
+def measure(name: str, out: Path, repeats: int = 2) -> dict:
+    """The scenario ``name`` recorded ``repeats`` times on each executor (in the order single, events,
+    events, single, ...: a drift of the machine's speed falls on both alike), and its algorithms
+    replayed on the last events run's bag: CPU s per sim s of each process, the median over the runs."""
     from evaluation.scenario import load_scenario
     from tt_common.resources import package_share
 
     path = package_share("config", "scenarios", f"{name}.yaml")
-    metrics = {ex: bringup(path, out / f"{name}_{ex}", ex) for ex in EXECUTORS}
-    last = metrics[EXECUTORS[-1]]
+    runs: dict[str, list[dict]] = {ex: [] for ex in EXECUTORS}
+    for i in range(repeats):
+        for ex in (EXECUTORS if i % 2 == 0 else EXECUTORS[::-1]):
+            runs[ex].append(bringup(path, out / f"{name}_{ex}_{len(runs[ex])}", ex))
+    last = runs["events"][-1]
     seconds = float(last["sim_time_s"])
-    bag = read_bag(out / f"{name}_{EXECUTORS[-1]}" / "bag")
+    bag = read_bag(out / f"{name}_events_{repeats - 1}" / "bag")
     scenario = load_scenario(path)
     first = next(iter(bag["lidar_poses"].values()))
     alone = {"sim_bridge": sim_cpu(scenario, bag["commands"], seconds),
@@ -237,12 +241,15 @@ def measure(name: str, out: Path) -> dict:
              "nmpc_planner": float(sum(bag["solve_s"])),
              "state_publisher": state_publisher_cpu(bag["joints"]),
              "tt-record": recorder_cpu(bag["sizes"])}
-    return {"scenario": name, "success": all(bool(m["success"]) for m in metrics.values()),
-            "same_outcome": all({k: m.get(k) for k in OUTCOME} == {k: last.get(k) for k in OUTCOME}
-                                for m in metrics.values()),
+    median = lambda values: float(np.median(values))  # noqa: E731
+    every = [m for ms in runs.values() for m in ms]
+    return {"scenario": name, "runs": repeats, "success": all(bool(m["success"]) for m in every),
+            "same_outcome": all({k: m.get(k) for k in OUTCOME} == {k: last.get(k) for k in OUTCOME} for m in every),
             "sim_seconds": seconds, "final_error_cm": 100 * float(last["final_position_error_m"]),
-            "real_time_factor": {ex: float(m["real_time_factor"]) for ex, m in metrics.items()},
-            "stack": {ex: {k: float(v) for k, v in m["cpu_s_per_sim_s"].items()} for ex, m in metrics.items()},
+            "real_time_factor": {ex: median([m["real_time_factor"] for m in ms]) for ex, ms in runs.items()},
+            "stack": {ex: {k: median([m["cpu_s_per_sim_s"].get(k, 0.0) for m in ms]) for k in ms[0]["cpu_s_per_sim_s"]}
+                      for ex, ms in runs.items()},
+            "stack_runs": {ex: [sum(m["cpu_s_per_sim_s"].values()) for m in ms] for ex, ms in runs.items()},
             "alone": {k: v / seconds for k, v in alone.items()},
             "scans": len(bag["scans"]), "bag_mb": sum(len(m) for m in bag["sizes"]) / 1e6}
 
@@ -267,14 +274,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      "sim second of every process.")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS, metavar="NAME",
                         help=f"default: all of {', '.join(SCENARIOS)}")
+    parser.add_argument("--repeats", type=int, default=2, help="runs per scenario and executor (default 2)")
     parser.add_argument("--out", help="keep the runs here (default: a temporary folder)")
     parser.add_argument("--report", metavar="DIR", help="write the report DIR/stack.md (make: docs/results)")
     args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error(f"--repeats: must be >= 1, got {args.repeats}")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(args.out) if args.out else Path(tmp)
         rows = []
         for name in args.scenarios:
-            row = measure(name, out)
+            row = measure(name, out, args.repeats)
             rows.append(row)
             print(json.dumps(row), flush=True)
     text = table(rows)
@@ -285,22 +295,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         alone = [sum(r["alone"].values()) for r in rows]
         rest = [1.0 - a / t for a, t in zip(alone, total["events"])]
         cut = [1.0 - e / s for e, s in zip(total["events"], total["single"])]
+        recorder = [1.0 - r["stack"]["events"]["tt-record"] / r["stack"]["single"]["tt-record"] for r in rows]
         span = lambda v, f="{:.2f}": f"{f.format(min(v))}-{f.format(max(v))}"  # noqa: E731
         headline = (f"all processes {span(total['events'])} / {span(total['single'])} CPU s per sim s (events / "
                     f"single-threaded executor), same missions; algorithms alone {span(alone)}: real-time "
                     f"factor at most {span([2.0 / a for a in alone], '{:.1f}')} on 2 cores")
         shares = {p: [r["alone"][p] / r["stack"]["events"][p] for r in rows if r["stack"]["events"].get(p)]
                   for p in PROCESSES}
-        body = ("Each scenario ran through `tt-bringup --record` (lockstep, as fast as possible) twice, every node "
-                "on the Python SingleThreadedExecutor (`TT_EXECUTOR=single`) and on rclpy's C++ events executor "
-                "(the default), one after the other. Each cell: CPU seconds per sim second of the process (from "
-                "/proc) with *single* / with *events* / its algorithm alone on the inputs read back from the "
-                "events run's bag, no ROS (`evaluation/stack_bench.py` says what each covers). *all processes* "
+        repeats = rows[0]["runs"]
+        runs = "\n".join(f"| {r['scenario']} | " + " | ".join(", ".join(f"{v:.3f}" for v in r["stack_runs"][ex])
+                                                         for ex in EXECUTORS) + " |" for r in rows)
+        body = (f"Each scenario ran through `tt-bringup --record` (lockstep, as fast as possible) {repeats} times with "
+                "every node on the Python SingleThreadedExecutor (`TT_EXECUTOR=single`) and as often on rclpy's C++ "
+                "events executor (the default), in the order single, events, events, single, ... Each cell: the "
+                "median over those runs of the process's CPU seconds per sim second (from /proc) with *single* / "
+                "with *events* / its algorithm alone on the inputs read back from the last events run's bag, no "
+                "ROS (`evaluation/stack_bench.py` says what each covers). *all processes* "
                 "includes tt-bringup's monitor and the waypoint loader. *bound on 2 cores*: the real-time "
                 "factor no schedule of the algorithms alone could beat on two cores (2 / their CPU per sim "
-                "second). *same mission*: success, final and path errors, clearance and hitch identical on "
-                "both executors.\n\n" + text + "\n\n"
-                f"The events executor takes {span(cut, '{:.0%}')} less CPU than the single-threaded one. "
+                "second). *same mission*: success, final and path errors, clearance and hitch identical in "
+                "every run.\n\n" + text + "\n\n"
+                "All processes, CPU seconds per sim second of each run (single | events):\n\n"
+                "| scenario | single | events |\n|---|---|---|\n" + runs + "\n\n"
+                f"The events executor takes {span(cut, '{:.0%}')} less CPU than the single-threaded one (*all "
+                f"processes*, the sum of the processes' medians); the recorder, which takes every message, "
+                f"{span(recorder, '{:.0%}')} less. "
                 f"On it, {span(rest, '{:.0%}')} of the stack's CPU is beyond the algorithms: messages built, "
                 "serialized, sent, taken and converted, and the executor. The algorithm's share of each "
                 "process: " + "; ".join(f"{p} {span(v, '{:.0%}')}" for p, v in shares.items() if v) + ".")
