@@ -47,32 +47,32 @@ CHUNK = 1 << 20
 """Bytes per compressed chunk in the recorder's replay (rosbags' MCAP writer closes a chunk near 1 MiB)."""
 
 
-def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-
-
 def read_bag(bag: Path) -> dict:
-    """The inputs each node saw, from a ``tt-bringup --record`` bag."""
+    """The inputs each node saw, from a ``tt-bringup --record`` bag (``messages``: every message, serialized)."""
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
 
     from evaluation.recorder import get_message
-    from tt_common.ros.conversions import cloud_xyz, pose_matrix
+    from tt_common.ros.conversions import cloud_xyz, pose_matrix, seconds_of
 
-    out = {"scans": [], "lidar_poses": {}, "commands": [], "joints": [], "solve_s": [], "sizes": []}
+    out = {"scans": [], "lidar_poses": {}, "commands": [], "joints": [], "solve_s": [], "messages": []}
+    scanned = set()
     with Reader(bag) as reader:
         for conn, _, raw in reader.messages():
-            out["sizes"].append(raw)
+            out["messages"].append(raw)
             topic = conn.topic
             if topic not in ("/points_raw", "/ndt/lidar_pose", "/ctrl_raw", "/joint_states", "/nmpc/status"):
                 continue
             msg = deserialize_message(raw, get_message(conn.msgtype))
             if topic == "/points_raw":
-                out["scans"].append((_stamp(msg), cloud_xyz(msg)))
+                t = seconds_of(msg.header.stamp)
+                if t not in scanned:       # a scan re-sent while the stack starts up is one scan to the nodes
+                    scanned.add(t)
+                    out["scans"].append((t, cloud_xyz(msg)))
             elif topic == "/ndt/lidar_pose":
-                out["lidar_poses"][_stamp(msg)] = pose_matrix(msg)
+                out["lidar_poses"][seconds_of(msg.header.stamp)] = pose_matrix(msg)
             elif topic == "/ctrl_raw":
-                out["commands"].append((_stamp(msg), msg.drive.speed, msg.drive.steering_angle))
+                out["commands"].append((seconds_of(msg.header.stamp), msg.drive.speed, msg.drive.steering_angle))
             elif topic == "/joint_states":
                 out["joints"].append((list(msg.name), list(msg.position)))
             else:
@@ -80,13 +80,6 @@ def read_bag(bag: Path) -> dict:
                     values = {v.key: v.value for v in status.values}
                     if "solve_time_ms" in values:
                         out["solve_s"].append(float(values["solve_time_ms"]) / 1e3)
-    # a scan re-sent while the stack starts up is one scan to the nodes
-    seen, scans = set(), []
-    for t, xyz in out["scans"]:
-        if t not in seen:
-            seen.add(t)
-            scans.append((t, xyz))
-    out["scans"] = scans
     return out
 
 
@@ -240,7 +233,7 @@ def measure(name: str, out: Path, repeats: int = 2) -> dict:
              "perception": perception_cpu(bag["scans"], bag["lidar_poses"], scenario.vehicle),
              "nmpc_planner": float(sum(bag["solve_s"])),
              "state_publisher": state_publisher_cpu(bag["joints"]),
-             "tt-record": recorder_cpu(bag["sizes"])}
+             "tt-record": recorder_cpu(bag["messages"])}
     median = lambda values: float(np.median(values))  # noqa: E731
     every = [m for ms in runs.values() for m in ms]
     return {"scenario": name, "runs": repeats, "success": all(bool(m["success"]) for m in every),
@@ -251,7 +244,7 @@ def measure(name: str, out: Path, repeats: int = 2) -> dict:
                       for ex, ms in runs.items()},
             "stack_runs": {ex: [sum(m["cpu_s_per_sim_s"].values()) for m in ms] for ex, ms in runs.items()},
             "alone": {k: v / seconds for k, v in alone.items()},
-            "scans": len(bag["scans"]), "bag_mb": sum(len(m) for m in bag["sizes"]) / 1e6}
+            "scans": len(bag["scans"]), "bag_mb": sum(len(m) for m in bag["messages"]) / 1e6}
 
 
 def table(rows: list[dict]) -> str:

@@ -290,4 +290,4 @@ def test_the_stack_bench_reads_back_each_nodes_inputs(run):
     assert len(bag["commands"]) == len(messages(out / "bag", "/ctrl_raw"))
     assert len(bag["solve_s"]) > 0.5 * len(bag["commands"]) and min(bag["solve_s"]) > 0.0
     with Reader(out / "bag") as reader:
-        assert len(bag["sizes"]) == reader.message_count                        # the recorder compresses all
+        assert len(bag["messages"]) == reader.message_count                        # the recorder compresses all
