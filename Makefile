@@ -16,12 +16,17 @@ $(VENV)/.installed: requirements.txt setup.py pyproject.toml scripts/setup_venv.
 		interfaces/build-requirements.txt $(wildcard interfaces/*/msg/*.msg)
 	VENV=$(VENV) ./scripts/setup_venv.sh
 
-test: venv
-	$(BIN)/python -m pytest -q test
+# two workers: the suite is mostly single-threaded processes; each worker takes its own block of
+# ROS domain ids (test/rostest.py), so a second test run on the machine does not meet this one
+TEST_WORKERS ?= 2
 
-# the tests the default run leaves out (marked slow: long missions of backends other than the defaults)
+test: venv
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) test
+
+# the tests the default run leaves out (marked slow: IPOPT's forward obstacle mission, long missions of
+# backends other than the defaults)
 test-slow: venv
-	$(BIN)/python -m pytest -q test -m slow
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) test -m slow
 
 # the full stack on the default scenario: PyBullet + lidar + NDT + perception + NMPC, recorded
 demo: venv

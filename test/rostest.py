@@ -20,14 +20,15 @@ _ids = itertools.count(0)
 
 _DOMAINS = range(215, 233)
 """ROS domain ids safe on Linux beside the ephemeral ports (215-232), away from tt-bringup's default (1-199)."""
-_BLOCK = 6
+_BLOCK = 3
 _reserved: list[int] = []
 _lock = None
 
 
 def _reserve() -> list[int]:
-    """A block of domain ids of this test run's own: a lock file held while the run lives keeps a second
-    test run on the same machine (another clone's `make test`) off them, so their nodes never meet."""
+    """A block of domain ids of this test process's own (a pytest-xdist worker, or a whole run without
+    workers): a lock file held while the process lives keeps the other workers and a second test run on
+    the same machine (another clone's `make test`) off them, so their nodes never meet."""
     global _lock
     from evaluation.domains import try_lock
     for start in range(_DOMAINS.start, _DOMAINS.stop - _BLOCK + 1, _BLOCK):
@@ -40,7 +41,7 @@ def _reserve() -> list[int]:
 
 
 def domain_id() -> int:
-    """A domain per test, cycling through this run's own block (tests run one after the other)."""
+    """A domain per test, cycling through this process's own block (it runs its tests one after the other)."""
     global _reserved
     if not _reserved:
         _reserved = _reserve()

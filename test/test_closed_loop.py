@@ -38,15 +38,16 @@ def test_paper_start_error_is_near_the_physical_bound():
     assert 0.9 < m["path_max_error_m"] < 1.2
 
 
-@pytest.mark.parametrize("name, solver, shooting", [("forward_obstacles", "ipopt", "multiple"),
+@pytest.mark.parametrize("name, solver, shooting", [pytest.param("forward_obstacles", "ipopt", "multiple",
+                                                                  marks=pytest.mark.slow),
                                                      ("backward_obstacles", "rti", "multiple"),
                                                      pytest.param("forward_obstacles", "rti", "single",
                                                                   marks=pytest.mark.slow)])
 def test_obstacle_missions(name, solver, shooting):
-    """The paper's obstacle missions: forward with its own settings (IPOPT), backward with RTI, and
-    forward in single shooting with its own real-time iteration (slow: a dense QP per step, in
-    `make test-slow`; test_ocp runs forward with RTI; `make paper` runs both with IPOPT, and with
-    single shooting's RTI)."""
+    """The paper's obstacle missions: backward with RTI; forward with its own settings (IPOPT: about
+    1,800 solves of 50-100 ms) and in single shooting with its own real-time iteration (a dense QP per
+    step), both slow, in `make test-slow`. test_ocp runs forward with RTI and IPOPT's obstacle OCP
+    on its own; `make paper` runs both missions with IPOPT, and with single shooting's RTI."""
     sc = load_scenario(SCENARIOS / f"{name}.yaml")
     sc.settings.solver = solver
     sc.settings.shooting = shooting

@@ -29,9 +29,10 @@ def _stamps(msgs):
     return np.array([seconds_of(m.header.stamp) for m in msgs])
 
 
-def _drive_sim(probe, dom, tmp_path, sim_time: float, until: float = math.inf, **overrides) -> int:
-    """Play the planner: 1 m/s straight on every control tick (k * 0.2 s) before ``until``; run
-    sim_bridge on SHORT for ``sim_time`` sim seconds. Returns its exit code; closes ``probe``."""
+def _drive_sim(probe, dom, tmp_path, sim_time: float, until: float = math.inf, go=None, **overrides) -> int:
+    """Play the planner: 1 m/s straight on every control tick (k * 0.2 s) before ``until`` (0 m/s
+    while ``go()`` is false); run sim_bridge on SHORT for ``sim_time`` sim seconds. Returns its exit
+    code; closes ``probe``."""
     cmd_pub = probe.node.create_publisher(AckermannDriveStamped, "/ctrl_raw", 10)
 
     def on_clock(msg):
@@ -39,7 +40,7 @@ def _drive_sim(probe, dom, tmp_path, sim_time: float, until: float = math.inf, *
         if t < until - 1e-6 and abs(t / 0.2 - round(t / 0.2)) < 1e-6:
             cmd = AckermannDriveStamped()
             cmd.header.stamp = msg.clock
-            cmd.drive.speed, cmd.drive.steering_angle = 1.0, 0.0
+            cmd.drive.speed, cmd.drive.steering_angle = (1.0 if go is None or go() else 0.0), 0.0
             cmd_pub.publish(cmd)
     probe.node.create_subscription(Clock, "/clock", on_clock, 100)
     proc = start("sim_bridge", dom, *node_args("sim_bridge", SHORT, tmp_path, max_sim_time=float(sim_time),
@@ -100,9 +101,10 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
     n.create_subscription(PoseStamped, "/ground_truth/pose", got["gt"].append, 100)
     try:
         assert probe.spin_until(lambda: n.count_publishers("/ndt/points_aligned") > 0, 30.0)
-        # paced at wall-clock time: as fast as possible, 3 s of sim time can be over before the
-        # localizer has discovered the sim's scan topic (a loaded machine, once)
-        code = _drive_sim(probe, dom, tmp_path, 4.0, realtime=True)
+        # paced at wall-clock time, and standing still until the localizer's first pose: on a
+        # loaded machine it can discover the sim's scan topic a second or more into the run, by
+        # when a moving vehicle is further from the initial pose than a match may correct
+        code = _drive_sim(probe, dom, tmp_path, 5.0, go=lambda: bool(got["pose"]), realtime=True)
     finally:
         stop(ndt)
     assert code == 0, (tmp_path / "sim.log").read_text()
@@ -115,6 +117,7 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
     errors = [math.hypot(m.pose.position.x - truth[t].x, m.pose.position.y - truth[t].y)
               for m in got["pose"] if (t := round(seconds_of(m.header.stamp), 3)) in truth]
     assert len(errors) >= 5 and max(errors) < 0.05
+    assert max(m.pose.position.x for m in got["pose"]) > 1.5          # followed it along the lane
     the_map = load_map(package_share("config", "maps", "yard.pcd"))
     aligned = to_cloud(cloud_xyz(got["aligned"][-1]))
     assert len(aligned.points) > 1000
