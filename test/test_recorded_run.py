@@ -286,7 +286,11 @@ def test_the_stack_bench_reads_back_each_nodes_inputs(run):
     recorded = {round(seconds_of(m.header.stamp), 6) for _, m in messages(out / "bag", "/points_raw")}
     assert stamps == sorted(set(stamps)) and len(stamps) == len(recorded)
     assert all(xyz.ndim == 2 and xyz.shape[1] == 3 and len(xyz) > 1000 for _, xyz in bag["scans"])
-    assert sum(t in bag["lidar_poses"] for t in stamps) >= len(stamps) - 1     # the localizer answered each
+    # every lidar pose the localizer published, under its scan's stamp (a loaded localizer may skip a
+    # scan between control ticks: the lockstep waits only for the ticks' poses)
+    published = {round(seconds_of(m.header.stamp), 6) for _, m in messages(out / "bag", "/ndt/lidar_pose")}
+    assert {round(t, 6) for t in bag["lidar_poses"]} == published, sorted(published ^ set(bag["lidar_poses"]))
+    assert len(published & recorded) >= 0.5 * len(stamps), (len(published), len(recorded))
     assert len(bag["commands"]) == len(messages(out / "bag", "/ctrl_raw"))
     assert len(bag["solve_s"]) > 0.5 * len(bag["commands"]) and min(bag["solve_s"]) > 0.0
     with Reader(out / "bag") as reader:
