@@ -107,8 +107,7 @@ class ReferencePath:
         trailer-axle distance per tractor metre of each step, the path's own :attr:`pace`."""
         states = np.asarray(states, float)
         path = cls.from_waypoints(states[:, :2], points)
-        seg = np.hypot(*np.diff(states[:, :2], axis=0).T)
-        s_wp = np.concatenate([[0.0], np.cumsum(seg)])
+        s_wp = polyline_lengths(states)
         s_wp *= path.length / max(s_wp[-1], 1e-9)
         steer_wp = np.append(np.asarray(steer, float), float(steer[-1]))
         path.hitch = np.interp(path.s, s_wp, states[:, 3])
@@ -139,6 +138,13 @@ class ReferencePath:
         return polyline_distance(positions, self.points)
 
 
+def polyline_lengths(points: np.ndarray) -> np.ndarray:
+    """The arc length [m] at each point (K,) of the polyline through ``points`` (K, >= 2; x, y
+    first), 0 at the first."""
+    xy = np.asarray(points, dtype=float)[:, :2]
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+
+
 def polyline_arc(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The distinct points (K, 2) of a polyline, repeated ones dropped, and the arc length at each
     (K,) [m]; fewer than 2 distinct points raise ValueError."""
@@ -147,7 +153,7 @@ def polyline_arc(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     wp = wp[keep]
     if len(wp) < 2:
         raise ValueError("path needs at least 2 distinct points")
-    return wp, np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(wp, axis=0).T))])
+    return wp, polyline_lengths(wp)
 
 
 def _resample(wp: np.ndarray, s_wp: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -315,8 +321,7 @@ def rounded_rectangle(x0: float, y0: float, x1: float, y1: float, radius: float,
         pieces.append(np.column_stack([cx + radius * np.cos(ang), cy + radius * np.sin(ang)]))
     ring = np.vstack(pieces + [pieces[0][:1]])
     # resample uniformly along the ring (the straight sides are the chords between the arcs)
-    seg = np.hypot(*np.diff(ring, axis=0).T)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = polyline_lengths(ring)
     s_new = np.arange(0.0, s[-1], spacing)
     pts = np.column_stack([np.interp(s_new, s, ring[:, 0]), np.interp(s_new, s, ring[:, 1])])
     mid = np.array([(x0 + x1) / 2, y0]) if start is None else np.asarray(start, float)

@@ -38,7 +38,7 @@ import numpy as np
 
 from nmpc_planner.model import NX, rates_casadi, rk4_step, steady_hitch, steady_steer
 from nmpc_planner.ocp import circle_list, obstacle_clearances
-from nmpc_planner.path import resample_polyline, unwrap_to
+from nmpc_planner.path import polyline_lengths, resample_polyline, unwrap_to
 from tt_common.vehicle import VehicleParams
 
 STAGE_LENGTH = 0.4
@@ -172,7 +172,7 @@ class MissionOptimizer:
         start = np.asarray(start, float)
         states, steer = initial_guess(route, direction, start, np.asarray(goal, float), self.M, self.vehicle,
                                       self.hitch_bound, self.steer_bound)
-        length = float(np.sum(np.hypot(*np.diff(states[:, :2], axis=0).T)))
+        length = float(polyline_lengths(states)[-1])
         slots = np.zeros((self.K, 3))
         slots[:, 0:2] = 1.0e4
         obstacles = np.asarray(obstacles, float).reshape(-1, 3)[:self.K]
@@ -365,7 +365,7 @@ length fits any count; the bucket keeps a stage near :data:`STAGE_LENGTH`)."""
 def stages_for(route: np.ndarray) -> int:
     """Stage count for a route (K, 2): the smallest bucket with stages of at most
     :data:`STAGE_LENGTH`, the largest for longer routes."""
-    length = float(np.sum(np.hypot(*np.diff(np.asarray(route, float)[:, :2], axis=0).T)))
+    length = float(polyline_lengths(route)[-1])
     return next((m for m in STAGE_BUCKETS if length / m <= STAGE_LENGTH), STAGE_BUCKETS[-1])
 
 

@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from nmpc_planner.model import discretize, rates_casadi, steady_hitch, wrap_angle
-from nmpc_planner.path import ReferencePath, hitch_and_steer, speed_ratio
+from nmpc_planner.path import ReferencePath, hitch_and_steer, polyline_lengths, speed_ratio
 from tt_common.vehicle import VehicleParams
 
 
@@ -73,7 +73,7 @@ class Transient:
 
     @property
     def travelled(self) -> float:
-        return float(np.sum(np.hypot(*np.diff(self.states[:, :2], axis=0).T)))
+        return float(polyline_lengths(self.states)[-1])
 
 
 @dataclasses.dataclass(frozen=True)

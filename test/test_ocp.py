@@ -178,6 +178,23 @@ def test_codegen_compiles_once_and_matches_the_virtual_machine(tmp_path, monkeyp
     assert again.codegen_note.startswith("codegen: loaded")      # the cache, no second compile
 
 
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_a_compiled_call_that_fails_gives_nan_not_the_last_results(tmp_path, monkeypatch):
+    """Compiled code reports a failure by its return code, not an exception: the buffered call then
+    gives NaN (which the rti step counts as a failed QP) rather than what the buffer held before."""
+    import casadi as ca
+    from nmpc_planner.codegen import compiled
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    x = ca.MX.sym("x", 2)
+    fn, note = compiled(ca.Function("f_positive", [x], [2 * x.attachAssert(x[0] > 0, "x[0] must be positive")]))
+    assert note.startswith("codegen: compiled"), note
+    call = BufferedFunction(fn)
+    assert call._eval is not None
+    assert np.array_equal(call(np.array([1.0, 2.0]))[0], [2.0, 4.0])
+    assert np.all(np.isnan(call(np.array([-1.0, 2.0]))[0]))
+    assert np.array_equal(call(np.array([3.0, 1.0]))[0], [6.0, 2.0])
+
+
 def test_codegen_without_a_compiler_falls_back(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))

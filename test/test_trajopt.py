@@ -6,7 +6,7 @@ import pytest
 from conftest import SCENARIOS
 from nmpc_planner.feasibility import rectangle_circle_clearance
 from nmpc_planner.model import make_plant, steady_curvature
-from nmpc_planner.path import PathTracker, ReferencePath
+from nmpc_planner.path import PathTracker, ReferencePath, polyline_lengths
 from nmpc_planner.route import mission_route
 from evaluation.scenario import load_scenario
 import dataclasses
@@ -40,6 +40,13 @@ def _solve(name: str, solver: str):
                 ids=lambda p: "-".join(p))
 def solved(request):
     return _solve(*request.param)
+
+
+def test_polyline_lengths_are_the_arc_length_of_the_x_y_columns():
+    states = np.array([[0.0, 0.0, 0.3, 0.1], [3.0, 0.0, -1.0, 0.2], [3.0, 4.0, 2.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    assert np.allclose(polyline_lengths(states), [0.0, 3.0, 7.0, 12.0])        # yaw and hitch ignored
+    path = ReferencePath.from_trajectory(states[:3], np.zeros(2))
+    assert path.length == pytest.approx(7.0)
 
 
 def test_trajectory_ends_on_the_goal_pose_within_the_limits(solved):

@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 from nav_msgs.msg import Path
 
-from nmpc_planner.path import read_waypoint_file
+from nmpc_planner.path import polyline_lengths, read_waypoint_file
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.diagnostics import OK, Diagnostics
 from tt_common.ros.qos import LATCHED
@@ -38,7 +38,7 @@ class WaypointLoader(LeanNode):
         self.pub.publish(msg)
         self.get_logger().info(f"/global_path: {len(points)} waypoints from {file}")
         self.diagnostics = Diagnostics(self, "global path", "waypoints")
-        values = {"waypoints": len(points), "file": file, "length_m": f"{np.hypot(*d.T).sum():.2f}"}
+        values = {"waypoints": len(points), "file": file, "length_m": f"{polyline_lengths(points)[-1]:.2f}"}
         self.create_timer(1.0, lambda: self.diagnostics.update(
             self.get_clock().now().nanoseconds * 1e-9, OK, "path published",
             dict(values, subscribers=self.pub.get_subscription_count())))
