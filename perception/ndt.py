@@ -34,6 +34,11 @@ def set_threads(count: int) -> None:
     o3d.utility.set_max_threads(int(count) if count > 0 else 0)
 
 
+MOTION_CORRECTION = 0.25
+"""A match that moves its guess by more than this fraction of ``max_correction`` corrects the guess
+rather than measuring motion: no velocity is taken from it (tracking corrections are centimetres)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class NdtConfig:
     scan_voxel: float = 0.4
@@ -273,7 +278,12 @@ class NdtMatcher:
         if jump > c.max_correction:
             return MatchResult(transform, result.fitness, result.inlier_rmse, False,
                                f"correction {jump:.2f} m > {c.max_correction} m", seconds, len(pts), len(cells))
-        if self.last is not None and t is not None and self.last_t is not None and t > self.last_t:
+        if jump > MOTION_CORRECTION * c.max_correction:
+            # converged from a poor guess: the jump is the guess's error, not motion, and as a velocity
+            # it would throw the next guesses off by as much again (seen: a pose 1.2 m off converged,
+            # then diverged to 3.7 m); predict no motion until two matches agree again
+            self.velocity = np.eye(4)
+        elif self.last is not None and t is not None and self.last_t is not None and t > self.last_t:
             delta = np.linalg.inv(self.last) @ transform
             dt = t - self.last_t
             self.velocity = se2(delta[0, 3] / dt, delta[1, 3] / dt, yaw_of(delta) / dt)

@@ -1,6 +1,7 @@
 """Perception algorithms on synthetic clouds with known answers."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -122,6 +123,38 @@ def test_ndt_recovers_a_known_offset_on_a_synthetic_scene():
     assert result.ok, result.reason
     assert np.linalg.norm(result.transform[:2, 3] - truth[:2, 3]) < 0.05
     assert abs(yaw_of(result.transform) - 0.3) < math.radians(0.5)
+
+
+def test_ndt_converging_from_a_poor_initial_pose_does_not_take_the_jump_for_motion():
+    """Started 1.2 m behind the vehicle on the yard lane, the first scan is rejected and the next
+    matches walk in to it; the last jump is the initial pose's error, and taken as a velocity it sent
+    the next guesses off again (errors back up to 3.7 m). Once converged, the localizer stays on."""
+    from evaluation.scenario import load_scenario
+    from sim_bridge.geometry import load_world
+    from sim_bridge.world import SimWorld
+    from tt_common.resources import package_share
+    sc = load_scenario(Path(__file__).parent / "data" / "short_path.yaml")     # the yard and a post
+    sim = SimWorld(sc.vehicle, load_world(sc.world).with_obstacles(sc.obstacles), lidar=LidarConfig(), seed=0)
+    matcher = NdtMatcher(load_map(package_share("config", "maps", "yard.pcd")), NdtConfig())
+    errors = []
+    try:
+        for k in range(20):          # 1 m/s along the lane, a scan every 0.1 s
+            sim.reset_pose(np.array([1.2 + 0.1 * k, 0.0, 0.0, 0.0]))
+            pts = xyz(sim.scan())
+            origin, rot = sim.lidar_pose()
+            truth = np.eye(4)
+            truth[:3, :3], truth[:3, 3] = rot, origin
+            if k == 0:
+                start = truth.copy()
+                start[0, 3] -= 1.2       # the initial pose: where the vehicle stood 1.2 s ago
+                matcher.initialise(start, None)
+            result = matcher.match(pts, 0.1 * k if k else None)
+            errors.append(float(np.hypot(*(result.transform[:2, 3] - truth[:2, 3]))) if result.ok else math.inf)
+    finally:
+        sim.close()
+    converged = next(k for k, e in enumerate(errors) if e < 0.05)
+    assert converged < 12, errors
+    assert max(errors[converged:]) < 0.05, errors
 
 
 def test_ndt_on_one_thread_repeats_a_match_bit_for_bit():
