@@ -1,11 +1,11 @@
 """``tt-bench-stack``: where the full stack's CPU goes, process by process (``make bench-stack``:
 docs/results/stack.md).
 
-Each scenario runs through ``tt-bringup --record`` (lockstep, as fast as possible) twice, every node
-on the Python SingleThreadedExecutor and then on rclpy's C++ events executor (``TT_EXECUTOR``); the
-CPU seconds per sim second of each process come from ``/proc``. The mission's own inputs, read back
-from the second run's bag, then go through each node's algorithm alone, without ROS, timed in CPU
-seconds (``time.process_time``):
+Each scenario runs through ``tt-bringup --record`` (lockstep, as fast as possible) ``--repeats`` times
+with every node on the Python SingleThreadedExecutor and as often on rclpy's C++ events executor
+(``TT_EXECUTOR``), in the order single, events, events, single, ...; the CPU seconds per sim second of
+each process come from ``/proc``. The mission's own inputs, read back from the last events run's bag,
+then go through each node's algorithm alone, without ROS, timed in CPU seconds (``time.process_time``):
 
 - sim_bridge: the PyBullet world stepped as the node steps it, driven by the bag's commands, its
   lidar cast at the scan rate and the IMU, state and wheel odometry read at their rates;
@@ -139,10 +139,7 @@ def ndt_cpu(scans: list, first_pose: np.ndarray) -> float:
 
     def run() -> None:
         for t, xyz in scans:
-            first = matcher.last_t is None
-            result = matcher.match(xyz, None if first else t)
-            if first and result.ok:
-                matcher.last_t = t
+            matcher.match(xyz, t)
 
     return _cpu(run)
 
@@ -190,7 +187,7 @@ def recorder_cpu(messages: list) -> float:
 
 
 EXECUTORS = ("single", "events")
-"""Each scenario runs once with every node on each executor (``TT_EXECUTOR``, tt_common.ros.node)."""
+"""Each scenario runs ``repeats`` times with every node on each executor (``TT_EXECUTOR``, tt_common.ros.node)."""
 
 
 def bringup(path: Path, run: Path, executor: str) -> dict:

@@ -129,6 +129,7 @@ def test_ndt_converging_from_a_poor_initial_pose_does_not_take_the_jump_for_moti
     """Started 1.2 m behind the vehicle on the yard lane, the first scan is rejected and the next
     matches walk in to it; the last jump is the initial pose's error, and taken as a velocity it sent
     the next guesses off again (errors back up to 3.7 m). Once converged, the localizer stays on."""
+    from evaluation.perception_eval import scans_along
     from evaluation.scenario import load_scenario
     from sim_bridge.geometry import load_world
     from sim_bridge.world import SimWorld
@@ -136,14 +137,10 @@ def test_ndt_converging_from_a_poor_initial_pose_does_not_take_the_jump_for_moti
     sc = load_scenario(Path(__file__).parent / "data" / "short_path.yaml")     # the yard and a post
     sim = SimWorld(sc.vehicle, load_world(sc.world).with_obstacles(sc.obstacles), lidar=LidarConfig(), seed=0)
     matcher = NdtMatcher(load_map(package_share("config", "maps", "yard.pcd")), NdtConfig())
+    states = np.array([[1.2 + 0.1 * k, 0.0, 0.0, 0.0] for k in range(20)])   # 1 m/s, a scan every 0.1 s
     errors = []
     try:
-        for k in range(20):          # 1 m/s along the lane, a scan every 0.1 s
-            sim.reset_pose(np.array([1.2 + 0.1 * k, 0.0, 0.0, 0.0]))
-            pts = xyz(sim.scan())
-            origin, rot = sim.lidar_pose()
-            truth = np.eye(4)
-            truth[:3, :3], truth[:3, 3] = rot, origin
+        for k, (pts, truth) in enumerate(scans_along(sim, states)):
             if k == 0:
                 start = truth.copy()
                 start[0, 3] -= 1.2       # the initial pose: where the vehicle stood 1.2 s ago

@@ -217,10 +217,7 @@ class NdtLocalizer(LeanNode):
             self.get_logger().warn(f"/points_raw rejected: {exc}", throttle_duration_sec=5.0)
             self._status(msg.header.stamp, WARN, f"scan rejected: {exc}", {})
             return
-        first = self.matcher.last_t is None
-        result = self.matcher.match(scan, None if first else t)
-        if first and result.ok:
-            self.matcher.last_t = t
+        result = self.matcher.match(scan, t)     # the first after initialise: no prediction from t yet
         if not result.ok:
             self.rejected += 1
             self.get_logger().warn(f"match rejected at {t:.2f} s: {result.reason}", throttle_duration_sec=2.0)
