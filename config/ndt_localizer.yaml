@@ -22,3 +22,6 @@
       max_correction: 1.0    # reject a match that moves the prediction further [m]
       max_range: 30.0        # [m]; 60 m: 2.1 mm RMSE at 19 ms a scan, 30 m: 3.0 mm at 11 ms (tt-localization-eval)
       map_voxel: 0.35        # the map thinned for matching (a 1 m NDT cell needs 6 points); 0 = as loaded [m]
+      search_xy: 2.0         # after an initial pose, the first match searches positions within +- this of it [m]
+      search_yaw: 0.35       # ... and headings within +- this; both 0 = no search [rad]
+      search_min_fitness: 0.8 # a searched pose must fit at least this well (the right one fits better than any wrong one)

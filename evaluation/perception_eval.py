@@ -26,7 +26,7 @@ from nmpc_planner.path import ReferencePath, rounded_rectangle
 from evaluation.scenario import load_scenario
 from tt_common.vehicle import VehicleParams
 from tt_common.resources import package_share
-from perception.ndt import NdtConfig, NdtMatcher, build_map, load_map, save_map, trailer_axle_pose
+from perception.ndt import NdtConfig, NdtMatcher, build_map, load_map, save_map, se2, trailer_axle_pose, yaw_of
 from perception.pipeline import PerceptionConfig, process_scan
 from sim_bridge.geometry import World, load_world
 from sim_bridge.lidar import LidarConfig, xyz
@@ -151,6 +151,51 @@ def localization_figures(world: World, vehicle: VehicleParams, map_path: Path, d
                 np.percentile(latency, 95))}
 
 
+INITIAL_REGIONS = ((1.0, 0.1), (2.0, 0.35), (3.0, 0.5))
+"""Half-widths (x and y [m], yaw [rad]) of the initial-pose errors drawn for the initialisation table:
+a careful click, the search's default reach (``ndt.search_xy``, ``ndt.search_yaw``), and beyond it."""
+
+
+def initialisation_figures(world: World, vehicle: VehicleParams, map_path: Path, poses: int = 60,
+                           config: NdtConfig = NdtConfig(), seed: int = 5) -> list[dict]:
+    """The first match after an initial pose with an error drawn uniformly within each of
+    ``INITIAL_REGIONS``, at ``poses`` places spread along the lane loop (forward), from the initial
+    pose alone and with the search: how often it lands on the vehicle (within 10 cm and 1 deg), on a
+    wrong pose (accepted, further off: what a localizer must not do), or is refused."""
+    sim = _sim(world, vehicle, seed=9)
+    matcher = NdtMatcher(load_map(map_path), config)
+    states = lane_states(vehicle, +1, 0.1)
+    states = states[np.linspace(0, len(states) - 1, poses, endpoint=False).astype(int)]
+    scans = list(scans_along(sim, states))
+    sim.close()
+    rng = np.random.default_rng(seed)
+    rows = []
+    for reach_xy, reach_yaw in INITIAL_REGIONS:
+        errors = [(*rng.uniform(-reach_xy, reach_xy, 2), rng.uniform(-reach_yaw, reach_yaw)) for _ in scans]
+        for search in (False, True):
+            right = wrong = 0
+            seconds = []
+            for (pts, truth), (dx, dy, dyaw) in zip(scans, errors):
+                guess = truth.copy()
+                guess[:2, 3] += (dx, dy)
+                guess[:3, :3] = truth[:3, :3] @ se2(0.0, 0.0, dyaw)[:3, :3]
+                matcher.initialise(guess, None, search=search)
+                result = matcher.match(pts, 0.0)
+                seconds.append(result.seconds)
+                if result.ok:
+                    off = float(np.hypot(*(result.transform[:2, 3] - truth[:2, 3])))
+                    dyaw_off = abs(math.remainder(yaw_of(result.transform) - yaw_of(truth), 2 * math.pi))
+                    if off <= 0.10 and dyaw_off <= math.radians(1.0):
+                        right += 1
+                    else:
+                        wrong += 1
+            rows.append({"reach_xy_m": reach_xy, "reach_yaw_rad": reach_yaw, "search": search, "poses": len(scans),
+                         "right": right, "wrong": wrong, "refused": len(scans) - right - wrong,
+                         "median_ms": 1000 * float(np.median(seconds)),
+                         "p95_ms": 1000 * float(np.percentile(seconds, 95))})
+    return rows
+
+
 def localization_main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tt-localization-eval", description="NDT localization accuracy on the "
                                      "yard loop, forward and in reverse, against ground truth")
@@ -158,9 +203,15 @@ def localization_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scenario", default=str(package_share("config", "scenarios", f"{DEFAULT_SCENARIO}.yaml")),
                         help="its obstacles are in the scene but not in the map")
     parser.add_argument("--spacing", type=float, default=0.1)
+    parser.add_argument("--initial-poses", type=int, default=60, help="places along the loop for the "
+                        "initialisation table")
     parser.add_argument("--report", metavar="DIR", help="write the report DIR/localization.md (make: docs/results)")
     args = parser.parse_args(argv)
     try:
+        if args.spacing <= 0:
+            raise ConfigError(f"--spacing: must be > 0, got {args.spacing}")
+        if args.initial_poses < 1:
+            raise ConfigError(f"--initial-poses: must be >= 1, got {args.initial_poses}")
         scenario = load_scenario(args.scenario)
         world = load_world(scenario.world).with_obstacles(scenario.obstacles)
         if not Path(args.map).is_file():
@@ -174,6 +225,13 @@ def localization_main(argv: Sequence[str] | None = None) -> int:
         row["meets_targets"] = (row["position_rmse_m"] <= 0.05 and row["position_max_m"] <= 0.15
                                 and row["yaw_rmse_deg"] <= 0.5 and row["latency_median_ms"] <= 50.0)
         ok &= row["meets_targets"]
+        print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}))
+    starts = initialisation_figures(world, scenario.vehicle, Path(args.map), args.initial_poses)
+    for row in starts:
+        if row["search"]:       # targets: the search never accepts a wrong pose, finds >= 90 % within its reach
+            within = row["reach_xy_m"] <= NdtConfig().search_xy and row["reach_yaw_rad"] <= NdtConfig().search_yaw
+            row["meets_targets"] = row["wrong"] == 0 and (row["right"] >= 0.9 * row["poses"] or not within)
+            ok &= row["meets_targets"]
         print(json.dumps({k: round(v, 4) if isinstance(v, float) else v for k, v in row.items()}))
     if args.report:
         from evaluation.reports import write_report
@@ -191,8 +249,26 @@ def localization_main(argv: Sequence[str] | None = None) -> int:
                      f"A scan every {args.spacing} m along the lane loop, the vehicle placed at each pose in the "
                      f"PyBullet world, forward and reversing, with the obstacles of {Path(args.scenario).name} in "
                      "the scene but not in the map. Targets: RMSE <= 5 cm, max <= 15 cm, yaw RMSE <= 0.5 deg, "
-                     "median latency <= 50 ms (the match alone).\n\n" + "\n".join(lines), Path(args.report))
+                     "median latency <= 50 ms (the match alone).\n\n" + "\n".join(lines) + "\n\n"
+                     + _initialisation_table(starts, args.scenario), Path(args.report))
     return 0 if ok else 1
+
+
+def _initialisation_table(rows: list[dict], scenario: str) -> str:
+    lines = [f"The first match after an initial pose with an error drawn uniformly within the reach, at "
+             f"{rows[0]['poses']} places spread along the loop (forward, the same scene), from the initial pose "
+             "alone (`ndt.search_xy: 0`, `ndt.search_yaw: 0`) and with the search of its neighbourhood (the "
+             "node's default, +-2 m and +-0.35 rad). Right: within 10 cm and 1 deg of the truth; wrong: "
+             "accepted but further off (a localizer must never do this); refused: no pose published, the "
+             "next scan tries again. Targets (search): no wrong pose; within its reach >= 90 % right.", "",
+             "| initial pose error within | first match | right | wrong | refused | time median / p95 [ms] | "
+             "meets targets |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        meets = "-" if not r["search"] else ("yes" if r["meets_targets"] else "NO")
+        lines.append(f"| +-{r['reach_xy_m']:g} m, +-{r['reach_yaw_rad']:g} rad | "
+                     f"{'search' if r['search'] else 'initial pose alone'} | {r['right']} | {r['wrong']} | "
+                     f"{r['refused']} | {r['median_ms']:.0f} / {r['p95_ms']:.0f} | {meets} |")
+    return "\n".join(lines)
 
 
 def detection_figures(world: World, vehicle: VehicleParams, direction: int, spacing: float = 0.5,

@@ -5,7 +5,10 @@ frame in ``map``. The lidar rides over the kingpin, so the matched pose is the h
 point; :func:`trailer_axle_pose` turns it into the planner's state pose.
 
 Matching runs coarse-to-fine (NDT cells of ``cells``, largest first): the coarse
-cells give a wide basin of convergence, the fine ones the centimetres.
+cells give a wide basin of convergence, the fine ones the centimetres. After an
+initialisation the first match can search the initial pose's neighbourhood
+(:func:`search_starts`, a correlative search on a map occupancy grid), since NDT's basin
+is about a metre and a few degrees wide.
 """
 
 from __future__ import annotations
@@ -39,6 +42,20 @@ MOTION_CORRECTION = 0.25
 rather than measuring motion: no velocity is taken from it (tracking corrections are centimetres)."""
 
 
+SEARCH_CELL = 0.25
+"""The search's occupancy grid cell and its x, y step [m]."""
+SEARCH_YAW_STEP = 0.05
+"""The search's yaw step [rad]."""
+SEARCH_REFINED = 5
+"""The search's best distinct starts that NDT refines; the fittest result wins."""
+SEARCH_AMBIGUITY = 0.03
+"""A search whose runner-up (a different pose) fits within this fitness of the best is refused as
+ambiguous: a symmetric scene, or a search region holding two places that look alike."""
+STRUCTURE_HEIGHT = 0.3
+"""Only scan points this high above the ground (at the guess's height) score a search start: flat
+ground matches everywhere [m]."""
+
+
 @dataclasses.dataclass(frozen=True)
 class NdtConfig:
     scan_voxel: float = 0.4
@@ -67,6 +84,14 @@ class NdtConfig:
     cells farther from every scan point than that are never looked up (the margin covers the
     guess's error) [m]."""
     min_points: int = 200
+    search_xy: float = 2.0
+    """The first match after an initialisation with ``search=True`` tries every position within
+    +-``search_xy`` of the initial pose (x and y, on a grid of ``SEARCH_CELL``) [m]."""
+    search_yaw: float = 0.35
+    """... and every heading within +-``search_yaw`` of it (steps of ``SEARCH_YAW_STEP``) [rad]."""
+    search_min_fitness: float = 0.8
+    """A searched pose must fit at least this well (or ``min_fitness`` if higher): the search picks
+    the best of many poses, and a wrong one that fits it best still fits worse than the right pose."""
 
     def __post_init__(self) -> None:
         if not self.cells or any(c <= 0 for c in self.cells):
@@ -84,6 +109,12 @@ class NdtConfig:
             raise ValueError(f"ndt.min_fitness: must be within [0, 1], got {self.min_fitness}")
         if self.max_iterations < 1:
             raise ValueError(f"ndt.max_iterations: must be >= 1, got {self.max_iterations}")
+        if not 0.0 <= self.search_xy <= 20.0:
+            raise ValueError(f"ndt.search_xy: must be within [0, 20] m, got {self.search_xy}")
+        if not 0.0 <= self.search_min_fitness <= 1.0:
+            raise ValueError(f"ndt.search_min_fitness: must be within [0, 1], got {self.search_min_fitness}")
+        if not 0.0 <= self.search_yaw <= math.pi:
+            raise ValueError(f"ndt.search_yaw: must be within [0, pi] rad, got {self.search_yaw}")
 
 
 @dataclasses.dataclass
@@ -99,6 +130,8 @@ class MatchResult:
     """NDT passes run (1 while tracking, ``len(cells)`` otherwise, 0 when there was too little to match)."""
     source: np.ndarray | None = None
     """The filtered scan points that were matched (sensor frame)."""
+    searched: int = 0
+    """Start poses the initial-pose search scored (0: no search)."""
 
 
 def to_cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
@@ -208,6 +241,66 @@ class MapIndex:
         return self.points[offsets + np.arange(total)]
 
 
+def _rotation(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def search_starts(index: MapIndex, scan: np.ndarray, guess: np.ndarray, spread_xy: float, spread_yaw: float,
+                  count: int = SEARCH_REFINED) -> tuple[list[np.ndarray], int]:
+    """Correlative search around ``guess``: every start pose on a grid of +-``spread_xy`` (steps of
+    ``SEARCH_CELL``) and +-``spread_yaw`` (steps of ``SEARCH_YAW_STEP``) is scored by the scan points
+    above the ground that fall in a map cell (occupancy grid of ``SEARCH_CELL``, grown by a cell in x
+    and y). Returns the ``count`` best starts, no two within 0.5 m and 0.1 rad of each other (the
+    guess itself when the scan or the map holds no structure), and the number of starts scored."""
+    high = scan[scan[:, 2] + guess[2, 3] > STRUCTURE_HEIGHT]
+    kxy = int(round(spread_xy / SEARCH_CELL))
+    yaws = np.arange(-spread_yaw, spread_yaw + 1e-9, SEARCH_YAW_STEP) if spread_yaw > 0 else np.zeros(1)
+    if len(high) < 10:
+        return [np.array(guess, dtype=float)], 1
+    yaw0 = yaw_of(guess)
+    # the map near the scan placed at each heading (far points sweep metres between headings)
+    placed = np.concatenate([high[:, :2] @ _rotation(yaw0 + dyaw).T + guess[:2, 3] for dyaw in yaws])
+    sweep = float(np.max(np.hypot(high[:, 0], high[:, 1]))) * SEARCH_YAW_STEP / 2
+    near = index.near(placed, (kxy + 2) * SEARCH_CELL + sweep)
+    near = near[near[:, 2] > STRUCTURE_HEIGHT - SEARCH_CELL]
+    if len(near) == 0:
+        return [np.array(guess, dtype=float)], 1
+    lo = near.min(axis=0) - (kxy + 2) * SEARCH_CELL
+    ijk = np.floor((near - lo) / SEARCH_CELL).astype(np.int64)
+    shape = tuple(ijk.max(axis=0) + kxy + 3)
+    seen = np.zeros(shape, dtype=bool)
+    seen[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
+    occupied = seen.copy()                      # grown by a cell in x and y: half a cell of tolerance
+    occupied[1:] |= seen[:-1]
+    occupied[:-1] |= seen[1:]
+    occupied[:, 1:] |= seen[:, :-1]
+    occupied[:, :-1] |= seen[:, 1:]
+    k = np.arange(-kxy, kxy + 1)
+    kx, ky = (a.ravel() for a in np.meshgrid(k, k, indexing="ij"))
+    iz = np.floor((high[:, 2] + guess[2, 3] - lo[2]) / SEARCH_CELL).astype(np.int64)
+    keep = (iz >= 0) & (iz < shape[2])
+    high, iz = high[keep], iz[keep]
+    scores = np.zeros((len(yaws), len(kx)), dtype=np.int64)
+    for a, dyaw in enumerate(yaws):
+        xy = high[:, :2] @ _rotation(yaw0 + dyaw).T + guess[:2, 3]
+        ij = np.floor((xy - lo[:2]) / SEARCH_CELL).astype(np.int64)
+        ix, iy = ij[:, 0] + kx[:, None], ij[:, 1] + ky[:, None]          # (starts, points)
+        inside = (ix >= 0) & (ix < shape[0]) & (iy >= 0) & (iy < shape[1])
+        hit = occupied[np.clip(ix, 0, shape[0] - 1), np.clip(iy, 0, shape[1] - 1), iz]
+        scores[a] = np.count_nonzero(hit & inside, axis=1)
+    picked: list[tuple[float, float, float]] = []
+    for flat in np.argsort(scores.ravel(), kind="stable")[::-1]:
+        a, b = divmod(int(flat), len(kx))
+        dx, dy, dyaw = kx[b] * SEARCH_CELL, ky[b] * SEARCH_CELL, float(yaws[a])
+        if all(math.hypot(dx - p[0], dy - p[1]) > 0.5 or abs(dyaw - p[2]) > 0.1 for p in picked):
+            picked.append((dx, dy, dyaw))
+            if len(picked) == count:
+                break
+    starts = [se2(guess[0, 3] + dx, guess[1, 3] + dy, yaw0 + dyaw, guess[2, 3]) for dx, dy, dyaw in picked]
+    return starts, int(scores.size)
+
+
 class NdtMatcher:
     """Register scans against a fixed map, predicting each guess from the last two poses."""
 
@@ -221,12 +314,17 @@ class NdtMatcher:
         """Motion per second as a transform (constant velocity prediction)."""
         self.tracking = False
         """The last scan matched and its velocity is known: the next guess is good."""
+        self.searching = False
+        """The next match searches the neighbourhood of the initial pose (``initialise(search=True)``)."""
 
-    def initialise(self, transform: np.ndarray, t: float | None = None) -> None:
+    def initialise(self, transform: np.ndarray, t: float | None = None, search: bool = False) -> None:
+        """Start from ``transform``; with ``search`` the first good match searches its neighbourhood
+        (``config.search_xy``, ``config.search_yaw``): an initial pose from a person or a GNSS fix."""
         self.last = np.array(transform, dtype=float)
         self.last_t = t
         self.velocity = np.eye(4)
         self.tracking = False
+        self.searching = bool(search) and (self.config.search_xy > 0 or self.config.search_yaw > 0)
 
     def target(self, guess: np.ndarray, scan: np.ndarray, reach: float) -> o3d.geometry.PointCloud:
         """The map points within ``reach`` (in x, y) of some point of the sensor-frame ``scan``
@@ -253,6 +351,7 @@ class NdtMatcher:
         tracking = (guess is None and self.tracking and t is not None and self.last_t is not None
                     and 0.0 < t - self.last_t <= c.tracking_gap)
         self.tracking = False        # until this match succeeds
+        guess_given = guess
         guess = self.predict(t) if guess is None else np.asarray(guess, dtype=float)
         r = np.hypot(scan[:, 0], scan[:, 1]) if len(scan) else np.zeros(0)
         pts = voxel_downsample(scan[(r <= c.max_range) & (r > 0.5)], c.scan_voxel)
@@ -261,24 +360,38 @@ class NdtMatcher:
                                time.perf_counter() - start, len(pts))
         source = to_cloud(pts)
         cells = c.cells[-1:] if tracking else c.cells
-        target = self.target(guess, pts, 2.0 * max(cells) + c.target_margin)
-        transform = guess
-        result = None
-        for voxel in cells:
-            option = _REG.NormalDistributionsTransformOption(voxel_size=voxel, max_iteration=c.max_iterations)
-            result = _REG.registration_ndt(source, target, option, transform)
-            transform = np.asarray(result.transformation)
+        searching = self.searching and guess_given is None
+        searched, note, limit, floor = 0, "", c.max_correction, c.min_fitness
+        if searching:
+            starts, searched = search_starts(self._index, pts, guess, c.search_xy, c.search_yaw)
+            runs = [self._register(source, self.target(s, pts, 2.0 * max(cells) + c.target_margin), s, cells)
+                    for s in starts]
+            transform, result = max(runs, key=lambda run: run[1].fitness)
+            others = [r.fitness for t_, r in runs if not _same_pose(t_, transform)]
+            runner_up = max(others, default=0.0)
+            note = f" (searched {searched} poses, runner-up fitness {runner_up:.2f})"
+            limit = math.hypot(c.search_xy, c.search_xy) + c.max_correction
+            floor = max(c.min_fitness, c.search_min_fitness)
+        else:
+            target = self.target(guess, pts, 2.0 * max(cells) + c.target_margin)
+            transform, result = self._register(source, target, guess, cells)
         seconds = time.perf_counter() - start
         jump = float(np.linalg.norm(transform[:2, 3] - guess[:2, 3]))
+        done = dict(points=len(pts), passes=len(cells), searched=searched)
         if not np.all(np.isfinite(transform)):
-            return MatchResult(guess, 0.0, math.inf, False, "non-finite transform", seconds, len(pts), len(cells))
-        if result.fitness < c.min_fitness:
+            return MatchResult(guess, 0.0, math.inf, False, "non-finite transform", seconds, **done)
+        if result.fitness < floor:
             return MatchResult(transform, result.fitness, result.inlier_rmse, False,
-                               f"fitness {result.fitness:.2f} < {c.min_fitness}", seconds, len(pts), len(cells))
-        if jump > c.max_correction:
+                               f"fitness {result.fitness:.2f} < {floor}{note}", seconds, **done)
+        if jump > limit:
             return MatchResult(transform, result.fitness, result.inlier_rmse, False,
-                               f"correction {jump:.2f} m > {c.max_correction} m", seconds, len(pts), len(cells))
-        if jump > MOTION_CORRECTION * c.max_correction:
+                               f"correction {jump:.2f} m > {limit:.3g} m{note}", seconds, **done)
+        if searching and runner_up > result.fitness - SEARCH_AMBIGUITY:
+            return MatchResult(transform, result.fitness, result.inlier_rmse, False,
+                               f"ambiguous: another pose fits almost as well ({runner_up:.2f} vs "
+                               f"{result.fitness:.2f}; searched {searched} poses)", seconds, **done)
+        self.searching = False
+        if searching or jump > MOTION_CORRECTION * c.max_correction:
             # converged from a poor guess: the jump is the guess's error, not motion, and as a velocity
             # it would throw the next guesses off by as much again (seen: a pose 1.2 m off converged,
             # then diverged to 3.7 m); predict no motion until two matches agree again
@@ -289,8 +402,24 @@ class NdtMatcher:
             self.velocity = se2(delta[0, 3] / dt, delta[1, 3] / dt, yaw_of(delta) / dt)
             self.tracking = True
         self.last, self.last_t = transform, t
-        return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok", seconds, len(pts), len(cells),
-                           pts)
+        return MatchResult(transform, result.fitness, result.inlier_rmse, True, "ok" + note, seconds, source=pts,
+                           **done)
+
+    def _register(self, source, target, start: np.ndarray, cells) -> tuple[np.ndarray, object]:
+        """NDT from ``start``, one pass per cell size: (transform, open3d's last result)."""
+        transform, result = start, None
+        for voxel in cells:
+            option = _REG.NormalDistributionsTransformOption(voxel_size=voxel, max_iteration=self.config.max_iterations)
+            result = _REG.registration_ndt(source, target, option, transform)
+            transform = np.asarray(result.transformation)
+        return transform, result
+
+
+def _same_pose(a: np.ndarray, b: np.ndarray) -> bool:
+    """Two lidar poses within 0.3 m and 0.05 rad: one minimum (the search's distinct starts that
+    converged to it)."""
+    return (float(np.hypot(*(a[:2, 3] - b[:2, 3]))) <= 0.3
+            and abs(math.remainder(yaw_of(a) - yaw_of(b), 2 * math.pi)) <= 0.05)
 
 
 def build_map(scans, config: NdtConfig = NdtConfig(), map_voxel: float = 0.2,

@@ -85,14 +85,15 @@ def test_sim_bridge_publishes_the_documented_topics(tmp_path):
 
 
 def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
-    """The localizer on the sim's scans: /ndt_pose within 5 cm of the truth at the scan's stamp, and,
-    while someone listens, /ndt/points_aligned: the matched scan in map, lying on the map."""
+    """The localizer on the sim's scans, given an initial pose 1.5 m and 0.2 rad off as a user's click
+    may be: it searches and finds the vehicle, /ndt_pose within 5 cm of the truth at the scan's
+    stamp, and, while someone listens, /ndt/points_aligned: the matched scan in map, on the map."""
     from perception.ndt import load_map, to_cloud
     from tt_common.resources import package_share
     from tt_common.ros.conversions import cloud_xyz
     dom = domain_id()
     ndt = start("ndt_localizer", dom, "--params-file", str(ROOT / "config" / "ndt_localizer.yaml"),
-                "-p", "initial_pose:=[0.0, 0.0, 0.0]", "-p", "use_sim_time:=true", log=tmp_path / "ndt.log")
+                "-p", "initial_pose:=[-1.2, 0.9, 0.2]", "-p", "use_sim_time:=true", log=tmp_path / "ndt.log")
     probe = Probe(dom)
     got = {k: [] for k in ("aligned", "pose", "gt")}
     n = probe.node
@@ -117,6 +118,7 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
     errors = [math.hypot(m.pose.position.x - truth[t].x, m.pose.position.y - truth[t].y)
               for m in got["pose"] if (t := round(seconds_of(m.header.stamp), 3)) in truth]
     assert len(errors) >= 5 and max(errors) < 0.05
+    assert "initial pose searched" in (tmp_path / "ndt.log").read_text()
     assert max(m.pose.position.x for m in got["pose"]) > 1.5          # followed it along the lane
     the_map = load_map(package_share("config", "maps", "yard.pcd"))
     aligned = to_cloud(cloud_xyz(got["aligned"][-1]))

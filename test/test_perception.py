@@ -113,16 +113,66 @@ def _scene_scan(pose):
 
 def test_ndt_recovers_a_known_offset_on_a_synthetic_scene():
     truth = se2(1.0, 2.0, 0.3, 1.8)
-    map_pts = []
-    for x, y, yaw in ((0, 0, 0), (3, 3, 1.0), (-3, 2, 2.0), (2, -4, -1.0)):
-        pose = se2(x, y, yaw, 1.8)
-        map_pts.append(_scene_scan(pose) @ pose[:3, :3].T + pose[:3, 3])
-    matcher = NdtMatcher(to_cloud(voxel_downsample(np.vstack(map_pts), 0.2)), NdtConfig())
+    matcher = NdtMatcher(_scene_map(), NdtConfig())
     guess = truth @ se2(0.4, -0.3, math.radians(4.0))
     result = matcher.match(_scene_scan(truth), guess=guess)
     assert result.ok, result.reason
     assert np.linalg.norm(result.transform[:2, 3] - truth[:2, 3]) < 0.05
     assert abs(yaw_of(result.transform) - 0.3) < math.radians(0.5)
+
+
+def _scene_map():
+    map_pts = []
+    for x, y, yaw in ((0, 0, 0), (3, 3, 1.0), (-3, 2, 2.0), (2, -4, -1.0)):
+        pose = se2(x, y, yaw, 1.8)
+        map_pts.append(_scene_scan(pose) @ pose[:3, :3].T + pose[:3, 3])
+    return to_cloud(voxel_downsample(np.vstack(map_pts), 0.2))
+
+
+@pytest.mark.parametrize("offset", [(-1.6, 1.2, -0.3), (1.5, 1.5, 0.3), (0.5, -1.8, -0.33)])
+def test_ndt_search_finds_an_initial_pose_metres_and_degrees_off(offset):
+    """Beyond NDT's basin (a match from the initial pose alone is rejected), the search of the
+    initial pose's neighbourhood finds the pose; the next scan then tracks from it."""
+    truth, map_cloud = se2(1.0, 2.0, 0.3, 1.8), _scene_map()
+    scan = _scene_scan(truth)
+    plain = NdtMatcher(map_cloud, NdtConfig())
+    plain.initialise(truth @ se2(*offset), 0.0)
+    assert not plain.match(scan, 0.1).ok
+    plain.initialise(truth @ se2(*offset), 0.0, search=True)        # the default floor of a searched pose
+    refused = plain.match(scan, 0.1)
+    assert not refused.ok and refused.reason.startswith("fitness 0.77 < 0.8") and plain.searching, refused.reason
+    # the map of four scans leaves parts of the scene out: the right pose fits at 0.77 here, so the
+    # floor of a searched pose is set below that (the yard's right poses fit at 0.86 and more)
+    matcher = NdtMatcher(map_cloud, NdtConfig(search_min_fitness=0.7))
+    matcher.initialise(truth @ se2(*offset), 0.0, search=True)
+    result = matcher.match(scan, 0.1)
+    assert result.ok, result.reason
+    assert result.searched == 17 * 17 * 15                 # +-2 m in 0.25 m steps, +-0.35 rad in 0.05
+    assert np.linalg.norm(result.transform[:2, 3] - truth[:2, 3]) < 0.05
+    assert abs(yaw_of(result.transform) - 0.3) < math.radians(0.5)
+    moved = truth @ se2(0.1, 0.0, 0.0)
+    again = matcher.match(_scene_scan(moved), 0.2)
+    assert again.ok and again.searched == 0 and np.linalg.norm(again.transform[:2, 3] - moved[:2, 3]) < 0.05
+
+
+def test_ndt_search_refuses_a_scene_that_repeats_within_its_reach():
+    """Posts every 2 m along a corridor: within the +-2 m search, poses 2 m apart fit alike, so the
+    search refuses rather than pick one, and searches again on the next scan."""
+    world = World("posts", cylinders=tuple(Cylinder(x, side * 4.0, 0.3, 3.0) for x in np.arange(-60, 61, 2.0)
+                                           for side in (-1, 1)))
+    lidar = Lidar(LidarConfig(resolution_deg=0.4))
+
+    def scan_at(pose):
+        dist, kind = cast_rays(world, pose[:3, 3], lidar.directions(pose[:3, :3]), 100.0)
+        return xyz(lidar.points(dist, kind))
+    poses = [se2(x, 0.0, 0.0, 1.8) for x in np.arange(-40.0, 41.0, 4.0)]
+    map_cloud = to_cloud(voxel_downsample(np.vstack([scan_at(p) @ p[:3, :3].T + p[:3, 3] for p in poses]), 0.2))
+    truth = se2(0.7, 0.3, 0.05, 1.8)
+    matcher = NdtMatcher(map_cloud, NdtConfig())
+    matcher.initialise(truth @ se2(0.3, 0.2, 0.05), 0.0, search=True)
+    result = matcher.match(scan_at(truth), 0.1)
+    assert not result.ok and result.reason.startswith("ambiguous"), result.reason
+    assert matcher.searching
 
 
 def test_ndt_converging_from_a_poor_initial_pose_does_not_take_the_jump_for_motion():

@@ -64,7 +64,12 @@ class NdtLocalizer(LeanNode):
                              high=100.0),
             max_range=d("ndt.max_range", 30.0, "ignore points beyond [m]", low=1.0, high=300.0),
             map_voxel=d("ndt.map_voxel", 0.35, "the map is thinned to one point per voxel for matching; "
-                        "0 = as loaded [m]", low=0.0, high=2.0))
+                        "0 = as loaded [m]", low=0.0, high=2.0),
+            search_xy=d("ndt.search_xy", 2.0, "after an initial pose, the first match searches positions within "
+                        "+- this of it; 0 with search_yaw 0 = no search [m]", low=0.0, high=20.0),
+            search_yaw=d("ndt.search_yaw", 0.35, "... and headings within +- this [rad]", low=0.0, high=math.pi),
+            search_min_fitness=d("ndt.search_min_fitness", 0.8, "a searched pose must fit at least this well",
+                                 low=0.0, high=1.0))
         self.odom_frame = d("odom_frame", "odom", "frame of the wheel odometry; map -> odom is published on /tf")
         self.base_frame = d("base_frame", "base_link", "the odometry's child frame (tractor rear axle)")
         self.lidar_frame = d("lidar_frame", "velodyne", "the URDF link the matched pose is of")
@@ -88,6 +93,7 @@ class NdtLocalizer(LeanNode):
             raise ParamError(f"parameter 'map_file': {exc}") from None
         self.matcher = NdtMatcher(the_map, self.config)
         self.initialised = False
+        self._given = (0.0, 0.0, 0.0)     # the initial pose given (trailer axle), for the search's log
         if len(initial) == 3:
             self._initialise(*initial)
         elif len(initial) != 1:
@@ -119,8 +125,9 @@ class NdtLocalizer(LeanNode):
 
     def _initialise(self, x: float, y: float, yaw: float, t: float | None = None) -> None:
         kx, ky = x + self.vehicle.trailer_length * math.cos(yaw), y + self.vehicle.trailer_length * math.sin(yaw)
-        self.matcher.initialise(se2(kx, ky, yaw, self.lidar_height), t)
+        self.matcher.initialise(se2(kx, ky, yaw, self.lidar_height), t, search=True)
         self.initialised = True
+        self._given = (x, y, yaw)
 
     def _on_initialpose(self, msg: PoseWithCovarianceStamped) -> None:
         self.watch.seen("initialpose")
@@ -222,6 +229,13 @@ class NdtLocalizer(LeanNode):
             self.rejected += 1
             self.get_logger().warn(f"match rejected at {t:.2f} s: {result.reason}", throttle_duration_sec=2.0)
         else:
+            if result.searched:
+                x, y, yaw = trailer_axle_pose(result.transform, self.vehicle.trailer_length)
+                gx, gy, gyaw = self._given
+                self.get_logger().info(
+                    f"initial pose searched: trailer axle at ({x:.2f}, {y:.2f}, {yaw:.3f}), "
+                    f"{math.hypot(x - gx, y - gy):.2f} m and {math.remainder(yaw - gyaw, 2 * math.pi):+.3f} rad "
+                    f"from the given pose; fitness {result.fitness:.2f}{result.reason[2:]}")
             self.matched += 1
             self.last_stamp = t          # a rejected scan may come again (sim start-up) and be retried
             self._publish_pose(msg.header.stamp, result)
