@@ -24,4 +24,5 @@
       map_voxel: 0.35        # the map thinned for matching (a 1 m NDT cell needs 6 points); 0 = as loaded [m]
       search_xy: 2.0         # after an initial pose, the first match searches positions within +- this of it [m]
       search_yaw: 0.35       # ... and headings within +- this; both 0 = no search [rad]
+      search_after: 1.0      # with no match accepted for this long, the next match searches around the prediction; 0 = never [s]
       search_min_fitness: 0.8 # a searched pose must fit at least this well (the right one fits better than any wrong one)

@@ -89,6 +89,10 @@ class NdtConfig:
     +-``search_xy`` of the initial pose (x and y, on a grid of ``SEARCH_CELL``) [m]."""
     search_yaw: float = 0.35
     """... and every heading within +-``search_yaw`` of it (steps of ``SEARCH_YAW_STEP``) [rad]."""
+    search_after: float = 1.0
+    """When no match has been accepted for this long (scans rejected, or none came), the prediction is
+    no longer to be trusted (a vehicle that stopped meanwhile is still predicted to move): the next
+    match searches around it as after an initialisation [s]; 0 = never."""
     search_min_fitness: float = 0.8
     """A searched pose must fit at least this well (or ``min_fitness`` if higher): the search picks
     the best of many poses, and a wrong one that fits it best still fits worse than the right pose."""
@@ -111,6 +115,8 @@ class NdtConfig:
             raise ValueError(f"ndt.max_iterations: must be >= 1, got {self.max_iterations}")
         if not 0.0 <= self.search_xy <= 20.0:
             raise ValueError(f"ndt.search_xy: must be within [0, 20] m, got {self.search_xy}")
+        if self.search_after < 0:
+            raise ValueError(f"ndt.search_after: must be >= 0, got {self.search_after}")
         if not 0.0 <= self.search_min_fitness <= 1.0:
             raise ValueError(f"ndt.search_min_fitness: must be within [0, 1], got {self.search_min_fitness}")
         if not 0.0 <= self.search_yaw <= math.pi:
@@ -131,7 +137,9 @@ class MatchResult:
     source: np.ndarray | None = None
     """The filtered scan points that were matched (sensor frame)."""
     searched: int = 0
-    """Start poses the initial-pose search scored (0: no search)."""
+    """Start poses the search scored (0: no search)."""
+    guess: np.ndarray | None = None
+    """The pose the match started from: the prediction, or the guess given."""
 
 
 def to_cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
@@ -357,10 +365,12 @@ class NdtMatcher:
         pts = voxel_downsample(scan[(r <= c.max_range) & (r > 0.5)], c.scan_voxel)
         if len(pts) < c.min_points:
             return MatchResult(guess, 0.0, math.inf, False, f"only {len(pts)} points after filtering",
-                               time.perf_counter() - start, len(pts))
+                               time.perf_counter() - start, len(pts), guess=guess)
         source = to_cloud(pts)
         cells = c.cells[-1:] if tracking else c.cells
-        searching = self.searching and guess_given is None
+        lost = (c.search_after > 0 and t is not None and self.last_t is not None and t - self.last_t > c.search_after
+                and (c.search_xy > 0 or c.search_yaw > 0))
+        searching = (self.searching or lost) and guess_given is None
         searched, note, limit, floor = 0, "", c.max_correction, c.min_fitness
         if searching:
             starts, searched = search_starts(self._index, pts, guess, c.search_xy, c.search_yaw)
@@ -369,7 +379,8 @@ class NdtMatcher:
             transform, result = max(runs, key=lambda run: run[1].fitness)
             others = [r.fitness for t_, r in runs if not _same_pose(t_, transform)]
             runner_up = max(others, default=0.0)
-            note = f" (searched {searched} poses, runner-up fitness {runner_up:.2f})"
+            note = f" (searched {searched} poses, " + (f"runner-up fitness {runner_up:.2f})" if others else
+                                                         "every start refined converged to it)")
             limit = math.hypot(c.search_xy, c.search_xy) + c.max_correction
             floor = max(c.min_fitness, c.search_min_fitness)
         else:
@@ -377,7 +388,7 @@ class NdtMatcher:
             transform, result = self._register(source, target, guess, cells)
         seconds = time.perf_counter() - start
         jump = float(np.linalg.norm(transform[:2, 3] - guess[:2, 3]))
-        done = dict(points=len(pts), passes=len(cells), searched=searched)
+        done = dict(points=len(pts), passes=len(cells), searched=searched, guess=guess)
         if not np.all(np.isfinite(transform)):
             return MatchResult(guess, 0.0, math.inf, False, "non-finite transform", seconds, **done)
         if result.fitness < floor:

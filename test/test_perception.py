@@ -155,6 +155,27 @@ def test_ndt_search_finds_an_initial_pose_metres_and_degrees_off(offset):
     assert again.ok and again.searched == 0 and np.linalg.norm(again.transform[:2, 3] - moved[:2, 3]) < 0.05
 
 
+@pytest.mark.parametrize("search_after", [0.0, 1.0])
+def test_ndt_searches_again_after_a_second_without_a_match(search_after):
+    """Tracked at 1 m/s, then no scan for 1.9 s while the vehicle stopped 0.1 m on: the constant-
+    velocity prediction is 1.8 m past it, beyond NDT's basin. After ndt.search_after (1 s) without
+    a match the next match searches around the prediction and finds the vehicle; without (0) the
+    localizer does not get it back."""
+    truth, map_cloud = se2(1.0, 2.0, 0.3, 1.8), _scene_map()
+    matcher = NdtMatcher(map_cloud, NdtConfig(search_after=search_after, search_min_fitness=0.7))
+    matcher.initialise(truth, None)
+    for k in range(3):
+        pose = truth @ se2(0.1 * k, 0.0, 0.0)
+        assert matcher.match(_scene_scan(pose), 0.1 * k).ok
+    stopped = truth @ se2(0.3, 0.0, 0.0)
+    results = [matcher.match(_scene_scan(stopped), t) for t in (2.1, 2.2)]
+    right = [r.ok and np.linalg.norm(r.transform[:2, 3] - stopped[:2, 3]) < 0.05 for r in results]
+    if search_after:
+        assert right == [True, True] and results[0].searched and not results[1].searched, [r.reason for r in results]
+    else:
+        assert not any(right) and not any(r.searched for r in results), [r.reason for r in results]
+
+
 def test_ndt_search_refuses_a_scene_that_repeats_within_its_reach():
     """Posts every 2 m along a corridor: within the +-2 m search, poses 2 m apart fit alike, so the
     search refuses rather than pick one, and searches again on the next scan."""

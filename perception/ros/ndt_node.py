@@ -68,6 +68,8 @@ class NdtLocalizer(LeanNode):
             search_xy=d("ndt.search_xy", 2.0, "after an initial pose, the first match searches positions within "
                         "+- this of it; 0 with search_yaw 0 = no search [m]", low=0.0, high=20.0),
             search_yaw=d("ndt.search_yaw", 0.35, "... and headings within +- this [rad]", low=0.0, high=math.pi),
+            search_after=d("ndt.search_after", 1.0, "with no match accepted for this long, the next match "
+                           "searches around the prediction; 0 = never [s]", low=0.0, high=60.0),
             search_min_fitness=d("ndt.search_min_fitness", 0.8, "a searched pose must fit at least this well",
                                  low=0.0, high=1.0))
         self.odom_frame = d("odom_frame", "odom", "frame of the wheel odometry; map -> odom is published on /tf")
@@ -93,7 +95,7 @@ class NdtLocalizer(LeanNode):
             raise ParamError(f"parameter 'map_file': {exc}") from None
         self.matcher = NdtMatcher(the_map, self.config)
         self.initialised = False
-        self._given = (0.0, 0.0, 0.0)     # the initial pose given (trailer axle), for the search's log
+        self._searching_initial = False   # the next search is the initial pose's (for its log line)
         if len(initial) == 3:
             self._initialise(*initial)
         elif len(initial) != 1:
@@ -127,7 +129,7 @@ class NdtLocalizer(LeanNode):
         kx, ky = x + self.vehicle.trailer_length * math.cos(yaw), y + self.vehicle.trailer_length * math.sin(yaw)
         self.matcher.initialise(se2(kx, ky, yaw, self.lidar_height), t, search=True)
         self.initialised = True
-        self._given = (x, y, yaw)
+        self._searching_initial = True
 
     def _on_initialpose(self, msg: PoseWithCovarianceStamped) -> None:
         self.watch.seen("initialpose")
@@ -231,11 +233,14 @@ class NdtLocalizer(LeanNode):
         else:
             if result.searched:
                 x, y, yaw = trailer_axle_pose(result.transform, self.vehicle.trailer_length)
-                gx, gy, gyaw = self._given
+                gx, gy, gyaw = trailer_axle_pose(result.guess, self.vehicle.trailer_length)
+                what = "initial pose" if self._searching_initial else "pose (lost: no match for a while)"
                 self.get_logger().info(
-                    f"initial pose searched: trailer axle at ({x:.2f}, {y:.2f}, {yaw:.3f}), "
+                    f"{what} searched: trailer axle at ({x:.2f}, {y:.2f}, {yaw:.3f}), "
                     f"{math.hypot(x - gx, y - gy):.2f} m and {math.remainder(yaw - gyaw, 2 * math.pi):+.3f} rad "
-                    f"from the given pose; fitness {result.fitness:.2f}{result.reason[2:]}")
+                    f"from the {'given pose' if self._searching_initial else 'prediction'}; "
+                    f"fitness {result.fitness:.2f}{result.reason[2:]}")
+            self._searching_initial = False
             self.matched += 1
             self.last_stamp = t          # a rejected scan may come again (sim start-up) and be retried
             self._publish_pose(msg.header.stamp, result)
