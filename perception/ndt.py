@@ -51,9 +51,12 @@ SEARCH_REFINED = 5
 SEARCH_AMBIGUITY = 0.03
 """A search whose runner-up (a different pose) fits within this fitness of the best is refused as
 ambiguous: a symmetric scene, or a search region holding two places that look alike."""
-STRUCTURE_HEIGHT = 0.3
-"""Only scan points this high above the ground (at the guess's height) score a search start: flat
-ground matches everywhere [m]."""
+STRUCTURE_HEIGHT = (0.3, 8.0)
+"""Only scan points between these heights above the ground (at the guess's height) score a search
+start: flat ground matches everywhere; the top bounds the occupancy grid's layers [m]."""
+SEARCH_RANGE = 30.0
+"""... and only those within this range of the lidar: the grid's extent (and memory) stays that of a
+30 m scan whatever ``max_range`` is [m]."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -261,7 +264,9 @@ def search_starts(index: MapIndex, scan: np.ndarray, guess: np.ndarray, spread_x
     above the ground that fall in a map cell (occupancy grid of ``SEARCH_CELL``, grown by a cell in x
     and y). Returns the ``count`` best starts, no two within 0.5 m and 0.1 rad of each other (the
     guess itself when the scan or the map holds no structure), and the number of starts scored."""
-    high = scan[scan[:, 2] + guess[2, 3] > STRUCTURE_HEIGHT]
+    height = scan[:, 2] + guess[2, 3]
+    high = scan[(height > STRUCTURE_HEIGHT[0]) & (height < STRUCTURE_HEIGHT[1])
+                & (np.hypot(scan[:, 0], scan[:, 1]) <= SEARCH_RANGE)]
     kxy = int(round(spread_xy / SEARCH_CELL))
     yaws = np.arange(-spread_yaw, spread_yaw + 1e-9, SEARCH_YAW_STEP) if spread_yaw > 0 else np.zeros(1)
     if len(high) < 10:
@@ -271,7 +276,7 @@ def search_starts(index: MapIndex, scan: np.ndarray, guess: np.ndarray, spread_x
     placed = np.concatenate([high[:, :2] @ _rotation(yaw0 + dyaw).T + guess[:2, 3] for dyaw in yaws])
     sweep = float(np.max(np.hypot(high[:, 0], high[:, 1]))) * SEARCH_YAW_STEP / 2
     near = index.near(placed, (kxy + 2) * SEARCH_CELL + sweep)
-    near = near[near[:, 2] > STRUCTURE_HEIGHT - SEARCH_CELL]
+    near = near[(near[:, 2] > STRUCTURE_HEIGHT[0] - SEARCH_CELL) & (near[:, 2] < STRUCTURE_HEIGHT[1] + SEARCH_CELL)]
     if len(near) == 0:
         return [np.array(guess, dtype=float)], 1
     lo = near.min(axis=0) - (kxy + 2) * SEARCH_CELL
