@@ -95,8 +95,9 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
     ndt = start("ndt_localizer", dom, "--params-file", str(ROOT / "config" / "ndt_localizer.yaml"),
                 "-p", "initial_pose:=[-1.2, 0.9, 0.2]", "-p", "use_sim_time:=true", log=tmp_path / "ndt.log")
     probe = Probe(dom)
-    got = {k: [] for k in ("aligned", "pose", "gt")}
+    got = {k: [] for k in ("aligned", "pose", "gt", "diagnostics")}
     n = probe.node
+    n.create_subscription(DiagnosticArray, "/diagnostics", got["diagnostics"].append, 50)
     n.create_subscription(PointCloud2, "/ndt/points_aligned", got["aligned"].append, 10)
     n.create_subscription(PoseStamped, "/ndt_pose", got["pose"].append, 100)
     n.create_subscription(PoseStamped, "/ground_truth/pose", got["gt"].append, 100)
@@ -119,6 +120,9 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
               for m in got["pose"] if (t := round(seconds_of(m.header.stamp), 3)) in truth]
     assert len(errors) >= 5 and max(errors) < 0.05
     assert "initial pose searched" in (tmp_path / "ndt.log").read_text()
+    statuses = [st for m in got["diagnostics"] for st in m.status if st.name.endswith("localization")]
+    searched = [int({kv.key: kv.value for kv in st.values}["searched"]) for st in statuses]
+    assert searched[0] == 17 * 17 * 15 and statuses[0].message.startswith("ok (searched"), statuses[0]
     assert max(m.pose.position.x for m in got["pose"]) > 1.5          # followed it along the lane
     the_map = load_map(package_share("config", "maps", "yard.pcd"))
     aligned = to_cloud(cloud_xyz(got["aligned"][-1]))

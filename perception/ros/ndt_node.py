@@ -250,7 +250,7 @@ class NdtLocalizer(LeanNode):
         self._status(msg.header.stamp, OK if result.ok else WARN, result.reason,
                      {"fitness": f"{result.fitness:.3f}", "rmse": f"{result.rmse:.4f}",
                       "latency_ms": f"{1000 * result.seconds:.1f}", "points": str(result.points),
-                      "passes": str(result.passes), "tf_sent": str(self.tf_sent),
+                      "passes": str(result.passes), "searched": str(result.searched), "tf_sent": str(self.tf_sent),
                       "tf_skipped_no_odometry": str(self.tf_skipped)})
 
     def _status(self, stamp, level, message: str, values: dict) -> None:

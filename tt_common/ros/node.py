@@ -63,12 +63,33 @@ def make_executor(kind: str | None = None):
     return SingleThreadedExecutor()
 
 
-def spin(executor) -> None:
-    """Spin ``executor`` on this (the main) thread until the context shuts down."""
+EXECUTOR_GLITCH = "Unable to convert call argument"
+"""The start of a RuntimeError that rclpy's events executor (rclpy 7.1) raised out of ``spin_once``
+once in a test run of the planner, from its own C++ -> Python call (pybind11), not from a callback."""
+GLITCHES_IN_A_ROW = 5
+""":func:`spin` logs and rides out up to this many of them in a row; more stop the node."""
+
+
+def spin(executor, log: Callable[[str], None] | None = None) -> None:
+    """Spin ``executor`` on this (the main) thread until the context shuts down.
+
+    An :data:`EXECUTOR_GLITCH` from the executor itself costs the callback it was about to run (a
+    message or a timer tick, as a lost message would), not the node: it is logged through ``log``
+    and spinning goes on, unless it repeats :data:`GLITCHES_IN_A_ROW` times in a row. Any other
+    exception, and every exception a callback raises, still ends the spin."""
     import rclpy
 
+    in_a_row = 0
     while rclpy.ok():
-        executor.spin_once(timeout_sec=0.5)
+        try:
+            executor.spin_once(timeout_sec=0.5)
+            in_a_row = 0
+        except RuntimeError as exc:
+            in_a_row += 1
+            if not str(exc).startswith(EXECUTOR_GLITCH) or in_a_row > GLITCHES_IN_A_ROW:
+                raise
+            if log is not None:
+                log(f"executor: {str(exc).splitlines()[0][:120]}; a callback was lost, spinning on")
 
 
 class ParamError(ValueError):
@@ -122,7 +143,7 @@ def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[
             run(node, ex)
         else:
             ex.add_node(node)
-            spin(ex)
+            spin(ex, node.get_logger().error)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
