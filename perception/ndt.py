@@ -116,8 +116,8 @@ class NdtConfig:
             raise ValueError(f"ndt.min_fitness: must be within [0, 1], got {self.min_fitness}")
         if self.max_iterations < 1:
             raise ValueError(f"ndt.max_iterations: must be >= 1, got {self.max_iterations}")
-        if not 0.0 <= self.search_xy <= 20.0:
-            raise ValueError(f"ndt.search_xy: must be within [0, 20] m, got {self.search_xy}")
+        if not 0.0 <= self.search_xy <= 10.0:      # 10 m: 6,561 positions per heading, ~30 MB per array
+            raise ValueError(f"ndt.search_xy: must be within [0, 10] m, got {self.search_xy}")
         if self.search_after < 0:
             raise ValueError(f"ndt.search_after: must be >= 0, got {self.search_after}")
         if not 0.0 <= self.search_min_fitness <= 1.0:

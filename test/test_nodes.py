@@ -106,7 +106,7 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
         # paced at wall-clock time, and standing still until the localizer's first pose: on a
         # loaded machine it can discover the sim's scan topic a second or more into the run, by
         # when a moving vehicle is further from the initial pose than a match may correct
-        code = _drive_sim(probe, dom, tmp_path, 5.0, go=lambda: bool(got["pose"]), realtime=True)
+        code = _drive_sim(probe, dom, tmp_path, 6.0, go=lambda: bool(got["pose"]), realtime=True)
     finally:
         stop(ndt)
     assert code == 0, (tmp_path / "sim.log").read_text()

@@ -1,5 +1,6 @@
 """Solved OCPs satisfy their constraints; the transcriptions agree."""
 
+import dataclasses
 import math
 import shutil
 
@@ -16,6 +17,9 @@ VEH = VehicleParams()
 
 
 def solve(settings, x0, goal, obstacles=np.zeros((0, 3)), u_prev=np.zeros(2)):
+    # these tests check what a solve finds, not how fast: a cold IPOPT solve on a busy machine took
+    # 1.1 s, past the default 1 s budget, and came back 'late'
+    settings = dataclasses.replace(settings, max_cpu_time=30.0)
     solver = NmpcSolver(settings, VEH)
     N = settings.horizon
     return solver, solver.solve(np.asarray(x0, float), u_prev, np.tile(goal, (N + 1, 1)), np.zeros((N, 2)), obstacles)

@@ -66,7 +66,7 @@ class NdtLocalizer(LeanNode):
             map_voxel=d("ndt.map_voxel", 0.35, "the map is thinned to one point per voxel for matching; "
                         "0 = as loaded [m]", low=0.0, high=2.0),
             search_xy=d("ndt.search_xy", 2.0, "after an initial pose, the first match searches positions within "
-                        "+- this of it; 0 with search_yaw 0 = no search [m]", low=0.0, high=20.0),
+                        "+- this of it; 0 with search_yaw 0 = no search [m]", low=0.0, high=10.0),
             search_yaw=d("ndt.search_yaw", 0.35, "... and headings within +- this [rad]", low=0.0, high=math.pi),
             search_after=d("ndt.search_after", 1.0, "with no match accepted for this long, the next match "
                            "searches around the prediction; 0 = never [s]", low=0.0, high=60.0),
