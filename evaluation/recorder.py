@@ -2,14 +2,17 @@
 
 Raw (still serialized) subscriptions go straight into the bag, with each topic's offered
 QoS in the metadata so ``ros2 bag info/play`` and Foxglove Studio open it. Time stamps are
-the node clock at reception (sim time when ``use_sim_time`` is true). The bag is finalised
-(metadata.yaml written) on shutdown, Ctrl-C included.
+the node clock at reception (sim time when ``use_sim_time`` is true). The subscriptions only queue
+what they take; one writer thread writes and compresses it, so a Ctrl-C (Python raises it on the
+main thread, where the callbacks run) never lands inside a bag write, and compressing a chunk does not
+hold up the next scan. The bag is finalised (everything queued written, metadata.yaml) on shutdown,
+Ctrl-C included.
 """
 
 from __future__ import annotations
 
+import collections
 import copy
-
 import importlib
 import threading
 from pathlib import Path
@@ -67,8 +70,8 @@ def _bag_qos(kind: str) -> Qos:
 
 
 class Recorder(LeanNode):
-    def __init__(self, args: Sequence[str] | None = None):
-        super().__init__("tt_record")
+    def __init__(self, args: Sequence[str] | None = None, **kwargs):
+        super().__init__("tt_record", **kwargs)
         out = declare(self, "output", "", "bag directory to create (must not exist)", read_only=True)
         topics = declare(self, "topics", list(DEFAULT_RECORD), "topics to record", read_only=True)
         storage = declare(self, "storage", "mcap", "mcap or sqlite3", read_only=True)
@@ -89,9 +92,12 @@ class Recorder(LeanNode):
         self.writer.open()
         if storage == "mcap":
             self.writer.storage.compressor = zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
-        self.lock = threading.Lock()
         self.counts: dict[str, int] = {}
+        self.queue: collections.deque = collections.deque()    # (connection, stamp [ns], data), taken in order
+        self.wake = threading.Event()
         self.closed = False
+        self.stopping = False
+        self.error: BaseException | None = None
         for name in topics:
             topic = BY_NAME[name]
             conn = self.writer.add_connection(name, topic.type, typestore=store,
@@ -102,23 +108,46 @@ class Recorder(LeanNode):
             # a recorder that falls behind on a busy machine (compressing chunks) must not drop a scan
             qos = copy.copy(QOS[topic.qos])
             qos.depth = max(qos.depth, RECORD_DEPTH)
-            self.create_subscription(msg_type, name, self._writer_for(name, conn), qos, raw=True)
+            self.create_subscription(msg_type, name, self._taker_for(conn), qos, raw=True)
+        self.thread = threading.Thread(target=self._write_queued, name="bag_writer", daemon=True)
+        self.thread.start()
         self.get_logger().info(f"recording {len(topics)} topics to {out} ({storage})")
 
-    def _writer_for(self, name, conn):
-        def write(data: bytes) -> None:
-            t = self.get_clock().now().nanoseconds
-            with self.lock:
-                if not self.closed:
-                    self.writer.write(conn, t, data)
-                    self.counts[name] += 1
-        return write
+    def _taker_for(self, conn):
+        def take(data: bytes) -> None:
+            if not self.stopping and self.error is None:
+                self.queue.append((conn, self.get_clock().now().nanoseconds, data))   # one atomic append
+                self.wake.set()
+        return take
+
+    def _drain(self) -> None:
+        while self.queue:
+            conn, t, data = self.queue.popleft()
+            self.writer.write(conn, t, data)
+            self.counts[conn.topic] += 1
+
+    def _write_queued(self) -> None:
+        try:
+            stop = False
+            while not stop:
+                self.wake.wait()
+                self.wake.clear()
+                stop = self.stopping      # read before the drain: what was queued before the stop is written
+                self._drain()
+        except Exception as exc:    # disk full, ...: logged, nothing more is recorded
+            self.error = exc
+            self.get_logger().error(f"bag writer stopped: {type(exc).__name__}: {exc}")
 
     def shutdown(self) -> None:
-        with self.lock:
-            if not self.closed:
-                self.closed = True
-                self.writer.close()
+        if self.closed:
+            return
+        self.stopping = True
+        self.wake.set()
+        self.thread.join()
+        self.closed = True
+        if self.error is None:
+            self._drain()           # a message taken while the stop was being set
+        self.writer.close()
         total = sum(self.counts.values())
         self.get_logger().info(f"bag closed: {total} messages")
 

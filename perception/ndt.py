@@ -100,6 +100,11 @@ class NdtConfig:
     """A searched pose must fit at least this well (or ``min_fitness`` if higher): the search picks
     the best of many poses, and a wrong one that fits it best still fits worse than the right pose."""
 
+    @property
+    def searches(self) -> bool:
+        """Whether a match may search at all (``search_xy`` or ``search_yaw`` above 0)."""
+        return self.search_xy > 0 or self.search_yaw > 0
+
     def __post_init__(self) -> None:
         if not self.cells or any(c <= 0 for c in self.cells):
             raise ValueError(f"ndt.cells: expected positive cell sizes, got {self.cells}")
@@ -252,11 +257,6 @@ class MapIndex:
         return self.points[offsets + np.arange(total)]
 
 
-def _rotation(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
 def search_starts(index: MapIndex, scan: np.ndarray, guess: np.ndarray, spread_xy: float, spread_yaw: float,
                   count: int = SEARCH_REFINED) -> tuple[list[np.ndarray], int]:
     """Correlative search around ``guess``: every start pose on a grid of +-``spread_xy`` (steps of
@@ -273,7 +273,7 @@ def search_starts(index: MapIndex, scan: np.ndarray, guess: np.ndarray, spread_x
         return [np.array(guess, dtype=float)], 1
     yaw0 = yaw_of(guess)
     # the map near the scan placed at each heading (far points sweep metres between headings)
-    placed = np.concatenate([high[:, :2] @ _rotation(yaw0 + dyaw).T + guess[:2, 3] for dyaw in yaws])
+    placed = np.concatenate([high[:, :2] @ se2(0.0, 0.0, yaw0 + dyaw)[:2, :2].T + guess[:2, 3] for dyaw in yaws])
     sweep = float(np.max(np.hypot(high[:, 0], high[:, 1]))) * SEARCH_YAW_STEP / 2
     near = index.near(placed, (kxy + 2) * SEARCH_CELL + sweep)
     near = near[(near[:, 2] > STRUCTURE_HEIGHT[0] - SEARCH_CELL) & (near[:, 2] < STRUCTURE_HEIGHT[1] + SEARCH_CELL)]
@@ -296,7 +296,7 @@ def search_starts(index: MapIndex, scan: np.ndarray, guess: np.ndarray, spread_x
     high, iz = high[keep], iz[keep]
     scores = np.zeros((len(yaws), len(kx)), dtype=np.int64)
     for a, dyaw in enumerate(yaws):
-        xy = high[:, :2] @ _rotation(yaw0 + dyaw).T + guess[:2, 3]
+        xy = high[:, :2] @ se2(0.0, 0.0, yaw0 + dyaw)[:2, :2].T + guess[:2, 3]
         ij = np.floor((xy - lo[:2]) / SEARCH_CELL).astype(np.int64)
         ix, iy = ij[:, 0] + kx[:, None], ij[:, 1] + ky[:, None]          # (starts, points)
         inside = (ix >= 0) & (ix < shape[0]) & (iy >= 0) & (iy < shape[1])
@@ -337,7 +337,7 @@ class NdtMatcher:
         self.last_t = t
         self.velocity = np.eye(4)
         self.tracking = False
-        self.searching = bool(search) and (self.config.search_xy > 0 or self.config.search_yaw > 0)
+        self.searching = bool(search) and self.config.searches
 
     def target(self, guess: np.ndarray, scan: np.ndarray, reach: float) -> o3d.geometry.PointCloud:
         """The map points within ``reach`` (in x, y) of some point of the sensor-frame ``scan``
@@ -373,8 +373,8 @@ class NdtMatcher:
                                time.perf_counter() - start, len(pts), guess=guess)
         source = to_cloud(pts)
         cells = c.cells[-1:] if tracking else c.cells
-        lost = (c.search_after > 0 and t is not None and self.last_t is not None and t - self.last_t > c.search_after
-                and (c.search_xy > 0 or c.search_yaw > 0))
+        lost = (c.search_after > 0 and c.searches and t is not None and self.last_t is not None
+                and t - self.last_t > c.search_after)
         searching = (self.searching or lost) and guess_given is None
         searched, note, limit, floor = 0, "", c.max_correction, c.min_fitness
         if searching:

@@ -510,6 +510,100 @@ def test_run_node_exits_cleanly_only_when_the_error_comes_after_shutdown(when, c
         assert "RuntimeError from rclpy while shutting down, ignored" in res.stderr
 
 
+def test_the_recorder_stopped_mid_stream_writes_every_message_it_took(tmp_path):
+    """Ctrl-C while big scans stream in: the bag closes readable, with exactly the messages its
+    metadata counts (Python raises KeyboardInterrupt on the thread the callbacks run on; when the
+    bag was written there, an interrupt inside a write left a message in the file but not in the
+    count), and the reliable command stream has no gap."""
+    from rosbags.rosbag2 import Reader
+    from evaluation.recorder import get_message
+    from rclpy.serialization import deserialize_message
+    from tt_common.ros.conversions import xyz_cloud_msg
+    from tt_common.ros.qos import QOS
+
+    dom = domain_id()
+    bag = tmp_path / "bag"
+    log = tmp_path / "record.log"
+    rec = start("tt-record", dom, "-p", f"output:={bag}", "-p", "topics:=[/points_raw, /ctrl_raw]", log=log)
+    probe = Probe(dom)
+    try:
+        scans = probe.node.create_publisher(PointCloud2, "/points_raw", QOS["sensor"])
+        cmds = probe.node.create_publisher(AckermannDriveStamped, "/ctrl_raw", QOS["reliable"])
+        assert probe.spin_until(lambda: scans.get_subscription_count() and cmds.get_subscription_count(), 30)
+        xyz = np.random.default_rng(0).uniform(-30, 30, (30_000, 3))
+        for i in range(150):
+            t = 0.01 * (i + 1)
+            scans.publish(xyz_cloud_msg(xyz, "velodyne", stamp_of(t)))
+            cmd = AckermannDriveStamped()
+            cmd.header.stamp = stamp_of(t)
+            cmds.publish(cmd)
+            probe.spin_for(0.005)
+            if i == 120:
+                rec.send_signal(2)          # SIGINT while the stream goes on
+        assert rec.wait(30) == 0, log.read_text()[-2000:]
+    finally:
+        stop(rec)
+        probe.close()
+    text = log.read_text()
+    assert "Traceback" not in text, text[-2000:]
+    with Reader(bag) as reader:
+        read = [(conn.topic, raw) for conn, _, raw in reader.messages()]
+        assert len(read) == reader.message_count > 0
+        for conn in reader.connections:
+            assert conn.msgcount == sum(topic == conn.topic for topic, _ in read), conn.topic
+        closed = int(text.split("bag closed: ")[1].split()[0])
+        assert closed == reader.message_count
+    stamps = [round(seconds_of(deserialize_message(raw, get_message(BY_NAME[topic].type)).header.stamp), 3)
+              for topic, raw in read if topic == "/ctrl_raw"]
+    assert stamps and all(abs(b - a - 0.01) < 1e-6 for a, b in zip(stamps, stamps[1:])), stamps
+
+
+def test_a_ctrl_c_inside_a_bag_write_cannot_leave_the_bag_miscounted(tmp_path):
+    """Python delivers Ctrl-C as a KeyboardInterrupt on the main thread, between any two bytecodes of
+    whatever runs there. Modelled here by a bag storage that raises it on the main thread right after
+    writing its 5th message: the recorder writes the bag on its own thread, so every message taken is
+    written and counted once (writing in the subscription callback, the bag held one message more
+    than its metadata counted)."""
+    import threading
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import Reader
+    from evaluation.recorder import Recorder
+
+    bag = tmp_path / "bag"
+    context = Context()
+    rclpy.init(args=["tt_record", "--ros-args", "-p", f"output:={bag}", "-p", "topics:=[/ctrl_raw]"],
+               context=context, domain_id=domain_id())
+    try:
+        rec = Recorder(context=context)
+        storage_write, on_main = rec.writer.storage.write, []
+
+        def write(*args):
+            storage_write(*args)
+            if threading.current_thread() is threading.main_thread():
+                on_main.append(1)
+                if len(on_main) == 5:
+                    raise KeyboardInterrupt
+        rec.writer.storage.write = write
+        take = next(iter(rec.subscriptions)).callback
+        taken = 0
+        try:
+            for i in range(20):
+                cmd = AckermannDriveStamped()
+                cmd.header.stamp = stamp_of(0.2 * i)
+                take(serialize_message(cmd))
+                taken += 1
+        except KeyboardInterrupt:
+            pass
+        rec.shutdown()
+        rec.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    with Reader(bag) as reader:
+        assert reader.message_count == len(list(reader.messages())) == taken
+
+
 def test_planner_rejects_a_goal_inside_an_obstacle_holds_still_and_takes_the_next_goal(tmp_path):
     """A goal parameter inside a known obstacle is refused before the vehicle moves (the reason on
     nmpc/mission, zero commands); a valid goal_pose afterwards starts the mission."""
