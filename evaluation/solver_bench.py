@@ -91,6 +91,8 @@ def horizon_rows(solvers: Sequence[str], steps: int = 60, progress=None) -> list
 
 
 BREAKDOWN = ("forward_circle", "forward_obstacles")
+ITERATION_CAPS = (1, 3)
+"""hpipm's iteration caps the breakdown times the QP at too: its fixed cost and its cost per iteration."""
 
 
 class _Timed:
@@ -140,9 +142,16 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
     solver.solve = solve = _Timed(solver.solve)
     solver.pack_params = pack = _Timed(solver.pack_params)
     lin, qp = _Nonzeros(solver.rti_parts["lin"]), _Nonzeros(solver.rti_parts["qp"])
-    qp.args["h"][:] = solver.rti_parts["H"].nonzeros()
+    capped = {}
+    if solver.qp_solver == "hpipm":
+        capped = {k: _Nonzeros(NmpcSolver._rti_qp("hpipm", solver.rti_parts["H"], solver.rti_parts["lin"].sparsity_out(2),
+                                                  iter_max=k)) for k in ITERATION_CAPS}
+    for f in (qp, *capped.values()):
+        f.args["h"][:] = solver.rti_parts["H"].nonzeros()
     lbg, ubg = solver._lbg, solver._ubg
-    rec = {k: [] for k in ("step", "solve", "calls", "plain", "pack", "lin", "qp_time", "qps", "qp_iters")}
+    rec = {k: [] for k in ("step", "solve", "calls", "plain", "pack", "lin", "qp_time", "qps", "qp_iters",
+                           *(f"qp_cap{k}" for k in capped))}
+    cap_iters = {k: [] for k in capped}
     x = sc.start.copy()
     for _ in range(steps):
         n_calls = len(calls.calls)
@@ -168,31 +177,46 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
         t4 = time.perf_counter()
         rec["lin"].append(t2 - t1)
         rec["qp_time"].append(t4 - t3)
-        # the iteration count from a plain call with the same inputs (untimed)
-        qp.fn(h=solver.rti_parts["H"], **{k: v for k, v in inputs.items() if k != "a"},
-              a=ca.DM(solver.rti_parts["lin"].sparsity_out(2), jac))
-        rec["qp_iters"].append(qp.fn.stats().get("iter_count", -1))
+        for k, f in capped.items():
+            t5 = time.perf_counter()
+            f(**inputs)
+            rec[f"qp_cap{k}"].append(time.perf_counter() - t5)
+        # the iteration counts from plain calls with the same inputs (untimed; a buffered call keeps no stats)
+        plain = {**{k: v for k, v in inputs.items() if k != "a"}, "h": solver.rti_parts["H"],
+                 "a": ca.DM(solver.rti_parts["lin"].sparsity_out(2), jac)}
+        for f, counts in ((qp, rec["qp_iters"]), *((f, cap_iters[k]) for k, f in capped.items())):
+            f.fn(**plain)
+            counts.append(f.fn.stats().get("iter_count", -1))
         x = plant(x, out.u)
         if planner.after_move(x)[0]:
             break
     stats = {k: (1e3 * float(np.median(v[5:])), 1e3 * float(np.percentile(v[5:], 95))) for k, v in rec.items()
              if k not in ("qps", "qp_iters")}
-    return {"scenario": name, "horizon": sc.settings.horizon, "obstacle_slots": solver.M, "qp": solver.qp_solver,
-            "steps": len(rec["step"]), "qps_per_step": float(np.mean(rec["qps"])),
-            "qp_iterations": float(np.median(rec["qp_iters"][5:])), **stats}
+    row = {"scenario": name, "horizon": sc.settings.horizon, "obstacle_slots": solver.M, "qp": solver.qp_solver,
+           "steps": len(rec["step"]), "qps_per_step": float(np.mean(rec["qps"])),
+           "qp_iterations": float(np.median(rec["qp_iters"][5:])), **stats}
+    if capped:   # the QP's time as fixed + iterations x per iteration, from the medians at the two caps
+        row["qp_cap_iterations"] = {k: max(v) for k, v in cap_iters.items()}
+        (k0, k1), (t0, t1) = ITERATION_CAPS, (stats[f"qp_cap{k}"][0] for k in ITERATION_CAPS)
+        row["qp_per_iteration"] = (t1 - t0) / (k1 - k0)
+        row["qp_fixed"] = t0 - k0 * row["qp_per_iteration"]
+    return row
 
 
 def breakdown_table(rows: list[dict]) -> str:
     lines = ["| scenario | N / obstacle slots / QP | QPs per step | planner step | solver solve | CasADi step calls | "
-             "one call, plain | of one call: linearisation | of one call: QP | QP iterations | parameter packing | "
+             "one call, plain | of one call: linearisation | of one call: QP | QP iterations | QP capped at "
+             f"{' / '.join(map(str, ITERATION_CAPS))} iterations | QP fixed + per iteration | parameter packing | "
              "Python outside the calls |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cell = lambda k: f"{r[k][0]:.3f} / {r[k][1]:.3f}"   # noqa: E731
         rest = r["step"][0] - r["calls"][0]
+        caps = (" / ".join(f"{r[f'qp_cap{k}'][0]:.3f}" for k in ITERATION_CAPS) if "qp_fixed" in r else "-")
+        split = f"{r['qp_fixed']:.3f} + {r['qp_per_iteration']:.3f}" if "qp_fixed" in r else "-"
         lines.append(f"| {r['scenario']} | {r['horizon']} / {r['obstacle_slots']} / {r['qp']} | {r['qps_per_step']:.2f} | "
                      f"{cell('step')} | {cell('solve')} | {cell('calls')} | {cell('plain')} | {cell('lin')} | {cell('qp_time')} | "
-                     f"{r['qp_iterations']:g} | {cell('pack')} | {rest:.3f} |")
+                     f"{r['qp_iterations']:g} | {caps} | {split} | {cell('pack')} | {rest:.3f} |")
     return "\n".join(lines)
 
 
@@ -208,13 +232,17 @@ def breakdown_main(argv: Sequence[str] | None = None) -> int:
     if args.report:
         from evaluation.reports import write_report
         r0, r1 = rows
-        head = (f"rti step at N = 60: {r0['step'][0]:.2f} / {r1['step'][0]:.2f} ms (0 / "
-                f"{r1['obstacle_slots']} obstacles); QP {100 * r0['qp_time'][0] / r0['step'][0]:.0f} / "
-                f"{100 * r1['qp_time'][0] / r1['step'][0]:.0f} %, Python outside CasADi "
+        head = (f"rti step at N = 60: {r0['step'][0]:.2f} / {r1['step'][0]:.2f} ms (0 / {r1['obstacle_slots']} "
+                f"obstacles); QP {100 * r0['qp_time'][0] / r0['step'][0]:.0f} / "
+                f"{100 * r1['qp_time'][0] / r1['step'][0]:.0f} % (hpipm {r0['qp_per_iteration']:.2f} / "
+                f"{r1['qp_per_iteration']:.2f} ms an iteration), Python outside CasADi "
                 f"{100 * (1 - r0['calls'][0] / r0['step'][0]):.0f} / {100 * (1 - r1['calls'][0] / r1['step'][0]):.0f} %")
         write_report("step", "An rti control step, broken down", "make bench", head,
                      f"Median / p95 [ms] over {args.steps} closed-loop steps of each mission (the first 5 left out), one run. "
                      "'QP iterations': the median count of the QP solver's iterations in that timed QP. "
+                     "'QP capped at' is the same QP again with hpipm's iterations capped (iter_max), and 'QP fixed + "
+                     "per iteration' the line through those two medians: what the QP costs before its first iteration "
+                     "and what each iteration adds. "
                      "'CasADi step calls' is the solver's fused step function (linearisation, QP and the step check "
                      "in one call) called through its buffer (preallocated arrays), summed over the step's QPs; "
                      "'one call, plain' is the first of them again as a plain CasADi call (its inputs and outputs "

@@ -612,12 +612,14 @@ class NmpcSolver:
         return step
 
     @staticmethod
-    def _rti_qp(name: str, H: ca.DM, a_sparsity: ca.Sparsity) -> ca.Function:
+    def _rti_qp(name: str, H: ca.DM, a_sparsity: ca.Sparsity, iter_max: int | None = None) -> ca.Function:
         """qrqp (sparse active set: one factorisation per step when warm) or hpipm (Riccati interior
-        point; the stage structure is detected from the order of variables and constraints)."""
+        point; the stage structure is detected from the order of variables and constraints).
+        ``iter_max`` caps hpipm's iterations (``tt-bench-step`` times it so: its cost per iteration)."""
         if name == "hpipm":
+            cap = {} if iter_max is None else {"iter_max": int(iter_max)}
             return ca.conic("rti_qp_hpipm", "hpipm", {"h": H.sparsity(), "a": a_sparsity},
-                            {"error_on_fail": False, "hpipm": {"mode": "speed_abs", "warm_start": 1}})
+                            {"error_on_fail": False, "hpipm": {"mode": "speed_abs", "warm_start": 1, **cap}})
         if name == "qpoases":
             return ca.conic("rti_qp_qpoases", "qpoases", {"h": H.sparsity(), "a": a_sparsity},
                             {"error_on_fail": False, "printLevel": "none", "sparse": False})

@@ -262,7 +262,10 @@ def test_the_step_breakdown_times_nested_parts_of_the_same_steps():
         assert row["step"][stat] >= row["solve"][stat] >= row["calls"][stat] > 0.0
         assert row["solve"][stat] >= row["pack"][stat] > 0.0
         assert row["plain"][stat] > 0.0 and row["lin"][stat] > 0.0 and row["qp_time"][stat] > 0.0
-    assert row["qp_iterations"] >= 1
+    assert row["qp_iterations"] > 3
+    # the QP timed again with hpipm's iterations capped ran no more than its cap
+    assert row["qp_cap_iterations"] == {1: 1, 3: 3}
+    assert row["qp_cap1"][0] > 0.0 and row["qp_cap3"][0] > 0.0 and "qp_fixed" in row and "qp_per_iteration" in row
     assert "| forward_circle | 60 / 0 / hpipm |" in breakdown_table([row])
 
 
