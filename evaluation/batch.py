@@ -21,7 +21,6 @@ import json
 import math
 import os
 import re
-import signal
 import subprocess
 import sys
 import time
@@ -33,6 +32,7 @@ from typing import Any, Callable, Mapping, Sequence
 import yaml
 
 from evaluation.cli import _Parser
+from evaluation.processes import stop_group
 from evaluation.scenario import parse_scenario
 from tt_common.errors import ConfigError, check_keys, read_yaml_mapping
 from tt_common.resources import package_share
@@ -284,20 +284,6 @@ def case_command(case: Mapping, scenario_file: Path, out: Path) -> list[str]:
     return cmd
 
 
-def _stop(proc: subprocess.Popen, grace: float = 30.0) -> None:
-    """SIGTERM to the case's process group (tt-bringup stops its nodes on it), then SIGKILL."""
-    for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, 10.0)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=wait)
-            return
-        except subprocess.TimeoutExpired:
-            continue
-
-
 def run_case(case: Mapping, root: str) -> dict:
     """Run one case in its own process; its row for results.jsonl. Never raises for the case's sake:
     a crash or a timeout is the row's outcome. Runs on the machine that executes it (a Ray worker
@@ -323,10 +309,10 @@ def run_case(case: Mapping, root: str) -> dict:
             try:
                 code = proc.wait(timeout=limit)
             except subprocess.TimeoutExpired:
-                _stop(proc)
+                stop_group(proc)
                 outcome, detail = "wall_timeout", f"still running after {limit:g} s wall: stopped"
             except BaseException:
-                _stop(proc, grace=10.0)
+                stop_group(proc, grace=10.0)
                 raise
     metrics = None
     if outcome is None:

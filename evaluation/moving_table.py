@@ -11,7 +11,6 @@ it, perception tracks it and estimates its velocity, and the planner knows only 
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -47,6 +46,7 @@ def headless_rows() -> list[dict]:
 
 
 def fullstack_rows(out: Path) -> list[dict]:
+    from evaluation.processes import run_stopping_cleanly
     from tt_common.resources import find_executable, package_share
 
     rows = []
@@ -54,7 +54,7 @@ def fullstack_rows(out: Path) -> list[dict]:
         run_dir = out / name
         cmd = [find_executable("tt-bringup"), str(package_share("config", "scenarios", f"{name}.yaml")),
                "--out", str(run_dir), "--no-plots"]
-        res = subprocess.run(cmd, capture_output=True, text=True)
+        res = run_stopping_cleanly(cmd)
         metrics_file = run_dir / "metrics.json"
         if not metrics_file.is_file():
             raise RuntimeError(f"{name}: tt-bringup wrote no metrics (exit {res.returncode}): {res.stderr[-500:]}")

@@ -177,14 +177,15 @@ def stack_row(resolution: float, out: Path, seconds: float = STACK_SECONDS) -> d
     """CPU seconds per sim second of every process of ``tt-bringup`` on the forward yard loop for
     ``seconds`` of sim time, the lidar's azimuth step ``resolution`` [deg]."""
     import json
-    import subprocess
+
+    from evaluation.processes import run_stopping_cleanly
     from tt_common.resources import find_executable, package_share
 
     run = out / f"stack_{resolution:g}"
     cmd = [find_executable("tt-bringup") or "tt-bringup", str(package_share("config", "scenarios",
            "fullstack_forward_loop.yaml")), "--out", str(run), "--no-plots", "--max-time", str(seconds),
            "--set", f"sim_bridge:lidar.resolution_deg={resolution}"]
-    subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=900)
+    run_stopping_cleanly(cmd, timeout=900)
     m = json.loads((run / "metrics.json").read_text())
     cpu = m["cpu_s_per_sim_s"]
     rays = 16 * int(round(360.0 / resolution))

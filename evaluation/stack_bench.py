@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -192,12 +191,12 @@ EXECUTORS = ("single", "events")
 
 def bringup(path: Path, run: Path, executor: str) -> dict:
     """metrics.json of one recorded ``tt-bringup`` run with every node on ``executor``."""
+    from evaluation.processes import run_stopping_cleanly
     from tt_common.resources import find_executable
     from tt_common.ros.node import EXECUTOR_ENV
 
     cmd = [find_executable("tt-bringup") or "tt-bringup", str(path), "--out", str(run), "--record", "--no-plots"]
-    done = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=1800,
-                          env={**os.environ, EXECUTOR_ENV: executor})
+    done = run_stopping_cleanly(cmd, timeout=1800, env={**os.environ, EXECUTOR_ENV: executor})
     if not (run / "metrics.json").is_file():
         raise RuntimeError(f"tt-bringup {path.stem} ({executor}): no metrics.json (exit {done.returncode}): "
                            f"{done.stderr[-500:]}")

@@ -170,3 +170,52 @@ def test_the_cpu_table_has_a_recorder_column_only_when_a_run_recorded():
     assert head.endswith("| tt-record | total |")
     assert row_a.endswith(f"| - | {0.1 * len(PROCESSES):.3f} |")
     assert row_b.endswith(f"| 0.250 | {0.1 * len(PROCESSES) + 0.25:.3f} |")
+
+
+_STACK_LIKE = """
+import signal, subprocess, sys, time
+node = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"], start_new_session=True)
+open(sys.argv[1], "w").write(str(node.pid))
+def stop(*_):
+    node.terminate()
+    node.wait()
+    print("stopped my node")
+    sys.exit(0)
+signal.signal(signal.SIGTERM, stop)
+signal.signal(signal.SIGINT, stop)
+time.sleep(120)
+"""
+
+
+@pytest.mark.parametrize("how", ["timeout", "interrupt"])
+def test_a_stack_run_as_a_child_is_stopped_not_killed_so_its_nodes_stop_too(tmp_path, how, monkeypatch):
+    """tt-bringup starts its nodes in sessions of their own and stops them when signalled; killed
+    outright (what subprocess.run does on its timeout or a Ctrl-C) it cannot, and they run on. A
+    stand-in with one such node, run by the benches' helper: on the timeout and on an interrupt of
+    the caller the node is gone."""
+    import os
+    import sys
+    import time
+    from evaluation import processes
+
+    pid_file = tmp_path / "node.pid"
+    cmd = [sys.executable, "-c", _STACK_LIKE, str(pid_file)]
+    if how == "timeout":
+        done = processes.run_stopping_cleanly(cmd, timeout=3.0, grace=10.0)
+        assert done.returncode == 0 and "stopped my node" in done.stdout
+    else:
+        communicate = subprocess.Popen.communicate
+
+        def interrupted(self, *args, **kwargs):
+            if kwargs.get("timeout") == 30.0:   # the caller's wait, not the helper's own after the stop
+                while not pid_file.exists() or not pid_file.read_text():
+                    time.sleep(0.05)
+                time.sleep(0.5)
+                raise KeyboardInterrupt
+            return communicate(self, *args, **kwargs)
+        monkeypatch.setattr(subprocess.Popen, "communicate", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            processes.run_stopping_cleanly(cmd, timeout=30.0, grace=10.0)
+    node = int(pid_file.read_text())
+    with pytest.raises(ProcessLookupError):
+        os.kill(node, 0)
