@@ -8,6 +8,7 @@
     initial_pose: [0.0]      # trailer axle [x, y, yaw] in map; [0.0] = wait for /initialpose
     lidar_height: -1.0       # < 0 = from the vehicle config
     publish_tf: true         # publish map -> odom on /tf (REP 105: the localizer owns it)
+    pose_covariance: [0.0225, 0.0225, 0.0225, 0.000625, 0.000625, 0.000625]  # variances of ndt_pose_with_covariance (base_link, for an EKF): x, y, z [m^2], roll, pitch, yaw [rad^2]; Autoware ndt_scan_matcher's fixed defaults: tune them, they are not measured
     odom_frame: odom         # frame of the wheel odometry (/odom)
     base_frame: base_link    # the odometry's child frame (tractor rear axle)
     lidar_frame: velodyne    # the URDF link the matched pose is of

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from ackermann_msgs.msg import AckermannDriveStamped
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Path
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -19,7 +19,7 @@ from std_msgs.msg import String, UInt32
 from conftest import ROOT
 from rostest import BIN, Probe, domain_id, env_for, node_args, start, stop
 from tt_common.ros.qos import LATCHED
-from tt_common.ros.conversions import pose_stamped, seconds_of, stamp_of
+from tt_common.ros.conversions import pose_stamped, seconds_of, stamp_of, yaw_from_quat
 from tt_common.topics import BY_NAME
 
 SHORT = ROOT / "test" / "data" / "short_path.yaml"
@@ -95,9 +95,11 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
     ndt = start("ndt_localizer", dom, "--params-file", str(ROOT / "config" / "ndt_localizer.yaml"),
                 "-p", "initial_pose:=[-1.2, 0.9, 0.2]", "-p", "use_sim_time:=true", log=tmp_path / "ndt.log")
     probe = Probe(dom)
-    got = {k: [] for k in ("aligned", "pose", "gt", "diagnostics")}
+    got = {k: [] for k in ("aligned", "pose", "gt", "diagnostics", "base", "gt_tractor")}
     n = probe.node
     n.create_subscription(DiagnosticArray, "/diagnostics", got["diagnostics"].append, 50)
+    n.create_subscription(PoseWithCovarianceStamped, "/ndt_pose_with_covariance", got["base"].append, 100)
+    n.create_subscription(PoseStamped, "/ground_truth/tractor_pose", got["gt_tractor"].append, 100)
     n.create_subscription(PointCloud2, "/ndt/points_aligned", got["aligned"].append, 10)
     n.create_subscription(PoseStamped, "/ndt_pose", got["pose"].append, 100)
     n.create_subscription(PoseStamped, "/ground_truth/pose", got["gt"].append, 100)
@@ -119,6 +121,17 @@ def test_ndt_localizer_follows_the_sim_and_puts_the_scan_on_the_map(tmp_path):
     errors = [math.hypot(m.pose.position.x - truth[t].x, m.pose.position.y - truth[t].y)
               for m in got["pose"] if (t := round(seconds_of(m.header.stamp), 3)) in truth]
     assert len(errors) >= 5 and max(errors) < 0.05
+    # base_link with the configured covariance, where the sim had the tractor's rear axle
+    tractor = {round(seconds_of(m.header.stamp), 3): m.pose for m in got["gt_tractor"]}
+    base = [(m, tractor[t]) for m in got["base"] if (t := round(seconds_of(m.header.stamp), 3)) in tractor]
+    assert len(base) >= 5 and all(m.header.frame_id == "map" for m, _ in base)
+    assert {round(seconds_of(m.header.stamp), 3) for m, _ in base} <= {round(t, 3) for t in _stamps(got["pose"])}
+    assert max(math.hypot(m.pose.pose.position.x - g.position.x, m.pose.pose.position.y - g.position.y)
+               for m, g in base) < 0.05
+    assert max(abs(math.remainder(yaw_from_quat(m.pose.pose.orientation) - yaw_from_quat(g.orientation),
+                                  2 * math.pi)) for m, g in base) < 0.02
+    cov = np.array(base[-1][0].pose.covariance).reshape(6, 6)
+    assert np.allclose(cov, np.diag([0.0225] * 3 + [0.000625] * 3))
     assert "initial pose searched" in (tmp_path / "ndt.log").read_text()
     statuses = [st for m in got["diagnostics"] for st in m.status if st.name.endswith("localization")]
     searched = [int({kv.key: kv.value for kv in st.values}["searched"]) for st in statuses]
@@ -331,6 +344,7 @@ def test_planner_in_route_lockstep_holds_the_tick_for_the_route(tmp_path):
     ("sim_bridge", ["-p", "obstacles:=[1.0, 2.0]"], "obstacles"),
     ("ndt_localizer", ["-p", "initial_pose:=[1.0, 2.0]"], "initial_pose"),
     ("ndt_localizer", ["-p", "map_file:=/nonexistent/site.pcd"], "map_file"),
+    ("ndt_localizer", ["-p", "pose_covariance:=[0.1, 0.1, 0.1, 0.01, 0.01, -0.01]"], "pose_covariance"),
     ("ndt_localizer", ["-p", f"map_file:={ROOT / 'test' / 'data' / 'bad_map.pcd'}"], "not finite"),
 ])
 def test_nodes_reject_bad_parameters_with_one_line_and_status_2(script, args, key):

@@ -57,6 +57,8 @@ TOPICS = (
           "nmpc_planner"),
     Topic("/ndt/lidar_pose", "geometry_msgs/msg/PoseStamped", "map", "10 Hz", "reliable", "ndt_localizer",
           "perception"),
+    Topic("/ndt_pose_with_covariance", "geometry_msgs/msg/PoseWithCovarianceStamped", "map", "10 Hz", "reliable",
+          "ndt_localizer", "EKFs (robot_localization, Autoware ekf_localizer)"),
     Topic("/ndt/points_aligned", "sensor_msgs/msg/PointCloud2", "map", "10 Hz, while subscribed", "reliable",
           "ndt_localizer", "RViz"),
     Topic("/initialpose", "geometry_msgs/msg/PoseWithCovarianceStamped", "map", "on demand", "reliable",

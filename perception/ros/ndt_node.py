@@ -4,7 +4,11 @@
 ``/ndt/lidar_pose`` is the matched 6-DoF lidar (kingpin) pose that perception uses to put
 obstacles on the map; ``/diagnostics`` carries fitness, RMSE, latency and the reason of a
 rejected match; ``lockstep/scan_done`` answers every scan received (matched or not). A rejected match publishes no pose, so consumers
-see the pose go stale rather than a wrong one. ``/ndt/points_aligned`` (PointCloud2, ``map``)
+see the pose go stale rather than a wrong one. ``ndt_pose_with_covariance``
+(PoseWithCovarianceStamped, ``map``) is ``base_link`` (the tractor's rear axle) where the match puts
+the lidar, with the hitch angle at the scan's stamp and the fixed variances of ``pose_covariance``:
+the input an EKF (robot_localization, Autoware's ekf_localizer) fuses with the wheel odometry.
+``/ndt/points_aligned`` (PointCloud2, ``map``)
 is the matched, filtered scan put on the map by the match, published only while someone
 listens.
 
@@ -38,6 +42,11 @@ from tt_common.ros.lockstep import ScanDone
 from tt_common.ros.watch import InputWatch
 from tt_common.ros.conversions import (cloud_xyz, pose_matrix, pose_stamped, pose_xy_yaw, seconds_of, transform_msg,
                                        xyz_cloud_msg)
+
+
+POSE_COVARIANCE = (0.0225, 0.0225, 0.0225, 0.000625, 0.000625, 0.000625)
+"""The default variances of ``ndt_pose_with_covariance`` (x, y, z, roll, pitch, yaw): Autoware
+ndt_scan_matcher's fixed output covariance, a setting to tune to the vehicle, not a measurement."""
 
 
 class NdtLocalizer(LeanNode):
@@ -77,6 +86,13 @@ class NdtLocalizer(LeanNode):
         self.lidar_frame = d("lidar_frame", "velodyne", "the URDF link the matched pose is of")
         self.hitch_joint = d("hitch_joint", "hitch_joint", "joint_states name of the hitch angle")
         self.publish_tf = d("publish_tf", True, "publish map -> odom on /tf")
+        covariance = d("pose_covariance", list(POSE_COVARIANCE), "variances on the diagonal of "
+                       "ndt_pose_with_covariance: x, y, z [m^2], roll, pitch, yaw [rad^2]")
+        if len(covariance) != 6 or not all(math.isfinite(v) and v > 0 for v in covariance):
+            raise ParamError(f"parameter 'pose_covariance': expected 6 positive variances, got {list(covariance)}")
+        self.covariance = [0.0] * 36
+        for i, v in enumerate(covariance):
+            self.covariance[7 * i] = float(v)
         urdf_file = d("urdf_file", "", "the vehicle's URDF (frames); empty = the package's urdf/tractor_trailer.urdf")
         urdf_path = urdf_file or str(package_share("urdf", "tractor_trailer.urdf"))
         try:
@@ -102,6 +118,8 @@ class NdtLocalizer(LeanNode):
             raise ParamError(f"parameter 'initial_pose': expected [x, y, yaw] or [0.0], got {list(initial)}")
         self.pub_pose = self.create_publisher(PoseStamped, "ndt_pose", 10)
         self.pub_lidar = self.create_publisher(PoseStamped, "ndt/lidar_pose", 10)
+        self.pub_base = self.create_publisher(PoseWithCovarianceStamped, "ndt_pose_with_covariance", 10)
+        self.base_skipped = 0
         self.pub_done = ScanDone(self)
         self.diagnostics = Diagnostics(self, "localization", "ndt")
         self.pub_aligned = self.create_publisher(PointCloud2, "ndt/points_aligned", 5)
@@ -167,6 +185,16 @@ class NdtLocalizer(LeanNode):
                     return None
                 (ta, a), (tb, b) = buffer[k], buffer[k + 1]
                 return a, b, (t - ta) / (tb - ta)
+        return None
+
+    def _hitch_near(self, t: float, gap: float = 0.1) -> float | None:
+        """The hitch angle at ``t``: interpolated between its samples, else the newest one if it is at
+        most ``gap`` s older (joint states may come just after the scan); None otherwise."""
+        got = self._bracket(self.hitch, t)
+        if got is not None:
+            return (1 - got[2]) * got[0] + got[2] * got[1]
+        if self.hitch and 0.0 <= t - self.hitch[-1][0] <= gap:
+            return self.hitch[-1][1]
         return None
 
     def _odom_at(self, t: float):
@@ -251,7 +279,8 @@ class NdtLocalizer(LeanNode):
                      {"fitness": f"{result.fitness:.3f}", "rmse": f"{result.rmse:.4f}",
                       "latency_ms": f"{1000 * result.seconds:.1f}", "points": str(result.points),
                       "passes": str(result.passes), "searched": str(result.searched), "tf_sent": str(self.tf_sent),
-                      "tf_skipped_no_odometry": str(self.tf_skipped)})
+                      "tf_skipped_no_odometry": str(self.tf_skipped),
+                      "pose_with_covariance_skipped_no_hitch": str(self.base_skipped)})
 
     def _status(self, stamp, level, message: str, values: dict) -> None:
         """Answer a scan on lockstep/scan_done (every scan received, matched or not: the sim's lockstep
@@ -275,6 +304,21 @@ class NdtLocalizer(LeanNode):
         lidar.pose.orientation.z, lidar.pose.orientation.w = qz, qw
         self.pub_lidar.publish(lidar)
         self._last_published = (pose, lidar)
+        hitch = self._hitch_near(seconds_of(stamp))
+        if hitch is None:
+            self.base_skipped += 1
+        else:   # base_link (the tractor's rear axle) where the match puts the lidar, for EKFs
+            base = tr @ inverse(self.tree.between(self.base_frame, self.lidar_frame, {self.hitch_joint: hitch}))
+            out = PoseWithCovarianceStamped()
+            out.header.frame_id = self.map_frame
+            out.header.stamp = stamp
+            position = out.pose.pose.position
+            position.x, position.y, position.z = (float(v) for v in base[:3, 3])
+            bx, by, bz, bw = quaternion_of(base[:3, :3])
+            out.pose.pose.orientation.x, out.pose.pose.orientation.y = bx, by
+            out.pose.pose.orientation.z, out.pose.pose.orientation.w = bz, bw
+            out.pose.covariance = self.covariance
+            self.pub_base.publish(out)
         if result.source is not None and self.pub_aligned.get_subscription_count() > 0:
             # the matched scan in map: RViz shows it without a map -> velodyne transform
             aligned = result.source @ tr[:3, :3].T + tr[:3, 3]
