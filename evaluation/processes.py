@@ -31,8 +31,7 @@ def run_stopping_cleanly(cmd: Sequence[str], timeout: float | None = None, env: 
                          grace: float = 30.0) -> subprocess.CompletedProcess:
     """``subprocess.run(cmd, capture_output=True, text=True, timeout=...)``, except that on the timeout
     or an exception in the caller (Ctrl-C) the child is stopped by :func:`stop_group`, not killed.
-    A timeout returns the stopped child's outcome (its exit status, what it printed); an exception
-    is raised again once the child has stopped."""
+    Either is raised once the child has stopped (``TimeoutExpired`` with what it printed)."""
     proc = subprocess.Popen(list(cmd), stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
                             text=True, env=None if env is None else dict(env), start_new_session=True)
     try:
@@ -40,6 +39,7 @@ def run_stopping_cleanly(cmd: Sequence[str], timeout: float | None = None, env: 
     except subprocess.TimeoutExpired:
         stop_group(proc, grace)
         out, err = proc.communicate()
+        raise subprocess.TimeoutExpired(list(cmd), timeout, output=out, stderr=err) from None
     except BaseException:
         stop_group(proc, min(grace, 10.0))
         raise

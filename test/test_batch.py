@@ -192,7 +192,7 @@ def test_a_stack_run_as_a_child_is_stopped_not_killed_so_its_nodes_stop_too(tmp_
     """tt-bringup starts its nodes in sessions of their own and stops them when signalled; killed
     outright (what subprocess.run does on its timeout or a Ctrl-C) it cannot, and they run on. A
     stand-in with one such node, run by the benches' helper: on the timeout and on an interrupt of
-    the caller the node is gone."""
+    the caller the node is gone, and the timeout or the interrupt is raised as subprocess.run does."""
     import os
     import sys
     import time
@@ -201,8 +201,9 @@ def test_a_stack_run_as_a_child_is_stopped_not_killed_so_its_nodes_stop_too(tmp_
     pid_file = tmp_path / "node.pid"
     cmd = [sys.executable, "-c", _STACK_LIKE, str(pid_file)]
     if how == "timeout":
-        done = processes.run_stopping_cleanly(cmd, timeout=3.0, grace=10.0)
-        assert done.returncode == 0 and "stopped my node" in done.stdout
+        with pytest.raises(subprocess.TimeoutExpired) as timed_out:      # raised as subprocess.run does
+            processes.run_stopping_cleanly(cmd, timeout=3.0, grace=10.0)
+        assert "stopped my node" in timed_out.value.output
     else:
         communicate = subprocess.Popen.communicate
 

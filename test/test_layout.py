@@ -39,6 +39,7 @@ def test_shipped_yard_loop_waypoints_are_the_generated_lane_loop():
 RVIZ_TYPES = {"rviz_default_plugins/MarkerArray": "visualization_msgs/msg/MarkerArray",
               "rviz_default_plugins/Path": "nav_msgs/msg/Path",
               "rviz_default_plugins/Pose": "geometry_msgs/msg/PoseStamped",
+              "rviz_default_plugins/PoseWithCovariance": "geometry_msgs/msg/PoseWithCovarianceStamped",
               "rviz_default_plugins/PointCloud2": "sensor_msgs/msg/PointCloud2",
               "rviz_default_plugins/SetGoal": "geometry_msgs/msg/PoseStamped",
               "rviz_default_plugins/SetInitialPose": "geometry_msgs/msg/PoseWithCovarianceStamped",
