@@ -95,8 +95,7 @@ class Recorder(LeanNode):
         self.counts: dict[str, int] = {}
         self.queue: collections.deque = collections.deque()    # (connection, stamp [ns], data), taken in order
         self.wake = threading.Event()
-        self.closed = False
-        self.stopping = False
+        self.stopping = False         # set once, by shutdown: no more is taken
         self.error: BaseException | None = None
         for name in topics:
             topic = BY_NAME[name]
@@ -139,12 +138,11 @@ class Recorder(LeanNode):
             self.get_logger().error(f"bag writer stopped: {type(exc).__name__}: {exc}")
 
     def shutdown(self) -> None:
-        if self.closed:
+        if self.stopping:
             return
         self.stopping = True
         self.wake.set()
         self.thread.join()
-        self.closed = True
         if self.error is None:
             self._drain()           # a message taken while the stop was being set
         self.writer.close()

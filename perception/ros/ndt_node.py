@@ -25,13 +25,14 @@ import collections
 import math
 from typing import Sequence
 
+import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 from sensor_msgs.msg import PointCloud2
 
-from tt_common.frames import RobotTree, inverse, planar, quaternion_of
+from tt_common.frames import RobotTree, inverse, planar
 from tt_common.resources import package_share
 from tt_common.ros.qos import SCAN_QOS
 from perception.ndt import THREADS_DOC, NdtConfig, NdtMatcher, load_map, se2, set_threads, trailer_axle_pose
@@ -40,8 +41,8 @@ from tt_common.ros.params import declare_vehicle
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.lockstep import ScanDone
 from tt_common.ros.watch import InputWatch
-from tt_common.ros.conversions import (cloud_xyz, pose_matrix, pose_stamped, pose_xy_yaw, seconds_of, transform_msg,
-                                       xyz_cloud_msg)
+from tt_common.ros.conversions import (cloud_xyz, pose_matrix, pose_of, pose_stamped, pose_xy_yaw, seconds_of,
+                                       transform_msg, xyz_cloud_msg)
 
 
 POSE_COVARIANCE = (0.0225, 0.0225, 0.0225, 0.000625, 0.000625, 0.000625)
@@ -90,9 +91,7 @@ class NdtLocalizer(LeanNode):
                        "ndt_pose_with_covariance: x, y, z [m^2], roll, pitch, yaw [rad^2]")
         if len(covariance) != 6 or not all(math.isfinite(v) and v > 0 for v in covariance):
             raise ParamError(f"parameter 'pose_covariance': expected 6 positive variances, got {list(covariance)}")
-        self.covariance = [0.0] * 36
-        for i, v in enumerate(covariance):
-            self.covariance[7 * i] = float(v)
+        self.covariance = np.diag(np.asarray(covariance, dtype=float)).ravel()   # row-major 6 x 6
         urdf_file = d("urdf_file", "", "the vehicle's URDF (frames); empty = the package's urdf/tractor_trailer.urdf")
         urdf_path = urdf_file or str(package_share("urdf", "tractor_trailer.urdf"))
         try:
@@ -187,15 +186,18 @@ class NdtLocalizer(LeanNode):
                 return a, b, (t - ta) / (tb - ta)
         return None
 
-    def _hitch_near(self, t: float, gap: float = 0.1) -> float | None:
-        """The hitch angle at ``t``: interpolated between its samples, else the newest one if it is at
-        most ``gap`` s older (joint states may come just after the scan); None otherwise."""
+    def _hitch_at(self, t: float) -> float | None:
+        """The hitch angle interpolated to ``t`` between its samples; None outside them."""
         got = self._bracket(self.hitch, t)
-        if got is not None:
-            return (1 - got[2]) * got[0] + got[2] * got[1]
-        if self.hitch and 0.0 <= t - self.hitch[-1][0] <= gap:
-            return self.hitch[-1][1]
-        return None
+        return None if got is None else (1 - got[2]) * got[0] + got[2] * got[1]
+
+    def _hitch_near(self, t: float, gap: float = 0.1) -> float | None:
+        """:meth:`_hitch_at`, else the newest sample if it is at most ``gap`` s older (joint states may
+        come just after the scan); None otherwise."""
+        h = self._hitch_at(t)
+        if h is None and self.hitch and 0.0 <= t - self.hitch[-1][0] <= gap:
+            h = self.hitch[-1][1]
+        return h
 
     def _odom_at(self, t: float):
         got = self._bracket(self.odom, t)
@@ -215,15 +217,14 @@ class NdtLocalizer(LeanNode):
         while self._pending_tf:
             stamp, t, map_t_lidar = self._pending_tf[0]
             odom_t_base = self._odom_at(t)
-            hitch = self._bracket(self.hitch, t)
-            if odom_t_base is None or hitch is None:
+            h = self._hitch_at(t)
+            if odom_t_base is None or h is None:
                 if self.last_stamp - t > 0.5 or len(self._pending_tf) == self._pending_tf.maxlen:
                     self._pending_tf.popleft()
                     self.tf_skipped += 1
                     continue
                 return
             self._pending_tf.popleft()
-            h = (1 - hitch[2]) * hitch[0] + hitch[2] * hitch[1]
             base_t_lidar = self.tree.between(self.base_frame, self.lidar_frame, {self.hitch_joint: h})
             map_t_odom = map_t_lidar @ inverse(base_t_lidar) @ inverse(odom_t_base)
             self.pub_tf.publish(TFMessage(transforms=[transform_msg(stamp, self.map_frame, self.odom_frame,
@@ -294,14 +295,10 @@ class NdtLocalizer(LeanNode):
         pose = pose_stamped(self.map_frame, 0.0, x, y, yaw)
         pose.header.stamp = stamp
         self.pub_pose.publish(pose)
-        lidar = PoseStamped()
+        tr = result.transform
+        lidar = PoseStamped(pose=pose_of(tr))
         lidar.header.frame_id = self.map_frame
         lidar.header.stamp = stamp
-        tr = result.transform
-        lidar.pose.position.x, lidar.pose.position.y, lidar.pose.position.z = (float(v) for v in tr[:3, 3])
-        qx, qy, qz, qw = quaternion_of(tr[:3, :3])
-        lidar.pose.orientation.x, lidar.pose.orientation.y = qx, qy
-        lidar.pose.orientation.z, lidar.pose.orientation.w = qz, qw
         self.pub_lidar.publish(lidar)
         self._last_published = (pose, lidar)
         hitch = self._hitch_near(seconds_of(stamp))
@@ -312,11 +309,7 @@ class NdtLocalizer(LeanNode):
             out = PoseWithCovarianceStamped()
             out.header.frame_id = self.map_frame
             out.header.stamp = stamp
-            position = out.pose.pose.position
-            position.x, position.y, position.z = (float(v) for v in base[:3, 3])
-            bx, by, bz, bw = quaternion_of(base[:3, :3])
-            out.pose.pose.orientation.x, out.pose.pose.orientation.y = bx, by
-            out.pose.pose.orientation.z, out.pose.pose.orientation.w = bz, bw
+            out.pose.pose = pose_of(base)
             out.pose.covariance = self.covariance
             self.pub_base.publish(out)
         if result.source is not None and self.pub_aligned.get_subscription_count() > 0:

@@ -197,6 +197,15 @@ def transform_msg(stamp, parent: str, child: str, m: np.ndarray):
     return tf
 
 
+def pose_of(m: np.ndarray) -> Pose:
+    """The geometry_msgs/Pose of the 4x4 transform ``m`` (the inverse of :func:`pose_matrix`)."""
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in m[:3, 3])
+    q = pose.orientation
+    q.x, q.y, q.z, q.w = quaternion_of(m[:3, :3])
+    return pose
+
+
 def pose_matrix(msg: PoseStamped) -> np.ndarray | None:
     """The 4x4 transform of a pose (quaternion normalised), or None when it is not finite or zero."""
     p, q = msg.pose.position, msg.pose.orientation
