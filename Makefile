@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper bound bench bench-stack fields faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper bound bench bench-stack fields goals fullstack-goals faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -41,6 +41,11 @@ BATCH = $(BIN)/tt-batch --fresh --report $(REPORTS)
 fullstack: venv
 	$(BATCH) config/suites/fullstack.yaml --out $(OUT)/fullstack
 
+# goal poses sent on /goal_pose to the full stack in the empty yard (a sideways goal, a bay under auto):
+# docs/results/fullstack-goals.md
+fullstack-goals: venv
+	$(BATCH) config/suites/fullstack_goals.yaml --out $(OUT)/fullstack_goals
+
 # the same, paced at wall-clock time (--realtime): real-time factor 1 and missed control deadlines
 fullstack-realtime: venv
 	$(BATCH) config/suites/fullstack_realtime.yaml --out $(OUT)/fullstack_realtime
@@ -65,6 +70,11 @@ bench-stack: venv
 # 200 seeded random obstacle fields per direction (about 40 min on 2 cores): docs/results/fields.md
 fields: venv
 	$(BATCH) config/suites/fields.yaml --out $(OUT)/fields
+
+# 500 seeded random goal poses, forward, backward and auto, 0-3 obstacles (about 40 min on 2 cores):
+# docs/results/goals.md and goals.png
+goals: venv
+	$(BATCH) config/suites/goals.yaml --out $(OUT)/goals
 
 # the demo scenario under each fault: docs/results/faults.md
 faults: venv

@@ -40,7 +40,8 @@ from evaluation.reports import cm
 
 MODES = ("headless", "fullstack")
 SUITE_KEYS = ("suite", "description", "mode", "timeout", "realtime", "record", "workers", "report", "cases")
-CASE_KEYS = ("scenario", "fields", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name")
+CASE_KEYS = ("scenario", "fields", "goals", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name",
+             "goal_pose")
 REPORT_KEYS = ("name", "title", "command", "summary")
 FAILED = ("crash", "wall_timeout")
 """Outcomes of a case whose process did not end with its own verdict (a mission's own "timeout",
@@ -64,10 +65,13 @@ class Case:
     """What the summary groups by: the scenario, the field's seed and direction, the grid values."""
     record: bool = False
     """Full stack: record a rosbag2 of the run (``tt-bringup --record``)."""
+    goal_pose: bool = False
+    """Full stack: send the goal on ``goal_pose`` as RViz does, not as a parameter (``tt-bringup --goal-pose``)."""
 
     def as_dict(self) -> dict:
         return {"id": self.id, "mode": self.mode, "scenario": self.scenario, "fault": self.fault,
-                "realtime": self.realtime, "record": self.record, "timeout": self.timeout, "labels": self.labels}
+                "realtime": self.realtime, "record": self.record, "timeout": self.timeout, "labels": self.labels,
+                "goal_pose": self.goal_pose}
 
 
 @dataclass
@@ -124,12 +128,18 @@ def _positive(value: Any, where: str) -> float:
     return float(value)
 
 
-def _fields_cases(spec: Any, where: str) -> list[tuple[str, dict, dict]]:
-    """``fields: {seeds: [first, end), directions: [...]}``: one seeded random field per seed and direction."""
-    from evaluation.fields import field as random_field
-
+def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dict]]:
+    """``fields: {seeds: [first, end), directions: [...]}`` (a seeded random obstacle field per seed and
+    direction, :mod:`evaluation.fields`) or ``goals: {...}`` (a seeded random goal pose,
+    :mod:`evaluation.goals`)."""
+    if kind == "fields":
+        from evaluation.fields import field as make
+        allowed, label = ("forward", "backward"), "field"
+    else:
+        from evaluation.goals import DIRECTIONS as allowed, goal_case as make
+        label = "goal"
     if not isinstance(spec, Mapping):
-        raise ConfigError(f"{where}: expected {{seeds: [first, end], directions: [forward, backward]}}")
+        raise ConfigError(f"{where}: expected {{seeds: [first, end], directions: [{', '.join(allowed)}]}}")
     check_keys(spec, ("seeds", "directions"), where, required=("seeds",))
     seeds = spec["seeds"]
     if (not isinstance(seeds, list) or len(seeds) != 2 or not all(isinstance(s, int) and not isinstance(s, bool)
@@ -138,14 +148,13 @@ def _fields_cases(spec: Any, where: str) -> list[tuple[str, dict, dict]]:
         raise ConfigError(f"{where}.seeds: expected [first, end] integers with 0 <= first < end "
                           f"(at most {CASES_MAX} seeds), got {seeds!r}")
     directions = spec.get("directions", ["forward", "backward"])
-    if not isinstance(directions, list) or not directions or any(d not in ("forward", "backward")
-                                                                  for d in directions):
-        raise ConfigError(f"{where}.directions: expected a list of forward / backward, got {directions!r}")
+    if not isinstance(directions, list) or not directions or any(d not in allowed for d in directions):
+        raise ConfigError(f"{where}.directions: expected a list of {' / '.join(allowed)}, got {directions!r}")
     out = []
     for d in directions:
         for seed in range(*seeds):
-            data = random_field(seed, d)
-            out.append((data["name"], data, {"field": data["name"], "seed": seed, "direction": d,
+            data = make(seed, d)
+            out.append((data["name"], data, {label: data["name"], "seed": seed, "direction": d,
                                              "obstacles": len(data["obstacles"])}))
     return out
 
@@ -159,10 +168,10 @@ def _flag(value: Any, where: str) -> bool:
 def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[Case]:
     where = f"{where}: cases[{i}]"
     if not isinstance(entry, Mapping):
-        raise ConfigError(f"{where}: expected a mapping with scenario: or fields:, got {entry!r}")
+        raise ConfigError(f"{where}: expected a mapping with scenario:, fields: or goals:, got {entry!r}")
     check_keys(entry, CASE_KEYS, where)
-    if ("scenario" in entry) == ("fields" in entry):
-        raise ConfigError(f"{where}: give exactly one of scenario: (a name or a file) and fields:")
+    if sum(key in entry for key in ("scenario", "fields", "goals")) != 1:
+        raise ConfigError(f"{where}: give exactly one of scenario: (a name or a file), fields: and goals:")
     mode = entry.get("mode", defaults["mode"])
     if mode not in MODES:
         raise ConfigError(f"{where}.mode: must be one of {', '.join(MODES)}, got {mode!r}")
@@ -172,8 +181,12 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
     record = _flag(entry.get("record", defaults["record"] and mode == "fullstack"), f"{where}.record")
     if record and mode != "fullstack":
         raise ConfigError(f"{where}.record: recording needs mode: fullstack (a rosbag2 of the ROS stack)")
-    if "fields" in entry:
-        bases = _fields_cases(entry["fields"], f"{where}.fields")
+    goal_pose = _flag(entry.get("goal_pose", False), f"{where}.goal_pose")
+    if goal_pose and mode != "fullstack":
+        raise ConfigError(f"{where}.goal_pose: a goal on goal_pose needs mode: fullstack (the planner node)")
+    seeded = next((key for key in ("fields", "goals") if key in entry), None)
+    if seeded is not None:
+        bases = _seeded_cases(entry[seeded], f"{where}.{seeded}", seeded)
     else:
         name = entry["scenario"]
         if not isinstance(name, str) or not name.strip():
@@ -216,7 +229,7 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
                 case_id = _safe(label + suffix + (f"+{fault}" if fault else ""))
                 parse_scenario(scenario, source=f"{where} ({case_id})", base_dir=base)
                 cases.append(Case(case_id, mode, scenario, fault, realtime, timeout,
-                                  {**labels, **combo, "fault": fault}, record))
+                                  {**labels, **combo, "fault": fault}, record, goal_pose))
     return cases
 
 
@@ -281,6 +294,8 @@ def case_command(case: Mapping, scenario_file: Path, out: Path) -> list[str]:
         cmd.append("--realtime")
     if case.get("record"):
         cmd.append("--record")
+    if case.get("goal_pose"):
+        cmd.append("--goal-pose")
     return cmd
 
 
@@ -458,8 +473,34 @@ def summary_faults(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
             "collision, hitch within limit), FAILED.\n\n" + text), head, "FAILED" not in verdicts
 
 
+def summary_goals(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
+    from evaluation.goals import summary
+
+    return summary(rows)
+
+
+def summary_fullstack_goals(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
+    """The full-stack table, and each goal mission's manoeuvre as the planner node drove it."""
+    from evaluation.goals import fullstack_maneuvers
+
+    text, head, ok = summary_fullstack(rows, suite)
+    table, ok_goals = fullstack_maneuvers(rows)
+    return text + "\n\n" + table, head, ok and ok_goals
+
+
 SUMMARIES: dict[str, Callable[[list[dict], Suite], tuple[str, str, bool]]] = {
-    "cases": summary_cases, "fields": summary_fields, "fullstack": summary_fullstack, "faults": summary_faults}
+    "cases": summary_cases, "fields": summary_fields, "fullstack": summary_fullstack, "faults": summary_faults,
+    "goals": summary_goals, "fullstack_goals": summary_fullstack_goals}
+
+
+def _goals_figure(rows: list[dict], folder: Path) -> Path:
+    from evaluation.goals import figure
+
+    return figure(rows, folder)
+
+
+FIGURES: dict[str, Callable[[list[dict], Path], Path]] = {"goals": _goals_figure}
+"""Report kinds that draw a figure beside their page, into the report folder."""
 
 
 # -- the command ----------------------------------------------------------------------------------
@@ -538,6 +579,9 @@ def execute(suite: Suite, opts: BatchOptions) -> int:
         from evaluation.reports import write_report
 
         rep = suite.report
+        if kind in FIGURES:
+            picture = FIGURES[kind](rows, Path(opts.report))
+            text += f"\n\n![a few of the missions]({picture.name})"
         write_report(rep["name"], rep["title"], rep["command"], head, text, Path(opts.report))
     return 0 if ok else 1
 

@@ -41,6 +41,8 @@ class RunLog:
     status: list = dataclasses.field(default_factory=list)
     clearance: list = dataclasses.field(default_factory=list)
     predicted: list = dataclasses.field(default_factory=list)
+    segment: list = dataclasses.field(default_factory=list)
+    """Index of the manoeuvre's segment driven at each step (changes at a cusp)."""
     route: np.ndarray | None = None
     """The coarse route followed by a point-to-point mission, (K, 2), if any."""
 
@@ -114,6 +116,7 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         log.solver_ok.append(result.success)
         log.status.append(result.status)
         log.clearance.append(clearance)
+        log.segment.append(planner.segment)
         if step % 10 == 0:
             log.predicted.append(result.x.copy())
         try:
@@ -135,12 +138,23 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         if planner.failed:
             outcome = "solver_failure"
             break
+        if planner.stalled is not None:
+            outcome = "stalled"
+            break
         if reached:
             outcome = "goal"
             break
     metrics = compute_metrics(scenario, log, outcome, planner.failures)
     if no_route is not None:
         metrics["no_route"] = no_route
+    if planner.stalled is not None:
+        metrics["stalled"] = planner.stalled
+    metrics.update(maneuver_metrics(planner))
+    if planner.maneuver is not None:      # the trailer axle's track, for the reports' figures (<= 300 points)
+        states = np.asarray(log.state)
+        step = max(1, int(math.ceil(len(states) / 300)))
+        metrics["track_xy"] = np.round(np.vstack([states[::step, :2], states[-1:, :2]]), 3).tolist()
+    metrics["segment_at_end"] = planner.segment + 1
     metrics["replans"] = planner.replans
     metrics["recoveries"] = planner.recoveries
     metrics["reapproaches"] = planner.reapproaches
@@ -151,6 +165,21 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
     metrics["transients_planned"] = len(planner.transients)
     metrics["transient_solve_time_s"] = max((p.solve_time_s for p in planner.transients), default=None)
     return metrics, log
+
+
+def maneuver_metrics(planner: LocalPlanner) -> dict:
+    """What the manoeuvre to a point-to-point goal was: segments and their directions, the guesses
+    the trajectories converged from, the planned travel (of the last manoeuvre planned: a stall plans
+    anew from where it is), and the first planning's solves and time."""
+    m = planner.maneuver
+    if m is None:
+        return {"segments": None}
+    first = planner.maneuvers[0]
+    return {"segments": len(m.segments), "cusps": m.cusps,
+            "segment_directions": ["forward" if seg.direction > 0 else "backward" for seg in m.segments],
+            "guesses": [seg.guess for seg in m.segments], "planned_travel_m": m.travel,
+            "speed_max": planner.settings.speed_max, "maneuvers": len(planner.maneuvers),
+            "maneuver_solves": first.solves, "maneuver_time_s": first.time_s}
 
 
 def true_clearance(scenario: Scenario, state: np.ndarray, t: float) -> float:

@@ -83,6 +83,8 @@ class Scenario:
     """The PyBullet world around the mission: a name under ``config/worlds/`` or a YAML path."""
     movers: tuple[MovingObstacle, ...] = ()
     """The moving obstacles (the ``obstacles`` entries with ``velocity`` or ``waypoints``); not in ``obstacles``."""
+    cusps: bool = False
+    """``direction: auto`` without a path: the planner may change direction (see :class:`Mission`)."""
 
     def direction_sign(self) -> int:
         """+1 forward, -1 backward (``auto`` is resolved when the file is read)."""
@@ -91,7 +93,8 @@ class Scenario:
     @property
     def mission(self) -> Mission:
         """What the planner is asked to do: goal, direction, path, known obstacles."""
-        return Mission(goal=self.goal, direction=self.direction, path=self.path, obstacles=self.obstacles)
+        return Mission(goal=self.goal, direction=self.direction, path=self.path, obstacles=self.obstacles,
+                       cusps=self.cusps)
 
 
 RADIUS_MAX = 1.0e3
@@ -321,6 +324,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
                         goal=goal, obstacles=obstacles_arr, path=path, max_time=max_time, plant=plant,
                         description=description, source=source, world=world, movers=tuple(movers))
     scenario.direction = resolve_direction(direction, start, goal, path)
+    scenario.cusps = direction == "auto" and path is None
     try:   # a mission that cannot succeed is refused before anything drives
         check_mission(vehicle, settings, start, scenario.mission)
         check_movers(vehicle, settings, start, scenario.mission, scenario.movers)

@@ -64,6 +64,9 @@ class Mission:
     """A path to follow to the goal; None = point-to-point (around ``obstacles`` on a route)."""
     obstacles: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
     """(K, 3) known obstacles: x, y, radius [m] in the map frame."""
+    cusps: bool = False
+    """``direction: auto`` for a point-to-point mission: the planner may try the other direction, and
+    a change of direction (a cusp) where one direction alone reaches no trajectory to the goal pose."""
 
     def __post_init__(self) -> None:
         if self.direction not in ("forward", "backward"):

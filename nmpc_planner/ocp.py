@@ -208,8 +208,9 @@ class NmpcSettings:
     terminal_tolerance: float = 0.1
     """Radius of the terminal region [m]."""
     global_route: bool = True
-    """Point-to-point missions with obstacles follow a coarse visibility-graph route (avoids
-    the local minima of a short horizon); false = the paper's goal-only reference."""
+    """Point-to-point missions track a kinematically feasible trajectory to the goal pose, planned
+    before the vehicle moves (nmpc_planner.maneuver; with ``direction: auto`` possibly with a change
+    of direction); false = the paper's goal-only reference."""
     route_clearance: float = 2.0
     """Clearance of the coarse route from obstacle edges [m]."""
     route_optimize: bool = True
@@ -226,6 +227,9 @@ class NmpcSettings:
     (nmpc_planner.transient); false = the path's steady state from the first stage."""
     transient_horizon: float = 60.0
     """Longest planned transient [s] (never past 80 % of the path left)."""
+    stall_time: float = 20.0
+    """A mission that gets no closer to its goal (0.2 m) for this long re-plans from where it is; when
+    it stalls again without having got closer, it ends with outcome ``stalled`` [s]."""
     max_iter: int = 200
     """Iteration cap of the NLP solver per step."""
     max_cpu_time: float = 1.0
@@ -294,7 +298,7 @@ SETTINGS_RANGES: dict[str, tuple[float, float]] = {
     "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6),
     "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),
     "slack_weight": (0.0, 1e9), "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0),
-    "transient_horizon": (1.0, 600.0),
+    "transient_horizon": (1.0, 600.0), "stall_time": (1.0, 3600.0),
     "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0),
 }
 """The allowed range [low, high] of every numeric setting (units as in :class:`NmpcSettings`); used by

@@ -24,10 +24,11 @@ import math
 
 import numpy as np
 
-from nmpc_planner.model import steady_curvature, wrap_angle
+from nmpc_planner.model import wrap_angle
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver, SolveResult, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
-from nmpc_planner.route import mission_route
+from nmpc_planner.maneuver import Maneuver, Segment, coarse_route, plan_maneuver
+from nmpc_planner.route import NoRouteError
 from nmpc_planner import transient
 from nmpc_planner.mission import Goal, Mission
 from nmpc_planner.trajopt import RouteRefiner
@@ -65,6 +66,17 @@ fraction of the tolerance or stops getting closer. Stopping at the first tick in
 vehicle on the tolerance's edge, where a few millimetres of localization error decided success."""
 SETTLE_PROGRESS = 0.002
 """Closing in = at least this much nearer the goal than at the last tick [m]."""
+CUSP_TOLERANCE = (0.3, 0.15)
+"""Position [m] and yaw [rad] tolerance of a cusp: the next segment is planned from where the vehicle stops."""
+CUSP_SPEED = 0.05
+"""The next segment starts once the commanded speed is below this [m/s]: the vehicle stops at a cusp."""
+STALL_PROGRESS = 0.2
+"""Getting this much (or half the way left, if less) nearer the end [m] than at the last stall is
+progress: it clears the stall detector's strikes."""
+
+
+def _direction(sign: int) -> str:
+    return "forward" if sign > 0 else "backward"
 
 
 @dataclasses.dataclass
@@ -201,8 +213,8 @@ def yield_stops(tracker: PathTracker, moving: np.ndarray, vehicle: VehicleParams
 
 
 def needs_route(settings: NmpcSettings, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
-    """Point-to-point missions with obstacles follow a coarse route (``planner.global_route``)."""
-    return path is None and settings.global_route and len(obstacles) > 0
+    """Point-to-point missions track a planned trajectory to the goal pose (``planner.global_route``)."""
+    return path is None and settings.global_route
 
 
 def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: int, path: ReferencePath,
@@ -250,52 +262,54 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     return transient.join(path, vehicle, direction, plan, s.hitch_max), plan
 
 
-def coarse_route(settings: NmpcSettings, vehicle: VehicleParams, start: np.ndarray, goal: np.ndarray,
-                 direction: int, obstacles: np.ndarray) -> np.ndarray:
-    """The coarse visibility-graph route (K, 2) of the trailer axle from ``start`` to ``goal`` around
-    ``obstacles``, as the planner builds it before refining it."""
-    s = settings
-    # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
-    kappa = steady_curvature(s.hitch_max, vehicle)
-    # the narrowest passage the trailer axle may take: half the body width plus the safety margin
-    return mission_route(start, goal, direction, obstacles, s.route_clearance, 1.03 / kappa,
-                         bounds=(s.x_range, s.y_range), min_clearance=0.5 * vehicle.width + s.safety_margin)
-
-
 def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission, start: np.ndarray,
                     path: ReferencePath | None,
                     obstacles: np.ndarray, refiner: RouteRefiner | None = None, force_route: bool = False,
-                    steer0: float | None = None, path_index: int | None = None
+                    steer0: float | None = None, path_index: int | None = None, strict: bool = True
                     ) -> tuple[PathTracker | None, np.ndarray | None]:
-    """``(tracker, route)`` of a mission: the given path, or a route from ``start`` around
-    ``obstacles`` (returned as points), or ``(None, None)`` for the paper's goal-only reference.
-    ``force_route``: a route even without obstacles (the final approach after a re-approach).
-    ``steer0``, ``path_index``: plan a transient from ``start`` driving with this steering, near this
-    path index (see :func:`with_transient`).
+    """``(tracker, route)`` of a mission: the given path, or a trajectory from ``start`` to the goal
+    pose (its points returned as the route), or ``(None, None)`` for the paper's goal-only reference
+    (``planner.global_route`` false). ``force_route``: kept for the callers of the re-approach (every
+    point-to-point mission has a route). ``steer0``, ``path_index``: plan a transient from ``start``
+    driving with this steering, near this path index (see :func:`with_transient`).
 
-    The route is the coarse visibility-graph route, refined by ``refiner`` (when given and
-    ``planner.route_optimize``) into a feasible trajectory that ends on the goal pose; when
-    the refinement fails the coarse route is used."""
+    A point-to-point trajectory is the first segment of :func:`nmpc_planner.maneuver.plan_maneuver`
+    (``mission.cusps``: possibly more segments, found on ``tracker.maneuver``), optimised by
+    ``refiner`` (``planner.route_optimize``); without a refiner, the coarse route as is. When no
+    trajectory converges, :class:`NoRouteError` is raised (``strict``, a mission's first plan) or the
+    coarse route is tracked (a re-plan on the way, which keeps the vehicle going)."""
     s = settings
     route = None
+    maneuver = None
     if path is None:
         if not (needs_route(s, path, obstacles) or (force_route and s.global_route)):
             return None, None
-        points = coarse_route(s, vehicle, start, mission.goal.state, mission.direction_sign(), obstacles)
-        refined = None
+        if goal_reached(mission.goal, start, None)[2]:
+            return None, None                   # there already: nothing to plan
+        sign = mission.direction_sign()
         if refiner is not None and s.route_optimize:
-            refined = refiner.refine(start, mission.goal.state[:3], mission.direction_sign(), points, obstacles)
-        if refined is not None:
-            path = ReferencePath.from_trajectory(refined.states, refined.steer)
+            try:
+                maneuver = plan_maneuver(refiner, start, mission.goal.state[:3], sign, mission.cusps, obstacles)
+            except NoRouteError:
+                if strict:
+                    raise
+        if maneuver is not None:
+            first = maneuver.segments[0].trajectory
+            path = ReferencePath.from_trajectory(first.states, first.steer)
+            sign = maneuver.segments[0].direction
         else:
+            points = coarse_route(s, vehicle, start, mission.goal.state, sign, obstacles)
             path = ReferencePath.from_waypoints(points, points=max(2000, int(20 * len(points))))
         route = path.points
+    else:
+        sign = mission.direction_sign()
     plan = None
     if route is None and s.transient_plan and s.mode == "preview":
-        path, plan = with_transient(s, vehicle, mission.direction_sign(), path, start, steer0, path_index)
-    tracker = PathTracker(path, vehicle, mission.direction_sign(), s.horizon, s.dt, s.speed_max, s.mode,
+        path, plan = with_transient(s, vehicle, sign, path, start, steer0, path_index)
+    tracker = PathTracker(path, vehicle, sign, s.horizon, s.dt, s.speed_max, s.mode,
                           s.lookahead_distance, s.hitch_max)
     tracker.transient = plan
+    tracker.maneuver = maneuver
     return tracker, route
 
 
@@ -321,10 +335,17 @@ class RouteJob:
     """A transient planned from ``start`` while driving with this steering (a curvature change ahead)."""
     path_index: int | None = None
     """... from near this index of ``path``."""
+    whole: bool = False
+    """The whole manoeuvre to the mission's goal (its first plan, a new goal, a stall's re-plan): every
+    segment is planned (``mission.cusps``) and a goal that no trajectory reaches raises
+    :class:`NoRouteError`; else only the segment being driven is re-planned, falling back on the coarse
+    route."""
+    stall: bool = False
+    """A stall's re-plan: when it raises :class:`NoRouteError` the mission has stalled."""
 
     def run(self) -> tuple[PathTracker | None, np.ndarray | None]:
         return mission_tracker(self.settings, self.vehicle, self.mission, self.start, self.path, self.obstacles,
-                               self.refiner, self.force_route, self.steer0, self.path_index)
+                               self.refiner, self.force_route, self.steer0, self.path_index, strict=self.whole)
 
 
 class LocalPlanner:
@@ -338,7 +359,24 @@ class LocalPlanner:
     def __init__(self, vehicle: VehicleParams, settings: NmpcSettings, mission: Mission, start: np.ndarray,
                  solver: NmpcSolver | None = None, obstacles: np.ndarray | None = None,
                  path: ReferencePath | None = None, refiner: RouteRefiner | None = None):
+        self.final = mission
+        """The mission as asked (its goal, its first direction, ``cusps``)."""
         self.mission = mission
+        """The part being driven: :attr:`final`, or one segment of a manoeuvre with a cusp (its end
+        pose as the goal, its direction)."""
+        self.segments: list[Segment] = []
+        """The segments of the manoeuvre still to drive after the current one."""
+        self.segment = 0
+        """Index of the segment being driven (0 without cusps)."""
+        self.segment_count = 1
+        self.maneuver: Maneuver | None = None
+        """The manoeuvre planned for the goal (None: a path mission, or the goal-only reference)."""
+        self.maneuvers: list[Maneuver] = []
+        """Every manoeuvre planned in this mission: the first, and those of new goals and stalls."""
+        self.stalled: str | None = None
+        """Why the mission stopped making progress (it is then over); None while it makes progress."""
+        self._stall_strikes = 0
+        self._stall_best = math.inf
         self.settings = settings
         self.vehicle = vehicle
         self.solver = solver or NmpcSolver(self.settings, self.vehicle)
@@ -355,7 +393,7 @@ class LocalPlanner:
         self.failures = 0
         self.consecutive = 0
         self.replans = 0
-        self.stall = StallDetector(self.settings.dt)
+        self.stall = self._stall_detector()
         self.recovering = False
         self.recoveries = 0
         self.reapproach_from: np.ndarray | None = None
@@ -383,8 +421,12 @@ class LocalPlanner:
         at a standstill (:mod:`nmpc_planner.transient`); None otherwise."""
         self.refiner = refiner or RouteRefiner(self.settings, self.vehicle)
         self.obstacles = self._relevant(self.obstacles)
-        job = self._job(np.asarray(start, float), replan=False)
-        self.install(job, job.run())
+        self._plan_after_recovery = self.path is None and self._jackknifed(np.asarray(start, float))
+        """A reversing point-to-point mission that starts folded beyond the hitch limit is planned once
+        the jackknife recovery has pulled it straight (no trajectory reverses out of a fold)."""
+        if not self._plan_after_recovery:
+            job = self._job(np.asarray(start, float), replan=False, whole=True)
+            self.install(job, job.run())
 
     # -- references -----------------------------------------------------------------------
     def uses_route(self) -> bool:
@@ -392,7 +434,7 @@ class LocalPlanner:
 
     def set_path(self, path: ReferencePath | None, state: np.ndarray) -> None:
         self.path = path
-        job = self._job(state, replan=False, reset=True)
+        job = self._job(state, replan=False, reset=True, whole=True)
         self.install(job, job.run())
 
     def set_goal(self, goal, state: np.ndarray) -> None:
@@ -403,9 +445,11 @@ class LocalPlanner:
     def goal_job(self, goal, state: np.ndarray, start: np.ndarray | None = None) -> RouteJob:
         """Take the new goal now; the route to it is the returned job (from ``start``, default ``state``).
         Until it is installed the vehicle keeps to the current route."""
-        self.mission = dataclasses.replace(self.mission, goal=goal)
-        self.stall = StallDetector(self.settings.dt)
-        return self._job(state if start is None else start, replan=False, reset=True)
+        self.final = dataclasses.replace(self.final, goal=goal)
+        self.mission = self.final
+        self.segments = []
+        self._reset_stall()
+        return self._job(state if start is None else start, replan=False, reset=True, whole=True)
 
     def set_obstacles(self, obstacles: np.ndarray, state: np.ndarray) -> bool:
         """Update the known obstacles (e.g. perceived ones); True if the coarse route was re-planned."""
@@ -461,13 +505,27 @@ class LocalPlanner:
         d = np.hypot(self.moving[:, 0] - state[0], self.moving[:, 1] - state[1]) - self.moving[:, 2]
         return bool(np.any(d < reach))
 
-    def _job(self, start: np.ndarray, replan: bool, reset: bool = False, force_route: bool = False) -> RouteJob:
-        return RouteJob(self.settings, self.vehicle, self.mission, np.asarray(start, float).copy(), self.path, self.obstacles.copy(),
-                        self.refiner, replan, reset, force_route)
+    def _job(self, start: np.ndarray, replan: bool, reset: bool = False, force_route: bool = False,
+             whole: bool = False) -> RouteJob:
+        return RouteJob(self.settings, self.vehicle, self.final if whole else self.mission,
+                        np.asarray(start, float).copy(), self.path, self.obstacles.copy(), self.refiner, replan,
+                        reset, force_route, whole=whole)
 
     def install(self, job: RouteJob, result: tuple[PathTracker | None, np.ndarray | None]) -> None:
         """Put the result of ``job.run()`` in place (on the control thread)."""
         self.tracker, self.route = result
+        maneuver = getattr(self.tracker, "maneuver", None)
+        if job.whole:
+            self.maneuver = maneuver
+            if maneuver is not None:
+                self.maneuvers.append(maneuver)
+            self.segment = 0
+            self.segment_count = len(maneuver.segments) if maneuver is not None else 1
+            self.segments = list(maneuver.segments[1:]) if maneuver is not None else []
+            first = maneuver.segments[0] if maneuver is not None else None
+            self.mission = self._segment_mission(first)
+        elif maneuver is not None:                  # a segment re-planned: its direction may be its own
+            self.mission = dataclasses.replace(self.mission, direction=_direction(maneuver.segments[0].direction))
         plan = None if self.tracker is None else self.tracker.transient
         self.presteer = (float(plan.steer[0]) if isinstance(plan, transient.Transient) and plan.settled
                          and plan.presteer else None)
@@ -482,6 +540,39 @@ class LocalPlanner:
             self.replans += 1
         if job.reset:
             self.solver.reset()
+
+    def _segment_mission(self, segment: Segment | None) -> Mission:
+        """The mission of one segment: the final goal for the last one, else the cusp pose with
+        :data:`CUSP_TOLERANCE` (the next segment is planned from wherever the vehicle stops)."""
+        if segment is None:
+            return self.final
+        direction = _direction(segment.direction)
+        if not self.segments:
+            return dataclasses.replace(self.final, direction=direction, cusps=False)
+        goal = self.final.goal
+        x, y, yaw = (float(v) for v in segment.goal)
+        cusp = Goal(x, y, yaw, 0.0, max(goal.tolerance, CUSP_TOLERANCE[0]), max(goal.yaw_tolerance, CUSP_TOLERANCE[1]))
+        return dataclasses.replace(self.final, goal=cusp, direction=direction, cusps=False)
+
+    def _next_segment(self, state: np.ndarray) -> None:
+        """At a cusp, stopped: the next segment, planned from here."""
+        self.segment += 1
+        self.mission = self._segment_mission(self.segments.pop(0))
+        self.solver.reset()
+        self._reset_stall()
+        job = self._job(state, replan=False, reset=True)
+        if self.defer_routes:
+            self.deferred.append(job)
+        else:
+            self.install(job, job.run())
+
+    def _stall_detector(self) -> StallDetector:
+        return StallDetector(self.settings.dt, window=self.settings.stall_time)
+
+    def _reset_stall(self) -> None:
+        self.stall = self._stall_detector()
+        self._stall_strikes = 0
+        self._stall_best = math.inf
 
     def _relevant(self, obstacles: np.ndarray) -> np.ndarray:
         return relevant_obstacles(obstacles, self.settings, self.vehicle)
@@ -509,6 +600,7 @@ class LocalPlanner:
         if memo is not None and memo[0] == key:
             return memo[1]
         pos_err, yaw_err, ok = goal_reached(goal, state, self.tracker)
+        ok = ok and not self.segments             # a cusp is not the goal
         last = memo[1][0] if memo is not None and memo[0][0] == target else None
         if ok and pos_err > SETTLE_FRACTION * goal.tolerance and last is not None \
                 and pos_err < last - SETTLE_PROGRESS:
@@ -535,24 +627,40 @@ class LocalPlanner:
         """Enter recovery when reversing beyond the hitch limit; leave it once well inside."""
         s = self.settings
         hitch = abs(float(state[3]))
-        if not self.recovering and self.mission.direction_sign() < 0 and hitch > s.hitch_max + RECOVERY_ENTER:
+        if not self.recovering and self._jackknifed(state):
             self.recovering = True
             self.recoveries += 1
             self.solver.reset()
         elif self.recovering and hitch < RECOVERY_EXIT * s.hitch_max:
             self.recovering = False
             self.solver.reset()
-            self.stall = StallDetector(s.dt)
-            self._replan_from(state)                     # resume the mission from here
+            self.stall = self._stall_detector()
+            # resume the mission from here (its first plan, when it started folded)
+            self._replan_from(state, whole=self._plan_after_recovery)
+            self._plan_after_recovery = False
         return self.recovering
 
-    def _replan_from(self, state: np.ndarray, force_route: bool = False) -> None:
-        """A new route from ``state``: in place, or left in :attr:`deferred` (``defer_routes``)."""
-        job = self._job(state, replan=False, force_route=force_route)
+    def _jackknifed(self, state: np.ndarray) -> bool:
+        """Reversing with the hitch beyond its limit (and the margin that starts a recovery)."""
+        return self.mission.direction_sign() < 0 and abs(float(state[3])) > self.settings.hitch_max + RECOVERY_ENTER
+
+    def _replan_from(self, state: np.ndarray, force_route: bool = False, stall: bool = False,
+                     whole: bool = False) -> None:
+        """A new route from ``state``: in place, or left in :attr:`deferred` (``defer_routes``).
+        ``whole``: the whole manoeuvre to the goal (see :attr:`RouteJob.whole`). ``stall``: that, after
+        a stall (an ``auto`` mission may back out of where it is stuck); when no trajectory leads on
+        from here the mission has stalled (:attr:`stalled`)."""
+        job = dataclasses.replace(self._job(state, replan=False, force_route=force_route, whole=stall or whole),
+                                  stall=stall)
         if self.defer_routes:
             self.deferred.append(job)
-        else:
+            return
+        try:
             self.install(job, job.run())
+        except NoRouteError as exc:
+            if not stall:
+                raise
+            self.stalled = f"no progress for {self.settings.stall_time:g} s and {exc}"
 
     def _reapproach_update(self, state: np.ndarray) -> bool:
         """A re-approach (see :meth:`after_move`) pulls forward as a recovery does; once the trailer
@@ -567,7 +675,7 @@ class LocalPlanner:
             return True
         self.reapproach_from = None
         self.solver.reset()
-        self.stall = StallDetector(self.settings.dt)
+        self.stall = self._stall_detector()
         self._replan_from(state, force_route=True)
         return False
 
@@ -646,30 +754,55 @@ class LocalPlanner:
     def after_move(self, state: np.ndarray) -> tuple[bool, bool]:
         """Call with the state reached after applying a step's command. Returns ``(reached, replanned)``.
 
-        On no progress for 10 s (a local minimum) the warm start is dropped and the coarse
-        route re-planned from here. A reversing mission stalled within ``REAPPROACH_RADIUS`` of the
-        goal but outside its tolerance (centimetres sideways, or a little yaw, which a reversing
-        trailer cannot take out where it stands) pulls forward and reverses in again.
+        At a cusp (the end of a segment, within :data:`CUSP_TOLERANCE`, stopped) the next segment is
+        planned from here. On no progress for ``planner.stall_time`` (a local minimum) the warm start is
+        dropped and the route re-planned from here; a reversing mission stalled within
+        ``REAPPROACH_RADIUS`` of the goal but outside its tolerance (centimetres sideways, or a little
+        yaw, which a reversing trailer cannot take out where it stands) pulls forward and reverses in
+        again instead. A second stall without having got :data:`STALL_PROGRESS` closer since the first
+        ends the mission: :attr:`stalled` says why.
         """
-        pos_err, _, reached = self.goal_status(state)
+        pos_err, yaw_err, reached = self.goal_status(state)
         replanned = False
+        if self.segments and not self.recovering and self.reapproach_from is None \
+                and goal_reached(self.mission.goal, state, self.tracker)[2] and abs(self.u_prev[0]) < CUSP_SPEED:
+            self._next_segment(state)
+            return False, True
         if not reached:
             self._transient_update(state)
         if self.moving_near(state):
             self.stall.history.clear()           # waiting for a moving obstacle is not a stall
         elif not reached and not self.recovering and self.reapproach_from is None:
-            to_go = self.tracker.remaining() if self.tracker is not None else pos_err
+            to_go = self._to_go(state, pos_err)
+            if to_go < self._stall_best - min(STALL_PROGRESS, 0.5 * self._stall_best):
+                self._stall_strikes = 0
             if self.stall.update(to_go):
+                self._stall_best = min(self._stall_best, to_go)
+                self._stall_strikes += 1
+                if self._stall_strikes >= 2:
+                    self.stalled = (f"no progress for {self.settings.stall_time:g} s after a re-plan: "
+                                    f"{pos_err:.2f} m and {yaw_err:.2f} rad from the goal")
+                    return False, False
                 self.replans += 1
                 replanned = True
                 self.solver.reset()
-                if self.uses_route() and self.tracker.remaining() > 2.0 * self.mission.goal.tolerance + 1.0:
-                    self._replan_from(state)
-                elif self.mission.direction_sign() < 0 and pos_err <= REAPPROACH_RADIUS:
+                if self.mission.direction_sign() < 0 and pos_err <= REAPPROACH_RADIUS:
                     self.reapproach_from = np.array(state[:2], dtype=float)
                     self._reapproach_steps = 0
                     self.reapproaches += 1
+                elif self.uses_route():
+                    self._replan_from(state, stall=True)
         return reached, replanned
+
+    def _to_go(self, state: np.ndarray, pos_err: float) -> float:
+        """How far the mission still has to go [m], the measure of progress: along the tracked path from
+        its nearest point, plus the way to that point (a vehicle closing in on a path from afar makes
+        progress while the nearest point stays the first); the goal's distance without a path."""
+        if self.tracker is None:
+            return pos_err
+        if self.tracker.index is None:
+            return self.tracker.path.length + float(np.hypot(*(state[:2] - self.tracker.path.points[0])))
+        return self.tracker.remaining() + float(np.hypot(*(state[:2] - self.tracker.path.points[self.tracker.index])))
 
     def _transient_lookahead(self) -> float:
         """How far ahead a curvature change gets its planned transient [m]."""

@@ -80,6 +80,10 @@ def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np
     return states, steer
 
 
+HITCH_FRACTION = 0.97
+"""A route keeps the hitch within this fraction of the OCP's bound (``hitch_max - hitch_margin``)."""
+ROUTE_MARGIN = 0.2
+"""A route keeps this much clearance beyond the safety margin [m] (room for the tracker)."""
 RATE_FRACTION = 0.7
 """Share of the steering-rate limit (per metre of travel) that a route may use; the tracker keeps the rest."""
 SLACK_WEIGHT = 1.0e3
@@ -95,6 +99,12 @@ fatrop's default (0.1) only adds iterations (about three times as many on the pa
 missions, to the same solution)."""
 
 
+FATROP_MAX_ITER = 150
+"""fatrop's iteration cap: converging routes take 10-50 iterations (rarely up to 120); a route it has
+not solved by then is left to IPOPT or to the next initial guess, so a hopeless guess costs about
+0.5 s instead of 1.5 s."""
+
+
 class MissionOptimizer:
     """Builds the mission OCP for ``stages`` and a number of obstacle slots; solves it per route with
     IPOPT (the total travel ``T`` is one variable that all stages share)."""
@@ -102,12 +112,12 @@ class MissionOptimizer:
     solver = "ipopt"
 
     def __init__(self, settings, vehicle: VehicleParams, stages: int, n_obstacles: int,
-                 hitch_fraction: float = 0.97, margin: float | None = None, steer_weight: float = 5.0):
+                 hitch_fraction: float = HITCH_FRACTION, margin: float | None = None, steer_weight: float = 5.0):
         self.settings, self.vehicle = settings, vehicle
         self.M, self.K = int(stages), int(n_obstacles)
         self.hitch_bound = hitch_fraction * (settings.hitch_max - settings.hitch_margin)
         self.steer_bound = 0.9 * settings.steering_max
-        self.margin = settings.safety_margin + 0.2 if margin is None else margin
+        self.margin = settings.safety_margin + ROUTE_MARGIN if margin is None else margin
         self._build(steer_weight)
 
     def _build(self, steer_weight: float) -> None:
@@ -278,7 +288,7 @@ class StagewiseMission(MissionOptimizer):
         self._solver = ca.nlpsol("mission_fatrop", "fatrop", nlp, {
             "expand": True, "print_time": False, "error_on_fail": False, "structure_detection": "auto",
             "equality": [bool(lo == hi) for lo, hi in zip(self._lbg, self._ubg)],
-            "fatrop": {"print_level": 0, "max_iter": 400, "tol": 1e-6, "mu_init": FATROP_MU_INIT}})
+            "fatrop": {"print_level": 0, "max_iter": FATROP_MAX_ITER, "tol": 1e-6, "mu_init": FATROP_MU_INIT}})
 
     def _bounds(self, start: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds (z_0, v_0, z_1, ..., z_M stacked): the vehicle states' box, the travel's
@@ -415,9 +425,10 @@ class RouteRefiner:
         return time.perf_counter() - t0
 
     def refine(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
-               obstacles: np.ndarray) -> MissionTrajectory | None:
+               obstacles: np.ndarray, fallback: bool = True) -> MissionTrajectory | None:
         """The refined trajectory, or None. Thread-safe: one solve at a time (a planner node runs
-        re-plans on a worker thread while a stall re-plan may come from the control thread)."""
+        re-plans on a worker thread while a stall re-plan may come from the control thread).
+        ``fallback`` False: no IPOPT solve after a failed fatrop one (the caller has other guesses)."""
         with self._lock:
             stages = stages_for(route)
             obstacles = nearest_to_route(obstacles, route, self.slots)
@@ -425,7 +436,7 @@ class RouteRefiner:
             t0 = time.perf_counter()
             solver = self.solver
             trajectory = self._optimizer(stages).solve(start, goal, direction, route, obstacles)
-            if trajectory is None and self.solver != "ipopt":
+            if trajectory is None and self.solver != "ipopt" and fallback:
                 self.fallbacks += 1
                 solver = f"ipopt after {self.solver}"
                 trajectory = self._optimizer(stages, "ipopt").solve(start, goal, direction, route, obstacles)

@@ -143,13 +143,15 @@ def test_a_stall_replan_is_left_for_the_route_thread_when_deferred():
     from nmpc_planner.planner import LocalPlanner
     sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
     sc.settings.route_optimize = False          # the coarse route: quick
+    sc.settings.stall_time = 5.0
     planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start)
     planner.defer_routes = True
     tracker, state = planner.tracker, sc.start.copy()
     planner.reference(state)                                        # as a step does: the tracker finds its place
     stalled = [planner.after_move(state)[1] for _ in range(80)]    # standing still: no progress
-    assert any(stalled) and planner.replans == sum(stalled)
-    assert planner.tracker is tracker and len(planner.deferred) == sum(stalled)
+    assert sum(stalled) == 1 and planner.replans == 1               # re-planned once, at the first stall
+    assert planner.stalled.startswith("no progress for 5 s after a re-plan")   # the second ends it
+    assert planner.tracker is tracker and len(planner.deferred) == 1
     job = planner.deferred.pop(0)
     assert np.array_equal(job.start, state) and not job.replan     # counted once, by the stall
     planner.install(job, job.run())
@@ -157,18 +159,32 @@ def test_a_stall_replan_is_left_for_the_route_thread_when_deferred():
 
 
 @pytest.mark.parametrize("dy, dyaw", [(0.11, 0.0), (0.0, 0.105)])
-def test_a_reversing_mission_stalled_just_outside_the_goal_reapproaches(dy, dyaw):
+def test_a_reversing_goal_just_beside_the_start_is_reached_reversing(dy, dyaw):
     """11 cm sideways or 0.105 rad off the goal (tolerances 0.1 m / 0.1 rad), reversing: the NMPC
-    cannot take that out where it stands (without the re-approach it never moves, 300 steps).
-    It pulls forward 1.5 trailer lengths and reverses in again on a route."""
+    cannot take that out where it stands; the planned manoeuvre reverses round a loop into the goal,
+    never driving forward (``backward`` is one direction)."""
     import dataclasses
     sc = load_scenario(SCENARIOS / "fullstack_backward_obstacles.yaml")
     sc = dataclasses.replace(sc, start=np.array([sc.goal.x, sc.goal.y + dy, sc.goal.yaw + dyaw, 0.0]),
                              obstacles=np.zeros((0, 3)), max_time=150.0)
     metrics, log = run_closed_loop(sc)
-    assert metrics["success"] and metrics["reapproaches"] == 1, metrics
-    speeds = log.arrays()["control"][:, 0]
-    assert speeds.max() > 0.1 and speeds[-10:].max() <= 0.0     # forward out, then reversing in
+    assert metrics["success"] and metrics["segments"] == 1 and metrics["reapproaches"] == 0, metrics
+    assert log.arrays()["control"][:, 0].max() <= 1e-9
+
+
+def test_a_reversing_mission_stalled_just_outside_the_goal_reapproaches():
+    """Stalled within 1 m of the goal but outside its tolerance, reversing: the planner pulls forward 1.5
+    trailer lengths (a re-approach) and reverses in again, instead of re-planning where it stands."""
+    import dataclasses
+    from nmpc_planner.planner import LocalPlanner
+    sc = load_scenario(SCENARIOS / "fullstack_backward_obstacles.yaml")
+    settings = dataclasses.replace(sc.settings, stall_time=2.0)
+    state = np.array([sc.goal.x, sc.goal.y + 0.11, sc.goal.yaw, 0.0])
+    planner = LocalPlanner(sc.vehicle, settings, dataclasses.replace(sc.mission, obstacles=np.zeros((0, 3))), state)
+    moved = [planner.after_move(state)[1] for _ in range(int(2.0 / settings.dt) + 1)]   # standing still
+    assert moved.count(True) == 1 and planner.reapproaches == 1 and planner.stalled is None
+    out = planner.step(state)
+    assert out.mode == "reapproach" and out.u[0] > 0.0                                  # pulling forward
 
 
 def test_the_goal_counts_as_reached_once_settled_not_at_the_tolerance_edge():

@@ -411,6 +411,14 @@ class NmpcPlannerNode(LeanNode):
         self._thread.join(timeout=5.0)
         self._route_pool.shutdown()
 
+    def _running(self) -> str:
+        """``running``, or which segment of a manoeuvre with a cusp is driven (``running: segment 2/2
+        backward``)."""
+        p = self.planner
+        if p is None or p.segment_count == 1:
+            return "running"
+        return f"running: segment {p.segment + 1}/{p.segment_count} {p.mission.direction}"
+
     def _set_mission(self, text: str) -> None:
         if text != self.mission:
             self.mission = text
@@ -522,13 +530,13 @@ class NmpcPlannerNode(LeanNode):
                                                                 obstacles=self.planner.obstacles)):
                 return
             self.planner.set_path(self.path_msg, state)
-        if self.goal_msg is not None and self.planner.mission.goal != self.goal_msg:
-            if not self._feasible(t, state, dataclasses.replace(self.planner.mission, goal=self.goal_msg,
+        if self.goal_msg is not None and self.planner.final.goal != self.goal_msg:
+            if not self._feasible(t, state, dataclasses.replace(self.planner.final, goal=self.goal_msg,
                                                                 obstacles=self.planner.obstacles)):
                 return
             self._submit_route(self.planner.goal_job(self.goal_msg, state, start=self._lead_state(state)))
             self.goal_msg = None
-            self._set_mission("running")
+            self._set_mission(self._running())
         if self.obstacles_dirty:
             self.obstacles_dirty = False
             job = self.planner.obstacle_job(self.obstacles, state, start=self._lead_state(state))
@@ -547,12 +555,15 @@ class NmpcPlannerNode(LeanNode):
             self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
                                    f"{out.mode}", throttle_duration_sec=1.0)
         self.planner.after_move(state)
-        while self.planner.deferred:       # a stall's, a recovery's or a curvature change's re-plan: on the route thread
+        if self.planner.stalled is not None:
+            self._end_mission(t, f"failed: stalled: {self.planner.stalled}")
+            return
+        while self.planner.deferred:       # a stall's, a recovery's, a cusp's or a curvature change's re-plan: on the route thread
             self._submit_route(self._lead_transient(self.planner.deferred.pop(0)))
         if self.planner.failed:
             self._set_mission("failed: solver")
         elif self.mission != "goal_reached":
-            self._set_mission("running")
+            self._set_mission(self._running())
         self._send(t, float(out.u[0]), float(out.u[1]), out.result.x)
         self._status(t, out.mode, out.result.status, out, state)
 
@@ -563,7 +574,8 @@ class NmpcPlannerNode(LeanNode):
         if self._start_future is None:
             goal = self._mission_goal()
             direction = resolve_direction(self.direction, state, goal, self.path_msg)
-            mission = Mission(goal, direction, self.path_msg, self.obstacles)
+            mission = Mission(goal, direction, self.path_msg, self.obstacles,
+                              cusps=self.direction == "auto" and self.path_msg is None)
             if not self._feasible(t, state, mission):
                 return False
             self.get_logger().info(f"mission: goal ({goal.x:.2f}, {goal.y:.2f}, {goal.yaw:.3f}), {direction}, "
@@ -585,8 +597,12 @@ class NmpcPlannerNode(LeanNode):
             self._end_mission(t, f"failed: no_route: {exc}")
             return False
         self.planner.defer_routes = True
+        m = self.planner.maneuver
+        plan = ("; trajectory: " + " then ".join(f"{'forward' if seg.direction > 0 else 'backward'} "
+                                                 f"{seg.trajectory.travel:.1f} m" for seg in m.segments)
+                + f", planned in {m.time_s:.2f} s ({m.solves} optimisations)") if m is not None else ""
         self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
-                               f"{'yes' if self.planner.route is not None else 'no'}")
+                               f"{'yes' if self.planner.route is not None else 'no'}{plan}")
         return True
 
     def _feasible(self, t: float, state: np.ndarray, mission: Mission) -> bool:
@@ -678,7 +694,7 @@ class NmpcPlannerNode(LeanNode):
                 self.get_logger().info(f"route {what} in {time.perf_counter() - t0:.2f} s (off the control thread)"
                                        f"{optimised}")
             except NoRouteError as exc:
-                self._end_mission(t, f"failed: no_route: {exc}")
+                self._end_mission(t, f"failed: {'stalled: no progress and' if job.stall else 'no_route:'} {exc}")
                 return False
             except Exception as exc:   # keep the current route; the vehicle is still tracking it
                 self.get_logger().error(f"route planning failed: {exc!r}; keeping the current route")
@@ -744,7 +760,14 @@ class NmpcPlannerNode(LeanNode):
                            "replans": str(self.planner.replans),
                            "route_optimizations": str(self.planner.refiner.attempts),
                            "route_solver_fallbacks": str(self.planner.refiner.fallbacks),
-                           "route_pending": "yes" if self._route is not None else "no"})
+                           "route_pending": "yes" if self._route is not None else "no",
+                           "segment": f"{self.planner.segment + 1}/{self.planner.segment_count}",
+                           "direction": self.planner.mission.direction})
+            if self.planner.maneuver is not None:
+                m = self.planner.maneuvers[0]
+                values.update({"maneuver": ",".join("forward" if seg.direction > 0 else "backward"
+                                                    for seg in self.planner.maneuver.segments),
+                               "maneuver_time_s": f"{m.time_s:.3f}", "maneuvers": str(len(self.planner.maneuvers))})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
