@@ -1,5 +1,6 @@
 # ndt_localizer --ros-args --params-file config/ndt_localizer.yaml
-/**/ndt_localizer:   # any namespace (a plain 'ndt_localizer:' key would not reach /robot1/ndt_localizer)
+/**:   # given to ndt_localizer alone; keyed /** so that a later file (overrides:=, a launch argument),
+     # keyed /** or /**/ndt_localizer, overrides what it sets
   ros__parameters:
     map_file: ""             # empty = the package's config/maps/yard.pcd (tt-ndt-mapping)
     map_frame: map           # frame of the map and of the published poses

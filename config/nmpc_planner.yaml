@@ -7,7 +7,8 @@
 # NmpcSettings defaults; tt-bringup applies a scenario's values on top of this file.
 # Read-only parameters are fixed at start-up; the others may be changed at run time
 # (ros2 param set): a change is validated, and the NLP rebuilt at the next control tick.
-/**/nmpc_planner:   # any namespace (a plain 'nmpc_planner:' key would not reach /robot1/nmpc_planner)
+/**:   # given to nmpc_planner alone; keyed /** so that a later file (overrides:=, a launch argument),
+     # keyed /** or /**/nmpc_planner, overrides what it sets
   ros__parameters:
     # goal: [x, y, yaw]            # goal of the trailer axle in map_frame [m, m, rad]; unset = wait for goal_pose
     goal_tolerance: 0.1            # position tolerance at the goal [m]
@@ -60,12 +61,13 @@
       slack_weight: 10000.0  # Linear penalty on slack [1/unit]; the quadratic one is ``slack_weight``. (range [0, 1e+09])
       terminal_constraint: none  # ``none``, ``equality`` (x_N = r_N) or ``region`` (|pos_N - r_N| <= terminal_tolerance). (one of none, equality, region; read-only)
       terminal_tolerance: 0.1  # Radius of the terminal region [m]. (range [0.001, 10])
-      global_route: true  # Point-to-point missions with obstacles follow a coarse visibility-graph route (avoids the local minima of a short horizon); false = the paper's goal-only reference.
+      global_route: true  # Point-to-point missions track a kinematically feasible trajectory to the goal pose, planned before the vehicle moves (nmpc_planner.maneuver; with ``direction: auto`` possibly with a change of direction); false = the paper's goal-only reference.
       route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m]. (range [0.05, 20])
       route_optimize: true  # The coarse route is refined by one whole-mission trajectory optimisation into a feasible path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is.
       route_solver: fatrop  # Solver of that optimisation: ``fatrop`` (the problem stated stage-wise for a Riccati interior point, each stage with its nearest obstacles, about ten times faster on long routes; IPOPT takes over a route that fatrop does not solve) or ``ipopt`` (the problem with the total travel as one variable and every obstacle on every stage). (one of ipopt, fatrop; read-only)
       transient_plan: true  # Path missions plan the transients that the path's steady state does not hold (a start off it, a curvature change ahead) with the smallest possible max path error, and track the plans (nmpc_planner.transient); false = the path's steady state from the first stage.
       transient_horizon: 60.0  # Longest planned transient [s] (never past 80 % of the path left). (range [1, 600])
+      stall_time: 20.0  # A mission that gets no closer to its goal (0.2 m) for this long re-plans from where it is; when it stalls again without having got closer, it ends with outcome ``stalled`` [s]. (range [1, 3600])
       max_iter: 200  # Iteration cap of the NLP solver per step. (range [1, 10000])
       max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure. (range [0.001, 120])
       rti_max_qps: 3  # ``rti``: at most this many QPs (Gauss-Newton steps) per control step. (range [1, 100])

@@ -1,5 +1,6 @@
 # perception --ros-args --params-file config/perception.yaml
-/**/perception:   # any namespace (a plain 'perception:' key would not reach /robot1/perception)
+/**:   # given to perception alone; keyed /** so that a later file (overrides:=, a launch argument),
+     # keyed /** or /**/perception, overrides what it sets
   ros__parameters:
     map_frame: map           # frame of the lidar pose and of the obstacle markers
     max_points: 500000       # a scan with more points is rejected (bounds the work per message)

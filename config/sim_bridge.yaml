@@ -2,10 +2,11 @@
 #   sim_bridge --ros-args --params-file config/vehicle.yaml --params-file config/sim_time.yaml \
 #       --params-file config/sim_bridge.yaml -p start:=[0.0,0.0,0.0,0.0]
 # (ros2 run tractor_trailer_nmpc sim_bridge --ros-args --params-file ... on a ROS install)
-/**/sim_bridge:   # any namespace (a plain 'sim_bridge:' key would not reach /robot1/sim_bridge)
+/**:   # given to sim_bridge alone; keyed /** so that a later file (overrides:=, a launch argument),
+     # keyed /** or /**/sim_bridge, overrides what it sets
   ros__parameters:
     world: yard             # a name under config/worlds/ or a world YAML path
-    start: [0.0, 0.0, 0.0, 0.0]  # trailer axle [x, y, yaw, hitch] in map_frame [m, m, rad, rad]
+    start: [20.243, -2.0, 0.0, 0.0]  # trailer axle [x, y, yaw, hitch] in map_frame [m, m, rad, rad]: the start of the yard lane loop (config/waypoints/yard_loop.csv)
     # obstacles: [x1, y1, r1, ...] # obstacle cylinders added to the world [m]; unset = none
     moving_obstacles: ""     # moving cylinders, YAML/JSON text: [{x, y, radius, velocity: [vx, vy]} or {x, y, radius, waypoints: [[t, x, y], ...]}]; "" = none
     map_frame: map          # frame of the ground-truth poses
@@ -28,6 +29,7 @@
     cmd_timeout: 0.5        # sim seconds after which a command is stale and the vehicle brakes
     command_speed_max: 20.0 # a faster command is rejected and the vehicle brakes [m/s]
     max_sim_time: 0.0       # 0 = run until shut down
+    publish_initial_pose: true  # send the start pose once on initialpose when a localizer subscribes (no RViz needed)
     seed: 0
     gui: false
     imu_rate_hz: 100.0

@@ -88,9 +88,10 @@ def _floats(values) -> list[float]:
     return [float(v) for v in values]
 
 
-def planner_parameters(scenario: Scenario, known_obstacles: bool = False) -> dict:
+def planner_parameters(scenario: Scenario, known_obstacles: bool = False, goal_param: bool = True) -> dict:
     """The planner node's parameters for a scenario's mission: the settings (every field, typed as
-    the node declares it), the goal, the direction and, with ``known_obstacles``, the obstacles."""
+    the node declares it), the goal (unless ``goal_param`` is false: it comes on ``goal_pose``), the
+    direction and, with ``known_obstacles``, the obstacles."""
     settings = {}
     for f in dataclasses.fields(NmpcSettings):
         value = getattr(scenario.settings, f.name)
@@ -103,10 +104,12 @@ def planner_parameters(scenario: Scenario, known_obstacles: bool = False) -> dic
         settings["max_obstacles"] = NmpcSettings().max_obstacles    # slots for what perception finds
     g = scenario.goal
     params = {"planner": settings, "goal": _floats([g.x, g.y, g.yaw]), "goal_tolerance": float(g.tolerance),
-              "goal_yaw_tolerance": float(g.yaw_tolerance), "direction": scenario.direction,
+              "goal_yaw_tolerance": float(g.yaw_tolerance), "direction": "auto" if scenario.cusps else scenario.direction,
               "use_perceived_obstacles": not known_obstacles, "wait_for_path": scenario.path is not None}
     if known_obstacles and len(scenario.obstacles):
         params["obstacles"] = _floats(scenario.obstacles.ravel())
+    if not goal_param:
+        del params["goal"]
     return params
 
 
@@ -122,7 +125,7 @@ def vehicle_parameters(scenario: Scenario) -> dict:
 
 def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realtime: bool = False,
                      gui: bool = False, waypoints_file: Path | None = None,
-                     urdf_file: Path | None = None, lossy: bool = False) -> dict[str, dict]:
+                     urdf_file: Path | None = None, lossy: bool = False, goal_param: bool = True) -> dict[str, dict]:
     """The run's own parameters of each node of the simulated stack (applied after the shipped files).
 
     ``urdf_file``: the scenario vehicle's URDF for the frame tree (None: the package's, which is
@@ -135,7 +138,9 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
     world = {"world": scenario.world, "start": _floats(scenario.start), "realtime": bool(realtime), "gui": bool(gui),
              "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
              # longer than the planner's wait for a route job in route lockstep (8 s)
-             "lockstep_timeout": 10.0, "sensor_timeout": sensor_wait}
+             "lockstep_timeout": 10.0, "sensor_timeout": sensor_wait,
+             # the localizer gets the start as its initial_pose parameter (and again after a restart)
+             "publish_initial_pose": False}
     if len(scenario.obstacles):
         world["obstacles"] = _floats(scenario.obstacles.ravel())
     if scenario.movers:
@@ -146,7 +151,7 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
         "state_publisher": {"urdf_file": str(urdf_file) if urdf_file else ""},
         "perception": {},
         # in lockstep, route solves take no sim time, as control solves do not (the sim waits for both)
-        "nmpc_planner": {**planner_parameters(scenario, known_obstacles), "route_lockstep": not realtime,
+        "nmpc_planner": {**planner_parameters(scenario, known_obstacles, goal_param), "route_lockstep": not realtime,
                          # in lockstep, a tick takes the hitch, pose and obstacles of its own time
                          "input_lockstep": 0.0 if realtime else 1.0 / _lidar_rate(),
                          # waits that end early only on a lost message: a slow machine is not one
@@ -225,6 +230,30 @@ class Monitor:
         n.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_markers, 10)
         self._obstacles_from = obstacles_from_markers
         self._moving_from = moving_from_markers
+        self._goal_pub = None
+        self.goal_sent = False
+
+    def send_goal_pose(self) -> bool:
+        """Publish the scenario's goal on ``/goal_pose`` (PoseStamped in ``map``, as RViz's 2D Goal Pose
+        does) once the planner subscribes to it; True once it is sent."""
+        if self.goal_sent:
+            return True
+        from geometry_msgs.msg import PoseStamped
+
+        from tt_common.ros.conversions import quat_from_yaw
+
+        if self._goal_pub is None:
+            self._goal_pub = self.node.create_publisher(PoseStamped, "/goal_pose", 10)
+        if self._goal_pub.get_subscription_count() == 0:
+            return False
+        g = self.scenario.goal
+        msg = PoseStamped()
+        msg.header.frame_id = "map"
+        msg.pose.position.x, msg.pose.position.y = float(g.x), float(g.y)
+        msg.pose.orientation = quat_from_yaw(g.yaw)
+        self._goal_pub.publish(msg)
+        self.goal_sent = True
+        return True
 
     def _on_gt(self, m) -> None:
         p = self._xy(m)
@@ -401,6 +430,22 @@ class Monitor:
         self.node.destroy_node()
 
 
+def status_maneuver(status: list[dict]) -> dict:
+    """A point-to-point mission's manoeuvre as the planner's status told it: the segments' directions
+    (of the last one planned), each segment driven in order, the first planning's time."""
+    planned = [s for s in status if "maneuver" in s]
+    if not planned:
+        return {}
+    driven: list[str] = []
+    for s in status:
+        if "segment" in s and s.get("mode") in ("track", "fallback", "recover", "reapproach"):
+            seen = f"{s['segment']} {s['direction']}"
+            if not driven or driven[-1] != seen:
+                driven.append(seen)
+    return {"segment_directions": planned[-1]["maneuver"].split(","), "segments_driven": driven,
+            "maneuver_time_s": float(planned[0]["maneuver_time_s"]), "maneuvers": int(planned[-1]["maneuvers"])}
+
+
 def put_param(tree: dict, name: str, value) -> None:
     """Set the dotted parameter ``name`` in a node's parameter mapping, nested (``planner.horizon``
     as ``planner: {horizon: ...}``), in place of any spelling of it already there: a parameter file
@@ -438,7 +483,7 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     urdf.write_text(vehicle_urdf(scenario.vehicle))
     lossy = any(f.kind != "pose_noise" for f in faults)     # lost, late or missing messages
     params = stack_parameters(scenario, known_obstacles=args.known_obstacles, realtime=args.realtime, gui=args.gui,
-                              waypoints_file=csv, urdf_file=urdf, lossy=lossy)
+                              waypoints_file=csv, urdf_file=urdf, lossy=lossy, goal_param=not getattr(args, "goal_pose", False))
     # the simulator starts once this monitor (and the recorder) hear its ground truth: the run's first
     # poses were otherwise lost, or not, with the speed of discovery
     params["sim_bridge"]["startup_subscribers"] = 1 + int(bool(args.record) and "/ground_truth/pose" in DEFAULT_RECORD)
@@ -450,8 +495,24 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     for node, values in params.items():
         run_file = pdir / f"{node}.yaml"
         run_file.write_text(yaml.safe_dump({f"/**/{node}": {"ros__parameters": values}}, sort_keys=False))
-        files[node] = node_param_files(node, run_file)
+        files[node] = node_param_files(node, run_file) + ([args.overrides] if getattr(args, "overrides", None) else [])
     return files
+
+
+def check_params_file(path: Path, where: str) -> Path:
+    """``path`` resolved, once it reads as a ROS params file: a mapping of node keys, each with a
+    ``ros__parameters`` mapping (:class:`ConfigError` naming what is wrong)."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{where}: cannot read {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{where}: {path} is not YAML: {str(exc).splitlines()[0]}") from None
+    if not isinstance(data, dict) or not data or not all(
+            isinstance(v, dict) and isinstance(v.get("ros__parameters"), dict) for v in data.values()):
+        raise ConfigError(f"{where}: {path} is not a ROS params file (node keys such as /** or /**/nmpc_planner, "
+                          f"each with a ros__parameters mapping)")
+    return path.resolve()
 
 
 def parse_set(text: str) -> tuple[str, str, object]:
@@ -539,17 +600,24 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID (default: a free one of 1-199, held by a lock file while the run lasts)")
     parser.add_argument("--no-plots", action="store_true", help="write metrics.json and logs, not the PNG plots")
+    parser.add_argument("--goal-pose", action="store_true",
+                        help="send the goal on /goal_pose (as RViz's 2D Goal Pose does), not as the planner's goal parameter")
     parser.add_argument("--max-time", type=float, default=None,
                         help="end the mission after this many sim seconds (default: the scenario's max_time)")
     parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
     parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM=VALUE",
                         help="a node's parameter for this run, after the shipped files and the scenario's "
                         "(e.g. sim_bridge:lidar.resolution_deg=0.4); repeatable")
+    parser.add_argument("--overrides", metavar="FILE", default=None,
+                        help="a ROS params file applied last to every node (as the launch files' overrides:=), "
+                        "keyed /** or /**/<node>")
     args = parser.parse_args(argv)
     scenario_file = Path(args.scenario).resolve()
     try:
         faults = [parse_fault(f) for f in args.fault]
         args.set = [parse_set(s) for s in args.set]
+        if args.overrides is not None:
+            args.overrides = check_params_file(Path(args.overrides), "--overrides")
         scenario = load_scenario(scenario_file)
         if args.max_time is not None:
             if not (math.isfinite(args.max_time) and args.max_time > 0):
@@ -624,6 +692,9 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         progress = Progress(scenario.max_time, scenario.name, unit=" s sim", stream=sys.stdout, every=10.0)
         while True:
             monitor.spin(0.05)
+            if args.goal_pose and not monitor.goal_sent and monitor.send_goal_pose():
+                progress.write(f"tt-bringup: goal sent on /goal_pose: ({scenario.goal.x:.2f}, {scenario.goal.y:.2f}, "
+                               f"{scenario.goal.yaw:.3f})")
             for name, kill in kills.items():
                 if kill[0] is not None and kill[1] is None and monitor.sim_time >= kill[0]:
                     procs[name].kill()
@@ -654,7 +725,9 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                 monitor.wait_for_end_state()
                 break
             if monitor.mission.startswith("failed"):
-                outcome = "solver_failure"
+                # "failed: no_route: ...", "failed: stalled: ...", "failed: solver"
+                kind = monitor.mission.split(":")[1].strip() if monitor.mission.count(":") > 1 else "solver"
+                outcome = kind if kind in ("no_route", "stalled") else "solver_failure"
                 monitor.wait_for_end_state()
                 break
             if monitor.sim_time >= scenario.max_time:
@@ -694,6 +767,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             "stale_ticks": int(monitor.status[-1].get("stale_ticks", 0)) if monitor.status else None,
             # the last status (goal reached, stopped) may carry no solve and so no counters: the largest seen
             "replans": max((int(s["replans"]) for s in monitor.status if "replans" in s), default=0),
+            **status_maneuver(monitor.status),
             # CPU per sim second of each process while the sim ran (start-up builds excluded)
             "cpu_s_per_sim_s": {n: round((cpu1[n] - cpu0[n]) / sim_span, 4) for n in cpu1
                                 if n in cpu0 and cpu1[n] >= cpu0[n] and sim_span > 0},

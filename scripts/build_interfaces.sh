@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Generate the ROS interface packages under interfaces/ (tf2_msgs, ackermann_msgs) into $VENV,
 # each only when it is not importable there already (a ROS install provides both).
+# PACKAGES and INTERFACES_SRC (the folder holding them, default interfaces/) build others the same way:
+# the real-launch tests build composition_interfaces from ../shared/vendor (scripts/setup_launch.sh).
 # Builds with cmake + a C/C++ compiler in a separate build venv of pinned ROS build-tool wheels.
 set -euo pipefail
 VENV=${VENV:-.venv}
@@ -8,10 +10,15 @@ VENV=$(cd "$VENV" && pwd)
 HERE=$(cd "$(dirname "$0")/.." && pwd)
 PACKAGES=${PACKAGES:-"tf2_msgs ackermann_msgs"}
 BUILD=${INTERFACES_BUILD:-$HERE/build/interfaces}
+SRC=${INTERFACES_SRC:-$HERE/interfaces}
+
+importable() {   # a generated package has msg/ or srv/ (composition_interfaces: services only)
+  "$VENV/bin/python" -c "import importlib, sys; p = sys.argv[1]; importlib.import_module(p + ('.msg' if importlib.util.find_spec(p + '.msg') else '.srv'))" "$1" 2>/dev/null
+}
 
 missing=()
 for pkg in $PACKAGES; do
-  if ! "$VENV/bin/python" -c "import $pkg.msg" 2>/dev/null; then missing+=("$pkg"); fi
+  if ! importable "$pkg"; then missing+=("$pkg"); fi
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "interfaces: $PACKAGES importable, nothing to build"
@@ -42,13 +49,13 @@ for pkg in "${missing[@]}"; do
   rm -rf "$BUILD/$pkg"
   (
     export AMENT_PREFIX_PATH="$VENV:$BVENV" PATH="$BVENV/bin:$PATH"
-    cmake -S "$HERE/interfaces/$pkg" -B "$BUILD/$pkg" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
+    cmake -S "$SRC/$pkg" -B "$BUILD/$pkg" -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
       -DCMAKE_PREFIX_PATH="$VENV;$BVENV" -DPython3_EXECUTABLE="$BVENV/bin/python" \
       -DCMAKE_INSTALL_PREFIX="$VENV" -DCMAKE_PROJECT_INCLUDE="$HERE/interfaces/wheel_include_fix.cmake" \
       -DTT_PYTHON_INCLUDE="$PY_INCLUDE" -DTT_NUMPY_INCLUDE="$NP_INCLUDE" >"$BUILD/$pkg.log" 2>&1 &&
     cmake --build "$BUILD/$pkg" -j "$(nproc)" >>"$BUILD/$pkg.log" 2>&1 &&
     cmake --install "$BUILD/$pkg" >>"$BUILD/$pkg.log" 2>&1
   ) || { echo "interfaces: error: building $pkg failed; the log is $BUILD/$pkg.log" >&2; tail -20 "$BUILD/$pkg.log" >&2; exit 1; }
-  "$VENV/bin/python" -c "import $pkg.msg" || { echo "interfaces: error: $pkg built but does not import" >&2; exit 1; }
+  importable "$pkg" || { echo "interfaces: error: $pkg built but does not import" >&2; exit 1; }
   echo "interfaces: $pkg installed"
 done

@@ -118,3 +118,32 @@ def node_args(node: str, scenario: Path, tmp_path: Path, known_obstacles: bool =
     run = tmp_path / f"{node}.run.yaml"
     run.write_text(yaml.safe_dump({f"/**/{node}": {"ros__parameters": values}}))
     return [a for f in node_param_files(node, run) for a in ("--params-file", str(f))]
+
+
+PACKAGE = "tractor_trailer_nmpc"
+
+
+def install_like_colcon(tmp: Path) -> Path:
+    """The package installed as colcon's ament_python build does it (setup.py egg_info / build /
+    install --prefix, on a copy of the source, which is removed afterwards): the install prefix."""
+    import shutil
+    from conftest import ROOT
+    src, build, prefix = tmp / "src", tmp / "build", tmp / "install"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "out", "build", "install", "log",
+                                                             "*.egg-info", "__pycache__", ".pytest_cache"))
+    build.mkdir()
+    res = subprocess.run([sys.executable, "setup.py", "egg_info", "--egg-base", str(build), "build", "--build-base",
+                          str(build / "build"), "install", "--prefix", str(prefix), "--record", str(build / "install.log"),
+                          "--single-version-externally-managed"], cwd=src, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    shutil.rmtree(src)          # nothing may come from the source tree from here on
+    return prefix
+
+
+def prefix_env(prefix: Path, domain: int, *python_paths: Path) -> dict:
+    """The environment of a run from ``prefix`` alone (and ``python_paths``), on ``domain``."""
+    site = next((prefix / "lib").glob("python3*/site-packages"))
+    env = env_for(domain)
+    env.update({"AMENT_PREFIX_PATH": f"{prefix}{os.pathsep}{sys.prefix}",
+                "PYTHONPATH": os.pathsep.join(map(str, (site, *python_paths)))})
+    return env

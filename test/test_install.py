@@ -4,27 +4,16 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 
 from conftest import ROOT
-from rostest import domain_id, env_for
-
-PACKAGE = "tractor_trailer_nmpc"
+from rostest import PACKAGE, domain_id, install_like_colcon, prefix_env
 NODES = ("sim_bridge", "ndt_localizer", "perception", "waypoint_loader", "nmpc_planner")
 
 
 def test_colcon_style_install_runs_a_mission_from_its_prefix(tmp_path):
-    # colcon's ament_python build: setup.py egg_info/build/install --prefix, on a copy of the source
-    src, build, prefix = tmp_path / "src", tmp_path / "build", tmp_path / "install"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "out", "build", "install", "log",
-                                                             "*.egg-info", "__pycache__", ".pytest_cache"))
-    build.mkdir()
-    res = subprocess.run([sys.executable, "setup.py", "egg_info", "--egg-base", str(build), "build", "--build-base",
-                          str(build / "build"), "install", "--prefix", str(prefix), "--record", str(build / "install.log"),
-                          "--single-version-externally-managed"], cwd=src, capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    prefix = install_like_colcon(tmp_path)
     lib, share = prefix / "lib" / PACKAGE, prefix / "share" / PACKAGE
     for name in NODES + ("tt-bringup",):
         assert (lib / name).is_file() and os.access(lib / name, os.X_OK), name
@@ -33,11 +22,9 @@ def test_colcon_style_install_runs_a_mission_from_its_prefix(tmp_path):
                 "launch/vehicle_stack.launch.py"):
         assert (share / rel).is_file(), rel
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
-    shutil.rmtree(src)          # nothing may come from the source tree from here on
 
     site = next((prefix / "lib").glob("python3*/site-packages"))
-    env = env_for(domain_id())
-    env.update({"AMENT_PREFIX_PATH": f"{prefix}{os.pathsep}{sys.prefix}", "PYTHONPATH": str(site)})
+    env = prefix_env(prefix, domain_id())
     where = subprocess.run([sys.executable, "-c", "import nmpc_planner, tt_common.resources as r; "
                             "print(nmpc_planner.__file__); print(r.package_share('config', 'vehicle.yaml'))"],
                            env=env, capture_output=True, text=True, timeout=60, cwd=tmp_path)

@@ -104,7 +104,7 @@ def test_the_planner_params_file_carries_the_settings_classes_block():
     text = (ROOT / "config" / "nmpc_planner.yaml").read_text()
     assert planner_block() in text, "run: python -m evaluation.config_files, paste into config/nmpc_planner.yaml"
     from nmpc_planner.ocp import NmpcSettings
-    values = yaml.safe_load(text)["/**/nmpc_planner"]["ros__parameters"]["planner"]
+    values = yaml.safe_load(text)["/**"]["ros__parameters"]["planner"]
     defaults = dataclasses.asdict(NmpcSettings())
     assert set(values) == set(defaults)
     for key, value in values.items():
@@ -117,3 +117,56 @@ def test_the_vehicle_file_is_a_params_file_of_every_vehicle_field():
     dims = data["/**"]["ros__parameters"]["vehicle"]
     assert set(dims) == {f.name for f in dataclasses.fields(VehicleParams)}
     assert VehicleParams.load() == VehicleParams.from_mapping(dims)
+
+
+_PARAMS_PROBE = """
+import sys, rclpy
+from rclpy.node import Node
+name, ns, keys, files = sys.argv[1], sys.argv[2], sys.argv[3].split(","), sys.argv[4:]
+context = rclpy.Context()
+rclpy.init(args=["--ros-args", *sum((["--params-file", f] for f in files), [])], context=context)
+node = Node(name, namespace=ns, context=context, automatically_declare_parameters_from_overrides=True)
+print(repr({k: node.get_parameter(k).value for k in keys}))
+node.destroy_node()
+rclpy.shutdown(context=context)
+"""
+
+
+def _parameters(node: str, namespace: str, keys: list[str], files: list[Path]) -> dict:
+    """The values rcl gives ``keys`` of a node named ``node`` in ``namespace`` from ``files``, in that
+    order (real rclpy, in a process of its own)."""
+    import ast
+    import subprocess
+    out = subprocess.run([sys.executable, "-c", _PARAMS_PROBE, node, namespace, ",".join(keys), *map(str, files)],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    return ast.literal_eval(out.stdout.strip().splitlines()[-1])
+
+
+def _shipped(node: str) -> list[Path]:
+    spec = next(n for n in NODES if n.executable == node)
+    return [ROOT / f for f in param_files("sim", spec)]
+
+
+@pytest.mark.parametrize("key", ["/**", "/**/nmpc_planner"])
+@pytest.mark.parametrize("namespace", ["/", "/robot1"])
+def test_an_overrides_file_beats_a_shipped_per_node_value(tmp_path, key, namespace):
+    """planner.speed_max is set by the planner's own shipped file (0.2): an overrides file given after the
+    shipped files wins, keyed /** or per node, in any namespace; a key it does not set keeps the shipped
+    value. Before the shipped files were keyed /** (they were /**/<node>), a /** override lost."""
+    shipped = yaml.safe_load((ROOT / "config" / "nmpc_planner.yaml").read_text())
+    assert next(iter(shipped.values()))["ros__parameters"]["planner"]["speed_max"] == 0.2
+    overrides = tmp_path / "my_site.yaml"
+    overrides.write_text(yaml.safe_dump({key: {"ros__parameters": {"planner": {"speed_max": 0.7}}}}))
+    values = _parameters("nmpc_planner", namespace, ["planner.speed_max", "planner.horizon", "vehicle.trailer_length"],
+                         _shipped("nmpc_planner") + [overrides])
+    assert values == {"planner.speed_max": 0.7, "planner.horizon": 60, "vehicle.trailer_length": 4.0}
+
+
+def test_a_launch_argument_beats_the_loaders_shipped_empty_waypoints_file(tmp_path):
+    """launch_ros writes a launch argument given as a parameter into a file keyed /**, after the shipped
+    files (waypoint_loader.yaml sets waypoints_file: ""): the argument must reach the node."""
+    argument = tmp_path / "launch_params.yaml"
+    argument.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"waypoints_file": "/data/route.csv"}}}))
+    values = _parameters("waypoint_loader", "/", ["waypoints_file"], _shipped("waypoint_loader") + [argument])
+    assert values == {"waypoints_file": "/data/route.csv"}

@@ -650,3 +650,24 @@ def test_planner_rejects_a_goal_inside_an_obstacle_holds_still_and_takes_the_nex
     assert held and all(v == 0.0 for v in held), held
     assert missions[-1] == "running" and "mission rejected: goal:" in log, missions
     assert code == 0, log
+
+
+def test_bringup_overrides_come_last_and_a_bad_file_is_refused(tmp_path):
+    """``tt-bringup --overrides FILE``: the file follows every node's shipped and run files (so it beats
+    them, test_launch.py checks rcl's order); a file that is not a ROS params file exits 2 in one line."""
+    import argparse
+    from evaluation.bringup import _write_params
+    from evaluation.scenario import load_scenario
+    mine = tmp_path / "my_site.yaml"
+    mine.write_text("/**:\n  ros__parameters:\n    planner: {speed_max: 0.3}\n")
+    args = argparse.Namespace(known_obstacles=False, realtime=False, gui=False, record=False, set=[],
+                              overrides=mine)
+    files = _write_params(tmp_path / "run", load_scenario(SHORT), args)
+    assert all(f[-1] == mine and len(f) >= 3 for f in files.values()), files
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("planner: {speed_max: 0.3}\n")              # no node key, no ros__parameters
+    out = tmp_path / "never"
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--overrides", str(bad)],
+                         capture_output=True, text=True, timeout=120, env=env_for(domain_id()))
+    assert res.returncode == 2 and "--overrides" in res.stderr and "not a ROS params file" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr and not out.exists()

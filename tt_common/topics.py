@@ -62,7 +62,7 @@ TOPICS = (
     Topic("/ndt/points_aligned", "sensor_msgs/msg/PointCloud2", "map", "10 Hz, while subscribed", "reliable",
           "ndt_localizer", "RViz"),
     Topic("/initialpose", "geometry_msgs/msg/PoseWithCovarianceStamped", "map", "on demand", "reliable",
-          "RViz / user", "ndt_localizer"),
+          "RViz / user; sim_bridge once (its start pose)", "ndt_localizer"),
     Topic("/filtered_points", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz, while subscribed", "reliable",
           "perception", "RViz"),
     Topic("/points_no_ground", "sensor_msgs/msg/PointCloud2", "velodyne", "10 Hz, while subscribed", "reliable",
@@ -70,8 +70,9 @@ TOPICS = (
     Topic("/detection/lidar_detector/objects", "visualization_msgs/msg/MarkerArray", "map", "10 Hz", "reliable",
           "perception", "nmpc_planner, RViz"),
 )
-OBJECTS_TOPIC = "/detection/lidar_detector/objects"
-"""Obstacle markers of perception, read by the planner (Autoware.ai's topic name)."""
+OBJECTS_TOPIC = "detection/lidar_detector/objects"
+"""Obstacle markers of perception, read by the planner (Autoware.ai's topic name), relative like every
+topic of the nodes: under ``namespace:=robot1`` it is ``/robot1/detection/lidar_detector/objects``."""
 OBSTACLES_NS = "obstacles"
 """Marker namespace of the static obstacle cylinders on ``OBJECTS_TOPIC``."""
 MOVING_NS = "moving_obstacles"

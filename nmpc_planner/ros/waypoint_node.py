@@ -36,7 +36,7 @@ class WaypointLoader(LeanNode):
         yaw = np.append(np.arctan2(d[:, 1], d[:, 0]), math.atan2(d[-1, 1], d[-1, 0]))
         msg.poses = [pose_stamped(frame, 0.0, p[0], p[1], float(a)) for p, a in zip(points, yaw)]
         self.pub.publish(msg)
-        self.get_logger().info(f"/global_path: {len(points)} waypoints from {file}")
+        self.get_logger().info(f"{self.pub.topic_name}: {len(points)} waypoints from {file}")
         self.diagnostics = Diagnostics(self, "global path", "waypoints")
         values = {"waypoints": len(points), "file": file, "length_m": f"{polyline_lengths(points)[-1]:.2f}"}
         self.create_timer(1.0, lambda: self.diagnostics.update(

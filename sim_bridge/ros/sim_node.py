@@ -17,13 +17,14 @@ deterministic however fast the machine; a command older than ``cmd_timeout`` bra
 from __future__ import annotations
 
 import math
+import sys
 import time
 from typing import Sequence
 
 import numpy as np
 import rclpy
 from ackermann_msgs.msg import AckermannDriveStamped
-from geometry_msgs.msg import PoseStamped, TransformStamped
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -100,6 +101,9 @@ class SimBridge(LeanNode):
         self.command_speed_max = d("command_speed_max", 20.0, "a command faster than this is rejected and the "
                                    "vehicle brakes (the planner's speed_max is at most 20) [m/s]", low=0.1, high=100.0)
         self.max_sim_time = d("max_sim_time", 0.0, "stop after this sim time, 0 = never [s]", low=0.0, high=1e6)
+        self.announce_start = d("publish_initial_pose", True, "publish the start pose once on initialpose (as "
+                                "RViz's 2D Pose Estimate does) when a localizer subscribes: the simulated stack "
+                                "starts localized without RViz")
         seed = d("seed", 0, "seed of all sensor noise", low=0, high=2**31 - 1)
         gui = d("gui", False, "open the PyBullet GUI")
         self.lidar_backend = d("lidar.backend", "analytic", "analytic (NumPy) or pybullet (rayTestBatch)")
@@ -142,6 +146,8 @@ class SimBridge(LeanNode):
         self.pub_gt = self.create_publisher(PoseStamped, "ground_truth/pose", 10)
         self.pub_gt_tractor = self.create_publisher(PoseStamped, "ground_truth/tractor_pose", 10)
         self.pub_collisions = self.create_publisher(UInt32, "sim/collisions", LATCHED)
+        self.pub_initial = self.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
+        self._start = start
         self.diagnostics = Diagnostics(self, "simulation", "pybullet")
         self.create_subscription(AckermannDriveStamped, "ctrl_raw", self._on_cmd, 10)
         self.answers = ScanAnswers(self)
@@ -195,7 +201,22 @@ class SimBridge(LeanNode):
                 self.answers.forget(who)
 
     # -- main loop ------------------------------------------------------------------------
+    def _announce_start(self) -> None:
+        """The start pose on ``initialpose`` (trailer axle, map frame), once a subscriber is matched."""
+        if not self.announce_start or self.pub_initial.get_subscription_count() == 0:
+            return
+        msg = PoseWithCovarianceStamped()
+        msg.header.frame_id = self.map_frame
+        msg.header.stamp = stamp_of(self.sim.time)
+        msg.pose.pose.position.x, msg.pose.pose.position.y = float(self._start[0]), float(self._start[1])
+        msg.pose.pose.orientation = quat_from_yaw(float(self._start[2]))
+        self.pub_initial.publish(msg)
+        self.announce_start = False
+        self.get_logger().info(f"start pose sent on {self.pub_initial.topic_name}: ({self._start[0]:.2f}, "
+                               f"{self._start[1]:.2f}, {self._start[2]:.3f})")
+
     def _publish(self, t: float) -> None:
+        self._announce_start()
         sim = self.sim
         k = self._steps
         per = lambda rate: max(1, int(round(1.0 / (rate * self.step_period))))  # noqa: E731
@@ -292,6 +313,7 @@ class SimBridge(LeanNode):
             if republish and time.monotonic() > next_pub:
                 for pub, msg in list(self._last_out.items()):
                     pub.publish(msg)
+                self._announce_start()      # a localizer that subscribed since: the stack waits for it
                 next_pub = time.monotonic() + republish
         return True
 
@@ -337,9 +359,13 @@ class SimBridge(LeanNode):
                     executor.spin_once(timeout_sec=ahead)
 
     def shutdown(self) -> None:
-        self.get_logger().info(f"sim time {self.sim.time:.1f} s, real-time factor {self.real_time_factor():.2f}, "
-                               f"collisions {self.sim.collision_events}; lockstep ticks {self.ticks_waited}, "
-                               f"timeouts {self.tick_timeouts}, sensor timeouts {self.sensor_timeouts}, waiting {self.wait_wall:.1f} s wall")
+        summary = (f"sim time {self.sim.time:.1f} s, real-time factor {self.real_time_factor():.2f}, "
+                   f"collisions {self.sim.collision_events}; lockstep ticks {self.ticks_waited}, "
+                   f"timeouts {self.tick_timeouts}, sensor timeouts {self.sensor_timeouts}, waiting {self.wait_wall:.1f} s wall")
+        if self.context.ok():
+            self.get_logger().info(summary)
+        else:       # after a SIGINT the context is gone: a node logger would fail to publish to rosout
+            print(f"[sim_bridge] {summary}", file=sys.stderr, flush=True)
         self.sim.close()
 
 
