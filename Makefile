@@ -24,7 +24,7 @@ test: venv
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) test
 
 # the tests the default run leaves out (marked slow: IPOPT's forward obstacle mission, long missions of
-# backends other than the defaults)
+# backends other than the defaults, the simulated stack under the real launch_ros)
 test-slow: venv
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) test -m slow
 

@@ -3,7 +3,8 @@ colcon-style install of the package, with the arguments the README gives.
 
 ``scripts/setup_launch.sh`` installs launch and launch_ros into ``build/launch/site`` and generates
 composition_interfaces into the venv (both cached). Where ../shared/vendor is not there (a bare
-clone), the tests skip and say why.
+clone), the tests skip and say why. The two simulated-stack runs (1-5 min each on 2 cores, a full stack
+beside the suite's others) are in ``make test-slow``; the vehicle stack's in ``make test``.
 """
 
 from __future__ import annotations
@@ -123,6 +124,7 @@ class GroundTruth:
 SIM_NODES = ("sim_bridge", "state_publisher", "ndt_localizer", "perception", "nmpc_planner")
 
 
+@pytest.mark.slow
 def test_the_readme_sim_stack_command_drives_the_vehicle(prefix, tmp_path):
     """``ros2 launch tractor_trailer_nmpc sim_stack.launch.py waypoints_file:=<share>/config/waypoints/
     yard_loop.csv``: the waypoints reach the loader (a launch argument beats its shipped empty
@@ -147,6 +149,7 @@ def test_the_readme_sim_stack_command_drives_the_vehicle(prefix, tmp_path):
     ended_cleanly(text, SIM_NODES + ("waypoint_loader",))
 
 
+@pytest.mark.slow
 def test_a_namespaced_sim_stack_reaches_a_goal_set_in_an_overrides_file(prefix, tmp_path):
     """``namespace:=robot1 overrides:=my_site.yaml`` with a goal (and a planner limit the shipped file
     sets) in the overrides file keyed per node: the mission completes, every topic of the stack but the
