@@ -21,6 +21,7 @@ from nmpc_planner.feasibility import vehicle_clearance
 from nmpc_planner.ocp import NmpcSolver
 from nmpc_planner.route import NoRouteError
 from nmpc_planner.path import PathTracker, polyline_distance
+from nmpc_planner.mission import direction_name
 from nmpc_planner.planner import (MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector,  # noqa: F401
                                   goal_reached, mission_tracker, relevant_obstacles)
 from evaluation.scenario import Scenario
@@ -176,7 +177,7 @@ def maneuver_metrics(planner: LocalPlanner) -> dict:
         return {"segments": None}
     first = planner.maneuvers[0]
     return {"segments": len(m.segments), "cusps": m.cusps,
-            "segment_directions": ["forward" if seg.direction > 0 else "backward" for seg in m.segments],
+            "segment_directions": [direction_name(seg.direction) for seg in m.segments],
             "guesses": [seg.guess for seg in m.segments], "planned_travel_m": m.travel,
             "speed_max": planner.settings.speed_max, "maneuvers": len(planner.maneuvers),
             "maneuver_solves": first.solves, "maneuver_time_s": first.time_s}

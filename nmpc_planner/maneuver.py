@@ -39,6 +39,7 @@ from nmpc_planner.feasibility import vehicle_clearance
 from nmpc_planner.model import steady_curvature
 from nmpc_planner.ocp import circle_list, obstacle_clearances
 from nmpc_planner.path import polyline_lengths
+from nmpc_planner.mission import direction_name
 from nmpc_planner.route import NoRouteError, mission_route
 from nmpc_planner.trajopt import HITCH_FRACTION, ROUTE_MARGIN, MissionTrajectory, RouteRefiner
 from tt_common.vehicle import VehicleParams
@@ -282,7 +283,7 @@ def plan_maneuver(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, di
             solves += n
             if last is not None:
                 return Maneuver([first, last], solves, time.perf_counter() - t0)
-    names = " or ".join("forward" if d > 0 else "backward" for d in directions)
+    names = " or ".join(direction_name(d) for d in directions)
     raise NoRouteError(
         f"no feasible trajectory to the goal ({goal[0]:.2f}, {goal[1]:.2f}, yaw {goal[2]:.2f}) {names}"
         + (f" or with a change of direction ({len(ranked)} cusp poses)" if cusps else "")

@@ -79,6 +79,11 @@ class Mission:
         return 1 if self.direction == "forward" else -1
 
 
+def direction_name(sign: int) -> str:
+    """The direction driven with this speed sign: ``forward`` (> 0) or ``backward``."""
+    return "forward" if sign > 0 else "backward"
+
+
 def resolve_direction(direction: str, start: np.ndarray, goal: Goal, path: ReferencePath | None) -> str:
     """Decide ``auto`` per mission, as the paper's planner does; ``forward``/``backward`` pass through.
 

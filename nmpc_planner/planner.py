@@ -30,7 +30,7 @@ from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.maneuver import Maneuver, Segment, coarse_route, plan_maneuver
 from nmpc_planner.route import NoRouteError
 from nmpc_planner import transient
-from nmpc_planner.mission import Goal, Mission
+from nmpc_planner.mission import Goal, Mission, direction_name
 from nmpc_planner.trajopt import RouteRefiner
 from tt_common.movers import COLUMNS, as_rows
 from tt_common.vehicle import VehicleParams
@@ -73,10 +73,6 @@ CUSP_SPEED = 0.05
 STALL_PROGRESS = 0.2
 """Getting this much (or half the way left, if less) nearer the end [m] than at the last stall is
 progress: it clears the stall detector's strikes."""
-
-
-def _direction(sign: int) -> str:
-    return "forward" if sign > 0 else "backward"
 
 
 @dataclasses.dataclass
@@ -264,13 +260,12 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
 
 def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission, start: np.ndarray,
                     path: ReferencePath | None,
-                    obstacles: np.ndarray, refiner: RouteRefiner | None = None, force_route: bool = False,
+                    obstacles: np.ndarray, refiner: RouteRefiner | None = None,
                     steer0: float | None = None, path_index: int | None = None, strict: bool = True
                     ) -> tuple[PathTracker | None, np.ndarray | None]:
     """``(tracker, route)`` of a mission: the given path, or a trajectory from ``start`` to the goal
     pose (its points returned as the route), or ``(None, None)`` for the paper's goal-only reference
-    (``planner.global_route`` false). ``force_route``: kept for the callers of the re-approach (every
-    point-to-point mission has a route). ``steer0``, ``path_index``: plan a transient from ``start``
+    (``planner.global_route`` false). ``steer0``, ``path_index``: plan a transient from ``start``
     driving with this steering, near this path index (see :func:`with_transient`).
 
     A point-to-point trajectory is the first segment of :func:`nmpc_planner.maneuver.plan_maneuver`
@@ -282,7 +277,7 @@ def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mis
     route = None
     maneuver = None
     if path is None:
-        if not (needs_route(s, path, obstacles) or (force_route and s.global_route)):
+        if not needs_route(s, path, obstacles):
             return None, None
         if goal_reached(mission.goal, start, None)[2]:
             return None, None                   # there already: nothing to plan
@@ -329,8 +324,6 @@ class RouteJob:
     """Counts as a re-plan (a route around new obstacles), not only a route dropped or a new goal."""
     reset: bool = False
     """Drop the solver's warm start when installed (a new goal)."""
-    force_route: bool = False
-    """A route even without obstacles (see :func:`mission_tracker`)."""
     steer0: float | None = None
     """A transient planned from ``start`` while driving with this steering (a curvature change ahead)."""
     path_index: int | None = None
@@ -345,7 +338,7 @@ class RouteJob:
 
     def run(self) -> tuple[PathTracker | None, np.ndarray | None]:
         return mission_tracker(self.settings, self.vehicle, self.mission, self.start, self.path, self.obstacles,
-                               self.refiner, self.force_route, self.steer0, self.path_index, strict=self.whole)
+                               self.refiner, self.steer0, self.path_index, strict=self.whole)
 
 
 class LocalPlanner:
@@ -505,11 +498,10 @@ class LocalPlanner:
         d = np.hypot(self.moving[:, 0] - state[0], self.moving[:, 1] - state[1]) - self.moving[:, 2]
         return bool(np.any(d < reach))
 
-    def _job(self, start: np.ndarray, replan: bool, reset: bool = False, force_route: bool = False,
-             whole: bool = False) -> RouteJob:
+    def _job(self, start: np.ndarray, replan: bool, reset: bool = False, whole: bool = False) -> RouteJob:
         return RouteJob(self.settings, self.vehicle, self.final if whole else self.mission,
                         np.asarray(start, float).copy(), self.path, self.obstacles.copy(), self.refiner, replan,
-                        reset, force_route, whole=whole)
+                        reset, whole=whole)
 
     def install(self, job: RouteJob, result: tuple[PathTracker | None, np.ndarray | None]) -> None:
         """Put the result of ``job.run()`` in place (on the control thread)."""
@@ -525,7 +517,7 @@ class LocalPlanner:
             first = maneuver.segments[0] if maneuver is not None else None
             self.mission = self._segment_mission(first)
         elif maneuver is not None:                  # a segment re-planned: its direction may be its own
-            self.mission = dataclasses.replace(self.mission, direction=_direction(maneuver.segments[0].direction))
+            self.mission = dataclasses.replace(self.mission, direction=direction_name(maneuver.segments[0].direction))
         plan = None if self.tracker is None else self.tracker.transient
         self.presteer = (float(plan.steer[0]) if isinstance(plan, transient.Transient) and plan.settled
                          and plan.presteer else None)
@@ -546,7 +538,7 @@ class LocalPlanner:
         :data:`CUSP_TOLERANCE` (the next segment is planned from wherever the vehicle stops)."""
         if segment is None:
             return self.final
-        direction = _direction(segment.direction)
+        direction = direction_name(segment.direction)
         if not self.segments:
             return dataclasses.replace(self.final, direction=direction, cusps=False)
         goal = self.final.goal
@@ -644,13 +636,12 @@ class LocalPlanner:
         """Reversing with the hitch beyond its limit (and the margin that starts a recovery)."""
         return self.mission.direction_sign() < 0 and abs(float(state[3])) > self.settings.hitch_max + RECOVERY_ENTER
 
-    def _replan_from(self, state: np.ndarray, force_route: bool = False, stall: bool = False,
-                     whole: bool = False) -> None:
+    def _replan_from(self, state: np.ndarray, stall: bool = False, whole: bool = False) -> None:
         """A new route from ``state``: in place, or left in :attr:`deferred` (``defer_routes``).
         ``whole``: the whole manoeuvre to the goal (see :attr:`RouteJob.whole`). ``stall``: that, after
         a stall (an ``auto`` mission may back out of where it is stuck); when no trajectory leads on
         from here the mission has stalled (:attr:`stalled`)."""
-        job = dataclasses.replace(self._job(state, replan=False, force_route=force_route, whole=stall or whole),
+        job = dataclasses.replace(self._job(state, replan=False, whole=stall or whole),
                                   stall=stall)
         if self.defer_routes:
             self.deferred.append(job)
@@ -676,7 +667,7 @@ class LocalPlanner:
         self.reapproach_from = None
         self.solver.reset()
         self.stall = self._stall_detector()
-        self._replan_from(state, force_route=True)
+        self._replan_from(state)
         return False
 
     def step(self, state: np.ndarray, speed: float | None = None) -> StepOutput:

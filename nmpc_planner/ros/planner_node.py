@@ -55,7 +55,7 @@ from rclpy.parameter import Parameter
 from tt_common.errors import ConfigError
 from nmpc_planner.model import rates_numpy, tractor_axle
 from nmpc_planner.feasibility import InfeasibleMission, check_mission
-from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal, Mission, resolve_direction
+from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal, Mission, direction_name, resolve_direction
 from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
@@ -598,7 +598,7 @@ class NmpcPlannerNode(LeanNode):
             return False
         self.planner.defer_routes = True
         m = self.planner.maneuver
-        plan = ("; trajectory: " + " then ".join(f"{'forward' if seg.direction > 0 else 'backward'} "
+        plan = ("; trajectory: " + " then ".join(f"{direction_name(seg.direction)} "
                                                  f"{seg.trajectory.travel:.1f} m" for seg in m.segments)
                 + f", planned in {m.time_s:.2f} s ({m.solves} optimisations)") if m is not None else ""
         self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
@@ -765,8 +765,7 @@ class NmpcPlannerNode(LeanNode):
                            "direction": self.planner.mission.direction})
             if self.planner.maneuver is not None:
                 m = self.planner.maneuvers[0]
-                values.update({"maneuver": ",".join("forward" if seg.direction > 0 else "backward"
-                                                    for seg in self.planner.maneuver.segments),
+                values.update({"maneuver": ",".join(direction_name(seg.direction) for seg in self.planner.maneuver.segments),
                                "maneuver_time_s": f"{m.time_s:.3f}", "maneuvers": str(len(self.planner.maneuvers))})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
