@@ -123,27 +123,47 @@ def node_args(node: str, scenario: Path, tmp_path: Path, known_obstacles: bool =
 PACKAGE = "tractor_trailer_nmpc"
 
 
-def install_like_colcon(tmp: Path) -> Path:
-    """The package installed as colcon's ament_python build does it (setup.py egg_info / build /
-    install --prefix, on a copy of the source, which is removed afterwards): the install prefix."""
+COLCON_SITE = Path(__file__).resolve().parents[1] / "build" / "colcon" / "site"
+"""Where scripts/setup_colcon.sh installs colcon (test/colcon-requirements.txt)."""
+
+
+def colcon_build(ws: Path, symlink: bool = False) -> Path:
+    """The package built by the real colcon (``colcon build``, ``--symlink-install`` if ``symlink``) in the
+    workspace ``ws`` from a copy of the source in ``ws/src``, colcon run with this interpreter (the
+    venv's: the scripts it installs start with it and have rclpy): ``ws/install``. A plain build's
+    ``src`` and ``build`` are removed afterwards: nothing may come from them from here on."""
     import shutil
     from conftest import ROOT
-    src, build, prefix = tmp / "src", tmp / "build", tmp / "install"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "out", "build", "install", "log",
-                                                             "*.egg-info", "__pycache__", ".pytest_cache"))
-    build.mkdir()
-    res = subprocess.run([sys.executable, "setup.py", "egg_info", "--egg-base", str(build), "build", "--build-base",
-                          str(build / "build"), "install", "--prefix", str(prefix), "--record", str(build / "install.log"),
-                          "--single-version-externally-managed"], cwd=src, capture_output=True, text=True, timeout=300)
+    import fcntl
+    (ROOT / "build").mkdir(exist_ok=True)
+    with open(ROOT / "build" / "colcon.lock", "a") as lock:    # one setup at a time (two test workers)
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        res = subprocess.run([str(ROOT / "scripts" / "setup_colcon.sh")], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    shutil.rmtree(src)          # nothing may come from the source tree from here on
-    return prefix
+    shutil.copytree(ROOT, ws / "src" / PACKAGE, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "out", "build", "install", "log", "*.egg-info", "__pycache__", ".pytest_cache"))
+    env = dict(os.environ, PYTHONPATH=str(COLCON_SITE))
+    res = subprocess.run([sys.executable, str(COLCON_SITE / "bin" / "colcon"), "build", "--event-handlers",
+                          "console_direct-", *(["--symlink-install"] if symlink else [])],
+                         cwd=ws, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0 and f"Finished <<< {PACKAGE}" in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
+    if not symlink:
+        shutil.rmtree(ws / "src")
+        shutil.rmtree(ws / "build")
+    return ws / "install"
 
 
-def prefix_env(prefix: Path, domain: int, *python_paths: Path) -> dict:
-    """The environment of a run from ``prefix`` alone (and ``python_paths``), on ``domain``."""
-    site = next((prefix / "lib").glob("python3*/site-packages"))
-    env = env_for(domain)
-    env.update({"AMENT_PREFIX_PATH": f"{prefix}{os.pathsep}{sys.prefix}",
-                "PYTHONPATH": os.pathsep.join(map(str, (site, *python_paths)))})
+def sourced_env(install: Path, domain: int, *python_paths: Path) -> dict:
+    """The environment after ``source install/local_setup.bash`` (the venv the underlay, as
+    /opt/ros/jazzy would be), on ``domain``, with ``python_paths`` appended to PYTHONPATH."""
+    base = env_for(domain)
+    base.pop("PYTHONPATH", None)
+    base["AMENT_PREFIX_PATH"] = sys.prefix
+    res = subprocess.run(["bash", "-c", f"source {install}/local_setup.bash && env -0"], env=base,
+                         capture_output=True, timeout=60)
+    assert res.returncode == 0, res.stderr.decode()[-2000:]
+    env = dict(item.split("=", 1) for item in res.stdout.decode().split("\0") if "=" in item)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (env.get("PYTHONPATH", ""), *map(str, python_paths))))
     return env
+
+

@@ -1,5 +1,5 @@
 """The launch files under the real launch / launch_ros (Jazzy sources in ../shared/vendor), run from a
-colcon-style install of the package, with the arguments the README gives.
+colcon build of the package (after sourcing its local_setup.bash), with the arguments the README gives.
 
 ``scripts/setup_launch.sh`` installs launch and launch_ros into ``build/launch/site`` and generates
 composition_interfaces into the venv (both cached). Where ../shared/vendor is not there (a bare
@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 from conftest import ROOT
-from rostest import PACKAGE, Probe, domain_id, install_like_colcon, prefix_env
+from rostest import PACKAGE, Probe, colcon_build, domain_id, sourced_env
 
 VENDOR = ROOT.parent / "shared" / "vendor"
 LAUNCH_SITE = ROOT / "build" / "launch" / "site"
@@ -44,14 +44,14 @@ sys.exit(service.run())
 
 
 @pytest.fixture(scope="module")
-def prefix(tmp_path_factory) -> Path:
+def install(tmp_path_factory) -> Path:
     res = subprocess.run([str(ROOT / "scripts" / "setup_launch.sh")], capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    return install_like_colcon(tmp_path_factory.mktemp("colcon"))
+    return colcon_build(tmp_path_factory.mktemp("ws"))
 
 
-def launch(prefix: Path, domain: int, log: Path, file: str, *arguments: str) -> subprocess.Popen:
-    env = prefix_env(prefix, domain, LAUNCH_SITE)
+def launch(install: Path, domain: int, log: Path, file: str, *arguments: str) -> subprocess.Popen:
+    env = sourced_env(install, domain, LAUNCH_SITE)
     return subprocess.Popen([sys.executable, "-c", RUNNER, file, *arguments], env=env, stdout=open(log, "w"),
                             stderr=subprocess.STDOUT, start_new_session=True)
 
@@ -125,16 +125,16 @@ SIM_NODES = ("sim_bridge", "state_publisher", "ndt_localizer", "perception", "nm
 
 
 @pytest.mark.slow
-def test_the_readme_sim_stack_command_drives_the_vehicle(prefix, tmp_path):
+def test_the_readme_sim_stack_command_drives_the_vehicle(install, tmp_path):
     """``ros2 launch tractor_trailer_nmpc sim_stack.launch.py waypoints_file:=<share>/config/waypoints/
     yard_loop.csv``: the waypoints reach the loader (a launch argument beats its shipped empty
     ``waypoints_file``), the localizer gets the sim's start pose without RViz, the vehicle drives;
     Ctrl-C ends every node cleanly."""
     domain = domain_id()
-    share = prefix / "share" / PACKAGE
+    share = install / PACKAGE / "share" / PACKAGE
     log = tmp_path / "launch.log"
     truth = GroundTruth(domain)
-    proc = launch(prefix, domain, log, "sim_stack.launch.py",
+    proc = launch(install, domain, log, "sim_stack.launch.py",
                   f"waypoints_file:={share / 'config' / 'waypoints' / 'yard_loop.csv'}")
     try:
         assert truth.probe.spin_until(lambda: truth.moved() > 2.0 or proc.poll() is not None, timeout=300), \
@@ -150,7 +150,7 @@ def test_the_readme_sim_stack_command_drives_the_vehicle(prefix, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_namespaced_sim_stack_reaches_a_goal_set_in_an_overrides_file(prefix, tmp_path):
+def test_a_namespaced_sim_stack_reaches_a_goal_set_in_an_overrides_file(install, tmp_path):
     """``namespace:=robot1 overrides:=my_site.yaml`` with a goal (and a planner limit the shipped file
     sets) in the overrides file keyed per node: the mission completes, every topic of the stack but the
     global ones (clock, tf, diagnostics, rosout, parameter events) is under /robot1."""
@@ -160,7 +160,7 @@ def test_a_namespaced_sim_stack_reaches_a_goal_set_in_an_overrides_file(prefix, 
         "goal": [29.0, -2.0, 0.0], "direction": "forward", "planner": {"speed_max": 0.5}}}}))  # 9 m on from the start
     log = tmp_path / "launch.log"
     truth = GroundTruth(domain, "robot1")
-    proc = launch(prefix, domain, log, "sim_stack.launch.py", "namespace:=robot1", f"overrides:={overrides}")
+    proc = launch(install, domain, log, "sim_stack.launch.py", "namespace:=robot1", f"overrides:={overrides}")
     try:
         done = truth.probe.spin_until(lambda: truth.mission.startswith(("goal_reached", "failed", "rejected"))
                                       or proc.poll() is not None, timeout=300)
@@ -177,12 +177,12 @@ def test_a_namespaced_sim_stack_reaches_a_goal_set_in_an_overrides_file(prefix, 
     ended_cleanly(text, SIM_NODES)
 
 
-def test_the_vehicle_stack_starts_and_says_what_it_waits_for(prefix, tmp_path):
+def test_the_vehicle_stack_starts_and_says_what_it_waits_for(install, tmp_path):
     """``vehicle_stack.launch.py`` without a vehicle: every node starts and warns about the input it
     misses (the lidar, the initial pose, the hitch angle), nothing is commanded; Ctrl-C ends them cleanly."""
     domain = domain_id()
     log = tmp_path / "launch.log"
-    proc = launch(prefix, domain, log, "vehicle_stack.launch.py")
+    proc = launch(install, domain, log, "vehicle_stack.launch.py")
     waiting = ("ndt_localizer", "perception", "nmpc_planner")
 
     def warned() -> dict[str, list[str]]:
