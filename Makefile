@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper bound bench bench-stack fields goals fullstack-goals faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper bound bench bench-start bench-stack fields goals fullstack-goals faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -61,6 +61,11 @@ bench: venv
 	$(BIN)/tt-bench-step --report $(REPORTS)
 	$(BIN)/tt-bench-route --report $(REPORTS)
 	$(BIN)/tt-bench-scaling --stack --report $(REPORTS)
+
+# the planner's problems built or loaded from serialised copies, and its start in the full stack:
+# docs/results/start.md
+bench-start: venv
+	$(BIN)/tt-bench-start --report $(REPORTS)
 
 # the four full-stack scenarios, twice on each rclpy executor, and each node's algorithm alone on the
 # runs' inputs (about 20 min): docs/results/stack.md

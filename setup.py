@@ -57,6 +57,7 @@ setup(
             "tt-bench-route = evaluation.route_bench:main",
             "tt-bench-step = evaluation.solver_bench:breakdown_main",
             "tt-bench-stack = evaluation.stack_bench:main",
+            "tt-bench-start = evaluation.start_bench:main",
             "tt-batch = evaluation.batch:main",
             "tt-fault-relay = evaluation.fault_relay:main",
             "tt-ndt-mapping = evaluation.perception_eval:mapping_main",

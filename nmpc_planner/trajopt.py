@@ -32,6 +32,7 @@ import dataclasses
 import math
 import threading
 import time
+from typing import Sequence
 
 import casadi as ca
 import numpy as np
@@ -415,12 +416,13 @@ class RouteRefiner:
             self._cache[key] = ROUTE_SOLVERS[key[0]](self.settings, self.vehicle, stages, self.slots)
         return self._cache[key]
 
-    def prepare(self) -> float:
-        """Build every bucket's problem now (a node does this at start-up, so that a re-plan costs a
-        solve only). Returns the wall time spent [s]."""
+    def prepare(self, buckets: Sequence[int] = STAGE_BUCKETS) -> float:
+        """Build these buckets' problems now (a node builds them in the background once it is up, so
+        that a re-plan costs a solve only; one not built yet is built when a route first needs it).
+        Returns the wall time spent [s]."""
         t0 = time.perf_counter()
         with self._lock:
-            for m in STAGE_BUCKETS:
+            for m in buckets:
                 self._optimizer(m)
         return time.perf_counter() - t0
 

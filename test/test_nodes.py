@@ -671,3 +671,21 @@ def test_bringup_overrides_come_last_and_a_bad_file_is_refused(tmp_path):
                          capture_output=True, text=True, timeout=120, env=env_for(domain_id()))
     assert res.returncode == 2 and "--overrides" in res.stderr and "not a ROS params file" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr and not out.exists()
+
+
+def test_the_route_thread_runs_a_plan_before_the_background_builds_queued_ahead_of_it():
+    """The planner node builds the route optimiser's buckets as background jobs: a plan submitted after
+    them runs as soon as the running job ends, and the builds after it."""
+    import threading
+
+    from nmpc_planner.ros.planner_node import _RouteThread
+
+    pool, ran, release = _RouteThread(), [], threading.Event()
+    first = pool.submit(lambda: (release.wait(30), ran.append("running"))[1])
+    builds = [pool.submit(ran.append, f"build {m}", background=True) for m in (60, 120)]
+    plan = pool.submit(ran.append, "plan")
+    release.set()
+    for future in (first, plan, *builds):
+        future.result(timeout=30)
+    pool.shutdown()
+    assert ran == ["running", "plan", "build 60", "build 120"]

@@ -31,8 +31,10 @@ from __future__ import annotations
 
 import bisect
 import collections
+import itertools
 import dataclasses
 import math
+import os
 import queue
 import threading
 import time
@@ -60,7 +62,7 @@ from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolv
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
 from nmpc_planner.route import NoRouteError
-from nmpc_planner.trajopt import RouteRefiner
+from nmpc_planner.trajopt import STAGE_BUCKETS, RouteRefiner
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.topics import OBJECTS_TOPIC
@@ -77,8 +79,18 @@ ROUTE_LOCKSTEP_TIMEOUT = 8.0
 0.2-5 s here; tt-bringup gives the sim's tick wait, ``lockstep_timeout``, 10 s)."""
 
 
+def _process_age() -> float | None:
+    """Seconds since this process started (Linux: /proc), or None where that cannot be read."""
+    try:
+        start = int(open("/proc/self/stat").read().rsplit(")", 1)[1].split()[19])
+        return float(open("/proc/uptime").read().split()[0]) - start / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 class _RouteThread:
-    """One daemon thread that runs route jobs in turn and hands back Futures.
+    """One daemon thread that runs route jobs in turn and hands back Futures; a ``background`` job
+    (building the route optimiser's problems) runs only when no other job waits.
 
     Not a ThreadPoolExecutor: the interpreter joins its workers at exit, so a node asked to stop
     during a route solve (several seconds of IPOPT, more on a loaded machine) would not exit
@@ -86,19 +98,20 @@ class _RouteThread:
     """
 
     def __init__(self) -> None:
-        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._jobs: queue.PriorityQueue = queue.PriorityQueue()
+        self._order = itertools.count()
         threading.Thread(target=self._run, name="route", daemon=True).start()
 
-    def submit(self, fn, *args, **kwargs) -> Future:
+    def submit(self, fn, *args, background: bool = False, **kwargs) -> Future:
         future: Future = Future()
-        self._jobs.put((future, fn, args, kwargs))
+        self._jobs.put((1 if background else 0, next(self._order), (future, fn, args, kwargs)))
         return future
 
     def shutdown(self) -> None:
-        self._jobs.put(None)
+        self._jobs.put((-1, next(self._order), None))
 
     def _run(self) -> None:
-        while (item := self._jobs.get()) is not None:
+        while (item := self._jobs.get()[2]) is not None:
             future, fn, args, kwargs = item
             if not future.set_running_or_notify_cancel():
                 continue
@@ -155,10 +168,7 @@ class NmpcPlannerNode(LeanNode):
         self.planner: LocalPlanner | None = None
         self.get_logger().info(f"NLP built in {time.perf_counter() - t0:.2f} s: N={settings.horizon}, "
                                f"{settings.shooting} shooting, {settings.solver}; direction {self.direction}")
-        # the route optimiser's problems are built now, so that a re-plan costs one solve
         self.refiner = RouteRefiner(settings, self.vehicle)
-        if settings.global_route and settings.route_optimize and not self.wait_for_path:   # a path mission needs none
-            self.get_logger().info(f"route optimiser built in {self.refiner.prepare():.2f} s")
         self._pending_settings: NmpcSettings | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -232,6 +242,8 @@ class NmpcPlannerNode(LeanNode):
         # route (re-)plans (the whole-mission optimisation, ~1 s) run here, off the control thread:
         # the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile
         self._route_pool = _RouteThread()
+        if settings.global_route and settings.route_optimize and not self.wait_for_path:   # a path mission needs none
+            self._prepare_routes(self.refiner)
         self._start_future: Future | None = None
         self._route: tuple[Future, RouteJob, LocalPlanner, float] | None = None
         """The running route job: its future, the job, the planner it is for, when it started."""
@@ -601,9 +613,24 @@ class NmpcPlannerNode(LeanNode):
         plan = ("; trajectory: " + " then ".join(f"{direction_name(seg.direction)} "
                                                  f"{seg.trajectory.travel:.1f} m" for seg in m.segments)
                 + f", planned in {m.time_s:.2f} s ({m.solves} optimisations)") if m is not None else ""
+        age = _process_age()
         self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
-                               f"{'yes' if self.planner.route is not None else 'no'}{plan}")
+                               f"{'yes' if self.planner.route is not None else 'no'}{plan}"
+                               + (f"; {age:.2f} s after the process started" if age is not None else ""))
         return True
+
+    def _prepare_routes(self, refiner: RouteRefiner) -> None:
+        """Build the route optimiser's problems on the route thread in the background, one bucket per
+        job, so that a re-plan costs one solve: the node is up and a first plan runs meanwhile (it
+        builds the buckets it needs itself)."""
+        spent = []
+
+        def build(m: int) -> None:
+            spent.append(refiner.prepare((m,)))
+            if len(spent) == len(STAGE_BUCKETS) and refiner is self.refiner:
+                self.get_logger().info(f"route optimiser built in the background in {sum(spent):.2f} s")
+        for m in STAGE_BUCKETS:
+            self._route_pool.submit(build, m, background=True)
 
     def _feasible(self, t: float, state: np.ndarray, mission: Mission) -> bool:
         """Refuse a mission that cannot succeed (feasibility.check_mission) before the vehicle moves."""
