@@ -8,12 +8,12 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper bound bench bench-start bench-stack fields goals fullstack-goals faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper bound bench bench-start bench-stack fields goals fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
 $(VENV)/.installed: requirements.txt setup.py pyproject.toml scripts/setup_venv.sh scripts/build_interfaces.sh \
-		interfaces/build-requirements.txt $(wildcard interfaces/*/msg/*.msg)
+		interfaces/build-requirements.txt $(wildcard interfaces/*/msg/*.msg interfaces/*/action/*.action)
 	VENV=$(VENV) ./scripts/setup_venv.sh
 
 # two workers: the suite is mostly single-threaded processes; each worker takes its own block of
@@ -45,6 +45,11 @@ fullstack: venv
 # docs/results/fullstack-goals.md
 fullstack-goals: venv
 	$(BATCH) config/suites/fullstack_goals.yaml --out $(OUT)/fullstack_goals
+
+# the same goals as navigate_to_pose action goals, re-sent every second (a Nav2 client):
+# docs/results/fullstack-nav2.md
+fullstack-nav2: venv
+	$(BATCH) config/suites/fullstack_nav2.yaml --out $(OUT)/fullstack_nav2
 
 # the same, paced at wall-clock time (--realtime): real-time factor 1 and missed control deadlines
 fullstack-realtime: venv

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Generate the ROS interface packages under interfaces/ (tf2_msgs, ackermann_msgs) into $VENV,
-# each only when it is not importable there already (a ROS install provides both).
+# Generate the ROS interface packages under interfaces/ (tf2_msgs, ackermann_msgs, geographic_msgs,
+# nav2_msgs: in this order, nav2_msgs needs geographic_msgs) into $VENV, each only when it is not
+# importable there already (a ROS install provides them). nav2_msgs takes about 8 min on 2 cores.
 # PACKAGES and INTERFACES_SRC (the folder holding them, default interfaces/) build others the same way:
 # the real-launch tests build composition_interfaces from ../shared/vendor (scripts/setup_launch.sh).
 # Builds with cmake + a C/C++ compiler in a separate build venv of pinned ROS build-tool wheels.
@@ -8,7 +9,7 @@ set -euo pipefail
 VENV=${VENV:-.venv}
 VENV=$(cd "$VENV" && pwd)
 HERE=$(cd "$(dirname "$0")/.." && pwd)
-PACKAGES=${PACKAGES:-"tf2_msgs ackermann_msgs"}
+PACKAGES=${PACKAGES:-"tf2_msgs ackermann_msgs geographic_msgs nav2_msgs"}
 BUILD=${INTERFACES_BUILD:-$HERE/build/interfaces}
 SRC=${INTERFACES_SRC:-$HERE/interfaces}
 

@@ -18,7 +18,7 @@ fi
 "$VENV/bin/python" -m pip install -q --upgrade "pip<26" "setuptools>=61,<80" wheel
 "$VENV/bin/python" -m pip install -q -r requirements.txt
 "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e .
-# tf2_msgs and ackermann_msgs: generated from interfaces/ when the venv cannot import them
+# tf2_msgs, ackermann_msgs, geographic_msgs, nav2_msgs: generated from interfaces/ when the venv cannot import them
 VENV=$VENV ./scripts/build_interfaces.sh
 touch "$VENV/.installed"
 echo "setup: $VENV ready"
