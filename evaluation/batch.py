@@ -41,7 +41,7 @@ from evaluation.reports import cm
 MODES = ("headless", "fullstack")
 SUITE_KEYS = ("suite", "description", "mode", "timeout", "realtime", "record", "workers", "report", "cases")
 CASE_KEYS = ("scenario", "fields", "goals", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name",
-             "goal_pose")
+             "goal_pose", "navigate")
 REPORT_KEYS = ("name", "title", "command", "summary")
 FAILED = ("crash", "wall_timeout")
 """Outcomes of a case whose process did not end with its own verdict (a mission's own "timeout",
@@ -67,11 +67,13 @@ class Case:
     """Full stack: record a rosbag2 of the run (``tt-bringup --record``)."""
     goal_pose: bool = False
     """Full stack: send the goal on ``goal_pose`` as RViz does, not as a parameter (``tt-bringup --goal-pose``)."""
+    navigate: bool = False
+    """Full stack: send the goal as a navigate_to_pose action goal, as a Nav2 client does (``tt-bringup --navigate``)."""
 
     def as_dict(self) -> dict:
         return {"id": self.id, "mode": self.mode, "scenario": self.scenario, "fault": self.fault,
                 "realtime": self.realtime, "record": self.record, "timeout": self.timeout, "labels": self.labels,
-                "goal_pose": self.goal_pose}
+                "goal_pose": self.goal_pose, "navigate": self.navigate}
 
 
 @dataclass
@@ -184,6 +186,9 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
     goal_pose = _flag(entry.get("goal_pose", False), f"{where}.goal_pose")
     if goal_pose and mode != "fullstack":
         raise ConfigError(f"{where}.goal_pose: a goal on goal_pose needs mode: fullstack (the planner node)")
+    navigate = _flag(entry.get("navigate", False), f"{where}.navigate")
+    if navigate and (mode != "fullstack" or goal_pose):
+        raise ConfigError(f"{where}.navigate: a navigate_to_pose goal needs mode: fullstack, and not goal_pose too")
     seeded = next((key for key in ("fields", "goals") if key in entry), None)
     if seeded is not None:
         bases = _seeded_cases(entry[seeded], f"{where}.{seeded}", seeded)
@@ -229,7 +234,7 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
                 case_id = _safe(label + suffix + (f"+{fault}" if fault else ""))
                 parse_scenario(scenario, source=f"{where} ({case_id})", base_dir=base)
                 cases.append(Case(case_id, mode, scenario, fault, realtime, timeout,
-                                  {**labels, **combo, "fault": fault}, record, goal_pose))
+                                  {**labels, **combo, "fault": fault}, record, goal_pose, navigate))
     return cases
 
 
@@ -296,6 +301,8 @@ def case_command(case: Mapping, scenario_file: Path, out: Path) -> list[str]:
         cmd.append("--record")
     if case.get("goal_pose"):
         cmd.append("--goal-pose")
+    if case.get("navigate"):
+        cmd.append("--navigate")
     return cmd
 
 
@@ -488,9 +495,35 @@ def summary_fullstack_goals(rows: list[dict], suite: Suite) -> tuple[str, str, b
     return text + "\n\n" + table, head, ok and ok_goals
 
 
+def summary_fullstack_nav2(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
+    """The full-stack goal table, and what the navigate_to_pose client saw of each mission."""
+    text, head, ok = summary_fullstack_goals(rows, suite)
+    lines = ["| case | goals sent | replaced | acknowledged, median / max [ms] | feedback | distance_remaining "
+             "first / last [m] | result |", "|---|---|---|---|---|---|---|"]
+    acks = []
+    for r in rows:
+        a = (r.get("metrics") or {}).get("action")
+        if not a:
+            ok = False
+            lines.append(f"| {r['case']} | - | - | - | - | - | no action record |")
+            continue
+        acks.append(a["ack_ms"]["max"] or 0.0)
+        first, last = a["distance_remaining_first"], a["distance_remaining_last"]
+        result = {4: "succeeded", 5: "canceled", 6: "aborted"}.get(a["status"], str(a["status"]))
+        ok = ok and a["status"] == 4
+        lines.append(f"| {r['case']} | {a['goals']} | {a['replaced']} | {a['ack_ms']['median']:.1f} / "
+                     f"{a['ack_ms']['max']:.1f} | {a['feedback']} | "
+                     f"{'-' if first is None else f'{first:.2f}'} / {'-' if last is None else f'{last:.2f}'} | "
+                     f"{result}{(': ' + a['error_msg']) if a['error_msg'] else ''} |")
+    note = ("Acknowledgement: from the client's send to its receipt of the server's answer, on tt-bringup's "
+            "monitor (its own loop included), while the planner drives and solves.")
+    head += f"; navigate_to_pose goals acknowledged in at most {max(acks):.0f} ms" if acks else ""
+    return text + "\n\n" + "\n".join(lines) + "\n\n" + note, head, ok
+
+
 SUMMARIES: dict[str, Callable[[list[dict], Suite], tuple[str, str, bool]]] = {
     "cases": summary_cases, "fields": summary_fields, "fullstack": summary_fullstack, "faults": summary_faults,
-    "goals": summary_goals, "fullstack_goals": summary_fullstack_goals}
+    "goals": summary_goals, "fullstack_goals": summary_fullstack_goals, "fullstack_nav2": summary_fullstack_nav2}
 
 
 def _goals_figure(rows: list[dict], folder: Path) -> Path:

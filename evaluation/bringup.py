@@ -175,10 +175,15 @@ the stack, and a dropped sample would change the run's metrics (the localization
 over the poses and ground truth the monitor received)."""
 
 
+NAVIGATE_EVERY = 1.0
+"""``--navigate``: the goal is sent again this often [sim s] while the mission runs (bt_navigator's
+default replanning rate): each one is acknowledged while the planner solves."""
+
+
 class Monitor:
     """In-process rclpy node recording what the metrics need."""
 
-    def __init__(self, scenario: Scenario, lockstep: bool = True):
+    def __init__(self, scenario: Scenario, lockstep: bool = True, navigate: bool = False):
         from diagnostic_msgs.msg import DiagnosticArray
         from ackermann_msgs.msg import AckermannDriveStamped
         from geometry_msgs.msg import PoseStamped
@@ -195,7 +200,8 @@ class Monitor:
 
         self.node = LeanNode("tt_bringup_monitor")
         # one executor for the whole run: rclpy.spin_once(node) adds and removes the node on every call
-        self.executor = make_executor()
+        # (an action client needs the Python executor: rclpy's events executor serves no actions)
+        self.executor = make_executor("single" if navigate else None)
         self.executor.add_node(self.node)
         self.scenario = scenario
         self.lockstep = lockstep
@@ -232,6 +238,11 @@ class Monitor:
         self._moving_from = moving_from_markers
         self._goal_pub = None
         self.goal_sent = False
+        self._nav = self._nav_pending = self._nav_handle = None
+        self._nav_next = 0.0
+        self.action = {"goals": 0, "replaced": 0, "rejected": 0, "ack_ms": [], "feedback": 0,
+                       "distance_remaining": [], "status": None, "error_code": None, "error_msg": None}
+        """What the navigate_to_pose client saw (``tt-bringup --navigate``)."""
 
     def send_goal_pose(self) -> bool:
         """Publish the scenario's goal on ``/goal_pose`` (PoseStamped in ``map``, as RViz's 2D Goal Pose
@@ -254,6 +265,70 @@ class Monitor:
         self._goal_pub.publish(msg)
         self.goal_sent = True
         return True
+
+    def send_navigate(self, every: float) -> None:
+        """The scenario's goal as a ``navigate_to_pose`` action goal (as a Nav2 client sends it), once
+        the server is up, and again every ``every`` seconds of sim time while the mission runs (as
+        bt_navigator re-sends its goals): each acknowledgement's wall time is kept, and the last goal's
+        feedback and result."""
+        from nav2_msgs.action import NavigateToPose
+        from rclpy.action import ActionClient
+
+        from tt_common.ros.conversions import quat_from_yaw
+
+        if self._nav is None:
+            self._nav = ActionClient(self.node, NavigateToPose, "/navigate_to_pose")
+        if self._nav_pending is not None or not self._nav.server_is_ready():
+            return
+        if self.goal_sent and (self.mission != "running" and not self.mission.startswith("running")
+                               or self.sim_time < self._nav_next):
+            return
+        g = self.scenario.goal
+        goal = NavigateToPose.Goal()
+        goal.pose.header.frame_id = "map"
+        goal.pose.pose.position.x, goal.pose.pose.position.y = float(g.x), float(g.y)
+        goal.pose.pose.orientation = quat_from_yaw(g.yaw)
+        t0 = time.perf_counter()
+        future = self._nav.send_goal_async(goal, feedback_callback=self._on_nav_feedback)
+        self._nav_pending = future
+        self._nav_next = self.sim_time + every
+
+        def answered(f) -> None:
+            self.action["ack_ms"].append(1e3 * (time.perf_counter() - t0))
+            self._nav_pending = None
+            handle = f.result()
+            if not handle.accepted:
+                self.action["rejected"] += 1
+                return
+            self.action["goals"] += 1
+            self._nav_handle = handle
+            handle.get_result_async().add_done_callback(lambda r, h=handle: self._on_nav_result(h, r.result()))
+        future.add_done_callback(answered)
+        self.goal_sent = True
+
+    def _on_nav_feedback(self, msg) -> None:
+        self.action["feedback"] += 1
+        self.action["distance_remaining"].append(float(msg.feedback.distance_remaining))
+
+    def _on_nav_result(self, handle, result) -> None:
+        if handle is self._nav_handle:
+            self.action["status"] = int(result.status)
+            self.action["error_code"] = int(result.result.error_code)
+            self.action["error_msg"] = result.result.error_msg
+        else:
+            self.action["replaced"] += 1
+
+    def action_summary(self) -> dict:
+        """The navigate_to_pose client's record for metrics.json: goals sent and replaced, the
+        acknowledgement times [ms], feedback, the last goal's result."""
+        a, ack = self.action, np.array(self.action["ack_ms"])
+        d = a["distance_remaining"]
+        return {"goals": a["goals"], "replaced": a["replaced"], "rejected": a["rejected"],
+                "ack_ms": {"n": int(len(ack)), "median": float(np.median(ack)) if len(ack) else None,
+                           "max": float(ack.max()) if len(ack) else None},
+                "feedback": a["feedback"], "distance_remaining_first": d[0] if d else None,
+                "distance_remaining_last": d[-1] if d else None,
+                "status": a["status"], "error_code": a["error_code"], "error_msg": a["error_msg"]}
 
     def _on_gt(self, m) -> None:
         p = self._xy(m)
@@ -483,7 +558,8 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     urdf.write_text(vehicle_urdf(scenario.vehicle))
     lossy = any(f.kind != "pose_noise" for f in faults)     # lost, late or missing messages
     params = stack_parameters(scenario, known_obstacles=args.known_obstacles, realtime=args.realtime, gui=args.gui,
-                              waypoints_file=csv, urdf_file=urdf, lossy=lossy, goal_param=not getattr(args, "goal_pose", False))
+                              waypoints_file=csv, urdf_file=urdf, lossy=lossy, goal_param=not (getattr(args, "goal_pose", False)
+                                                                        or getattr(args, "navigate", False)))
     # the simulator starts once this monitor (and the recorder) hear its ground truth: the run's first
     # poses were otherwise lost, or not, with the speed of discovery
     params["sim_bridge"]["startup_subscribers"] = 1 + int(bool(args.record) and "/ground_truth/pose" in DEFAULT_RECORD)
@@ -602,6 +678,10 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-plots", action="store_true", help="write metrics.json and logs, not the PNG plots")
     parser.add_argument("--goal-pose", action="store_true",
                         help="send the goal on /goal_pose (as RViz's 2D Goal Pose does), not as the planner's goal parameter")
+    parser.add_argument("--navigate", action="store_true",
+                        help="send the goal as a navigate_to_pose action goal (as a Nav2 client does), again "
+                        f"every {NAVIGATE_EVERY:g} s of sim time while the mission runs (as bt_navigator re-sends "
+                        "it); metrics.json gets the action's record (acknowledgement times, feedback, result)")
     parser.add_argument("--max-time", type=float, default=None,
                         help="end the mission after this many sim seconds (default: the scenario's max_time)")
     parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
@@ -614,6 +694,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     scenario_file = Path(args.scenario).resolve()
     try:
+        if args.goal_pose and args.navigate:
+            raise ConfigError("--goal-pose, --navigate: the goal goes one way, choose one")
         faults = [parse_fault(f) for f in args.fault]
         args.set = [parse_set(s) for s in args.set]
         if args.overrides is not None:
@@ -654,7 +736,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     # SIGTERM (a CI timeout, `kill`, systemd) shuts the stack down as Ctrl-C does: the nodes run in
     # sessions of their own, so without this they outlived a terminated bringup
     signal.signal(signal.SIGTERM, _interrupt)
-    monitor = Monitor(scenario, lockstep=not args.realtime)
+    monitor = Monitor(scenario, lockstep=not args.realtime, navigate=args.navigate)
     procs: dict[str, subprocess.Popen] = {}
     outcome = "timeout"
     wall0 = time.monotonic()
@@ -692,6 +774,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         progress = Progress(scenario.max_time, scenario.name, unit=" s sim", stream=sys.stdout, every=10.0)
         while True:
             monitor.spin(0.05)
+            if args.navigate:
+                monitor.send_navigate(NAVIGATE_EVERY)
             if args.goal_pose and not monitor.goal_sent and monitor.send_goal_pose():
                 progress.write(f"tt-bringup: goal sent on /goal_pose: ({scenario.goal.x:.2f}, {scenario.goal.y:.2f}, "
                                f"{scenario.goal.yaw:.3f})")
@@ -776,11 +860,17 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             "faults": [dataclasses.asdict(f) for f in faults],
             "diagnostics": monitor.diagnostics,
         })
+        if args.navigate:
+            deadline = time.monotonic() + 10.0      # the last goal's result, after the mission's end
+            while monitor.action["status"] is None and time.monotonic() < deadline:
+                monitor.spin(0.05)
+            metrics["action"] = monitor.action_summary()
         # the planner's "goal reached" is its belief; success is judged on the ground truth
         within = (metrics["final_position_error_m"] <= scenario.goal.tolerance + 1e-6
                   and metrics["final_yaw_error_rad"] <= scenario.goal.yaw_tolerance + 1e-6)
         metrics["goal_within_tolerance"] = bool(within)
-        metrics["success"] = bool(metrics["success"] and metrics["sim_contacts"] == 0 and within)
+        metrics["success"] = bool(metrics["success"] and metrics["sim_contacts"] == 0 and within
+                                  and (not args.navigate or metrics["action"]["status"] == 4))   # SUCCEEDED
         monitor.close()
         rclpy.try_shutdown()
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))

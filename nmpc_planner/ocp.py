@@ -352,6 +352,9 @@ class NmpcSolver:
         """How the ``rti`` step function runs when ``codegen`` is set: compiled, or why not."""
         self._build()
         self._warm: dict[str, np.ndarray] | None = None
+        self.speed_cap: float | None = None
+        """A speed limit below ``speed_max`` [m/s] (a ``speed_limit`` message), or None: the planned
+        speeds keep within it, reached at the acceleration limit from a faster start."""
 
     # -- symbolic pieces ------------------------------------------------------------------
     @property
@@ -712,21 +715,32 @@ class NmpcSolver:
         """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
         self._warm = None
 
-    def bounds(self, fixed_speed: float | None = None, no_retreat: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, fixed_speed: float | None = None, no_retreat: int = 0,
+               speed_now: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of the variables; with ``fixed_speed`` [m/s] every planned speed is
-        pinned to it (clipped to +-speed_max), so only the steering is optimised. ``no_retreat`` +1
-        (-1): no planned speed below (above) zero, i.e. never against the mission's direction."""
-        if fixed_speed is None and not no_retreat:
+        pinned to it (clipped to +-speed_max and the :attr:`speed_cap`), so only the steering is
+        optimised. ``no_retreat`` +1 (-1): no planned speed below (above) zero, i.e. never against the
+        mission's direction. A :attr:`speed_cap` bounds stage k's speed by the larger of the cap and
+        ``|speed_now|`` less k + 1 steps of the acceleration limit (a cap below the speed driven is
+        reached by braking at the limit, not by an infeasible problem)."""
+        cap = self.speed_cap
+        if fixed_speed is None and not no_retreat and cap is None:
             return self._lbw, self._ubw
         lbw, ubw = self._lbw.copy(), self._ubw.copy()
+        if cap is not None and fixed_speed is None:
+            step = self.settings.accel_max * self.settings.dt
+            for k, (a, _) in enumerate(self._idx["u"]):
+                limit = min(self.settings.speed_max, max(cap, abs(speed_now) - (k + 1) * step))
+                lbw[a], ubw[a] = max(lbw[a], -limit), min(ubw[a], limit)
         if fixed_speed is not None:
-            v = float(np.clip(fixed_speed, -self.settings.speed_max, self.settings.speed_max))
+            top = self.settings.speed_max if cap is None else min(cap, self.settings.speed_max)
+            v = float(np.clip(fixed_speed, -top, top))
             for a, _ in self._idx["u"]:        # u_k = (speed, steering)
                 lbw[a] = ubw[a] = v
         elif no_retreat > 0:
             for a, _ in self._idx["u"]:
                 lbw[a] = 0.0
-        else:
+        elif no_retreat < 0:
             for a, _ in self._idx["u"]:
                 ubw[a] = 0.0
         return lbw, ubw
@@ -736,7 +750,7 @@ class NmpcSolver:
               no_retreat: int = 0) -> SolveResult:
         """One solve from ``x0``; ``fixed_speed``: plan the steering for this speed, ``no_retreat``: never
         drive against this direction (see :meth:`bounds`)."""
-        lbw, ubw = self.bounds(fixed_speed, no_retreat)
+        lbw, ubw = self.bounds(fixed_speed, no_retreat, float(u_prev[0]))
         if fixed_speed is not None:
             u_prev = np.array([lbw[self._idx["u"][0][0]], u_prev[1]])   # no speed change to limit
         p = self.pack_params(x0, u_prev, ref, uref, obstacles)

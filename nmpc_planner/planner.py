@@ -425,8 +425,13 @@ class LocalPlanner:
     def uses_route(self) -> bool:
         return needs_route(self.settings, self.path, self.obstacles)
 
-    def set_path(self, path: ReferencePath | None, state: np.ndarray) -> None:
+    def set_path(self, path: ReferencePath | None, state: np.ndarray, goal: Goal | None = None) -> None:
+        """A new path to follow from ``state``; ``goal``: the mission's goal with it (the new path's end)."""
         self.path = path
+        if goal is not None:
+            self.final = self.mission = dataclasses.replace(self.final, goal=goal, path=path)
+            self.segments = []
+            self._reset_stall()
         job = self._job(state, replan=False, reset=True, whole=True)
         self.install(job, job.run())
 
@@ -688,6 +693,9 @@ class LocalPlanner:
             fixed = float(np.clip(speed, -s.speed_max, s.speed_max))
             if self.tracker is not None:
                 self.tracker.speed = max(abs(fixed), 1e-3)
+        elif self.tracker is not None:      # the reference advances at the speed allowed
+            cap = self.solver.speed_cap
+            self.tracker.speed = s.speed_max if cap is None else max(min(cap, s.speed_max), 1e-3)
         reapproach = self._reapproach_update(state)
         requested = None
         if self._recovery_update(state) or reapproach:
@@ -827,6 +835,12 @@ class LocalPlanner:
     @property
     def failed(self) -> bool:
         return self.consecutive >= MAX_CONSECUTIVE_FAILURES
+
+    def remaining(self, state: np.ndarray) -> float:
+        """How far the mission still has to go from ``state`` [m] (see :meth:`_to_go`); a manoeuvre's
+        later segments included."""
+        later = sum(seg.trajectory.travel for seg in self.segments)
+        return self._to_go(state, self.distance_to_goal(state)) + later
 
     def distance_to_goal(self, state: np.ndarray) -> float:
         return math.hypot(state[0] - self.mission.goal.x, state[1] - self.mission.goal.y)

@@ -53,6 +53,8 @@ TOPICS = (
     Topic("/global_path", "nav_msgs/msg/Path", "map", "once", "latched", "waypoint_loader", "nmpc_planner"),
     Topic("/goal_pose", "geometry_msgs/msg/PoseStamped", "map", "on demand", "reliable", "RViz / user",
           "nmpc_planner"),
+    Topic("/speed_limit", "nav2_msgs/msg/SpeedLimit", "-", "on demand", "reliable", "Nav2 / user",
+          "nmpc_planner"),
     Topic("/ndt_pose", "geometry_msgs/msg/PoseStamped", "map", "10 Hz", "reliable", "ndt_localizer",
           "nmpc_planner"),
     Topic("/ndt/lidar_pose", "geometry_msgs/msg/PoseStamped", "map", "10 Hz", "reliable", "ndt_localizer",

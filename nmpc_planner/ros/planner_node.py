@@ -8,14 +8,16 @@ moves them; frame ids are parameters.
 
 Subscribes ``ndt_pose`` (trailer axle PoseStamped in the map frame), ``joint_states`` (the
 ``hitch_joint`` position), ``detection/lidar_detector/objects`` (MarkerArray),
-``global_path`` (nav_msgs/Path) and ``goal_pose`` (PoseStamped, as RViz sends it).
+``global_path`` (nav_msgs/Path), ``goal_pose`` (PoseStamped, as RViz sends it) and ``speed_limit``
+(nav2_msgs/SpeedLimit). Serves ``navigate_to_pose`` and ``follow_path`` (Nav2's actions,
+:mod:`nmpc_planner.ros.nav2_actions`).
 Publishes at 1/dt ``ctrl_raw`` (ackermann_msgs/AckermannDriveStamped: drive.speed = tractor
 rear-axle speed [m/s, negative = reverse], drive.steering_angle = front steering angle [rad],
 drive.steering_angle_velocity and drive.acceleration = the planner's rate limits
 ``planner.steer_rate_max`` and ``planner.accel_max``), ``twist_raw`` (TwistStamped: linear.x =
 speed, angular.z = the tractor's yaw rate), ``local_path`` and ``local_path/tractor`` (predicted paths), ``nmpc/status``
 (DiagnosticArray) and ``nmpc/mission`` (latched std_msgs/String: waiting, running,
-goal_reached, failed: ..., stopped: ...).
+goal_reached, failed: ..., rejected: ..., canceled, stopped: ...).
 
 Safety: a pose or hitch older than ``pose_timeout`` (or NaN) brakes to a stop until fresh
 data returns; every command is finite and inside the limits. The solve runs on its own
@@ -46,6 +48,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from ackermann_msgs.msg import AckermannDriveStamped
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Path
+from nav2_msgs.msg import SpeedLimit
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -62,6 +65,7 @@ from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolv
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
 from nmpc_planner.route import NoRouteError
+from nmpc_planner.ros.nav2_actions import Nav2Actions
 from nmpc_planner.trajopt import STAGE_BUCKETS, RouteRefiner
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
@@ -92,23 +96,28 @@ class _RouteThread:
     """One daemon thread that runs route jobs in turn and hands back Futures; a ``background`` job
     (building the route optimiser's problems) runs only when no other job waits.
 
-    Not a ThreadPoolExecutor: the interpreter joins its workers at exit, so a node asked to stop
-    during a route solve (several seconds of IPOPT, more on a loaded machine) would not exit
-    until the solve ends. The jobs are pure computations; dropping one at exit loses nothing.
+    Not a ThreadPoolExecutor: the interpreter joins its workers at exit without a bound, and a route
+    solve can take several seconds of IPOPT (more on a loaded machine). :meth:`shutdown` drops the
+    jobs not started and waits a bounded time for the running one (a process that exits while this
+    thread is inside CasADi crashes). The jobs are pure computations; dropping one loses nothing.
     """
 
     def __init__(self) -> None:
         self._jobs: queue.PriorityQueue = queue.PriorityQueue()
         self._order = itertools.count()
-        threading.Thread(target=self._run, name="route", daemon=True).start()
+        self._thread = threading.Thread(target=self._run, name="route", daemon=True)
+        self._thread.start()
 
     def submit(self, fn, *args, background: bool = False, **kwargs) -> Future:
         future: Future = Future()
         self._jobs.put((1 if background else 0, next(self._order), (future, fn, args, kwargs)))
         return future
 
-    def shutdown(self) -> None:
+    def shutdown(self, timeout: float = 10.0) -> None:
+        """Drop the jobs not started and wait (at most ``timeout`` s) for the running one: a process
+        that exits with this thread inside CasADi crashes."""
         self._jobs.put((-1, next(self._order), None))
+        self._thread.join(timeout)
 
     def _run(self) -> None:
         while (item := self._jobs.get()[2]) is not None:
@@ -187,6 +196,7 @@ class NmpcPlannerNode(LeanNode):
         self.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_obstacles, 10, callback_group=sensors)
         self.create_subscription(Path, "global_path", self._on_path, LATCHED, callback_group=sensors)
         self.create_subscription(PoseStamped, "goal_pose", self._on_goal, 10, callback_group=sensors)
+        self.create_subscription(SpeedLimit, "speed_limit", self._on_speed_limit, 10, callback_group=sensors)
         self.dt = settings.dt
         self._cv = threading.Condition()
         self._inputs_cv = threading.Condition()
@@ -216,10 +226,20 @@ class NmpcPlannerNode(LeanNode):
         self._inputs_lost: set[str] = set()
         self.path_msg: ReferencePath | None = None
         self.goal_msg: Goal | None = None
+        self._listen_lock = threading.Lock()
+        self._pending_listener = None
+        """Told how the mission it asked for (an action's goal) ended, once the control thread takes it up."""
+        self._listener = None
+        """Told how the mission being driven ended: ``listener(text)`` with the nmpc/mission text."""
+        self._cancel = False
+        self.started_at: float | None = None
+        """Sim time the mission being driven started."""
+        self.last_state: np.ndarray | None = None
+        self.last_t = 0.0
         self.history: list[tuple[float, float, float]] = []         # (t, v, steer) sent
         self.next_tick = -math.inf
         self.mission = ""
-        self.rejected = {"pose": 0, "joint_states": 0, "obstacles": 0, "path": 0, "goal": 0}
+        self.rejected = {"pose": 0, "joint_states": 0, "obstacles": 0, "path": 0, "goal": 0, "speed_limit": 0}
         self.ticks = 0
         self.stale_ticks = 0
         self._set_mission("waiting")
@@ -250,6 +270,7 @@ class NmpcPlannerNode(LeanNode):
         self._queued_job: RouteJob | None = None
         self._thread = threading.Thread(target=self._worker, name="nmpc_solver", daemon=True)
         self._thread.start()
+        self.actions = Nav2Actions(self)     # navigate_to_pose, follow_path
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, params):
@@ -329,22 +350,26 @@ class NmpcPlannerNode(LeanNode):
             with self._inputs_cv:
                 self._inputs_cv.notify_all()
 
-    def _on_path(self, msg: Path) -> None:
-        self.watch.seen("global_path")
+    def _path_of(self, msg: Path) -> tuple[ReferencePath | None, str]:
+        """``(path, "")`` of a nav_msgs/Path, or ``(None, why it is refused)``."""
         if msg.header.frame_id != self.map_frame:
-            self._reject("path", f"global_path rejected: frame {msg.header.frame_id!r} != {self.map_frame!r}")
-            return
+            return None, f"path frame {msg.header.frame_id!r} != {self.map_frame!r}"
         pts = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
         if len(pts) < 2 or not np.all(np.isfinite(pts)) or np.abs(pts).max() > COORDINATE_MAX:
-            self._reject("path", f"global_path rejected: {len(pts)} poses (need >= 2 finite, within "
-                                 f"+-{COORDINATE_MAX:g} m)")
-            return
+            return None, f"path of {len(pts)} poses (need >= 2 finite, within +-{COORDINATE_MAX:g} m)"
         try:
-            self.path_msg = ReferencePath.from_waypoints(pts)
+            return ReferencePath.from_waypoints(pts), ""
         except ValueError as exc:
-            self._reject("path", f"global_path rejected: {exc}")
+            return None, f"path: {exc}"
+
+    def _on_path(self, msg: Path) -> None:
+        self.watch.seen("global_path")
+        path, why = self._path_of(msg)
+        if path is None:
+            self._reject("path", f"global_path rejected: {why}")
             return
-        self.get_logger().info(f"global_path: {len(pts)} poses, {self.path_msg.length:.1f} m")
+        self._ask(None, lambda: setattr(self, "path_msg", path))     # a path on the topic replaces an action's
+        self.get_logger().info(f"global_path: {len(msg.poses)} poses, {self.path_msg.length:.1f} m")
 
     def _on_goal(self, msg: PoseStamped) -> None:
         self.watch.seen("goal_pose")
@@ -352,8 +377,99 @@ class NmpcPlannerNode(LeanNode):
         if pose is None or msg.header.frame_id != self.map_frame or max(abs(pose[0]), abs(pose[1])) > COORDINATE_MAX:
             self._reject("goal", f"goal_pose rejected: non-finite, out of range or not in {self.map_frame!r}")
             return
-        self.goal_msg = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
+        goal = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
+        self._ask(None, lambda: setattr(self, "goal_msg", goal))     # a goal on the topic replaces an action's
         self.get_logger().info(f"goal_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+
+    def _on_speed_limit(self, msg: SpeedLimit) -> None:
+        """nav2_msgs/SpeedLimit: percentage of speed_max or absolute [m/s]; 0 = none. From the next tick."""
+        value = float(msg.speed_limit)
+        if not math.isfinite(value) or value < 0.0 or (msg.percentage and value > 100.0):
+            self._reject("speed_limit", f"speed_limit rejected: {value!r} (0 = none, else > 0; a percentage <= 100)")
+            return
+        cap = None if value == 0.0 else (value / 100.0 * self.settings.speed_max if msg.percentage else value)
+        if cap != self.solver.speed_cap:
+            self.solver.speed_cap = cap
+            self.get_logger().info("speed limit: " + ("none" if cap is None else f"{cap:.2f} m/s"))
+
+    # -- the missions an action asks for (nmpc_planner/ros/nav2_actions.py) ----------------------
+    def _ask(self, listener, apply=None) -> None:
+        """A new mission is asked for (``apply()`` sets its goal or path, under the same lock): the one
+        asked for before, and the one being driven, are told they are replaced; ``listener`` waits for
+        the control thread to take the new one up."""
+        with self._listen_lock:
+            old = [x for x in (self._pending_listener, self._listener) if x is not None]
+            self._pending_listener, self._listener = listener, None
+            self._cancel = False
+            if apply is not None:
+                apply()
+        for x in old:
+            x("preempted: replaced by a newer goal")
+
+    def goal_problem(self, msg: PoseStamped) -> str:
+        """Why a goal pose cannot be taken (empty when it can)."""
+        pose = pose_xy_yaw(msg)
+        if pose is None or max(abs(pose[0]), abs(pose[1])) > COORDINATE_MAX:
+            return f"goal pose non-finite or beyond +-{COORDINATE_MAX:g} m"
+        if msg.header.frame_id != self.map_frame:
+            return f"goal frame {msg.header.frame_id!r} != {self.map_frame!r}"
+        return ""
+
+    def request_goal(self, msg: PoseStamped, listener) -> str | None:
+        """A point-to-point mission to ``msg`` (as goal_pose); ``listener(text)`` is told how it ends.
+        Returns why the pose is refused, or None."""
+        why = self.goal_problem(msg)
+        if why:
+            return f"rejected: {why}"
+        pose = pose_xy_yaw(msg)
+        goal = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
+        self._ask(listener, lambda: setattr(self, "goal_msg", goal))
+        self.get_logger().info(f"navigate_to_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+        return None
+
+    def request_path(self, msg: Path, listener) -> str | None:
+        """A path mission along ``msg`` (as global_path); ``listener(text)`` is told how it ends.
+        Returns why the path is refused, or None."""
+        path, why = self._path_of(msg)
+        if path is None:
+            return f"rejected: {why}"
+        def apply() -> None:
+            self.path_msg, self.goal_msg, self.goal_param = path, None, None
+        self._ask(listener, apply)
+        self.get_logger().info(f"follow_path: {len(msg.poses)} poses, {path.length:.1f} m")
+        return None
+
+    def cancel_mission(self) -> None:
+        """Stop the mission being driven (or asked for) on the next tick: it ends ``canceled``."""
+        self._cancel = True
+
+    def _take_up(self) -> None:
+        """The control thread starts on the mission asked for: its listener is the one told."""
+        with self._listen_lock:
+            if self._pending_listener is not None:
+                self._listener, self._pending_listener = self._pending_listener, None
+
+    def _tell(self, text: str) -> None:
+        """The mission being driven ended with ``text``."""
+        with self._listen_lock:
+            listener, self._listener = self._listener, None
+        if listener is not None:
+            listener(text)
+
+    def progress(self) -> dict | None:
+        """What an action's feedback reports, or None before the mission starts: the state, the way
+        still to go [m], the commanded speed [m/s], re-plans plus jackknife recoveries, sim time [s]
+        driven; ``eta_s`` at the speed allowed."""
+        planner, state = self.planner, self.last_state
+        if planner is None or state is None or self.started_at is None:
+            return None
+        remaining = planner.remaining(state)
+        speed = self.history[-1][1] if self.history else 0.0
+        top = self.settings.speed_max if self.solver.speed_cap is None else min(self.solver.speed_cap,
+                                                                                 self.settings.speed_max)
+        return {"state": state.copy(), "remaining": remaining, "speed": speed,
+                "recoveries": planner.replans + planner.recoveries, "elapsed": self.last_t - self.started_at,
+                "eta_s": remaining / max(top, 1e-3)}
 
     def _reject(self, key: str, text: str) -> None:
         self.rejected[key] += 1
@@ -422,6 +538,7 @@ class NmpcPlannerNode(LeanNode):
             self._cv.notify()
         self._thread.join(timeout=5.0)
         self._route_pool.shutdown()
+        self.actions.shutdown()
 
     def _running(self) -> str:
         """``running``, or which segment of a manoeuvre with a cusp is driven (``running: segment 2/2
@@ -513,9 +630,16 @@ class NmpcPlannerNode(LeanNode):
             self._wait_for_inputs(t)
         if self._pending_settings is not None:
             self._rebuild(self._pending_settings)
+        if self._cancel:
+            self._cancel = False
+            self._take_up()
+            self._end_mission(t, "canceled")
+            return
         state, why = self._state_at(t)
+        if state is not None:
+            self.last_state, self.last_t = state, t
         if state is None and self.planner is None:
-            if self.mission.startswith(("rejected", "failed")):
+            if self.mission.startswith(("rejected", "failed", "canceled")):
                 self._send(t, 0.0, 0.0, None)     # a mission refused or ended: hold the vehicle still
                 self._status(t, "stop", self.mission, None, None)
                 return
@@ -538,17 +662,27 @@ class NmpcPlannerNode(LeanNode):
         if not self._poll_route(t):
             return
         if self.path_msg is not None and self.planner.path is not self.path_msg:
+            self._take_up()
+            self.started_at = t
             if not self._feasible(t, state, dataclasses.replace(self.planner.mission, path=self.path_msg,
+                                                                goal=self._mission_goal(),
                                                                 obstacles=self.planner.obstacles)):
                 return
-            self.planner.set_path(self.path_msg, state)
+            self.planner.set_path(self.path_msg, state, goal=self._mission_goal())
         if self.goal_msg is not None and self.planner.final.goal != self.goal_msg:
+            self._take_up()
+            self.started_at = t
             if not self._feasible(t, state, dataclasses.replace(self.planner.final, goal=self.goal_msg,
                                                                 obstacles=self.planner.obstacles)):
                 return
             self._submit_route(self.planner.goal_job(self.goal_msg, state, start=self._lead_state(state)))
             self.goal_msg = None
             self._set_mission(self._running())
+        with self._listen_lock:     # asked for the mission already driven (the same goal again)
+            if (self._pending_listener is not None
+                    and (self.goal_msg is None or self.goal_msg == self.planner.final.goal)
+                    and (self.path_msg is None or self.path_msg is self.planner.path)):
+                self._listener, self._pending_listener = self._pending_listener, None
         if self.obstacles_dirty:
             self.obstacles_dirty = False
             job = self.planner.obstacle_job(self.obstacles, state, start=self._lead_state(state))
@@ -558,6 +692,7 @@ class NmpcPlannerNode(LeanNode):
         if reached and self.stop_on_goal:
             self._send(t, 0.0, 0.0, None)
             self._set_mission("goal_reached")
+            self._tell("goal_reached")
             self._status(t, "goal", "goal reached", None, state)
             return
         stamp, moving = self.moving       # where the moving obstacles are now, at their velocity
@@ -574,6 +709,7 @@ class NmpcPlannerNode(LeanNode):
             self._submit_route(self._lead_transient(self.planner.deferred.pop(0)))
         if self.planner.failed:
             self._set_mission("failed: solver")
+            self._tell("failed: solver")
         elif self.mission != "goal_reached":
             self._set_mission(self._running())
         self._send(t, float(out.u[0]), float(out.u[1]), out.result.x)
@@ -584,6 +720,8 @@ class NmpcPlannerNode(LeanNode):
         """Make the mission's planner (and its first route) on the route thread; the vehicle stands
         still meanwhile. True once the planner is there."""
         if self._start_future is None:
+            self._take_up()
+            self.started_at = t
             goal = self._mission_goal()
             direction = resolve_direction(self.direction, state, goal, self.path_msg)
             mission = Mission(goal, direction, self.path_msg, self.obstacles,
@@ -648,10 +786,13 @@ class NmpcPlannerNode(LeanNode):
         return True
 
     def _end_mission(self, t: float, text: str) -> None:
-        """The mission is over (refused, or no route): stop, and wait for a new goal or path."""
+        """The mission is over (refused, no route, stalled, canceled): stop, and wait for a new goal or
+        path (the ended one's goal and path are dropped: it does not start again by itself)."""
         self.get_logger().warn(f"mission {text}")
         self.planner = None
         self._start_future = self._queued_job = None
+        self.goal_msg = self.goal_param = self.path_msg = None
+        self._tell(text)
         self._set_mission(text)
         self._send(t, 0.0, 0.0, None)
         self._status(t, "stop", text, None, None)
