@@ -123,14 +123,19 @@ def test_a_cancel_stops_the_vehicle_and_ends_canceled(stack):
     assert handle.accepted
     assert stack.probe.spin_until(lambda: len(stack.poses) > 1 and stack.poses[-1][1] > 5.0, 240), \
         stack.log.read_text()[-2000:]
+    sent = len(stack.cmds)
     cancel = handle.cancel_goal_async()
     assert stack.probe.spin_until(cancel.done, 30)
-    t_cancel = stack.sim_time()
     assert cancel.result().return_code == 0 and len(cancel.result().goals_canceling) == 1
     result = stack.result(handle, 60)
     assert result.status == GoalStatus.STATUS_CANCELED
-    assert stack.probe.spin_until(lambda: stack.sim_time() > t_cancel + 3.0, 60)
-    after = [(t, x) for t, x, _ in stack.poses if t >= t_cancel + 2.0]
+    # when the cancel took effect: the planner's first zero command after it was sent (the probe's own
+    # view of sim time lags on a busy machine, so it does not date the cancel); nothing moves after it
+    assert stack.probe.spin_until(lambda: any(v == 0.0 for _, v in stack.cmds[sent:]), 30)
+    t_stop = next(t for t, v in stack.cmds[sent:] if v == 0.0)
+    assert stack.probe.spin_until(lambda: stack.sim_time() > t_stop + 3.0, 60)
+    assert all(v == 0.0 for t, v in stack.cmds if t >= t_stop)
+    after = [(t, x) for t, x, _ in stack.poses if t >= t_stop + 2.0]
     speed = (after[-1][1] - after[0][1]) / max(after[-1][0] - after[0][0], 1e-6)
     assert abs(speed) < 0.05 and stack.poses[-1][1] < 30.0, (speed, stack.poses[-1])
 

@@ -689,3 +689,33 @@ def test_the_route_thread_runs_a_plan_before_the_background_builds_queued_ahead_
         future.result(timeout=30)
     pool.shutdown()
     assert ran == ["running", "plan", "build 60", "build 120"]
+
+
+@pytest.mark.parametrize("delay", [1.0, 1.5])
+def test_the_planner_stopped_while_it_builds_its_route_optimiser_exits_cleanly(tmp_path, delay):
+    """SIGINT ``delay`` s after the NLP is built, while the route optimiser's problems are being built in
+    the background: the process ends with 0. (Without the route thread's join at shutdown it crashed
+    when it exited with that thread inside CasADi: about one stop in four here.)"""
+    import signal
+    import time
+
+    log = tmp_path / "planner.log"
+    dom = domain_id()
+    proc = subprocess.Popen([str(BIN / "nmpc_planner"), "--ros-args", "--params-file",
+                             str(ROOT / "config" / "vehicle.yaml"), "--params-file",
+                             str(ROOT / "config" / "nmpc_planner.yaml")], env=env_for(dom),
+                            stdout=open(log, "w"), stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 120
+        while "NLP built" not in log.read_text() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert "NLP built" in log.read_text(), log.read_text()
+        time.sleep(delay)
+        assert "route optimiser built" not in log.read_text()       # the background builds still run
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert code == 0, (code, log.read_text()[-2000:])

@@ -524,6 +524,9 @@ class NmpcPlannerNode(LeanNode):
 
     def _send_fallback(self, t: float) -> None:
         planner = self.planner       # one read: the solver thread may end the mission meanwhile
+        if planner is None and self._start_future is None and not self.mission.startswith(
+                ("rejected", "failed", "canceled")):
+            return                   # no mission started: nothing is commanded (as _tick does)
         plan = planner.plan if planner is not None else None
         if plan is not None and planner.plan_age + 1 < len(plan):
             planner.plan_age += 1
