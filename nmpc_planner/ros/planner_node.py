@@ -373,13 +373,9 @@ class NmpcPlannerNode(LeanNode):
 
     def _on_goal(self, msg: PoseStamped) -> None:
         self.watch.seen("goal_pose")
-        pose = pose_xy_yaw(msg)
-        if pose is None or msg.header.frame_id != self.map_frame or max(abs(pose[0]), abs(pose[1])) > COORDINATE_MAX:
-            self._reject("goal", f"goal_pose rejected: non-finite, out of range or not in {self.map_frame!r}")
-            return
-        goal = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
-        self._ask(None, lambda: setattr(self, "goal_msg", goal))     # a goal on the topic replaces an action's
-        self.get_logger().info(f"goal_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+        why = self.request_goal(msg, None, source="goal_pose")     # a goal on the topic replaces an action's
+        if why:
+            self._reject("goal", f"goal_pose {why}")
 
     def _on_speed_limit(self, msg: SpeedLimit) -> None:
         """nav2_msgs/SpeedLimit: percentage of speed_max or absolute [m/s]; 0 = none. From the next tick."""
@@ -415,16 +411,16 @@ class NmpcPlannerNode(LeanNode):
             return f"goal frame {msg.header.frame_id!r} != {self.map_frame!r}"
         return ""
 
-    def request_goal(self, msg: PoseStamped, listener) -> str | None:
-        """A point-to-point mission to ``msg`` (as goal_pose); ``listener(text)`` is told how it ends.
-        Returns why the pose is refused, or None."""
+    def request_goal(self, msg: PoseStamped, listener, source: str = "navigate_to_pose") -> str | None:
+        """A point-to-point mission to ``msg`` (from ``source``); ``listener(text)`` (or None) is told how
+        it ends. Returns why the pose is refused, or None."""
         why = self.goal_problem(msg)
         if why:
             return f"rejected: {why}"
         pose = pose_xy_yaw(msg)
         goal = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
         self._ask(listener, lambda: setattr(self, "goal_msg", goal))
-        self.get_logger().info(f"navigate_to_pose: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
+        self.get_logger().info(f"{source}: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
         return None
 
     def request_path(self, msg: Path, listener) -> str | None:
