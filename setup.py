@@ -43,6 +43,7 @@ setup(
             "ndt_localizer = perception.ros.ndt_node:main",
             "nmpc_planner = nmpc_planner.ros.planner_node:main",
             "waypoint_loader = nmpc_planner.ros.waypoint_node:main",
+            "lifecycle_manager = tt_common.ros.lifecycle_manager:main",
             "state_publisher = robot_state.ros.state_publisher_node:main",
             "tt-play = evaluation.player:main",
             "tt-record = evaluation.recorder:main",

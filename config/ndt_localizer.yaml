@@ -2,6 +2,7 @@
 /**:   # given to ndt_localizer alone; keyed /** so that a later file (overrides:=, a launch argument),
      # keyed /** or /**/ndt_localizer, overrides what it sets
   ros__parameters:
+    autostart: true          # configure and activate at start; false = unconfigured until a lifecycle manager moves it (the stacks' lifecycle_manager does)
     map_file: ""             # empty = the package's config/maps/yard.pcd (tt-ndt-mapping)
     map_frame: map           # frame of the map and of the published poses
     max_points: 500000       # a scan with more points is rejected (bounds the work per message)

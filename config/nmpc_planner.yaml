@@ -10,6 +10,7 @@
 /**:   # given to nmpc_planner alone; keyed /** so that a later file (overrides:=, a launch argument),
      # keyed /** or /**/nmpc_planner, overrides what it sets
   ros__parameters:
+    autostart: true          # configure and activate at start; false = unconfigured until a lifecycle manager moves it (the stacks' lifecycle_manager does)
     # goal: [x, y, yaw]            # goal of the trailer axle in map_frame [m, m, rad]; unset = wait for goal_pose
     goal_tolerance: 0.1            # position tolerance at the goal [m]
     goal_yaw_tolerance: 0.1        # yaw tolerance at the goal [rad]

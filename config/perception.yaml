@@ -2,6 +2,7 @@
 /**:   # given to perception alone; keyed /** so that a later file (overrides:=, a launch argument),
      # keyed /** or /**/perception, overrides what it sets
   ros__parameters:
+    autostart: true          # configure and activate at start; false = unconfigured until a lifecycle manager moves it (the stacks' lifecycle_manager does)
     map_frame: map           # frame of the lidar pose and of the obstacle markers
     max_points: 500000       # a scan with more points is rejected (bounds the work per message)
     threads: 1               # open3d worker threads; 1 = bit-reproducible, 0 = all cores

@@ -175,6 +175,10 @@ the stack, and a dropped sample would change the run's metrics (the localization
 over the poses and ground truth the monitor received)."""
 
 
+MANAGED = ("-p", "autostart:=false")
+"""The managed nodes' last arguments: the lifecycle_manager brings them up, in order. (Keyed /**, after
+the shipped files, also keyed /**: a run's own file keyed /**/<node> would not be overridden by a -p.)"""
+
 NAVIGATE_EVERY = 1.0
 """``--navigate``: the goal is sent again this often [sim s] while the mission runs (bt_navigator's
 default replanning rate): each one is acknowledged while the planner solves."""
@@ -244,6 +248,11 @@ class Monitor:
                        "distance_remaining": [], "status": None, "error_code": None, "error_msg": None}
         """What the navigate_to_pose client saw (``tt-bringup --navigate``)."""
 
+    def planner_active(self) -> bool:
+        """The planner has been activated (its ``nmpc/mission`` says more than ``inactive``): an inactive
+        planner rejects goals, and a goal_pose is not sent twice."""
+        return self.mission not in ("", "inactive")
+
     def send_goal_pose(self) -> bool:
         """Publish the scenario's goal on ``/goal_pose`` (PoseStamped in ``map``, as RViz's 2D Goal Pose
         does) once the planner subscribes to it; True once it is sent."""
@@ -255,7 +264,7 @@ class Monitor:
 
         if self._goal_pub is None:
             self._goal_pub = self.node.create_publisher(PoseStamped, "/goal_pose", 10)
-        if self._goal_pub.get_subscription_count() == 0:
+        if self._goal_pub.get_subscription_count() == 0 or not self.planner_active():
             return False
         g = self.scenario.goal
         msg = PoseStamped()
@@ -278,7 +287,7 @@ class Monitor:
 
         if self._nav is None:
             self._nav = ActionClient(self.node, NavigateToPose, "/navigate_to_pose")
-        if self._nav_pending is not None or not self._nav.server_is_ready():
+        if self._nav_pending is not None or not self._nav.server_is_ready() or not self.planner_active():
             return
         if self.goal_sent and (self.mission != "running" and not self.mission.startswith("running")
                                or self.sim_time < self._nav_next):
@@ -565,6 +574,7 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     params["sim_bridge"]["startup_subscribers"] = 1 + int(bool(args.record) and "/ground_truth/pose" in DEFAULT_RECORD)
     if args.record and not any(f.kind == "drop_points" for f in faults):   # localizer, perception, recorder
         params["sim_bridge"]["startup_scan_subscribers"] = 3
+    params["lifecycle_manager"] = {}
     for node, name, value in getattr(args, "set", ()):
         put_param(params[node], name, value)
     files = {}
@@ -622,6 +632,9 @@ def _start(name: str, params: Path | Sequence[Path], logs: Path, env: dict, extr
     files = [params] if isinstance(params, Path) else list(params)
     cmd = [_script(name), "--ros-args", *(a for f in files for a in ("--params-file", str(f))), *extra]
     with open(logs / "commands.txt", "a") as commands:      # what ran, for anyone repeating a node by hand
+        if commands.tell() == 0:
+            commands.write(f"# the managed nodes start unconfigured for the lifecycle_manager ({' '.join(MANAGED)}); "
+                           "without it, a node brings itself up\n")
         commands.write(" ".join(cmd) + "\n")
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
@@ -766,9 +779,11 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             pfile.write_text(yaml.safe_dump({"/**": {"ros__parameters": relay}}))
             procs[f"fault_{i}"] = _start("tt-fault-relay", pfile, logs, env, ["-r", f"__node:=tt_fault_relay_{i}"])
         # the stack's nodes (tt_common/stack.py), the simulator last: it waits for nobody
+        managed = {n.executable for n in stack_nodes("sim") if n.managed}
         for name in sorted((n.executable for n in stack_nodes("sim")), key=lambda n: n == "sim_bridge"):
             if name in params:
-                procs[name] = _start(name, params[name], logs, env, remaps.get(name, []))
+                procs[name] = _start(name, params[name], logs, env,
+                                     [*remaps.get(name, []), *(MANAGED if name in managed else ())])
         print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
         from evaluation.progress import Progress
         progress = Progress(scenario.max_time, scenario.name, unit=" s sim", stream=sys.stdout, every=10.0)
@@ -793,6 +808,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                         rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
                             "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
                         files.append(rfile)
+                    # without MANAGED: back to active by itself (the lifecycle_manager has done its bring-up)
                     procs[name] = _start(name, files, logs, env, remaps.get(name, []), mode="a")
                     progress.write(f"tt-bringup: fault: {name} restarted")
                     kill[0] = None
@@ -803,6 +819,9 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                     and not (n in kills and kills[n][1] is not None and kills[n][0] is not None)]
             if dead:
                 outcome = f"node_died: {', '.join(dead)}"
+                for name in dead:        # its last line says why (lifecycle_manager: the node that failed)
+                    lines = (logs / f"{name}.log").read_text(errors="replace").strip().splitlines() or [""]
+                    progress.write(f"tt-bringup: {name} exited with status {procs[name].returncode}: {lines[-1]}")
                 break
             if monitor.mission == "goal_reached":
                 outcome = "goal"

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -426,9 +427,18 @@ class NdtMatcher:
         transform, result = start, None
         for voxel in cells:
             option = _REG.NormalDistributionsTransformOption(voxel_size=voxel, max_iteration=self.config.max_iterations)
-            result = _REG.registration_ndt(source, target, option, transform)
+            try:
+                result = _REG.registration_ndt(source, target, option, transform)
+            except RuntimeError:
+                # open3d refuses a target too sparse for one NDT cell ("No target NDT voxels were
+                # created"): a start off the map (a search's outer start); no fit, not a crash
+                return start, NO_FIT
             transform = np.asarray(result.transformation)
         return transform, result
+
+
+NO_FIT = types.SimpleNamespace(fitness=0.0, inlier_rmse=math.inf)
+"""The result of a registration open3d could not run (it is rejected on its fitness)."""
 
 
 def _same_pose(a: np.ndarray, b: np.ndarray) -> bool:

@@ -41,7 +41,7 @@ def test_colcon_build_installs_the_package_and_a_mission_runs_from_install(tmp_p
                           "--out", str(out), "--wall-timeout", "240", "--domain-id", str(domain_id()),
                           "--max-time", "8"], env=env, capture_output=True, text=True, timeout=360, cwd=tmp_path)
     metrics = json.loads((out / "metrics.json").read_text())
-    commands = (out / "logs" / "commands.txt").read_text().splitlines()
+    commands = [c for c in (out / "logs" / "commands.txt").read_text().splitlines() if not c.startswith("#")]
     started = {c.split()[0].rsplit("/", 1)[1]: c for c in commands}
     assert set(NODES) <= set(started), commands
     for name, command in started.items():

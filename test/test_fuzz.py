@@ -18,6 +18,7 @@ from geometry_msgs.msg import PoseStamped
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Path
+from rclpy.lifecycle import TransitionCallbackReturn
 from sensor_msgs.msg import JointState, PointCloud2, PointField
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -149,6 +150,8 @@ def planner(tmp_path_factory):
     context = Context()
     rclpy.init(args=["nmpc_planner", "--ros-args", *args], context=context, domain_id=domain_id())
     node = NmpcPlannerNode(context=context)
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS, node.failure
+    node.trigger_activate()
     yield node
     node.shutdown()
     node.destroy_node()
@@ -222,7 +225,11 @@ def _in_process(cls, node: str, tmp_path_factory, **overrides):
                      **overrides)
     context = Context()
     rclpy.init(args=[node, "--ros-args", *args], context=context, domain_id=domain_id())
-    return cls(context=context), context
+    made = cls(context=context)
+    if hasattr(made, "trigger_configure"):        # a managed node: brought to active, as its autostart does
+        assert made.trigger_configure() == TransitionCallbackReturn.SUCCESS, made.failure
+        made.trigger_activate()
+    return made, context
 
 
 def _close(node, context) -> None:

@@ -30,7 +30,7 @@ class _Config(_Recorded):
 
 
 def _stub_launch(monkeypatch) -> None:
-    names = {"launch": ["LaunchDescription"], "launch.actions": ["DeclareLaunchArgument"],
+    names = {"launch": ["LaunchDescription"], "launch.actions": ["DeclareLaunchArgument", "Shutdown"],
              "launch.conditions": ["IfCondition"], "launch.substitutions": ["LaunchConfiguration", "PythonExpression"],
              "launch_ros": [], "launch_ros.actions": ["Node"]}
     for module, classes in names.items():
@@ -79,6 +79,25 @@ def test_each_launch_file_starts_the_table_with_files_that_exist(stack, monkeypa
             assert "ros__parameters" in yaml.safe_dump(yaml.safe_load(f.read_text())), f
         assert isinstance(node.kwargs["namespace"], _Config) and node.kwargs["namespace"].args[0] == "namespace"
     assert ("sim_bridge" in [n.kwargs["executable"] for n in nodes]) == (stack == "sim")
+
+
+@pytest.mark.parametrize("stack", STACKS)
+def test_the_lifecycle_manager_moves_the_managed_nodes_and_ends_the_launch_when_it_exits(stack, monkeypatch):
+    nodes, arguments = launched(ROOT / "launch" / f"{stack}_stack.launch.py", monkeypatch)
+    by_name = {n.kwargs["executable"]: n for n in nodes}
+    managed = [n.executable for n in stack_nodes(stack) if n.managed]
+    assert managed == ["ndt_localizer", "perception", "nmpc_planner"]
+    for name, node in by_name.items():
+        given = [p for p in node.kwargs["parameters"] if isinstance(p, dict) and "autostart" in p]
+        if name in managed:               # the manager moves them; before the overrides file (the user's)
+            assert given == [{"autostart": False}] and isinstance(node.kwargs["parameters"][-1], _Config)
+        elif name == "lifecycle_manager":
+            assert given[0]["autostart"].args[0] == "autostart" and arguments["autostart"] == "true"
+            assert type(node.kwargs["on_exit"]).__name__ == "Shutdown"
+        else:
+            assert not given and node.kwargs.get("on_exit") is None, name
+    shipped = yaml.safe_load((ROOT / "config" / "lifecycle_manager.yaml").read_text())["/**"]["ros__parameters"]
+    assert shipped["node_names"] == managed               # the table's order, written out for users
 
 
 def test_every_table_file_is_installed_by_setup_py():

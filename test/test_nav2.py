@@ -28,7 +28,7 @@ class Stack:
     """sim_bridge and nmpc_planner on :data:`SCENARIO`, the planner without a goal; a probe with the two
     action clients, the ground-truth trailer axle poses and the commands."""
 
-    def __init__(self, tmp_path, **planner):
+    def __init__(self, tmp_path, wait: bool = True, **planner):
         self.domain = domain_id()
         self.probe = Probe(self.domain)
         n = self.probe.node
@@ -50,8 +50,9 @@ class Stack:
         self.procs = [start("sim_bridge", self.domain, *node_args("sim_bridge", SCENARIO, tmp_path, startup_timeout=300.0),
                             log=tmp_path / "sim.log"),
                       start("nmpc_planner", self.domain, *args, "-r", "ndt_pose:=/ground_truth/pose", log=self.log)]
-        assert self.navigate.wait_for_server(timeout_sec=60) and self.follow.wait_for_server(timeout_sec=60), \
-            self.log.read_text()[-2000:]
+        if wait:            # (an unconfigured planner serves no actions yet)
+            assert self.navigate.wait_for_server(timeout_sec=60) and self.follow.wait_for_server(timeout_sec=60), \
+                self.log.read_text()[-2000:]
 
     def send(self, client, goal, feedback: list | None = None):
         """The goal handle once the server answered, and the wall time the answer took [s]."""
@@ -186,3 +187,108 @@ def test_the_readme_client_reaches_its_goal(stack):
     assert proc.returncode == 0 and lines[-1].startswith("4 "), lines[-20:]
     distances = [float(v) for v in lines[:-1]]
     assert len(distances) >= 5 and distances[0] > 8.0 and distances[-1] < 1.0, distances
+
+
+# -- the planner's lifecycle ---------------------------------------------------------------------
+
+class Lifecycle:
+    """``/nmpc_planner/get_state`` and ``change_state`` from the probe, and the transitions it published."""
+
+    def __init__(self, stack: Stack):
+        from lifecycle_msgs.msg import TransitionEvent
+        from lifecycle_msgs.srv import ChangeState, GetState
+        self.stack, self.probe = stack, stack.probe
+        self.get = self.probe.node.create_client(GetState, "/nmpc_planner/get_state")
+        self.change = self.probe.node.create_client(ChangeState, "/nmpc_planner/change_state")
+        self.events: list[str] = []
+        self.probe.node.create_subscription(TransitionEvent, "/nmpc_planner/transition_event",
+                                            lambda m: self.events.append(m.goal_state.label), 10)
+        assert self.get.wait_for_service(timeout_sec=60) and self.change.wait_for_service(timeout_sec=60), \
+            stack.log.read_text()[-2000:]
+
+    def _call(self, client, request, attempts: int = 1):
+        """The reply; a call is sent again after 10 s without one, ``attempts`` times (a service's first
+        replies can be lost while its middleware matches the client, see lifecycle_manager)."""
+        for _ in range(attempts):
+            future = client.call_async(request)
+            if self.probe.spin_until(future.done, 10 if attempts > 1 else 60):
+                return future.result()
+            client.remove_pending_request(future)
+        raise AssertionError("no reply: " + self.stack.log.read_text()[-2000:])
+
+    def state(self) -> str:
+        from lifecycle_msgs.srv import GetState
+        return self._call(self.get, GetState.Request(), attempts=6).current_state.label
+
+    def move(self, transition: str) -> bool:
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+        return self._call(self.change, ChangeState.Request(transition=Transition(label=transition))).success
+
+
+def test_the_planner_moves_through_its_lifecycle_and_commands_only_while_active(tmp_path):
+    """Started with autostart false: unconfigured; configured, it rejects goals (action and topic) and
+    publishes no command; active, it drives; deactivated mid-mission, it commands a stop, the goal is
+    aborted and nothing more is commanded; cleaned up and configured again, it drives again."""
+    stack = Stack(tmp_path, wait=False, autostart=False)
+    try:
+        life = Lifecycle(stack)
+        assert life.state() == "unconfigured"
+        assert life.move("configure") and life.state() == "inactive"
+        assert stack.navigate.wait_for_server(timeout_sec=30)
+        refused, _ = stack.send(stack.navigate, _goal(14.0, 10.0, 0.0))
+        assert not refused.accepted
+        goal_pose = stack.probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
+        goal_pose.publish(pose_stamped("map", 0.0, 14.0, 10.0, 0.0))
+        stack.probe.spin_for(3.0)
+        assert stack.cmds == []                                        # an inactive planner commands nothing
+        assert "goal_pose rejected: the planner is not active" in stack.log.read_text()
+
+        assert life.move("activate") and life.state() == "active"
+        handle, _ = stack.send(stack.navigate, _goal(40.0, 10.0, 0.0))
+        assert handle.accepted
+        assert stack.probe.spin_until(lambda: any(v > 0.3 for _, v in stack.cmds), 120), stack.log.read_text()[-2000:]
+        assert life.move("deactivate") and life.state() == "inactive"
+        result = stack.result(handle, 30)
+        assert result.status == GoalStatus.STATUS_ABORTED and result.result.error_msg == "stopped: deactivated"
+        stack.probe.spin_for(1.0)
+        sent = len(stack.cmds)
+        assert stack.cmds[-1][1] == 0.0                                # the last command: a stop
+        stack.probe.spin_for(2.0)
+        assert len(stack.cmds) == sent                                 # and nothing after it
+
+        assert life.move("cleanup") and life.state() == "unconfigured"
+        assert life.move("configure") and life.move("activate") and life.state() == "active"
+        assert stack.navigate.wait_for_server(timeout_sec=30)
+        again, _ = stack.send(stack.navigate, _goal(30.0, 10.0, 0.0))
+        assert again.accepted
+        assert stack.probe.spin_until(lambda: len(stack.cmds) > sent and any(v > 0.3 for _, v in stack.cmds[sent:]),
+                                      120), stack.log.read_text()[-2000:]
+        stack.probe.spin_for(0.5)
+        assert life.events == ["configuring", "inactive", "activating", "active", "deactivating", "inactive",
+                               "cleaningup", "unconfigured", "configuring", "inactive", "activating", "active"]
+    finally:
+        stack.close()
+
+
+def test_the_lifecycle_manager_ends_with_the_reason_of_a_node_that_fails_to_configure(tmp_path):
+    """The localizer with a missing map, started unconfigured, and the manager: the manager exits 2 with
+    one line naming the node and its reason; the localizer stays up, unconfigured."""
+    import subprocess
+
+    from rostest import BIN, env_for
+    domain = domain_id()
+    ndt = start("ndt_localizer", domain, "-p", "autostart:=false", "-p", "map_file:=/nonexistent/map.pcd",
+                log=tmp_path / "ndt.log")
+    try:
+        res = subprocess.run([BIN / "lifecycle_manager", "--ros-args", "-p",
+                              "node_names:=[ndt_localizer, nmpc_planner]"], env=env_for(domain),
+                             capture_output=True, text=True, timeout=120)
+        assert res.returncode == 2, res.stderr
+        lines = [line for line in res.stderr.splitlines() if "ERROR" in line]
+        assert len(lines) == 1 and "ndt_localizer: configure failed: parameter 'map_file'" in lines[0] \
+            and "/nonexistent/map.pcd" in lines[0], res.stderr
+        assert "nmpc_planner" not in res.stderr and "Traceback" not in res.stderr
+        assert ndt.poll() is None
+    finally:
+        assert stop(ndt) == 0

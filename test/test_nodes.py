@@ -483,10 +483,15 @@ def test_every_node_is_a_lean_node_without_default_qos_event_handlers():
     from perception.ros.perception_node import Perception
     from evaluation.fault_relay import FaultRelay
     from evaluation.recorder import Recorder
-    from tt_common.ros.node import LeanNode
+    from tt_common.ros.lifecycle import ManagedNode
+    from tt_common.ros.lifecycle_manager import LifecycleManager
+    from tt_common.ros.node import LeanEndpoints, LeanNode
     from sim_bridge.ros.sim_node import SimBridge
-    for cls in (NmpcPlannerNode, WaypointLoader, NdtLocalizer, Perception, FaultRelay, Recorder, SimBridge):
-        assert issubclass(cls, LeanNode), cls
+    for cls in (NmpcPlannerNode, WaypointLoader, NdtLocalizer, Perception, FaultRelay, Recorder, SimBridge,
+                LifecycleManager):
+        assert issubclass(cls, LeanEndpoints), cls
+    for cls in (NmpcPlannerNode, NdtLocalizer, Perception):         # the managed (lifecycle) nodes
+        assert issubclass(cls, ManagedNode), cls
     context = Context()
     rclpy.init(context=context, domain_id=domain_id())
     try:

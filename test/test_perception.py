@@ -176,6 +176,20 @@ def test_ndt_searches_again_after_a_second_without_a_match(search_after):
         assert not any(right) and not any(r.searched for r in results), [r.reason for r in results]
 
 
+@pytest.mark.parametrize("search", [False, True])
+def test_ndt_off_the_map_is_a_rejected_match_not_an_error(search):
+    """A prediction at the edge of the map (a lost localizer's): open3d refuses a target too sparse
+    for one NDT cell (it raised out of the localizer's callback and ended the node); the match is
+    rejected instead."""
+    truth, map_cloud = se2(1.0, 2.0, 0.3, 1.8), _scene_map()
+    matcher = NdtMatcher(map_cloud, NdtConfig())
+    matcher.initialise(se2(46.0, 2.0, 0.3, 1.8), 0.0, search=search)    # at the edge of the map: a few points
+    result = matcher.match(_scene_scan(truth), 0.1)
+    assert not result.ok and result.reason.startswith("fitness 0.00"), result.reason
+    matcher.initialise(truth, 0.2)                  # and it localizes again from a good pose
+    assert matcher.match(_scene_scan(truth), 0.3).ok
+
+
 def test_ndt_search_refuses_a_scene_that_repeats_within_its_reach():
     """Posts every 2 m along a corridor: within the +-2 m search, poses 2 m apart fit alike, so the
     search refuses rather than pick one, and searches again on the next scan."""

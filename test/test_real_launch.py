@@ -137,10 +137,11 @@ def test_the_readme_sim_stack_command_drives_the_vehicle(install, tmp_path):
     proc = launch(install, domain, log, "sim_stack.launch.py",
                   f"waypoints_file:={share / 'config' / 'waypoints' / 'yard_loop.csv'}")
     try:
-        assert truth.probe.spin_until(lambda: truth.moved() > 2.0 or proc.poll() is not None, timeout=300), \
+        # the mission text is read on the probe's next spins: a burst of poses can come first
+        assert truth.probe.spin_until(lambda: (truth.moved() > 2.0 and truth.mission.startswith("running"))
+                                      or proc.poll() is not None, timeout=300), \
             (truth.mission, log.read_text()[-4000:])
         assert proc.poll() is None, log.read_text()[-4000:]
-        assert truth.mission.startswith("running"), truth.mission
     finally:
         truth.probe.close()
         text = interrupt(proc, log)
@@ -202,3 +203,43 @@ def test_the_vehicle_stack_starts_and_says_what_it_waits_for(install, tmp_path):
     assert any("/initialpose" in w or "/points_raw" in w for w in found["ndt_localizer"]), found
     assert any("/joint_states" in w or "/ndt_pose" in w for w in found["nmpc_planner"]), found
     ended_cleanly(text, ("state_publisher",) + waiting)
+
+
+def test_a_basic_navigator_drives_the_launched_stack_forward_then_backward(install, tmp_path):
+    """The simulated stack under ``ros2 launch`` (its lifecycle_manager bringing the localizer,
+    perception and the planner to active), driven by a client shaped like Nav2's BasicNavigator: wait
+    for each node's get_state to say active, goToPose 6 m ahead, then back to 1 m behind the start (the
+    planner's ``direction: auto`` reverses), polling isTaskComplete / getFeedback; both succeed on the
+    ground truth."""
+    from navigator import Navigator, TaskResult
+    from tt_common.ros.conversions import pose_stamped
+    domain = domain_id()
+    overrides = tmp_path / "speed.yaml"
+    overrides.write_text(yaml.safe_dump({"/**/nmpc_planner": {"ros__parameters": {"planner": {"speed_max": 0.5}}}}))
+    log = tmp_path / "launch.log"
+    truth = GroundTruth(domain)
+    proc = launch(install, domain, log, "sim_stack.launch.py", f"overrides:={overrides}")
+    nav = Navigator(domain)
+    try:
+        nav.waitUntilNav2Active(("ndt_localizer", "perception", "nmpc_planner"), timeout=240)
+        assert "active: ndt_localizer, perception, nmpc_planner" in log.read_text()
+        for x in (26.243, 19.243):                  # the start: (20.243, -2.0), heading 0
+            assert nav.goToPose(pose_stamped("map", 0.0, x, -2.0, 0.0)), log.read_text()[-3000:]
+            remaining = []
+            deadline = time.monotonic() + 300
+            while not nav.isTaskComplete() and time.monotonic() < deadline and proc.poll() is None:
+                truth.probe.spin_for(0.05)
+                feedback = nav.getFeedback()
+                if feedback is not None:
+                    remaining.append(feedback.distance_remaining)
+            assert nav.getResult() == TaskResult.SUCCEEDED, (nav.status, nav.result, log.read_text()[-3000:])
+            truth.probe.spin_for(0.5)
+            _, gx, gy = truth.poses[-1]
+            assert math.hypot(gx - x, gy + 2.0) < 0.2, (x, truth.poses[-1])
+            assert remaining and remaining[0] > 3.0 and remaining[-1] < 0.5, remaining[::10]
+        assert "backward" in log.read_text()        # the second goal was reached in reverse
+    finally:
+        nav.close()
+        truth.probe.close()
+        text = interrupt(proc, log)
+    ended_cleanly(text, SIM_NODES + ("lifecycle_manager",))

@@ -17,6 +17,7 @@ from rosbags.rosbag2 import Reader
 from visualization_msgs.msg import MarkerArray
 
 from conftest import ROOT
+from evaluation.bringup import MANAGED
 from evaluation.recorder import get_message
 from rostest import BIN, Probe, domain_id, env_for, start, stop
 from tt_common.frames import TransformBuffer, matrix_of
@@ -210,7 +211,10 @@ def test_the_bag_replays_into_a_fresh_localizer_and_perception(run, tmp_path):
     try:
         for node in ("ndt_localizer", "perception"):
             (cmd,) = [c for c in commands if c.split()[0].endswith("/" + node)]
-            procs[node] = start(node, dom, *cmd.split()[2:], log=tmp_path / f"{node}.log")
+            # (the run started them unconfigured for its lifecycle_manager; alone, they bring themselves up)
+            args = cmd.split()[2:]
+            assert args[-2:] == list(MANAGED)
+            procs[node] = start(node, dom, *args[:-2], log=tmp_path / f"{node}.log")
         # the probe hears both nodes before the first message goes out
         assert probe.spin_until(lambda: probe.node.count_publishers("/ndt_pose") >= 1 and probe.node.count_publishers(
             "/detection/lidar_detector/objects") >= 1, 120.0), "the nodes did not come up"

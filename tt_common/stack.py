@@ -24,6 +24,9 @@ class StackNode:
     needs: str = ""
     """A launch argument without which the node is not started (empty: always started)."""
     remappings: tuple[tuple[str, str], ...] = ()
+    managed: bool = False
+    """A lifecycle node: the stack starts it with ``autostart: false`` and the lifecycle_manager brings
+    it to active, in table order."""
 
 
 COMMON_PARAMS = {
@@ -35,10 +38,11 @@ COMMON_PARAMS = {
 NODES = (
     StackNode("sim_bridge", ("config/sim_bridge.yaml",), ("sim",)),
     StackNode("state_publisher", ("config/state_publisher.yaml",), ("sim", "vehicle")),
-    StackNode("ndt_localizer", ("config/ndt_localizer.yaml",), ("sim", "vehicle")),
-    StackNode("perception", ("config/perception.yaml",), ("sim", "vehicle")),
+    StackNode("ndt_localizer", ("config/ndt_localizer.yaml",), ("sim", "vehicle"), managed=True),
+    StackNode("perception", ("config/perception.yaml",), ("sim", "vehicle"), managed=True),
     StackNode("waypoint_loader", ("config/waypoint_loader.yaml",), ("sim", "vehicle"), needs="waypoints_file"),
-    StackNode("nmpc_planner", ("config/nmpc_planner.yaml",), ("sim", "vehicle")),
+    StackNode("nmpc_planner", ("config/nmpc_planner.yaml",), ("sim", "vehicle"), managed=True),
+    StackNode("lifecycle_manager", ("config/lifecycle_manager.yaml",), ("sim", "vehicle")),
 )
 STACKS = ("sim", "vehicle")
 
@@ -48,6 +52,11 @@ def stack_nodes(stack: str) -> tuple[StackNode, ...]:
     if stack not in STACKS:
         raise ValueError(f"stack: must be one of {', '.join(STACKS)}, got {stack!r}")
     return tuple(n for n in NODES if stack in n.stacks)
+
+
+def managed_names() -> tuple[str, ...]:
+    """The managed nodes, in the order the lifecycle_manager brings them up (the table's)."""
+    return tuple(n.executable for n in NODES if n.managed)
 
 
 def param_files(stack: str, node: StackNode) -> tuple[str, ...]:

@@ -27,6 +27,7 @@ from rclpy.task import Future
 
 from tt_common.ros.conversions import pose_stamped
 
+INACTIVE = "the planner is not active (lifecycle state)"
 FEEDBACK_PERIOD = 0.2
 """Feedback and result checks [wall s]."""
 CODES = FollowPath.Result
@@ -110,7 +111,7 @@ class Nav2Actions:
 
     # -- goals ----------------------------------------------------------------------------------
     def _check_pose(self, goal) -> GoalResponse:
-        why = self.planner.goal_problem(goal.pose)
+        why = self.planner.goal_problem(goal.pose) if self.planner.active else INACTIVE
         if why:
             self.node.get_logger().warn(f"navigate_to_pose rejected: {why}")
             return GoalResponse.REJECT
@@ -123,7 +124,7 @@ class Nav2Actions:
                 self.node.get_logger().warn(f"follow_path rejected: {name} {value!r} (this server has "
                                             "one controller: '' or 'FollowPath')")
                 return GoalResponse.REJECT
-        _, why = self.planner._path_of(goal.path)
+        why = self.planner.path_problem(goal.path) if self.planner.active else INACTIVE
         if why:
             self.node.get_logger().warn(f"follow_path rejected: {why}")
             return GoalResponse.REJECT

@@ -68,7 +68,8 @@ from nmpc_planner.route import NoRouteError
 from nmpc_planner.ros.nav2_actions import Nav2Actions
 from nmpc_planner.trajopt import STAGE_BUCKETS, RouteRefiner
 from tt_common.ros.qos import LATCHED
-from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.lifecycle import ManagedNode
+from tt_common.ros.node import ParamError, declare, run_node
 from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.params import declare_fields, declare_vehicle, obstacle_triples
 from tt_common.ros.diagnostics import Diagnostics
@@ -130,9 +131,15 @@ class _RouteThread:
                 future.set_exception(exc)
 
 
-class NmpcPlannerNode(LeanNode):
+class NmpcPlannerNode(ManagedNode):
+    """The planner, a managed node: configure reads the parameters and builds the NLP; only an active
+    planner takes goals and commands (deactivate stops the vehicle and ends the mission)."""
+
     def __init__(self, args: Sequence[str] | None = None, context=None):
         super().__init__("nmpc_planner", context=context)
+        self._thread: threading.Thread | None = None     # configure starts the control and route threads
+
+    def configure(self) -> None:
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         self.vehicle = declare_vehicle(self)
         self.perceived = d("use_perceived_obstacles", True, "obstacles from perception's markers (besides the "
@@ -194,8 +201,9 @@ class NmpcPlannerNode(LeanNode):
         self.create_subscription(PoseStamped, "ndt_pose", self._on_pose, 10, callback_group=sensors)
         self.create_subscription(JointState, "joint_states", self._on_joints, 10, callback_group=sensors)
         self.create_subscription(MarkerArray, OBJECTS_TOPIC, self._on_obstacles, 10, callback_group=sensors)
-        self.create_subscription(Path, "global_path", self._on_path, LATCHED, callback_group=sensors)
-        self.create_subscription(PoseStamped, "goal_pose", self._on_goal, 10, callback_group=sensors)
+        # kept while inactive (driven once active): a latched path arrives as soon as configure subscribes
+        self.create_subscription(Path, "global_path", self._on_path, LATCHED, callback_group=sensors, always=True)
+        self.create_subscription(PoseStamped, "goal_pose", self._on_goal, 10, callback_group=sensors, always=True)
         self.create_subscription(SpeedLimit, "speed_limit", self._on_speed_limit, 10, callback_group=sensors)
         self.dt = settings.dt
         self._cv = threading.Condition()
@@ -242,7 +250,7 @@ class NmpcPlannerNode(LeanNode):
         self.rejected = {"pose": 0, "joint_states": 0, "obstacles": 0, "path": 0, "goal": 0, "speed_limit": 0}
         self.ticks = 0
         self.stale_ticks = 0
-        self._set_mission("waiting")
+        self._set_mission("inactive")
         # inputs that never come are said, not waited for in silence
         self.watch = InputWatch(self, timeout=5.0)
         if self.sim_time:
@@ -271,6 +279,42 @@ class NmpcPlannerNode(LeanNode):
         self._thread = threading.Thread(target=self._worker, name="nmpc_solver", daemon=True)
         self._thread.start()
         self.actions = Nav2Actions(self)     # navigate_to_pose, follow_path
+
+    # -- the lifecycle (tt_common/ros/lifecycle.py) --------------------------------------------------
+    def activate(self) -> None:
+        self._set_mission("waiting")
+
+    def deactivate(self) -> None:
+        """Stop: the tick being solved finishes, the mission (if any) ends ``stopped: deactivated``, a
+        zero command goes out; no tick runs until the next activate."""
+        with self._cv:
+            self._cv.wait_for(lambda: not self._busy, timeout=10.0)
+            self._pending_tick = None
+        t = self.get_clock().now().nanoseconds * 1e-9
+        self._take_up()
+        if self.planner is not None or self._start_future is not None or self._listener is not None:
+            self._end_mission(t, "stopped: deactivated")
+        else:
+            self._send(t, 0.0, 0.0, None)
+        self.next_tick = -math.inf
+        self._set_mission("inactive")
+
+    def release(self) -> None:
+        """Stop the control, route and action threads (a process that exits while one is inside CasADi
+        crashes)."""
+        try:
+            self.remove_on_set_parameters_callback(self._on_set_parameters)
+        except ValueError:   # configure failed before adding it
+            pass
+        if self._thread is None:
+            return
+        with self._cv:
+            self._stopping = True
+            self._cv.notify()
+        self._thread.join(timeout=5.0)
+        self._route_pool.shutdown()
+        self.actions.shutdown()
+        self._thread = None
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, params):
@@ -350,6 +394,10 @@ class NmpcPlannerNode(LeanNode):
             with self._inputs_cv:
                 self._inputs_cv.notify_all()
 
+    def path_problem(self, msg: Path) -> str:
+        """Why a path cannot be followed (empty when it can)."""
+        return self._path_of(msg)[1]
+
     def _path_of(self, msg: Path) -> tuple[ReferencePath | None, str]:
         """``(path, "")`` of a nav_msgs/Path, or ``(None, why it is refused)``."""
         if msg.header.frame_id != self.map_frame:
@@ -372,6 +420,9 @@ class NmpcPlannerNode(LeanNode):
         self.get_logger().info(f"global_path: {len(msg.poses)} poses, {self.path_msg.length:.1f} m")
 
     def _on_goal(self, msg: PoseStamped) -> None:
+        if not self.active:
+            self._reject("goal", "goal_pose rejected: the planner is not active (lifecycle state)")
+            return
         self.watch.seen("goal_pose")
         why = self.request_goal(msg, None, source="goal_pose")     # a goal on the topic replaces an action's
         if why:
@@ -457,8 +508,8 @@ class NmpcPlannerNode(LeanNode):
         still to go [m], the commanded speed [m/s], re-plans plus jackknife recoveries, sim time [s]
         driven; ``eta_s`` at the speed allowed."""
         planner, state = self.planner, self.last_state
-        if planner is None or state is None or self.started_at is None:
-            return None
+        if planner is None or state is None or self.started_at is None or self._pending_listener is not None:
+            return None          # (a goal not yet taken up: the planner there is the last mission's)
         remaining = planner.remaining(state)
         speed = self.history[-1][1] if self.history else 0.0
         top = self.settings.speed_max if self.solver.speed_cap is None else min(self.solver.speed_cap,
@@ -517,6 +568,7 @@ class NmpcPlannerNode(LeanNode):
             finally:
                 with self._cv:
                     self._busy = self._pending_tick is not None
+                    self._cv.notify_all()        # deactivate waits for the tick to end
 
     def _send_fallback(self, t: float) -> None:
         planner = self.planner       # one read: the solver thread may end the mission meanwhile
@@ -530,14 +582,6 @@ class NmpcPlannerNode(LeanNode):
             self._send(t, float(u[0]), float(u[1]), None)
         else:
             self._send(t, 0.0, 0.0, None)
-
-    def shutdown(self) -> None:
-        with self._cv:
-            self._stopping = True
-            self._cv.notify()
-        self._thread.join(timeout=5.0)
-        self._route_pool.shutdown()
-        self.actions.shutdown()
 
     def _running(self) -> str:
         """``running``, or which segment of a manoeuvre with a cusp is driven (``running: segment 2/2
@@ -654,6 +698,12 @@ class NmpcPlannerNode(LeanNode):
             if self.planner is not None and "stale" in why:
                 self._set_mission(f"stopped: {why.split(' (')[0]}")
             return
+        if self.planner is not None and self.mission == "goal_reached" and (
+                (self.goal_msg is not None and self.goal_msg != self.planner.final.goal)
+                or (self.path_msg is not None and self.path_msg is not self.planner.path)):
+            # the mission is over: a new goal or path is a new mission, its direction (auto), cusps and
+            # feasibility decided from here (the ended one's planner would keep its direction)
+            self.planner = None
         if self.planner is None and not self._start_planner(t, state):
             return
         if self.route_lockstep and self._route is not None:

@@ -36,7 +36,8 @@ from tt_common.frames import RobotTree, inverse, planar
 from tt_common.resources import package_share
 from tt_common.ros.qos import SCAN_QOS
 from perception.ndt import THREADS_DOC, NdtConfig, NdtMatcher, load_map, se2, set_threads, trailer_axle_pose
-from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.lifecycle import ManagedNode
+from tt_common.ros.node import ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.lockstep import ScanDone
@@ -50,9 +51,11 @@ POSE_COVARIANCE = (0.0225, 0.0225, 0.0225, 0.000625, 0.000625, 0.000625)
 ndt_scan_matcher's fixed output covariance, a setting to tune to the vehicle, not a measurement."""
 
 
-class NdtLocalizer(LeanNode):
+class NdtLocalizer(ManagedNode):
     def __init__(self, args: Sequence[str] | None = None, context=None):
         super().__init__("ndt_localizer", context=context)
+
+    def configure(self) -> None:
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         map_file = d("map_file", "", "map .pcd; empty = the package's config/maps/yard.pcd")
@@ -123,7 +126,8 @@ class NdtLocalizer(LeanNode):
         self.diagnostics = Diagnostics(self, "localization", "ndt")
         self.pub_aligned = self.create_publisher(PointCloud2, "ndt/points_aligned", 5)
         self.create_subscription(PointCloud2, "points_raw", self._on_scan, SCAN_QOS)
-        self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initialpose, 10)
+        # taken while inactive too: a start pose sent once (the simulator's, RViz's) is not lost to the bring-up
+        self.create_subscription(PoseWithCovarianceStamped, "initialpose", self._on_initialpose, 10, always=True)
         self.pub_tf = self.create_publisher(TFMessage, "/tf", 20)
         self.odom: collections.deque = collections.deque(maxlen=200)     # (t, odom_T_base)
         self.hitch: collections.deque = collections.deque(maxlen=200)    # (t, hitch angle)
@@ -141,6 +145,9 @@ class NdtLocalizer(LeanNode):
         self.rejected = 0
         self.get_logger().info(f"map {path}: {len(self.matcher.map.points)} points; "
                                f"{'initialised' if self.initialised else 'waiting for /initialpose'}")
+
+    def release(self) -> None:
+        self.matcher = None      # the map, the largest thing the node holds: configure loads it again
 
     def _initialise(self, x: float, y: float, yaw: float, t: float | None = None) -> None:
         kx, ky = x + self.vehicle.trailer_length * math.cos(yaw), y + self.vehicle.trailer_length * math.sin(yaw)

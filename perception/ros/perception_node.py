@@ -28,7 +28,8 @@ from perception.clustering import ClusterConfig, ObstacleTracker
 from tt_common.ros.qos import SCAN_QOS
 from perception.ndt import THREADS_DOC, set_threads
 from perception.pipeline import PerceptionConfig, PreparedScan, locate_obstacles, prepare_scan
-from tt_common.ros.node import LeanNode, declare, run_node
+from tt_common.ros.lifecycle import ManagedNode
+from tt_common.ros.node import declare, run_node
 from tt_common.ros.params import declare_vehicle
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.lockstep import ScanDone
@@ -38,9 +39,11 @@ from tt_common.ros.conversions import cloud_xyz, pose_matrix, seconds_of, veloci
 
 
 
-class Perception(LeanNode):
+class Perception(ManagedNode):
     def __init__(self, args: Sequence[str] | None = None, context=None):
         super().__init__("perception", context=context)
+
+    def configure(self) -> None:
         # read once at start-up: every parameter is read-only, so `ros2 param set` is refused, not ignored
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
         vehicle = declare_vehicle(self)
@@ -89,6 +92,9 @@ class Perception(LeanNode):
         self.last_markers: MarkerArray | None = None
         self.pub_done = ScanDone(self)
         self.diagnostics = Diagnostics(self, "obstacle detection", "lidar")
+
+    def deactivate(self) -> None:
+        self.scans.clear()       # scans waiting for their pose are not processed after a pause
 
     def _on_scan(self, msg: PointCloud2) -> None:
         self.watch.seen("points_raw")

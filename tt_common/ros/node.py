@@ -13,8 +13,8 @@ from rclpy.node import Node
 from tt_common.errors import ConfigError
 
 
-class LeanNode(Node):
-    """A Node whose publishers and subscriptions get no QoS-event handlers unless asked for.
+class LeanEndpoints:
+    """Publishers and subscriptions without QoS-event handlers unless asked for (a mixin of a Node).
 
     rclpy gives every publisher and subscription default handlers (incompatible QoS and type
     warnings); each is a waitable that the Python executor puts into every wait again. A node
@@ -30,6 +30,10 @@ class LeanNode(Node):
     def create_subscription(self, *args, **kwargs):
         kwargs.setdefault("event_callbacks", SubscriptionEventCallbacks(use_default_callbacks=False))
         return super().create_subscription(*args, **kwargs)
+
+
+class LeanNode(LeanEndpoints, Node):
+    """A plain Node with :class:`LeanEndpoints`."""
 
 
 EXECUTOR_ENV = "TT_EXECUTOR"
@@ -111,6 +115,12 @@ def declare(node, name: str, default: Any, description: str, *, low: float | Non
             desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
         elif isinstance(default, float):
             desc.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+    if node.has_parameter(name):     # declared by an earlier configure (a lifecycle node's): read it again
+        from rclpy.exceptions import ParameterUninitializedException
+        try:
+            return node.get_parameter(name).value
+        except ParameterUninitializedException:     # declared by type, never given a value
+            return None
     try:
         value = node.declare_parameter(name, default, desc).value
     except Exception as exc:  # rclpy raises several exception types here; report them all the same way
@@ -125,9 +135,12 @@ def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[
     """Common ``main`` of the nodes: init, build, spin, clean shutdown; bad config -> exit 2.
 
     ``run(node, executor)`` replaces adding the node to the executor and spinning it (the simulator
-    runs its own loop); ``executor`` is a :func:`make_executor` kind."""
+    runs its own loop); what it returns (None: 0) is the exit status. ``executor`` is a
+    :func:`make_executor` kind. A managed node (:mod:`tt_common.ros.lifecycle`) with ``autostart``
+    is configured and activated first; a failed configure exits 2 with its reason."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.lifecycle import TransitionCallbackReturn
 
     args = list(sys.argv if argv is None else argv)
     rclpy.init(args=args)
@@ -139,11 +152,17 @@ def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[
         except (ParamError, ConfigError, ValueError) as exc:
             print(f"{prog}: error: {exc}", file=sys.stderr)
             return 2
+        if getattr(node, "autostart", False) and hasattr(node, "trigger_configure"):   # a ManagedNode
+            node.log_failures = False          # said once, below
+            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                print(f"{prog}: error: {node.failure or 'configure failed'}", file=sys.stderr)
+                return 2
+            node.log_failures = True
+            node.trigger_activate()
         if run is not None:
-            run(node, ex)
-        else:
-            ex.add_node(node)
-            spin(ex, node.get_logger().error)
+            return int(run(node, ex) or 0)
+        ex.add_node(node)
+        spin(ex, node.get_logger().error)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
