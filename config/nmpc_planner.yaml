@@ -49,6 +49,7 @@
       steering_max: 0.5  # Hard bound on |steer| [rad]. (range [0.01, 1.5])
       hitch_max: 0.7  # Bound on |hitch| [rad] (soft when ``soft_constraints``). (range [0.05, 1.5])
       hitch_margin: 0.0  # The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``. (range [0, 0.7])
+      path_limit_margin: 0.1  # A path whose steady turn somewhere needs a hitch beyond ``hitch_max - hitch_margin`` or a steering beyond ``steering_max`` is refused; by at most this fraction of the limit it is accepted with a warning (tracked at the limit, off the path there). (range [0, 1])
       accel_max: 0.5  # Hard bound on |dv/dt| [m/s^2]. (range [0.01, 10])
       steer_rate_max: 0.6  # Hard bound on |d steer/dt| [rad/s]. (range [0.01, 10])
       x_range: [-1000.0, 1000.0]  # Box on the trailer axle x [m]. (range [-1e+06, 1e+06])
@@ -76,3 +77,4 @@
       rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; multiple shooting: hpipm, which also completes the planned transients that ride the steering and hitch limits, where qrqp can declare the QP infeasible). (one of auto, qrqp, hpipm, qpoases, daqp; read-only)
       codegen: false  # ``rti`` with ``rti_qp: qrqp``: generate C for the step function, compile it with the system compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler, or with another QP solver, the CasADi virtual machine is used (logged once). (read-only)
     # -- end of the generated block --
+

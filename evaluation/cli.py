@@ -103,6 +103,8 @@ def headless_main(argv: Sequence[str] | None = None) -> int:
         scenario = _load(args.scenario, args.shooting, args.solver, args.mode)
     except ConfigError as exc:
         return _fail_config(parser.prog, exc)
+    for warning in scenario.warnings:
+        print(f"{parser.prog}: warning: {warning}", file=sys.stderr)
     from evaluation.closed_loop import run_closed_loop
 
     progress = None if args.quiet else _Progress(scenario.name, scenario.max_time)

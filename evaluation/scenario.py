@@ -85,6 +85,8 @@ class Scenario:
     """The moving obstacles (the ``obstacles`` entries with ``velocity`` or ``waypoints``); not in ``obstacles``."""
     cusps: bool = False
     """``direction: auto`` without a path: the planner may change direction (see :class:`Mission`)."""
+    warnings: tuple[str, ...] = ()
+    """What the feasibility checks accepted near a limit (a path within ``planner.path_limit_margin``)."""
 
     def direction_sign(self) -> int:
         """+1 forward, -1 backward (``auto`` is resolved when the file is read)."""
@@ -326,7 +328,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
     scenario.direction = resolve_direction(direction, start, goal, path)
     scenario.cusps = direction == "auto" and path is None
     try:   # a mission that cannot succeed is refused before anything drives
-        check_mission(vehicle, settings, start, scenario.mission)
+        scenario.warnings = tuple(check_mission(vehicle, settings, start, scenario.mission))
         check_movers(vehicle, settings, start, scenario.mission, scenario.movers)
     except InfeasibleMission as exc:
         raise InfeasibleMission(f"{where}: {exc}") from None

@@ -15,6 +15,8 @@ import math
 import numpy as np
 
 from nmpc_planner.mission import Mission
+from nmpc_planner.model import steady_hitch, steady_steer
+from nmpc_planner.path import ReferencePath
 from nmpc_planner.ocp import NmpcSettings
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
@@ -67,14 +69,46 @@ def _outside_box(x: float, y: float, settings: NmpcSettings) -> str | None:
     return None
 
 
-def check_mission(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndarray, mission: Mission) -> None:
+def path_limits(vehicle: VehicleParams, settings: NmpcSettings, path: ReferencePath, direction: int) -> list[str]:
+    """What a path asks of the vehicle beyond its limits: for the point whose steady turn (the hitch
+    that holds the trailer on its curvature, in ``direction``, and the steering that holds that hitch)
+    needs the most, compared with ``hitch_max - hitch_margin`` and ``steering_max``. Raises
+    :class:`InfeasibleMission` naming the arc length, the needed and the allowed value when the need
+    exceeds the limit by more than ``path_limit_margin``; returns the warnings of those within it.
+    A path that carries its own hitch and steering (a planned, feasible trajectory) is not checked."""
+    if path.hitch is not None and path.steer is not None:
+        return []
+    hitch = np.array([steady_hitch(direction * k, vehicle) for k in path.curvature])
+    steer = np.array([steady_steer(h, vehicle) for h in hitch])
+    warnings = []
+    for name, values, allowed, limit in (
+            ("hitch", hitch, settings.hitch_max - settings.hitch_margin, "planner.hitch_max - planner.hitch_margin"),
+            ("steering", steer, settings.steering_max, "planner.steering_max")):
+        i = int(np.argmax(np.abs(values)))
+        need = float(abs(values[i]))
+        if need <= allowed:
+            continue
+        text = (f"path: at {path.s[i]:.2f} m of {path.length:.2f} m (curvature {path.curvature[i]:+.3f} 1/m, "
+                f"radius {1.0 / max(abs(path.curvature[i]), 1e-9):.2f} m) the steady turn needs a {name} of "
+                f"{need:.3f} rad, {limit} allows {allowed:.3f} rad")
+        if need > allowed * (1.0 + settings.path_limit_margin):
+            raise InfeasibleMission(text)
+        warnings.append(f"{text}: within planner.path_limit_margin ({settings.path_limit_margin:g}), tracked "
+                        "at the limit")
+    return warnings
+
+
+def check_mission(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndarray, mission: Mission) -> list[str]:
     """Raise :class:`InfeasibleMission` when the mission cannot succeed from ``start``:
 
     - the vehicle at the start overlaps an obstacle;
     - the goal (trailer axle) lies inside an obstacle plus the safety margin, or the vehicle at the
       goal pose overlaps one;
     - the start, the goal or a path point lies outside the position box;
-    - a path point lies inside an obstacle plus the safety margin.
+    - a path point lies inside an obstacle plus the safety margin;
+    - the path turns tighter than the hitch and steering limits allow (:func:`path_limits`).
+
+    Returns the warnings of a mission accepted near its limits.
     """
     start = np.asarray(start, dtype=float)
     obstacles = np.asarray(mission.obstacles, dtype=float).reshape(-1, 3)
@@ -115,6 +149,8 @@ def check_mission(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndar
             if d[i, k] < 0.0:
                 raise InfeasibleMission(f"path: point {i} ({pts[i, 0]:.2f}, {pts[i, 1]:.2f}) lies inside "
                                         f"{_obstacle(k, obstacles[k])} plus the {margin:g} m safety margin")
+        return path_limits(vehicle, settings, path, mission.direction_sign())
+    return []
 
 
 def check_movers(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndarray, mission: Mission,

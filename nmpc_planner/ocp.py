@@ -178,6 +178,10 @@ class NmpcSettings:
     hitch_margin: float = 0.0
     """The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a
     real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``."""
+    path_limit_margin: float = 0.1
+    """A path whose steady turn somewhere needs a hitch beyond ``hitch_max - hitch_margin`` or a
+    steering beyond ``steering_max`` is refused; by at most this fraction of the limit it is accepted
+    with a warning (tracked at the limit, off the path there)."""
     accel_max: float = 0.5
     """Hard bound on |dv/dt| [m/s^2]."""
     steer_rate_max: float = 0.6
@@ -293,7 +297,7 @@ SETTINGS_RANGES: dict[str, tuple[float, float]] = {
     "weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
     "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
     "weight_steer_rate": (0.0, 1e6), "terminal_weight_scale": (1e-3, 1e6),
-    "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7),
+    "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "path_limit_margin": (0.0, 1.0),
     "accel_max": (0.01, 10.0), "steer_rate_max": (0.01, 10.0),
     "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6),
     "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),

@@ -121,3 +121,50 @@ def test_an_obstacle_far_outside_the_box_changes_nothing():
     with_far, _ = run_closed_loop(parse_scenario(far), max_steps=40)
     for key in ("outcome", "steps", "final_position_error_m", "max_abs_hitch_rad", "min_clearance_m"):
         assert with_far[key] == pytest.approx(base[key]), key
+
+
+def _arc_mission(radius: float, direction: str = "forward") -> dict:
+    """short_path.yaml on a quarter circle of ``radius`` from the start (hitch_max 0.7, margin 0.03)."""
+    return with_(PATH, obstacles=[], direction=direction,
+                 path={"type": "arc", "center": [0.0, radius], "radius": radius, "start_angle": -1.5707963267948966,
+                       "end_angle": 0.0},
+                 goal={"x": radius, "y": radius, "yaw": 1.5707963267948966, "hitch": 0.0, "tolerance": 0.2,
+                       "yaw_tolerance": 0.1})
+
+
+@pytest.mark.parametrize("direction", ["forward", "backward"])
+def test_a_circle_tighter_than_the_hitch_limit_is_refused_naming_the_arc_length_and_the_values(direction):
+    """R 4 m: the steady hitch atan(L2 / R) = 0.785 rad, beyond 0.67 (hitch_max 0.7 - hitch_margin 0.03)
+    by more than the 10 % margin."""
+    text = refusal(_arc_mission(4.0, direction))
+    assert "path: at 0.00 m of 6.28 m (curvature +0.250 1/m, radius 4.00 m)" in text, text
+    assert "needs a hitch of 0.785 rad, planner.hitch_max - planner.hitch_margin allows 0.670 rad" in text, text
+
+
+def test_a_circle_within_the_margin_is_accepted_with_a_warning_and_one_inside_without():
+    near = parse_scenario(_arc_mission(5.0))          # 0.675 rad: above 0.670, within 10 %
+    assert len(near.warnings) == 1 and "needs a hitch of 0.675 rad" in near.warnings[0], near.warnings
+    assert "within planner.path_limit_margin (0.1)" in near.warnings[0]
+    assert parse_scenario(_arc_mission(5.5)).warnings == ()      # 0.629 rad
+    strict = with_(_arc_mission(5.0), planner={**PATH["planner"], "path_limit_margin": 0.0})
+    assert "needs a hitch of 0.675 rad" in refusal(strict)
+
+
+def test_a_path_turning_beyond_the_steering_limit_is_refused_naming_the_steering():
+    """With steering_max 0.22 rad the R 5.5 m circle (steady steering 0.272 rad) asks too much of the
+    steering, though its hitch (0.629 rad) is within its limit."""
+    data = with_(_arc_mission(5.5), limits={**PATH["limits"], "steering_max": 0.22})
+    text = refusal(data)
+    assert "needs a steering of 0.272 rad, planner.steering_max allows 0.220 rad" in text, text
+
+
+def test_headless_warns_of_a_path_near_the_limit_and_runs(tmp_path):
+    scenario = tmp_path / "near.yaml"
+    scenario.write_text(yaml.safe_dump(with_(_arc_mission(5.0), max_time=0.4)))
+    out = tmp_path / "out"
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from evaluation.cli import headless_main; "
+            f"raise SystemExit(headless_main([{str(scenario)!r}, '--out', {str(out)!r}, '--quiet', '--no-plots']))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    lines = [line for line in res.stderr.splitlines() if "warning" in line]
+    assert len(lines) == 1 and lines[0].startswith("tt-headless: warning: path: at "), res.stderr
+    assert (out / "metrics.json").is_file(), res.stderr

@@ -209,8 +209,8 @@ def test_a_basic_navigator_drives_the_launched_stack_forward_then_backward(insta
     """The simulated stack under ``ros2 launch`` (its lifecycle_manager bringing the localizer,
     perception and the planner to active), driven by a client shaped like Nav2's BasicNavigator: wait
     for each node's get_state to say active, goToPose 6 m ahead, then back to 1 m behind the start (the
-    planner's ``direction: auto`` reverses), polling isTaskComplete / getFeedback; both succeed on the
-    ground truth."""
+    planner's ``direction: auto`` reverses), polling isTaskComplete / getFeedback, then followPath
+    along the lane 6 m forward; each succeeds on the ground truth."""
     from navigator import Navigator, TaskResult
     from tt_common.ros.conversions import pose_stamped
     domain = domain_id()
@@ -222,6 +222,9 @@ def test_a_basic_navigator_drives_the_launched_stack_forward_then_backward(insta
     nav = Navigator(domain)
     try:
         nav.waitUntilNav2Active(("ndt_localizer", "perception", "nmpc_planner"), timeout=240)
+        end = time.monotonic() + 30                 # the manager's line may still be on its way to the log
+        while "active: ndt_localizer, perception, nmpc_planner" not in log.read_text() and time.monotonic() < end:
+            time.sleep(0.2)
         assert "active: ndt_localizer, perception, nmpc_planner" in log.read_text()
         for x in (26.243, 19.243):                  # the start: (20.243, -2.0), heading 0
             assert nav.goToPose(pose_stamped("map", 0.0, x, -2.0, 0.0)), log.read_text()[-3000:]
@@ -238,6 +241,17 @@ def test_a_basic_navigator_drives_the_launched_stack_forward_then_backward(insta
             assert math.hypot(gx - x, gy + 2.0) < 0.2, (x, truth.poses[-1])
             assert remaining and remaining[0] > 3.0 and remaining[-1] < 0.5, remaining[::10]
         assert "backward" in log.read_text()        # the second goal was reached in reverse
+        from nav_msgs.msg import Path as PathMsg
+        lane = PathMsg()
+        lane.header.frame_id = "map"
+        lane.poses = [pose_stamped("map", 0.0, 19.243 + 0.5 * k, -2.0, 0.0) for k in range(13)]   # to x 25.243
+        assert nav.followPath(lane), log.read_text()[-3000:]
+        deadline = time.monotonic() + 300
+        while not nav.isTaskComplete() and time.monotonic() < deadline and proc.poll() is None:
+            truth.probe.spin_for(0.05)
+        assert nav.getResult() == TaskResult.SUCCEEDED, (nav.status, nav.result, log.read_text()[-3000:])
+        truth.probe.spin_for(0.5)
+        assert math.hypot(truth.poses[-1][1] - 25.243, truth.poses[-1][2] + 2.0) < 0.3, truth.poses[-1]
     finally:
         nav.close()
         truth.probe.close()

@@ -822,7 +822,8 @@ class NmpcPlannerNode(ManagedNode):
     def _feasible(self, t: float, state: np.ndarray, mission: Mission) -> bool:
         """Refuse a mission that cannot succeed (feasibility.check_mission) before the vehicle moves."""
         try:
-            check_mission(self.vehicle, self.settings, state, mission)
+            for warning in check_mission(self.vehicle, self.settings, state, mission):
+                self.get_logger().warn(f"mission accepted near its limits: {warning}")
         except InfeasibleMission as exc:
             reason = str(exc)
             self.rejected["path" if reason.startswith("path") else "goal"] += 1
