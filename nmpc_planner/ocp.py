@@ -719,6 +719,12 @@ class NmpcSolver:
         """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
         self._warm = None
 
+    @property
+    def speed_allowed(self) -> float:
+        """The largest planned speed [m/s]: ``speed_max``, or the :attr:`speed_cap` below it."""
+        cap, top = self.speed_cap, self.settings.speed_max
+        return top if cap is None else min(cap, top)
+
     def bounds(self, fixed_speed: float | None = None, no_retreat: int = 0,
                speed_now: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of the variables; with ``fixed_speed`` [m/s] every planned speed is
@@ -737,8 +743,7 @@ class NmpcSolver:
                 limit = min(self.settings.speed_max, max(cap, abs(speed_now) - (k + 1) * step))
                 lbw[a], ubw[a] = max(lbw[a], -limit), min(ubw[a], limit)
         if fixed_speed is not None:
-            top = self.settings.speed_max if cap is None else min(cap, self.settings.speed_max)
-            v = float(np.clip(fixed_speed, -top, top))
+            v = float(np.clip(fixed_speed, -self.speed_allowed, self.speed_allowed))
             for a, _ in self._idx["u"]:        # u_k = (speed, steering)
                 lbw[a] = ubw[a] = v
         elif no_retreat > 0:

@@ -694,8 +694,7 @@ class LocalPlanner:
             if self.tracker is not None:
                 self.tracker.speed = max(abs(fixed), 1e-3)
         elif self.tracker is not None:      # the reference advances at the speed allowed
-            cap = self.solver.speed_cap
-            self.tracker.speed = s.speed_max if cap is None else max(min(cap, s.speed_max), 1e-3)
+            self.tracker.speed = max(self.solver.speed_allowed, 1e-3)
         reapproach = self._reapproach_update(state)
         requested = None
         if self._recovery_update(state) or reapproach:

@@ -64,7 +64,8 @@ def test_bringup_runs_the_stack_and_records_a_bag(run):
     assert metrics["localization_rmse_m"] < 0.05 and metrics["path_max_error_m"] < 0.15
     assert metrics["obstacles_detected"] == metrics["obstacles_total"] == 1     # perception saw the post
     assert metrics["real_time_factor"] > 0
-    assert all(code == 0 for code in metrics["exit_codes"].values()), metrics["exit_codes"]
+    failed = {name: code for name, code in metrics["exit_codes"].items() if code != 0}
+    assert not failed, f"exited non-zero: {failed}"
     for name in ("xy.png", "controls.png", "hitch.png"):
         assert (out / name).is_file()
     with Reader(out / "bag") as bag:

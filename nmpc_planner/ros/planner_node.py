@@ -512,8 +512,7 @@ class NmpcPlannerNode(ManagedNode):
             return None          # (a goal not yet taken up: the planner there is the last mission's)
         remaining = planner.remaining(state)
         speed = self.history[-1][1] if self.history else 0.0
-        top = self.settings.speed_max if self.solver.speed_cap is None else min(self.solver.speed_cap,
-                                                                                 self.settings.speed_max)
+        top = self.solver.speed_allowed
         return {"state": state.copy(), "remaining": remaining, "speed": speed,
                 "recoveries": planner.replans + planner.recoveries, "elapsed": self.last_t - self.started_at,
                 "eta_s": remaining / max(top, 1e-3)}
