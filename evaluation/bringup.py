@@ -37,7 +37,7 @@ from tt_common.errors import ConfigError
 from evaluation.scenario import Scenario, load_scenario
 from nmpc_planner.ocp import NmpcSettings
 from tt_common.resources import find_executable, package_share
-from tt_common.stack import param_files, stack_nodes
+from tt_common.stack import managed_names, param_files, stack_nodes
 from tt_common.topics import DEFAULT_RECORD
 
 FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer",
@@ -779,7 +779,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             pfile.write_text(yaml.safe_dump({"/**": {"ros__parameters": relay}}))
             procs[f"fault_{i}"] = _start("tt-fault-relay", pfile, logs, env, ["-r", f"__node:=tt_fault_relay_{i}"])
         # the stack's nodes (tt_common/stack.py), the simulator last: it waits for nobody
-        managed = {n.executable for n in stack_nodes("sim") if n.managed}
+        managed = managed_names()
         for name in sorted((n.executable for n in stack_nodes("sim")), key=lambda n: n == "sim_bridge"):
             if name in params:
                 procs[name] = _start(name, params[name], logs, env,

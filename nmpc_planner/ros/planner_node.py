@@ -65,7 +65,7 @@ from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolv
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
 from nmpc_planner.route import NoRouteError
-from nmpc_planner.ros.nav2_actions import Nav2Actions
+from nmpc_planner.ros.nav2_actions import INACTIVE, Nav2Actions
 from nmpc_planner.trajopt import STAGE_BUCKETS, RouteRefiner
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.lifecycle import ManagedNode
@@ -421,7 +421,7 @@ class NmpcPlannerNode(ManagedNode):
 
     def _on_goal(self, msg: PoseStamped) -> None:
         if not self.active:
-            self._reject("goal", "goal_pose rejected: the planner is not active (lifecycle state)")
+            self._reject("goal", f"goal_pose rejected: {INACTIVE}")
             return
         self.watch.seen("goal_pose")
         why = self.request_goal(msg, None, source="goal_pose")     # a goal on the topic replaces an action's

@@ -62,9 +62,11 @@ class ManagedNode(LeanEndpoints, LifecycleNode):
         """Stop what configure started besides endpoints (threads); endpoints are destroyed after."""
 
     # -- endpoints created while configuring are owned: cleanup destroys them --------------------
-    def _own(self, entity):
-        if getattr(self, "_configuring", False):   # (rclpy.Node.__init__ creates endpoints before ours)
-            self._owned.append(entity)
+    def _own(self, entity, destroy):
+        """``entity``, remembered with its ``destroy`` method while configuring (rclpy.Node.__init__
+        creates endpoints of its own before ours)."""
+        if getattr(self, "_configuring", False):
+            self._owned.append((destroy, entity))
         return entity
 
     def _gated(self, callback, always: bool):
@@ -73,28 +75,23 @@ class ManagedNode(LeanEndpoints, LifecycleNode):
         return lambda *args: callback(*args) if self.active else None
 
     def create_publisher(self, *args, **kwargs):
-        return self._own(super().create_publisher(*args, **kwargs))
+        return self._own(super().create_publisher(*args, **kwargs), self.destroy_publisher)
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, *, always: bool = False, **kwargs):
         """As rclpy's, but the callback runs only while the node is active (``always``: in every state)."""
         return self._own(super().create_subscription(msg_type, topic, self._gated(callback, always), qos_profile,
-                                                     **kwargs))
+                                                     **kwargs), self.destroy_subscription)
 
     def create_timer(self, period, callback, *args, always: bool = False, **kwargs):
-        return self._own(super().create_timer(period, self._gated(callback, always), *args, **kwargs))
+        return self._own(super().create_timer(period, self._gated(callback, always), *args, **kwargs),
+                         self.destroy_timer)
 
     def create_service(self, *args, **kwargs):
-        return self._own(super().create_service(*args, **kwargs))
+        return self._own(super().create_service(*args, **kwargs), self.destroy_service)
 
     def _destroy_owned(self) -> None:
-        for entity in reversed(self._owned):
-            for destroy in (self.destroy_publisher, self.destroy_subscription, self.destroy_timer,
-                            self.destroy_service):
-                try:
-                    if destroy(entity):
-                        break
-                except Exception:  # not of this kind (rclpy raises or returns False), try the next
-                    continue
+        for destroy, entity in reversed(self._owned):
+            destroy(entity)
         self._owned = []
 
     # -- the lifecycle transitions ----------------------------------------------------------------

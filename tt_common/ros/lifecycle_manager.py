@@ -27,12 +27,11 @@ from tt_common.stack import managed_names
 
 ROSOUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """/rosout's own QoS (rcl keeps the last 1000 lines transient local): a late manager still reads them."""
-STEPS = (("configure", Transition.TRANSITION_CONFIGURE, State.PRIMARY_STATE_UNCONFIGURED),
-         ("activate", Transition.TRANSITION_ACTIVATE, State.PRIMARY_STATE_INACTIVE))
-"""The transitions of a bring-up, each applied to every node in order, and the state it starts from."""
-STEPS_TO = {Transition.TRANSITION_CONFIGURE: State.PRIMARY_STATE_INACTIVE,
-            Transition.TRANSITION_ACTIVATE: State.PRIMARY_STATE_ACTIVE}
-"""The state each transition ends in."""
+STEPS = (("configure", Transition.TRANSITION_CONFIGURE, State.PRIMARY_STATE_UNCONFIGURED,
+          State.PRIMARY_STATE_INACTIVE),
+         ("activate", Transition.TRANSITION_ACTIVATE, State.PRIMARY_STATE_INACTIVE, State.PRIMARY_STATE_ACTIVE))
+"""The transitions of a bring-up, each applied to every node in order: the state it starts from and
+the one it ends in."""
 
 
 class LifecycleManager(LeanNode):
@@ -83,7 +82,7 @@ class LifecycleManager(LeanNode):
     def bring_up(self, executor) -> str:
         """Configure, then activate, every node in order; returns why it failed ('' when all are active)."""
         t0 = time.monotonic()
-        for label, transition, start in STEPS:
+        for label, transition, start, end in STEPS:
             for name in self.node_names:
                 state = self._state(executor, name)
                 if state is None:
@@ -96,7 +95,7 @@ class LifecycleManager(LeanNode):
                     return f"{name}: cannot {label} from lifecycle state {state}"
                 reply = self._call(executor, self._services_of[name][1],
                                    ChangeState.Request(transition=Transition(id=transition)), self.transition_timeout)
-                if reply is None and self._state(executor, name) == STEPS_TO[transition]:
+                if reply is None and self._state(executor, name) == end:
                     reply = ChangeState.Response(success=True)       # done; its answer was lost
                 if reply is None or not reply.success:
                     end = time.monotonic() + 1.0            # its error line may still be on its way
