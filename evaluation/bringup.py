@@ -46,6 +46,10 @@ FAULT_HELP = ("KIND:VALUE[@START[+DURATION]]: drop_pose:FRACTION, drop_points:FR
               "pose_noise:STD_M, stall_localizer:SECONDS (from START), kill_localizer:SIM_TIME (killed, restarted "
               "2 s later from its last pose), kill_perception:SIM_TIME (killed, restarted 2 s later)")
 
+RELAYED = {"drop_pose": "/ndt_pose", "delay_pose": "/ndt_pose", "pose_noise": "/ndt_pose",
+           "stall_localizer": "/ndt_pose", "drop_points": "/points_raw"}
+"""The faults a tt-fault-relay places, and the topic each disturbs (the kill faults stop a node)."""
+
 
 @dataclasses.dataclass
 class Fault:
@@ -74,6 +78,11 @@ def parse_fault(text: str) -> Fault:
     if kind == "stall_localizer":
         f.duration = f.value
     return f
+
+
+def fault_seed(seed: int, index: int) -> int:
+    """The seed of the run's ``index``-th fault relay, drawn from the run's ``seed``."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0] & 0x7FFFFFFF)
 
 
 def _script(name: str) -> str:
@@ -131,8 +140,8 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
     ``urdf_file``: the scenario vehicle's URDF for the frame tree (None: the package's, which is
     the default vehicle's). ``lossy``: a fault run that loses or delays messages (dropped or late
     scans or poses, a stalled or killed node): the lockstep waits for a scan's answers and a tick's inputs end after
-    0.5 s instead of 5 and 10 s, as every lost message costs one such wait. Such a run is not
-    repeatable to the millimetre: which data a tick after a loss uses depends on timing."""
+    0.5 s instead of 5 and 10 s, as every message lost unannounced (a killed node's) costs one such
+    wait; what a fault relay drops or holds it announces, and nothing waits for that."""
     sensor_wait, input_wait = (0.5, 0.5) if lossy else (5.0, 10.0)
     x, y, yaw = (float(v) for v in scenario.start[:3])
     world = {"world": scenario.world, "start": _floats(scenario.start), "realtime": bool(realtime), "gui": bool(gui),
@@ -169,6 +178,8 @@ def node_param_files(node: str, run_file: Path | None) -> list[Path]:
     return [package_share(*f.split("/")) for f in param_files("sim", spec)] + ([run_file] if run_file else [])
 
 
+OUTPUTS_WAIT = 120.0
+"""The longest the monitor holds the simulator's start for the stack's outputs to match [wall s]."""
 MONITOR_DEPTH = 5000
 """Queue depth of the monitor's metric topics: a busy machine may leave the monitor minutes behind
 the stack, and a dropped sample would change the run's metrics (the localization error is taken
@@ -228,12 +239,16 @@ class Monitor:
         self._key = key
         n = self.node
         n.create_subscription(Clock, "/clock", lambda m: setattr(self, "sim_time", seconds_of(m.clock)), 10)
-        n.create_subscription(PoseStamped, "/ground_truth/pose", self._on_gt, MONITOR_DEPTH)
         n.create_subscription(JointState, "/joint_states", self._on_joints, MONITOR_DEPTH)
-        n.create_subscription(PoseStamped, "/ndt_pose", self._on_ndt, MONITOR_DEPTH)
-        n.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: self.cmds.append(
-            (seconds_of(m.header.stamp), m.drive.speed, m.drive.steering_angle)), MONITOR_DEPTH)
-        n.create_subscription(DiagnosticArray, "/nmpc/status", self._on_status, MONITOR_DEPTH)
+        # the stack's outputs the metrics are taken over: the ground truth subscription, which the
+        # simulator waits for before it starts, is made once each of them is matched (see spin)
+        self._outputs = [n.create_subscription(PoseStamped, "/ndt_pose", self._on_ndt, MONITOR_DEPTH),
+                         n.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: self.cmds.append(
+                             (seconds_of(m.header.stamp), m.drive.speed, m.drive.steering_angle)), MONITOR_DEPTH),
+                         n.create_subscription(DiagnosticArray, "/nmpc/status", self._on_status, MONITOR_DEPTH)]
+        self._gt_type = PoseStamped
+        self._gt_sub = None
+        self._made = time.monotonic()
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         n.create_subscription(String, "/nmpc/mission", lambda m: setattr(self, "mission", m.data), LATCHED)
         n.create_subscription(UInt32, "/sim/collisions", lambda m: setattr(self, "collisions", m.data), LATCHED)
@@ -381,6 +396,12 @@ class Monitor:
 
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
+        if self._gt_sub is None and (all(sub.get_publisher_count() for sub in self._outputs)
+                                     or time.monotonic() - self._made > OUTPUTS_WAIT):
+            # the simulator starts now: the first scan's pose and the first command were otherwise
+            # heard, or not, with the speed of discovery, and the metrics changed with it
+            self._gt_sub = self.node.create_subscription(self._gt_type, "/ground_truth/pose", self._on_gt,
+                                                         MONITOR_DEPTH)
 
     def end_tick(self) -> float:
         """Sim time of the planner's tick that ended the mission (goal reached or failed); inf while running."""
@@ -698,6 +719,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--max-time", type=float, default=None,
                         help="end the mission after this many sim seconds (default: the scenario's max_time)")
     parser.add_argument("--fault", action="append", default=[], help=FAULT_HELP)
+    parser.add_argument("--seed", type=int, default=None, help="seed of the faults' random draws (default: the "
+                        "scenario's plant.seed); the same seed, the same run")
     parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM=VALUE",
                         help="a node's parameter for this run, after the shipped files and the scenario's "
                         "(e.g. sim_bridge:lidar.resolution_deg=0.4); repeatable")
@@ -710,6 +733,12 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         if args.goal_pose and args.navigate:
             raise ConfigError("--goal-pose, --navigate: the goal goes one way, choose one")
         faults = [parse_fault(f) for f in args.fault]
+        for topic in set(RELAYED.values()):
+            both = [f.kind for f in faults if RELAYED.get(f.kind) == topic]
+            if len(both) > 1:
+                raise ConfigError(f"--fault: {', '.join(both)} all disturb {topic}; one fault per topic")
+        if args.seed is not None and not 0 <= args.seed < 2**31:
+            raise ConfigError(f"--seed: must be within [0, 2**31), got {args.seed}")
         args.set = [parse_set(s) for s in args.set]
         if args.overrides is not None:
             args.overrides = check_params_file(Path(args.overrides), "--overrides")
@@ -767,10 +796,12 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             if f.kind.startswith("kill_"):
                 kills["ndt_localizer" if f.kind == "kill_localizer" else "perception"] = [f.value, None]
                 continue
-            topic = "/points_raw" if f.kind == "drop_points" else "/ndt_pose"
+            topic = RELAYED[f.kind]
             producer = "sim_bridge" if topic == "/points_raw" else "ndt_localizer"
             remaps.setdefault(producer, ["-r", f"{topic}:={topic}/raw"])
-            relay = {"topic": topic, "start": f.start, "duration": f.duration, "use_sim_time": True, "seed": i,
+            relay = {"topic": topic, "start": f.start, "duration": f.duration, "use_sim_time": True,
+                     "seed": fault_seed(args.seed if args.seed is not None else scenario.plant.seed, i),
+                     "lockstep": not args.realtime,
                      "drop": f.value if f.kind.startswith("drop") else 0.0,
                      "delay": f.value if f.kind == "delay_pose" else 0.0,
                      "noise": f.value if f.kind == "pose_noise" else 0.0,

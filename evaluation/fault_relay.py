@@ -1,8 +1,13 @@
 """``tt-fault-relay``: a topic relay that injects faults (issue 7), placed by ``tt-bringup --fault``.
 
 The producer's output is remapped to ``<topic>/raw``; this node republishes it on ``<topic>``
-after dropping a fraction of the messages, delaying them (sim time, once it runs), adding position noise
-(poses), or stalling entirely during a window. Seeded, so a faulty run repeats.
+after dropping a fraction of the messages, delaying them (sim time, from each message's stamp),
+adding position noise (poses), or stalling entirely during a window (of message stamps).
+
+A run repeats: each message's draws come from the seed and the message's stamp (a message sent
+twice, as the simulator re-sends its first scan, draws the same), and with ``lockstep`` every
+message dropped or held is announced on ``lockstep/withheld`` before, so that the planner's tick
+in input lockstep knows what will not come instead of waiting it out for a wall-clock time.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import numpy as np
 from rosgraph_msgs.msg import Clock
 
 from evaluation.recorder import get_message
+from tt_common.ros.lockstep import WithheldNotice
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.qos import QOS
 from tt_common.ros.conversions import seconds_of
@@ -34,7 +40,9 @@ class FaultRelay(LeanNode):
         self.start = d("start", 0.0, "sim time the fault starts [s]", low=0.0, high=1e6)
         self.duration = d("duration", 1e6, "how long it lasts [s]", low=0.0, high=1e9)
         self.stall = d("stall", False, "drop everything during the window (a stalled producer)")
-        self.rng = np.random.default_rng(d("seed", 0, "seed", low=0, high=2**31 - 1))
+        self.seed = d("seed", 0, "seed of the draws (with each message's stamp)", low=0, high=2**31 - 1)
+        lockstep = d("lockstep", False, "announce each message dropped or held on lockstep/withheld (a lockstep sim)")
+        self.notice = WithheldNotice(self) if lockstep else None
         info = BY_NAME[self.topic]
         self.msg_type = get_message(info.type)
         self.is_pose = info.type == "geometry_msgs/msg/PoseStamped"
@@ -45,22 +53,26 @@ class FaultRelay(LeanNode):
         self.held: collections.deque = collections.deque()
         self.counts = {"in": 0, "out": 0, "dropped": 0}
 
-    def _active(self) -> bool:
-        return self.start <= self.now < self.start + self.duration
-
     def _on_msg(self, msg) -> None:
         self.counts["in"] += 1
-        if self._active():
-            if self.stall or (self.drop > 0 and self.rng.random() < self.drop):
+        stamp = seconds_of(msg.header.stamp)
+        # the first scan's messages (sim time 0) always pass: a lockstep sim stands still, re-sending them,
+        # until the planner's first command, and the planner waits for its first pose
+        if 0.0 < stamp and self.start <= stamp < self.start + self.duration:
+            rng = np.random.default_rng([self.seed, msg.header.stamp.sec, msg.header.stamp.nanosec])
+            if self.stall or (self.drop > 0 and rng.random() < self.drop):
                 self.counts["dropped"] += 1
+                if self.notice is not None:
+                    self.notice.publish(self.topic, msg.header.stamp)
                 return
             if self.is_pose and self.noise > 0:
-                msg.pose.position.x += float(self.rng.normal(0.0, self.noise))
-                msg.pose.position.y += float(self.rng.normal(0.0, self.noise))
-            # a lockstep sim stands at t = 0 until the planner's first command, and the planner waits for
-            # a pose: a pose held for sim time then is a deadlock (until the sim's startup_timeout)
-            if self.delay > 0 and self.now > 0.0:
-                self.held.append((self.now + self.delay, msg))
+                msg.pose.position.x += float(rng.normal(0.0, self.noise))
+                msg.pose.position.y += float(rng.normal(0.0, self.noise))
+            if self.delay > 0:
+                release = stamp + self.delay
+                if self.notice is not None:
+                    self.notice.publish(self.topic, msg.header.stamp, until=release)
+                self.held.append((release, msg))
                 return
         self._out(msg)
 

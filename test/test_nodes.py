@@ -1,7 +1,9 @@
 """rclpy integration tests: the real nodes as processes on an isolated domain."""
 
+import copy
 import json
 import math
+import signal
 import subprocess
 import sys
 
@@ -363,16 +365,28 @@ def test_a_node_refuses_an_unknown_executor_with_one_line_and_status_2():
     assert lines == ["state_publisher: error: TT_EXECUTOR: must be events or single, got 'multi'"], res.stderr
 
 
-def test_bringup_survives_a_stalled_localizer(tmp_path):
-    out = tmp_path / "stall"
-    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--fault", "stall_localizer:1.5@3",
-                          "--wall-timeout", "300", "--domain-id", str(domain_id())], capture_output=True, text=True,
-                         timeout=420, env=env_for(0))
-    metrics = json.loads((out / "metrics.json").read_text())
+def _bringup(out, *args):
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), *args, "--wall-timeout", "300",
+                          "--domain-id", str(domain_id())], capture_output=True, text=True, timeout=420, env=env_for(0))
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert metrics["success"] and metrics["collisions"] == 0
-    assert metrics["stale_ticks"] >= 3          # it noticed the stall and held still meanwhile
-    assert metrics["faults"][0]["kind"] == "stall_localizer"
+    return json.loads((out / "metrics.json").read_text())
+
+
+# what a run measures of the machine, not of the mission (missed_deadlines: solves longer than a tick)
+TIMING = {"solve_time_ms", "real_time_factor", "cpu_s_per_sim_s", "diagnostics", "missed_deadlines"}
+
+
+def test_bringup_survives_a_stalled_localizer_and_the_run_repeats(tmp_path):
+    """A stall of the localizer's output (every pose of 1.5 s dropped by a relay): the planner notices
+    it and holds still meanwhile. Run twice, every mission figure is the same to the bit: what a relay
+    drops is announced on lockstep/withheld, so no tick waits it out for a wall-clock time."""
+    first = _bringup(tmp_path / "stall", "--fault", "stall_localizer:1.5@3")
+    assert first["success"] and first["collisions"] == 0
+    assert first["stale_ticks"] >= 3          # it noticed the stall and held still meanwhile
+    assert first["faults"][0]["kind"] == "stall_localizer"
+    second = _bringup(tmp_path / "again", "--fault", "stall_localizer:1.5@3")
+    differ = {k: (v, second.get(k)) for k, v in first.items() if k not in TIMING and v != second.get(k)}
+    assert not differ, differ
 
 
 def test_bringup_survives_perception_killed_and_restarted(tmp_path):
@@ -547,7 +561,11 @@ def test_the_recorder_stopped_mid_stream_writes_every_message_it_took(tmp_path):
     probe = Probe(dom)
     try:
         scans = probe.node.create_publisher(PointCloud2, "/points_raw", QOS["sensor"])
-        cmds = probe.node.create_publisher(AckermannDriveStamped, "/ctrl_raw", QOS["reliable"])
+        # a deep history: a reliable writer keeping the last 10 overwrites what a reader busy with big
+        # scans has not acknowledged yet (a gap seen under load, the publisher's, not the recorder's)
+        deep = copy.copy(QOS["reliable"])
+        deep.depth = 200
+        cmds = probe.node.create_publisher(AckermannDriveStamped, "/ctrl_raw", deep)
         assert probe.spin_until(lambda: scans.get_subscription_count() and cmds.get_subscription_count(), 30)
         xyz = np.random.default_rng(0).uniform(-30, 30, (30_000, 3))
         for i in range(150):
@@ -694,6 +712,76 @@ def test_the_route_thread_runs_a_plan_before_the_background_builds_queued_ahead_
         future.result(timeout=30)
     pool.shutdown()
     assert ran == ["running", "plan", "build 60", "build 120"]
+
+
+def test_a_planner_whose_solves_keep_failing_ends_the_mission_and_holds_still(tmp_path):
+    """Five failed solves in a row (IPOPT allowed one iteration) end the mission ``failed: solver``
+    as tt-headless ends it: every command after it is a stop, and no later solve resumes it."""
+    dom = domain_id()
+    probe = Probe(dom)
+    status, missions = [], []
+    probe.node.create_subscription(DiagnosticArray, "/nmpc/status", lambda m: status.append(_values(m)), 100)
+    probe.node.create_subscription(String, "/nmpc/mission", lambda m: missions.append(m.data), LATCHED)
+    stand_in = _StandIn(probe)
+    cmds = []
+    probe.node.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: cmds.append(
+        (seconds_of(m.header.stamp), m.drive.speed)), 100)
+    log = tmp_path / "planner.log"
+    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
+                                                 **{"planner.solver": "ipopt", "planner.max_iter": 1,
+                                                    "planner.global_route": False}), log=log)
+    try:
+        while "failed: solver" not in missions:
+            stand_in.advance(stand_in.t + 0.2)
+            assert stand_in.t < 60.0, (missions, log.read_text()[-2000:])
+        ended = stand_in.t
+        stand_in.advance(stand_in.t + 3.0)
+        probe.spin_for(0.5)
+    finally:
+        stop(proc)
+        probe.close()
+    assert missions[-1] == "failed: solver", missions
+    failures = [int(s["solver_failures"]) for s in status if "solver_failures" in s]
+    assert failures[-4:] == [1, 2, 3, 4], failures          # the status of each; the fifth ended the mission
+    after = [v for t, v in cmds if t > ended + 0.3]
+    assert len(after) >= 10 and all(v == 0.0 for v in after), after
+
+
+def test_the_planner_stopped_in_the_middle_of_a_route_optimisation_exits_0(tmp_path):
+    """SIGINT while a 50 m route is being optimised (in route lockstep, the tick waiting for it): the
+    process ends with 0. How long the stop took is printed (measured, not asserted: a busy machine
+    stretches it)."""
+    import time
+
+    dom = domain_id()
+    probe = Probe(dom)
+    status = []
+    probe.node.create_subscription(DiagnosticArray, "/nmpc/status", lambda m: status.append(_values(m)), 100)
+    goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
+    stand_in = _StandIn(probe, lockstep=True)
+    log = tmp_path / "planner.log"
+    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
+                                                 route_lockstep=True), log=log)
+    try:
+        while not any(s.get("mode") == "track" for s in status):
+            stand_in.advance(stand_in.t + 0.5)
+            assert stand_in.t < 60.0, "the planner never started tracking"
+        before = len(status)
+        goal_pub.publish(pose_stamped("map", stand_in.t, 40.0, 30.0, 0.0))
+        while not any(s.get("route_pending") == "yes" for s in status[before:]):
+            stand_in.advance(stand_in.t + 0.05)
+            assert stand_in.t < 120.0, "the new route never started"
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=120)
+        took = time.monotonic() - sent
+    finally:
+        stop(proc)
+        probe.close()
+    text = log.read_text()
+    print(f"the planner stopped {took:.2f} s after SIGINT, mid route optimisation")
+    assert code == 0, (code, text[-2000:])
+    assert "Traceback" not in text, text[-2000:]
 
 
 @pytest.mark.parametrize("delay", [1.0, 1.5])

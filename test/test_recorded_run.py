@@ -1,6 +1,6 @@
 """One recorded full-stack run (tt-bringup --record on the short lane), read in every way a ROS
-user reads a run: the metrics, the frame tree, /diagnostics, an independent MCAP reader, and a
-replay of its sensors into a fresh localizer and perception."""
+user reads a run: the metrics, the frame tree, /diagnostics, an independent MCAP reader, a
+replay of its sensors into a fresh localizer and perception, and one through the whole stack."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ from visualization_msgs.msg import MarkerArray
 
 from conftest import ROOT
 from evaluation.bringup import MANAGED
+from evaluation.processes import run_stopping_cleanly
 from evaluation.recorder import get_message
 from rostest import BIN, Probe, domain_id, env_for, start, stop
 from tt_common.frames import TransformBuffer, matrix_of
@@ -253,11 +254,60 @@ def test_the_bag_replays_into_a_fresh_localizer_and_perception(run, tmp_path):
     assert worst < 0.01, worst
 
 
+def _replay_stack(out, tmp_path, name: str, *args) -> tuple[subprocess.CompletedProcess, dict]:
+    report = tmp_path / f"{name}.json"
+    # on a timeout, SIGTERM to its process group: tt-play and the nodes it started stop
+    res = run_stopping_cleanly([str(BIN / "tt-play"), str(out / "bag"), "--stack", "--logs", str(tmp_path / name),
+                                "--json", str(report), *args], timeout=600, env=env_for(domain_id()))
+    assert report.exists(), res.stdout[-3000:] + res.stderr[-3000:]
+    return res, json.loads(report.read_text())
+
+
+def test_the_bag_replayed_through_the_whole_stack_gives_the_recorded_commands(run, tmp_path):
+    """tt-play --stack: a fresh localizer, perception and planner (the run's own commands) fed the
+    recorded sensors and path in lockstep command the same speed and steering at every tick, to the
+    bit; and the comparison can fail: the same replay with the planner's speed_max halved parts from
+    the recorded commands."""
+    out, _ = run
+    res, same = _replay_stack(out, tmp_path, "same")
+    print(res.stdout.strip().splitlines()[-1])
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert same["recorded"] == same["replayed"] > 40 and not same["missing"]
+    assert same["speed_max_diff"] == 0.0 and same["steering_max_diff"] == 0.0 and same["first_parted_s"] is None
+    assert same["exit_codes"] == {"ndt_localizer": 0, "perception": 0, "nmpc_planner": 0}
+    # a run copied with a planner whose speed_max is 0.5 m/s instead of 1
+    other = tmp_path / "capped"
+    (other / "logs").mkdir(parents=True)
+    (other / "capped.yaml").write_text("/**/nmpc_planner:\n  ros__parameters:\n    planner:\n      speed_max: 0.5\n")
+    lines = [ln + (f" --params-file {other / 'capped.yaml'}" if ln.split()[0].endswith("/nmpc_planner") else "")
+             for ln in (out / "logs" / "commands.txt").read_text().splitlines()]
+    assert sum("capped.yaml" in ln for ln in lines) == 1
+    (other / "logs" / "commands.txt").write_text("\n".join(lines) + "\n")
+    res, parted = _replay_stack(out, tmp_path, "capped", "--run", str(other))
+    print(res.stdout.strip().splitlines()[-1])
+    assert res.returncode == 1 and "parted first at" in res.stdout, res.stdout[-3000:]
+    # the recorded mission reaches 1 m/s: half of it is missing where the cap holds
+    assert parted["speed_max_diff"] > 0.4 and parted["first_parted_s"] is not None and not parted["missing"]
+    assert parted["at_parting"]["replayed"] != parted["at_parting"]["recorded"]
+
+
+def test_a_stack_replay_refuses_a_bag_without_its_run(tmp_path):
+    (tmp_path / "bag").mkdir()
+    (tmp_path / "bag" / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    res = subprocess.run([str(BIN / "tt-play"), str(tmp_path / "bag"), "--stack"], capture_output=True, text=True,
+                         timeout=60, env=env_for(domain_id()))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.strip().splitlines() == [f"tt-play: error: --stack: no {tmp_path / 'logs' / 'commands.txt'} "
+                                               "(the commands of the tt-bringup run that recorded the bag); give "
+                                               "the run's directory with --run"], res.stderr
+
+
 def test_a_lockstep_run_repeats_to_the_millimetre(run, tmp_path):
     """The same scenario again, without recording: in lockstep every node sees the same data (the
     simulator re-sends its first messages unchanged, the planner takes the inputs of its tick's time,
-    the metrics end at the tick that ended the mission, open3d runs on one thread), so the metrics
-    repeat to the last bits, not only to the millimetre."""
+    the metrics end at the tick that ended the mission, open3d runs on one thread, the simulator
+    starts once the monitor hears the stack's outputs), so the metrics repeat to the last bits, not
+    only to the millimetre, the localization figures included."""
     out, _ = run
     again = tmp_path / "again"
     res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(again), "--wall-timeout", "300",
@@ -268,15 +318,8 @@ def test_a_lockstep_run_repeats_to_the_millimetre(run, tmp_path):
     second = json.loads((again / "metrics.json").read_text())
     assert first["steps"] == second["steps"] and first["outcome"] == second["outcome"] == "goal"
     for key in ("path_max_error_m", "path_rmse_m", "final_position_error_m", "max_abs_hitch_rad",
-                "min_clearance_m"):
-        if first.get(key) is not None:
-            assert abs(first[key] - second[key]) < 1e-9, (key, first[key], second[key])
-    # the localization error is taken over the poses this run's monitor received, and which of the
-    # first and last ones it hears still varies with discovery: the first scan's pose, before NDT has
-    # settled from the initial pose, is often the run's largest error (max 8.5 vs 6.9 mm measured, the
-    # RMSE up to 8e-5 m apart), so these are held to a bound of that size, not to the bit
-    for key, bound in (("localization_rmse_m", 1e-3), ("localization_max_m", 3e-3)):
-        assert abs(first[key] - second[key]) < bound, (key, first[key], second[key])
+                "min_clearance_m", "localization_rmse_m", "localization_max_m", "localization_samples"):
+        assert first.get(key) == second.get(key), (key, first.get(key), second.get(key))
 
 
 def test_the_stack_bench_reads_back_each_nodes_inputs(run):

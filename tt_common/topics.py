@@ -41,6 +41,8 @@ TOPICS = (
           "tt-bringup, rqt_robot_monitor"),
     Topic("/lockstep/scan_done", "std_msgs/msg/Header", "-", "10 Hz", "reliable", "ndt_localizer, perception",
           "sim_bridge, tt-play (lockstep)"),
+    Topic("/lockstep/withheld", "std_msgs/msg/Header", "-", "per fault", "reliable", "tt-fault-relay",
+          "nmpc_planner, sim_bridge (lockstep)"),
     Topic("/ctrl_raw", "ackermann_msgs/msg/AckermannDriveStamped", "base_link", "5 Hz (1/dt)", "reliable", "nmpc_planner",
           "sim_bridge"),
     Topic("/twist_raw", "geometry_msgs/msg/TwistStamped", "base_link", "5 Hz (1/dt)", "reliable", "nmpc_planner",
@@ -85,6 +87,9 @@ velocity x 1 s] in the map frame."""
 SCAN_DONE_TOPIC = "lockstep/scan_done"
 """A scan consumer's answer, one per scan: the header has the scan's stamp and, as frame_id, the node's
 name. The simulator's lockstep and ``tt-play`` wait on it before sending the next scan."""
+WITHHELD_TOPIC = "lockstep/withheld"
+"""A fault relay's notice, in lockstep, of a message it dropped or holds back (``std_msgs/Header``: the
+message's stamp; ``frame_id`` the topic, followed by `` until <sim s>`` when it is held until then)."""
 BY_NAME = {t.name: t for t in TOPICS}
 DERIVED_CLOUDS = ("/filtered_points", "/points_no_ground", "/ndt/points_aligned")
 DEFAULT_RECORD = tuple(t.name for t in TOPICS if t.name not in DERIVED_CLOUDS)

@@ -69,6 +69,7 @@ from nmpc_planner.ros.nav2_actions import INACTIVE, Nav2Actions
 from nmpc_planner.trajopt import STAGE_BUCKETS, RouteRefiner
 from tt_common.ros.qos import LATCHED
 from tt_common.ros.lifecycle import ManagedNode
+from tt_common.ros.lockstep import Withheld
 from tt_common.ros.node import ParamError, declare, run_node
 from tt_common.topics import OBJECTS_TOPIC
 from tt_common.ros.params import declare_fields, declare_vehicle, obstacle_triples
@@ -205,6 +206,9 @@ class NmpcPlannerNode(ManagedNode):
         self.create_subscription(Path, "global_path", self._on_path, LATCHED, callback_group=sensors, always=True)
         self.create_subscription(PoseStamped, "goal_pose", self._on_goal, 10, callback_group=sensors, always=True)
         self.create_subscription(SpeedLimit, "speed_limit", self._on_speed_limit, 10, callback_group=sensors)
+        # in input lockstep, what a fault relay dropped or holds is not waited for (tt-bringup --fault)
+        self.withheld = (Withheld(self, callback_group=sensors, on_notice=self._inputs_arrived)
+                         if self.input_lockstep > 0 else None)
         self.dt = settings.dt
         self._cv = threading.Condition()
         self._inputs_cv = threading.Condition()
@@ -637,16 +641,19 @@ class NmpcPlannerNode(ManagedNode):
     def _wait_for_inputs(self, t: float) -> None:
         """Lockstep on the inputs: a tick uses the data stamped up to its time, not whichever of it the
         executor happened to take first, so a lockstep run is the same on any machine. An input that
-        has never arrived is not waited for; one that does not come within input_wait is counted."""
+        has never arrived is not waited for; one that does not come within input_wait is counted. What a
+        fault relay announced dropped is not waited for, and one it holds is waited for from its release."""
         p = self.input_lockstep
         scan = math.floor(t / p + 1e-6) * p       # the newest scan at or before t
         checks = {}
         if self.hitch is not None:
             checks["hitch"] = lambda: self.hitch[0] >= t - 1e-6
+        settled = lambda topics, newest: self.withheld.settled(topics, scan, p, t,  # noqa: E731
+                                                               lambda s: newest() >= s - 1e-6)
         if self.pose is not None:
-            checks["pose"] = lambda: self.pose[0] >= scan - 1e-6
+            checks["pose"] = lambda: settled(("ndt_pose", "points_raw"), lambda: self.pose[0])
         if self.perceived and self._newest_obstacles() > -math.inf:
-            checks["obstacles"] = lambda: self._newest_obstacles() >= scan - 1e-6
+            checks["obstacles"] = lambda: settled(("points_raw",), self._newest_obstacles)
         # an input that timed out (its producer stalled or died) is not waited for again until it is back
         self._inputs_lost -= {name for name, ok in checks.items() if ok()}
         waited = {name: ok for name, ok in checks.items() if name not in self._inputs_lost}
@@ -756,9 +763,11 @@ class NmpcPlannerNode(ManagedNode):
         while self.planner.deferred:       # a stall's, a recovery's, a cusp's or a curvature change's re-plan: on the route thread
             self._submit_route(self._lead_transient(self.planner.deferred.pop(0)))
         if self.planner.failed:
-            self._set_mission("failed: solver")
-            self._tell("failed: solver")
-        elif self.mission != "goal_reached":
+            # as tt-headless ends it: the vehicle stops and the mission (with its action goal) is over,
+            # not resumed by the next solve that succeeds
+            self._end_mission(t, "failed: solver")
+            return
+        if self.mission != "goal_reached":
             self._set_mission(self._running())
         self._send(t, float(out.u[0]), float(out.u[1]), out.result.x)
         self._status(t, out.mode, out.result.status, out, state)

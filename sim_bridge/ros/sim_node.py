@@ -42,7 +42,7 @@ from rclpy.parameter import Parameter
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle, obstacle_triples
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
-from tt_common.ros.lockstep import ScanAnswers
+from tt_common.ros.lockstep import ScanAnswers, Withheld
 from tt_common.ros.conversions import cloud_msg, pose_stamped, quat_from_yaw, seconds_of, stamp_of
 from sim_bridge.odometry import WheelOdometry
 from sim_bridge.world import PhysicsConfig, SimWorld
@@ -151,6 +151,7 @@ class SimBridge(LeanNode):
         self.diagnostics = Diagnostics(self, "simulation", "pybullet")
         self.create_subscription(AckermannDriveStamped, "ctrl_raw", self._on_cmd, 10)
         self.answers = ScanAnswers(self)
+        self.withheld = Withheld(self)     # a scan a fault relay dropped is not waited for (tt-bringup --fault)
         self.last_scan = None
         self.sensor_timeouts = 0
         self.last_cmd_stamp = -math.inf
@@ -189,13 +190,15 @@ class SimBridge(LeanNode):
         """Lockstep on the scan consumers: they have seen the last scan before the next goes out.
 
         A consumer that has never answered (not running, or not a lockstep consumer), or has not answered
-        within ``sensor_timeout`` since it last did, is not waited for until it answers again.
+        within ``sensor_timeout`` since it last did, is not waited for until it answers again; a scan a
+        fault relay announced dropped is not waited for.
         """
         if self.last_scan is None:
             return
         t = self.last_scan
+        lost = lambda: self.withheld.dropped("points_raw", t)  # noqa: E731
         for who in list(self.answers.newest):
-            if not self._spin_until(executor, lambda: self.answers.has(who, t), self.sensor_timeout):
+            if not self._spin_until(executor, lambda: self.answers.has(who, t) or lost(), self.sensor_timeout):
                 self.sensor_timeouts += 1
                 # gone (killed, restarting): not waited for again until it answers a scan
                 self.answers.forget(who)
