@@ -101,9 +101,17 @@ def headless_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         scenario = _load(args.scenario, args.shooting, args.solver, args.mode)
+        warnings = list(scenario.warnings)
+        if scenario.path is not None:      # refused before the mission starts, and before anything is written
+            from nmpc_planner.feasibility import InfeasibleMission, path_change_limits
+            try:
+                warnings += path_change_limits(scenario.vehicle, scenario.settings, scenario.path,
+                                               scenario.direction_sign())
+            except InfeasibleMission as exc:
+                raise InfeasibleMission(f"{args.scenario}: {exc}") from None
     except ConfigError as exc:
         return _fail_config(parser.prog, exc)
-    for warning in scenario.warnings:
+    for warning in warnings:
         print(f"{parser.prog}: warning: {warning}", file=sys.stderr)
     from evaluation.closed_loop import run_closed_loop
 
@@ -289,7 +297,8 @@ def paper_headline(rows: list[dict]) -> str:
 
 def bound_main(argv: Sequence[str] | None = None) -> int:
     parser = _Parser(prog="tt-bound", description="Smallest achievable max path error of a scenario's "
-                     "start (an OCP that minimises the max distance to the path over the whole mission).")
+                     "start (an OCP that minimises the max distance to the path over the whole mission), and "
+                     "of each curvature change faster than the hitch can follow, from the steady state before it.")
     parser.add_argument("scenario", help="scenario YAML file with a path")
     parser.add_argument("--steps", type=int, default=None,
                         help="stages of the bound OCP at the scenario's dt (default: the whole path)")
@@ -309,5 +318,13 @@ def bound_main(argv: Sequence[str] | None = None) -> int:
     except BoundError as exc:
         sys.stderr.write(f"{parser.prog}: {exc}\n")
         return 1
-    print(json.dumps({"scenario": scenario.name, "min_max_path_error_m": bound, "reached_path_end": reached}))
+    from nmpc_planner.feasibility import change_bounds
+    from nmpc_planner.transient import TransientError
+
+    changes = [{"from_m": round(a, 3), "to_m": round(b, 3), "hitch_rate_ratio": round(ratio, 3),
+                "bound_m": None if isinstance(e, TransientError) else e}
+               for a, b, ratio, e in change_bounds(scenario.vehicle, scenario.settings, scenario.path,
+                                                   scenario.direction_sign())]
+    print(json.dumps({"scenario": scenario.name, "min_max_path_error_m": bound, "reached_path_end": reached,
+                      "curvature_changes": changes}))
     return 0

@@ -5,6 +5,10 @@ exit status 2) and the planner node (a goal or path that fails it is rejected wi
 on ``nmpc/mission``, and the vehicle stays stopped). Each check is cheap and decides on true
 geometry: the vehicle's rectangles, the obstacles' circles, the position box.
 
+:func:`path_change_limits` is not cheap (an IPOPT solve of the transients bound per curvature change
+faster than the hitch can follow, 0.3-3 s each): tt-headless runs it before the mission, the node on
+its route thread while the vehicle waits for its first plan.
+
 Pure Python: no rclpy.
 """
 
@@ -14,8 +18,9 @@ import math
 
 import numpy as np
 
+from nmpc_planner import transient
 from nmpc_planner.mission import Mission
-from nmpc_planner.model import steady_hitch, steady_steer
+from nmpc_planner.model import hitch_rate_per_metre, steady_hitch, steady_steer
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.ocp import NmpcSettings
 from tt_common.errors import ConfigError
@@ -95,6 +100,96 @@ def path_limits(vehicle: VehicleParams, settings: NmpcSettings, path: ReferenceP
             raise InfeasibleMission(text)
         warnings.append(f"{text}: within planner.path_limit_margin ({settings.path_limit_margin:g}), tracked "
                         "at the limit")
+    return warnings
+
+
+BOUND_COARSEN = 4
+"""The curvature changes' bounds are solved on a grid this many times ``dt``: on the shipped S-curve
+the same bound as on ``dt`` to the millimetre, in 2 s instead of 24-35 s."""
+
+
+def curvature_changes(vehicle: VehicleParams, settings: NmpcSettings, path: ReferencePath,
+                      direction: int) -> list[tuple[float, float, float]]:
+    """The stretches ``(s_from, s_to, ratio)`` [m] of ``path`` where its steady hitch, over a trailer
+    length, changes faster per metre than the hitch turns with the wheels at ``steering_max``
+    (``ratio`` the most it asks, as a multiple of that), overlapping stretches merged. The last
+    trailer length is left out: the mission ends there, and a path's end bends its curvature."""
+    hitch = transient.steady_hitches(path, vehicle, direction)
+    window = vehicle.trailer_length
+    last = path.index_at(max(0.0, path.length - window))
+    ahead = np.array([path.index_at(min(s + window, path.length)) for s in path.s[:last]], dtype=int)
+    i = np.arange(last)
+    keep = ahead > i
+    i, ahead = i[keep], ahead[keep]
+    if not len(i):
+        return []
+    demand = (hitch[ahead] - hitch[i]) / (path.s[ahead] - path.s[i])
+    middle = 0.5 * (hitch[i] + hitch[ahead])
+    up = hitch_rate_per_metre(middle, settings.steering_max, vehicle, direction)
+    down = hitch_rate_per_metre(middle, -settings.steering_max, vehicle, direction)
+    can = np.where(demand > 0, np.maximum(up, down), -np.minimum(up, down))
+    ratio = np.abs(demand) / np.maximum(can, 1e-9)
+    stretches: list[tuple[float, float, float]] = []
+    for k in np.flatnonzero(ratio > 1.0):
+        a, b, r = float(path.s[i[k]]), float(path.s[ahead[k]]), float(ratio[k])
+        if stretches and a <= stretches[-1][1]:
+            stretches[-1] = (stretches[-1][0], max(b, stretches[-1][1]), max(r, stretches[-1][2]))
+        else:
+            stretches.append((a, b, r))
+    return stretches
+
+
+def change_bounds(vehicle: VehicleParams, settings: NmpcSettings, path: ReferencePath,
+                  direction: int) -> list[tuple[float, float, float, float | transient.TransientError]]:
+    """``(s_from, s_to, ratio, bound)`` for each stretch of :func:`curvature_changes`: the transients
+    bound there [m] (:func:`nmpc_planner.transient.plan`, the least max path error within the
+    steering, steering-rate and hitch limits, on a grid :data:`BOUND_COARSEN` times ``dt``) from the
+    path's steady state two vehicle lengths before the stretch, over it and as far again after it;
+    the :class:`~nmpc_planner.transient.TransientError` where it could not be solved."""
+    s = settings
+    limits = transient.Limits(BOUND_COARSEN * s.dt, s.speed_max, s.steering_max, s.steer_rate_max,
+                              s.hitch_max - s.hitch_margin)
+    lead = 2.0 * (vehicle.tractor_wheelbase + vehicle.trailer_length + abs(vehicle.hitch_offset))
+    hitch = transient.steady_hitches(path, vehicle, direction)
+    out = []
+    for a, b, ratio in curvature_changes(vehicle, settings, path, direction):
+        i0 = path.index_at(max(0.0, a - lead))
+        start = np.array([*path.points[i0], path.heading[i0] + (0.0 if direction > 0 else math.pi), hitch[i0]])
+        steps = int((min(path.length, b + lead) - path.s[i0]) / (s.speed_max * limits.dt))
+        if steps < 5:
+            continue
+        try:
+            bound = transient.plan(path, vehicle, limits, start, direction, steps, settle=False, start_index=i0).error
+        except transient.TransientError as exc:
+            bound = exc
+        out.append((a, b, ratio, bound))
+    return out
+
+
+def path_change_limits(vehicle: VehicleParams, settings: NmpcSettings, path: ReferencePath,
+                       direction: int) -> list[str]:
+    """What a path's curvature changes ask beyond ``path_error_max`` (:func:`change_bounds`). Raises
+    :class:`InfeasibleMission` naming the arc length, the bound and the allowed error when a bound
+    exceeds ``path_error_max`` by more than ``path_limit_margin``; returns the warnings of those within
+    it and of a bound that could not be solved. A path that carries its own hitch and steering (a
+    planned, feasible trajectory) and ``path_error_max`` 0 are not checked."""
+    s = settings
+    if s.path_error_max <= 0 or (path.hitch is not None and path.steer is not None):
+        return []
+    warnings = []
+    for a, b, ratio, bound in change_bounds(vehicle, settings, path, direction):
+        where = (f"path: the curvature change at {a:.2f}-{b:.2f} m of {path.length:.2f} m asks the hitch to turn "
+                 f"{ratio:.2f} times as fast as planner.steering_max turns it")
+        if isinstance(bound, transient.TransientError):
+            warnings.append(f"{where}; its transients bound could not be solved ({bound}): not checked")
+            continue
+        if bound <= s.path_error_max:
+            continue
+        text = (f"{where}: the transients bound there is {bound:.3f} m of path error, planner.path_error_max "
+                f"allows {s.path_error_max:.3f} m")
+        if bound > s.path_error_max * (1.0 + s.path_limit_margin):
+            raise InfeasibleMission(text)
+        warnings.append(f"{text}: within planner.path_limit_margin ({s.path_limit_margin:g})")
     return warnings
 
 

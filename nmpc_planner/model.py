@@ -126,6 +126,15 @@ def steady_steer(hitch: float, vehicle: VehicleParams) -> float:
     return math.atan(L1 * math.sin(hitch) / (L2 + M * math.cos(hitch)))
 
 
+def hitch_rate_per_metre(hitch, steer: float, vehicle: VehicleParams, direction: int) -> np.ndarray:
+    """How fast the hitch turns per metre the trailer axle travels [rad/m], at ``hitch`` (array) with
+    the wheels at ``steer``, driving in ``direction`` (+1 forward, -1 reverse)."""
+    hitch = np.asarray(hitch, dtype=float)
+    x_dot, y_dot, _, hitch_dot = _rates((0.0, 0.0, 0.0, hitch), (float(direction), steer), vehicle,
+                                        np.sin, np.cos, np.tan)
+    return hitch_dot / np.hypot(x_dot, y_dot)
+
+
 # -- points on the vehicle ---------------------------------------------------------------
 
 def hitch_point(state: np.ndarray, vehicle: VehicleParams) -> np.ndarray:

@@ -181,7 +181,12 @@ class NmpcSettings:
     path_limit_margin: float = 0.1
     """A path whose steady turn somewhere needs a hitch beyond ``hitch_max - hitch_margin`` or a
     steering beyond ``steering_max`` is refused; by at most this fraction of the limit it is accepted
-    with a warning (tracked at the limit, off the path there)."""
+    with a warning (tracked at the limit, off the path there). The same margin applies to
+    ``path_error_max``."""
+    path_error_max: float = 0.5
+    """A path whose curvature changes faster than the hitch can follow is refused when the transients
+    bound there (the least max path error any controller reaches, from the steady state before it)
+    exceeds this [m]; 0 = not checked."""
     accel_max: float = 0.5
     """Hard bound on |dv/dt| [m/s^2]."""
     steer_rate_max: float = 0.6
@@ -298,6 +303,7 @@ SETTINGS_RANGES: dict[str, tuple[float, float]] = {
     "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
     "weight_steer_rate": (0.0, 1e6), "terminal_weight_scale": (1e-3, 1e6),
     "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "path_limit_margin": (0.0, 1.0),
+    "path_error_max": (0.0, 100.0),
     "accel_max": (0.01, 10.0), "steer_rate_max": (0.01, 10.0),
     "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6),
     "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),

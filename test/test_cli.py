@@ -77,6 +77,18 @@ def test_bound_of_the_paper_start():
     assert 0.9 < bound < 1.1
 
 
+def test_bound_prints_each_curvature_change_the_hitch_cannot_follow_with_its_bound():
+    """The shipped S-curve: one change (its switch between the arcs), bounded in centimetres, the
+    circle none."""
+    res = run("bound_main", str(SCENARIOS / "transient_forward_scurve_heading.yaml"), "--steps", "20")
+    assert res.returncode == 0, res.stderr
+    (change,) = json.loads(res.stdout)["curvature_changes"]
+    assert change["from_m"] < change["to_m"] and change["hitch_rate_ratio"] > 1.0, change
+    assert 0.01 < change["bound_m"] < 0.2, change
+    res = run("bound_main", str(SCENARIOS / "forward_circle_paper_start.yaml"), "--steps", "20")
+    assert json.loads(res.stdout)["curvature_changes"] == []
+
+
 def test_bound_of_a_waypoint_path_matches_the_same_arc_in_closed_form(tmp_path):
     """tt-bound on any path: the paper-start arc given as waypoints (a polyline of 400 points)
     gives the closed-form arc's bound; an S-curve of waypoints gets a bound too."""

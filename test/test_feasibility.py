@@ -168,3 +168,67 @@ def test_headless_warns_of_a_path_near_the_limit_and_runs(tmp_path):
     lines = [line for line in res.stderr.splitlines() if "warning" in line]
     assert len(lines) == 1 and lines[0].startswith("tt-headless: warning: path: at "), res.stderr
     assert (out / "metrics.json").is_file(), res.stderr
+
+
+def _s_curve(radius: float = 6.0, straight: float = 8.0) -> list[list[float]]:
+    """A straight, a quarter circle to the left, then at once one to the right: at the switch the
+    steady hitch swings from +0.59 to -0.59 rad (R 6 m) within a trailer length."""
+    pts = [[x, 0.0] for x in np.arange(0.0, straight, 0.1)]
+    for a in np.arange(0.0, np.pi / 2, 0.1 / radius):
+        pts.append([straight + radius * np.sin(a), radius - radius * np.cos(a)])
+    x1, y1 = pts[-1]
+    for a in np.arange(0.0, np.pi / 2, 0.1 / radius):
+        pts.append([x1 + radius - radius * np.cos(a), y1 + radius * np.sin(a)])
+    return [[round(float(x), 4), round(float(y), 4)] for x, y in pts]
+
+
+def _s_mission(direction: str = "forward", **planner) -> dict:
+    pts = _s_curve()
+    return with_(PATH, obstacles=[], direction=direction, path={"type": "waypoints", "points": pts},
+                 planner={**PATH["planner"], **planner},
+                 goal={"x": pts[-1][0], "y": pts[-1][1], "yaw": 1.5707963267948966, "hitch": 0.0, "tolerance": 0.2,
+                       "yaw_tolerance": 0.1})
+
+
+@pytest.mark.parametrize("direction", ["forward", "backward"])
+def test_a_curvature_change_faster_than_the_hitch_is_refused_by_its_bound_naming_the_arc_length(direction):
+    """The S-curve's switch asks the hitch to turn faster than full steering turns it; the transients
+    bound there (solved) decides: refused beyond planner.path_error_max by more than the margin,
+    accepted with a warning within it, silently below it. The straight lane has no such change."""
+    from nmpc_planner.feasibility import curvature_changes, path_change_limits
+
+    def check(**planner):
+        sc = parse_scenario(_s_mission(direction, **planner))
+        return path_change_limits(sc.vehicle, sc.settings, sc.path, sc.direction_sign())
+
+    sc = parse_scenario(_s_mission(direction))
+    (a, b, ratio), = curvature_changes(sc.vehicle, sc.settings, sc.path, sc.direction_sign())
+    assert a < 8.0 + 3.0 * np.pi < b and b - a < 10.0 and ratio > 1.0      # around the switch, at 17.42 m
+    with pytest.raises(InfeasibleMission) as err:
+        check(path_error_max=0.001)
+    text = str(err.value)
+    assert text.startswith(f"path: the curvature change at {a:.2f}-{b:.2f} m of ") and "times as fast" in text, text
+    bound = float(text.split("the transients bound there is ")[1].split(" m")[0])
+    assert 0.01 < bound < 0.5 and "planner.path_error_max allows 0.001 m" in text, text
+    with pytest.raises(InfeasibleMission):
+        check(path_error_max=round(bound / 1.2, 3))
+    near = check(path_error_max=round(bound / 1.05, 4))
+    assert len(near) == 1 and "within planner.path_limit_margin (0.1)" in near[0], near
+    assert check(path_error_max=round(bound * 1.02, 4)) == []
+    assert check(path_error_max=0.0) == []                       # not checked
+    lane = parse_scenario(PATH)
+    assert curvature_changes(lane.vehicle, lane.settings, lane.path, 1) == []
+
+
+def test_headless_refuses_a_path_whose_curvature_change_needs_more_than_path_error_max(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(yaml.safe_dump(_s_mission(path_error_max=0.01)))
+    out = tmp_path / "out"
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from evaluation.cli import headless_main; "
+            f"raise SystemExit(headless_main([{str(scenario)!r}, '--out', {str(out)!r}, '--quiet', '--no-plots']))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert lines[0].startswith(f"tt-headless: error: {scenario}: path: the curvature change at ") and \
+        "planner.path_error_max allows 0.010 m" in lines[0], lines
+    assert not out.exists()

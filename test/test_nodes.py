@@ -714,6 +714,42 @@ def test_the_route_thread_runs_a_plan_before_the_background_builds_queued_ahead_
     assert ran == ["running", "plan", "build 60", "build 120"]
 
 
+def test_the_planner_rejects_a_path_whose_curvature_change_needs_more_than_path_error_max(tmp_path):
+    """A global_path whose S-bend the transients bound puts beyond planner.path_error_max: refused on
+    the route thread before the vehicle moves (mission ``rejected: path: the curvature change at ...``),
+    the vehicle held still, and the node waits for the next path."""
+    from test_feasibility import _s_curve
+
+    dom = domain_id()
+    probe = Probe(dom)
+    missions, cmds = [], []
+    probe.node.create_subscription(String, "/nmpc/mission", lambda m: missions.append(m.data), LATCHED)
+    probe.node.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: cmds.append(m.drive.speed), 100)
+    path_pub = probe.node.create_publisher(Path, "/global_path", LATCHED)
+    stand_in = _StandIn(probe)
+    log = tmp_path / "planner.log"
+    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", SHORT, tmp_path, **{"planner.path_error_max": 0.01}),
+                 log=log)
+    try:
+        assert probe.spin_until(lambda: missions and missions[-1] == "waiting", 60.0), "planner did not start"
+        path = Path()
+        path.header.frame_id = "map"
+        path.poses = [pose_stamped("map", 0.0, x, y, 0.0) for x, y in _s_curve()]
+        path_pub.publish(path)
+        while not any(m.startswith("rejected") for m in missions):
+            stand_in.advance(stand_in.t + 0.2)
+            assert stand_in.t < 60.0, (missions, log.read_text()[-2000:])
+        stand_in.advance(stand_in.t + 1.0)
+        alive = proc.poll() is None
+    finally:
+        stop(proc)
+        probe.close()
+    rejected = next(m for m in missions if m.startswith("rejected"))
+    assert rejected.startswith("rejected: path: the curvature change at ") and \
+        "planner.path_error_max allows 0.010 m" in rejected, rejected
+    assert alive and cmds and max(abs(v) for v in cmds) == 0.0, cmds
+
+
 def test_a_planner_whose_solves_keep_failing_ends_the_mission_and_holds_still(tmp_path):
     """Five failed solves in a row (IPOPT allowed one iteration) end the mission ``failed: solver``
     as tt-headless ends it: every command after it is a stop, and no later solve resumes it."""

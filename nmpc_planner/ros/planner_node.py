@@ -59,7 +59,7 @@ from rclpy.parameter import Parameter
 
 from tt_common.errors import ConfigError
 from nmpc_planner.model import rates_numpy, tractor_axle
-from nmpc_planner.feasibility import InfeasibleMission, check_mission
+from nmpc_planner.feasibility import InfeasibleMission, check_mission, path_change_limits
 from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal, Mission, direction_name, resolve_direction
 from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
@@ -788,8 +788,8 @@ class NmpcPlannerNode(ManagedNode):
             self.get_logger().info(f"mission: goal ({goal.x:.2f}, {goal.y:.2f}, {goal.yaw:.3f}), {direction}, "
                                    f"{'path' if self.path_msg is not None else 'point to point'}, "
                                    f"{len(self.obstacles)} obstacles")
-            self._start_future = self._route_pool.submit(LocalPlanner, self.vehicle, self.settings, mission,
-                                                         state.copy(), self.solver, refiner=self.refiner)
+            self._start_future = self._route_pool.submit(self._new_planner, mission, state.copy(), self.solver,
+                                                         self.refiner)
             self.obstacles_dirty = False
         if self.route_lockstep:
             self._wait_for_route(self._start_future)
@@ -803,6 +803,11 @@ class NmpcPlannerNode(ManagedNode):
         except NoRouteError as exc:
             self._end_mission(t, f"failed: no_route: {exc}")
             return False
+        except InfeasibleMission as exc:   # a curvature change of the path (path_change_limits)
+            self.rejected["path"] += 1
+            self.path_msg = None
+            self._end_mission(t, f"rejected: {exc}")
+            return False
         self.planner.defer_routes = True
         m = self.planner.maneuver
         plan = ("; trajectory: " + " then ".join(f"{direction_name(seg.direction)} "
@@ -813,6 +818,15 @@ class NmpcPlannerNode(ManagedNode):
                                f"{'yes' if self.planner.route is not None else 'no'}{plan}"
                                + (f"; {age:.2f} s after the process started" if age is not None else ""))
         return True
+
+    def _new_planner(self, mission: Mission, state: np.ndarray, solver: NmpcSolver,
+                     refiner: RouteRefiner | None) -> LocalPlanner:
+        """The mission's planner (on the route thread), once its path's curvature changes are checked
+        against ``planner.path_error_max`` (:class:`InfeasibleMission` when one asks more)."""
+        if mission.path is not None:
+            for warning in path_change_limits(self.vehicle, self.settings, mission.path, mission.direction_sign()):
+                self.get_logger().warn(f"mission accepted near its limits: {warning}")
+        return LocalPlanner(self.vehicle, self.settings, mission, state, solver, refiner=refiner)
 
     def _prepare_routes(self, refiner: RouteRefiner) -> None:
         """Build the route optimiser's problems on the route thread in the background, one bucket per
