@@ -24,6 +24,7 @@
     startup_scan_subscribers: 0  # ... and until points_raw has this many (tt-bringup --record: localizer, perception, recorder)
     lockstep_sensors: true  # in lockstep, a scan goes out only once localization and perception answered the last
     sensor_timeout: 0.3     # wall seconds to wait for those answers (a lost scan is never answered)
+    # hold_at: [t1, ...]    # in lockstep, stop before the first scan at or after each sim time [s] until lockstep/resume (tt-bringup's kill faults); unset = none
     step_period: 0.01       # publication step [s]: a whole number of physics steps
     physics_dt: 0.005       # fixed physics step [s]
     cmd_timeout: 0.5        # sim seconds after which a command is stale and the vehicle brakes

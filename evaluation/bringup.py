@@ -44,11 +44,23 @@ FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localiz
           "kill_perception")
 FAULT_HELP = ("KIND:VALUE[@START[+DURATION]]: drop_pose:FRACTION, drop_points:FRACTION, delay_pose:SECONDS, "
               "pose_noise:STD_M, stall_localizer:SECONDS (from START), kill_localizer:SIM_TIME (killed, restarted "
-              "2 s later from its last pose), kill_perception:SIM_TIME (killed, restarted 2 s later)")
+              "2 s of sim time later from its last pose), kill_perception:SIM_TIME (killed, restarted 2 s later)")
 
 RELAYED = {"drop_pose": "/ndt_pose", "delay_pose": "/ndt_pose", "pose_noise": "/ndt_pose",
            "stall_localizer": "/ndt_pose", "drop_points": "/points_raw"}
 """The faults a tt-fault-relay places, and the topic each disturbs (the kill faults stop a node)."""
+
+
+KILLED = {"kill_localizer": "ndt_localizer", "kill_perception": "perception"}
+"""The faults that kill a node, and the node."""
+KILLED_OUTPUTS = {"ndt_localizer": ("/ndt_pose", "/detection/lidar_detector/objects"),
+                  "perception": ("/detection/lidar_detector/objects",)}
+"""What the planner misses while a node is down (perception drops the scans of a missing lidar pose)."""
+RESTART_AFTER = 2.0
+"""A killed node is restarted this long after it was killed [s]: of sim time in lockstep, of wall time
+in real time."""
+RESTART_TIMEOUT = 120.0
+"""The longest a hold waits for a restarted node to answer a scan [wall s]."""
 
 
 @dataclasses.dataclass
@@ -78,6 +90,27 @@ def parse_fault(text: str) -> Fault:
     if kind == "stall_localizer":
         f.duration = f.value
     return f
+
+
+def kill_holds(faults, scan_period: float, control_period: float) -> dict[float, list[tuple[str, str, float]]]:
+    """Where a lockstep simulation holds for the kill faults: ``{sim time: [(node, "kill" or "restart",
+    the restart's hold)]}``,
+    at the first scan at or after the kill time (and ``RESTART_AFTER`` later) that is not a control
+    tick, when the planner has answered its tick and the scan consumers the last scan: the node is
+    killed, or restarted, between the same two messages in every run."""
+    def scan_after(t: float) -> float:
+        k = math.ceil(t / scan_period - 1e-9)
+        while abs(k * scan_period / control_period - round(k * scan_period / control_period)) < 1e-6:
+            k += 1
+        return round(k * scan_period, 9)
+    holds = {}
+    for f in faults:
+        if f.kind in KILLED:
+            kill = scan_after(f.value)
+            restart = scan_after(kill + RESTART_AFTER)
+            holds.setdefault(kill, []).append((KILLED[f.kind], "kill", restart))
+            holds.setdefault(restart, []).append((KILLED[f.kind], "restart", restart))
+    return holds
 
 
 def fault_seed(seed: int, index: int) -> int:
@@ -134,15 +167,14 @@ def vehicle_parameters(scenario: Scenario) -> dict:
 
 def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realtime: bool = False,
                      gui: bool = False, waypoints_file: Path | None = None,
-                     urdf_file: Path | None = None, lossy: bool = False, goal_param: bool = True) -> dict[str, dict]:
+                     urdf_file: Path | None = None, goal_param: bool = True) -> dict[str, dict]:
     """The run's own parameters of each node of the simulated stack (applied after the shipped files).
 
     ``urdf_file``: the scenario vehicle's URDF for the frame tree (None: the package's, which is
-    the default vehicle's). ``lossy``: a fault run that loses or delays messages (dropped or late
-    scans or poses, a stalled or killed node): the lockstep waits for a scan's answers and a tick's inputs end after
-    0.5 s instead of 5 and 10 s, as every message lost unannounced (a killed node's) costs one such
-    wait; what a fault relay drops or holds it announces, and nothing waits for that."""
-    sensor_wait, input_wait = (0.5, 0.5) if lossy else (5.0, 10.0)
+    the default vehicle's). A fault run waits as long as any other: what its relays drop or hold,
+    and what a killed node does not publish, is announced on lockstep/withheld, so no tick waits
+    for a message that will not come, and a busy machine changes nothing."""
+    sensor_wait, input_wait = 5.0, 10.0
     x, y, yaw = (float(v) for v in scenario.start[:3])
     world = {"world": scenario.world, "start": _floats(scenario.start), "realtime": bool(realtime), "gui": bool(gui),
              "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
@@ -209,7 +241,9 @@ class Monitor:
 
         from tt_common.ros.qos import LATCHED
         from tt_common.topics import OBJECTS_TOPIC
-        from tt_common.ros.conversions import moving_from_markers, obstacles_from_markers, pose_xy_yaw, seconds_of
+        from tt_common.ros.conversions import (moving_from_markers, obstacles_from_markers, pose_xy_yaw, seconds_of,
+                                               stamp_of)
+        from tt_common.topics import SCAN_DONE_TOPIC
 
         from tt_common.ros.node import LeanNode, make_executor
 
@@ -249,6 +283,15 @@ class Monitor:
         self._gt_type = PoseStamped
         self._gt_sub = None
         self._made = time.monotonic()
+        from std_msgs.msg import Header
+        from tt_common.ros.lockstep import HELD_TOPIC, RESUME_TOPIC, ScanAnswers, WithheldNotice
+        self.held: float | None = None
+        """Sim time of the simulation's latest hold (lockstep/held; kill faults in lockstep)."""
+        n.create_subscription(Header, HELD_TOPIC, lambda m: setattr(self, "held", seconds_of(m.stamp)), LATCHED)
+        self._resume = n.create_publisher(Header, RESUME_TOPIC, LATCHED)
+        self._header, self._stamp_of = Header, stamp_of
+        self.answers = ScanAnswers(n, "/" + SCAN_DONE_TOPIC)
+        self._withheld = WithheldNotice(n)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         n.create_subscription(String, "/nmpc/mission", lambda m: setattr(self, "mission", m.data), LATCHED)
         n.create_subscription(UInt32, "/sim/collisions", lambda m: setattr(self, "collisions", m.data), LATCHED)
@@ -393,6 +436,16 @@ class Monitor:
         moving = self._moving_from(m)
         if moving is not None and len(moving) and m.markers:
             self.moving_markers.append((self._seconds(m.markers[0].header.stamp), moving))
+
+    def withhold(self, topics, stamps) -> None:
+        """Announce on lockstep/withheld that no message of ``topics`` stamped ``stamps`` [s] will come."""
+        for t in stamps:
+            for topic in topics:
+                self._withheld.publish(topic, self._stamp_of(float(t)))
+
+    def resume(self, at: float) -> None:
+        """Let the simulation go on from its hold at ``at``."""
+        self._resume.publish(self._header(stamp=self._stamp_of(at)))
 
     def spin(self, seconds: float) -> None:
         self.executor.spin_once(timeout_sec=seconds)
@@ -586,9 +639,8 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     from sim_bridge.urdf_gen import vehicle_urdf
     urdf = pdir / "vehicle.urdf"          # the scenario vehicle's frames, as the simulator builds its body
     urdf.write_text(vehicle_urdf(scenario.vehicle))
-    lossy = any(f.kind != "pose_noise" for f in faults)     # lost, late or missing messages
     params = stack_parameters(scenario, known_obstacles=args.known_obstacles, realtime=args.realtime, gui=args.gui,
-                              waypoints_file=csv, urdf_file=urdf, lossy=lossy, goal_param=not (getattr(args, "goal_pose", False)
+                              waypoints_file=csv, urdf_file=urdf, goal_param=not (getattr(args, "goal_pose", False)
                                                                         or getattr(args, "navigate", False)))
     # the simulator starts once this monitor (and the recorder) hear its ground truth: the run's first
     # poses were otherwise lost, or not, with the speed of discovery
@@ -596,6 +648,9 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     if args.record and not any(f.kind == "drop_points" for f in faults):   # localizer, perception, recorder
         params["sim_bridge"]["startup_scan_subscribers"] = 3
     params["lifecycle_manager"] = {}
+    holds = {} if args.realtime else kill_holds(faults, 1.0 / _lidar_rate(), scenario.settings.dt)
+    if holds:
+        params["sim_bridge"]["hold_at"] = sorted(holds)
     for node, name, value in getattr(args, "set", ()):
         put_param(params[node], name, value)
     files = {}
@@ -791,10 +846,18 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                                                                            "use_sim_time": True}}}))
             procs["tt-record"] = _start("tt-record", rec, logs, env)
         remaps: dict[str, list[str]] = {}
+        # in lockstep the simulation holds where a node is killed and restarted (kill_holds); in real time
+        # it is killed once the sim passes the time and restarted RESTART_AFTER wall seconds later
         kills: dict[str, list] = {}       # node -> [sim time to kill, wall time it was killed or None]
+        scan_period = 1.0 / _lidar_rate()
+        holds = {} if args.realtime else kill_holds(faults, scan_period, scenario.settings.dt)
+        down: set[str] = set()            # killed, not restarted yet
+        restarting: list = []             # (node, its scan answers before, wall time) the hold waits for
+        resume_at = None
         for i, f in enumerate(faults):
-            if f.kind.startswith("kill_"):
-                kills["ndt_localizer" if f.kind == "kill_localizer" else "perception"] = [f.value, None]
+            if f.kind in KILLED:
+                if args.realtime:
+                    kills[KILLED[f.kind]] = [f.value, None]
                 continue
             topic = RELAYED[f.kind]
             producer = "sim_bridge" if topic == "/points_raw" else "ndt_localizer"
@@ -825,29 +888,55 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             if args.goal_pose and not monitor.goal_sent and monitor.send_goal_pose():
                 progress.write(f"tt-bringup: goal sent on /goal_pose: ({scenario.goal.x:.2f}, {scenario.goal.y:.2f}, "
                                f"{scenario.goal.yaw:.3f})")
-            for name, kill in kills.items():
-                if kill[0] is not None and kill[1] is None and monitor.sim_time >= kill[0]:
-                    procs[name].kill()
-                    procs[name].wait()
-                    kill[1] = time.monotonic()
-                    progress.write(f"tt-bringup: fault: {name} killed at sim {monitor.sim_time:.1f} s")
-                if kill[1] is not None and kill[0] is not None and time.monotonic() - kill[1] > 2.0:
-                    files = list(params[name])
-                    if name == "ndt_localizer":       # restarted from its last pose
-                        last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
-                        rfile = out / "params" / "ndt_localizer_restart.yaml"
-                        rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
-                            "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
-                        files.append(rfile)
-                    # without MANAGED: back to active by itself (the lifecycle_manager has done its bring-up)
-                    procs[name] = _start(name, files, logs, env, remaps.get(name, []), mode="a")
-                    progress.write(f"tt-bringup: fault: {name} restarted")
-                    kill[0] = None
+            def restart(name: str) -> None:
+                files = list(params[name])
+                if name == "ndt_localizer":       # restarted from its last pose
+                    last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
+                    rfile = out / "params" / "ndt_localizer_restart.yaml"
+                    rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
+                        "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
+                    files.append(rfile)
+                # without MANAGED: back to active by itself (the lifecycle_manager has done its bring-up)
+                procs[name] = _start(name, files, logs, env, remaps.get(name, []), mode="a")
+                down.discard(name)
+                progress.write(f"tt-bringup: fault: {name} restarted at sim {monitor.sim_time:.1f} s")
+
+            def kill(name: str) -> None:
+                procs[name].kill()
+                procs[name].wait()
+                down.add(name)
+                progress.write(f"tt-bringup: fault: {name} killed at sim {monitor.sim_time:.1f} s")
+
+            if monitor.held is not None and monitor.held in holds:
+                resume_at = monitor.held
+                for name, action, back in holds.pop(resume_at):
+                    if action == "kill":
+                        kill(name)
+                        # what it would have published for the scans until its restart's hold: the new
+                        # node answers the last of them, re-sent, after the planner's tick has passed it
+                        scans = np.arange(round(resume_at / scan_period), round(back / scan_period)) * scan_period
+                        monitor.withhold(KILLED_OUTPUTS[name], scans)
+                    else:
+                        restarting.append((name, monitor.answers.count.get(name, 0), time.monotonic()))
+                        restart(name)
+            if resume_at is not None:
+                # a restarted node has answered the scan the simulation re-sends while it holds
+                restarting = [r for r in restarting if monitor.answers.count.get(r[0], 0) <= r[1]
+                              and time.monotonic() - r[2] < RESTART_TIMEOUT]
+                if not restarting:
+                    monitor.resume(resume_at)
+                    resume_at = None
+            for name, k in kills.items():
+                if k[0] is not None and k[1] is None and monitor.sim_time >= k[0]:
+                    kill(name)
+                    k[1] = time.monotonic()
+                if k[1] is not None and k[0] is not None and time.monotonic() - k[1] > RESTART_AFTER:
+                    restart(name)
+                    k[0] = None
             if sim_wall0 is None and monitor.sim_time > 0.0:
                 sim_wall0 = (time.monotonic(), monitor.sim_time)
                 cpu0 = {**_cpu_seconds(procs), "tt-bringup": time.process_time()}
-            dead = [n for n, p in procs.items() if p.poll() is not None
-                    and not (n in kills and kills[n][1] is not None and kills[n][0] is not None)]
+            dead = [n for n, p in procs.items() if p.poll() is not None and n not in down]
             if dead:
                 outcome = f"node_died: {', '.join(dead)}"
                 for name in dead:        # its last line says why (lifecycle_manager: the node that failed)

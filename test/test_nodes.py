@@ -266,42 +266,63 @@ def test_planner_brakes_on_a_stale_pose_and_resumes(tmp_path):
     assert code == 0, log
 
 
+class _FarGoal:
+    """The planner on short_goal.yaml with a stand-in sim; once it has tracked for a second, a new
+    /goal_pose 50 m away: a long route (the 180-stage problem), whose solve outlasts a tick on any
+    machine. ``status``: every nmpc/status; ``before``: the index of the first after the goal."""
+
+    def __init__(self, tmp_path, lockstep: bool, **overrides):
+        dom = domain_id()
+        self.probe = Probe(dom)
+        self.status = []
+        self.probe.node.create_subscription(DiagnosticArray, "/nmpc/status",
+                                            lambda m: self.status.append(_values(m)), 100)
+        goal_pub = self.probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
+        self.stand_in = _StandIn(self.probe, lockstep=lockstep)
+        self.log = tmp_path / "planner.log"
+        self.proc = start("nmpc_planner", dom,
+                          *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
+                                     route_lockstep=lockstep, **overrides), log=self.log)
+        try:
+            while not any(s.get("mode") == "track" for s in self.status):   # the first route, then tracking
+                self.stand_in.advance(self.stand_in.t + 0.5)
+                assert self.stand_in.t < 60.0, "the planner never started tracking"
+            # a second of tracking first: without input lockstep the stand-in can outpace the planner's
+            # first ticks (a deadline missed at the start); what follows the goal is what the tests look at
+            self.stand_in.advance(self.stand_in.t + 1.0)
+            self.probe.spin_for(0.3)
+            self.before, self.t_goal = len(self.status), self.stand_in.t
+            goal_pub.publish(pose_stamped("map", self.stand_in.t, 40.0, 30.0, 0.0))
+        except BaseException:
+            self.close()
+            raise
+
+    def pending(self) -> bool:
+        """The new route's solve has started (a status since the goal says so)."""
+        return any(s.get("route_pending") == "yes" for s in self.status[self.before:])
+
+    def close(self) -> int:
+        code = stop(self.proc)
+        self.probe.close()
+        return code
+
+
 def _goal_mid_mission(tmp_path, lockstep: bool, **overrides):
-    """The planner on short_goal.yaml, a stand-in sim; once it tracks, a new /goal_pose 50 m away.
-    Returns (the last status before the goal and all after it, commanded tick stamps, sim time of
-    the goal, end time, log)."""
-    dom = domain_id()
-    probe = Probe(dom)
-    status = []
-    probe.node.create_subscription(DiagnosticArray, "/nmpc/status", lambda m: status.append(_values(m)), 100)
-    goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
-    stand_in = _StandIn(probe, lockstep=lockstep)
-    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
-                                                 route_lockstep=lockstep, **overrides),
-                 log=tmp_path / "planner.log")
+    """:class:`_FarGoal` until the new route is in place. Returns (the last status before the goal and
+    all after it, commanded tick stamps, sim time of the goal, end time, log)."""
+    far = _FarGoal(tmp_path, lockstep, **overrides)
+    stand_in, status = far.stand_in, far.status
     try:
-        while not any(s.get("mode") == "track" for s in status):   # the first route, then tracking
-            stand_in.advance(stand_in.t + 0.5)
-            assert stand_in.t < 60.0, "the planner never started tracking"
-        # a second of tracking first: without input lockstep the stand-in can outpace the planner's first
-        # ticks (a deadline missed at the start); what follows the goal is what these tests look at
-        stand_in.advance(stand_in.t + 1.0)
-        probe.spin_for(0.3)
-        before, t_goal = len(status), stand_in.t
-        # a long route (over 48 m: the 180-stage problem), so its solve outlasts a tick on any machine
-        goal_pub.publish(pose_stamped("map", stand_in.t, 40.0, 30.0, 0.0))
-        while not any(s.get("route_pending") == "yes" for s in status[before:]) or status[-1].get(
-                "route_pending") != "no":
+        while not far.pending() or status[-1].get("route_pending") != "no":
             stand_in.advance(stand_in.t + 0.2)
             assert stand_in.t < 120.0, "the new route was never installed"
         stand_in.advance(stand_in.t + 0.6)
-        probe.spin_for(0.5)
+        far.probe.spin_for(0.5)
     finally:
-        code = stop(proc)
-        probe.close()
-    log = (tmp_path / "planner.log").read_text()
+        code = far.close()
+    log = far.log.read_text()
     assert code == 0, log
-    return status[before - 1:], stand_in.answered, t_goal, stand_in.t, log
+    return status[far.before - 1:], stand_in.answered, far.t_goal, stand_in.t, log
 
 
 def test_planner_plans_a_new_goal_route_off_the_control_thread(tmp_path):
@@ -376,29 +397,27 @@ def _bringup(out, *args):
 TIMING = {"solve_time_ms", "real_time_factor", "cpu_s_per_sim_s", "diagnostics", "missed_deadlines"}
 
 
-def test_bringup_survives_a_stalled_localizer_and_the_run_repeats(tmp_path):
-    """A stall of the localizer's output (every pose of 1.5 s dropped by a relay): the planner notices
-    it and holds still meanwhile. Run twice, every mission figure is the same to the bit: what a relay
-    drops is announced on lockstep/withheld, so no tick waits it out for a wall-clock time."""
-    first = _bringup(tmp_path / "stall", "--fault", "stall_localizer:1.5@3")
-    assert first["success"] and first["collisions"] == 0
-    assert first["stale_ticks"] >= 3          # it noticed the stall and held still meanwhile
-    assert first["faults"][0]["kind"] == "stall_localizer"
-    second = _bringup(tmp_path / "again", "--fault", "stall_localizer:1.5@3")
-    differ = {k: (v, second.get(k)) for k, v in first.items() if k not in TIMING and v != second.get(k)}
-    assert not differ, differ
-
-
-def test_bringup_survives_perception_killed_and_restarted(tmp_path):
-    out = tmp_path / "kill"
-    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(out), "--fault", "kill_perception:3",
+def test_bringup_survives_a_stalled_localizer_and_a_killed_perception_and_the_run_repeats(tmp_path):
+    """The localizer's output stalled (every pose of 1.5 s dropped by a relay): the planner notices it
+    and holds still meanwhile; perception killed at 6 s and restarted 2 s of sim time later (the
+    simulation holds where it is killed and restarted): it still reports the post. Run twice, every
+    mission figure is the same to the bit: what a relay drops is announced on lockstep/withheld, and
+    the kill and the restart fall between the same two messages."""
+    faults = ("--fault", "stall_localizer:1.5@3", "--fault", "kill_perception:6")
+    res = subprocess.run([str(BIN / "tt-bringup"), str(SHORT), "--out", str(tmp_path / "faults"), *faults,
                           "--wall-timeout", "300", "--domain-id", str(domain_id())], capture_output=True, text=True,
                          timeout=420, env=env_for(0))
-    metrics = json.loads((out / "metrics.json").read_text())
-    assert "perception killed at sim" in res.stdout and "perception restarted" in res.stdout, res.stdout[-3000:]
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert metrics["success"] and metrics["collisions"] == 0
-    assert metrics["obstacles_detected"] == 1                  # perception reported the post
+    for line in ("perception killed at sim 6.1 s", "perception restarted at sim 8.1 s"):
+        assert line in res.stdout, res.stdout[-3000:]
+    first = json.loads((tmp_path / "faults" / "metrics.json").read_text())
+    assert first["success"] and first["collisions"] == 0
+    assert first["stale_ticks"] >= 3          # it noticed the stall and held still meanwhile
+    assert [f["kind"] for f in first["faults"]] == ["stall_localizer", "kill_perception"]
+    assert first["obstacles_detected"] == 1                  # perception reported the post
+    second = _bringup(tmp_path / "again", *faults)
+    differ = {k: (v, second.get(k)) for k, v in first.items() if k not in TIMING and v != second.get(k)}
+    assert not differ, differ
 
 
 def test_bringup_rejects_a_bad_fault_before_writing_anything(tmp_path):
@@ -789,32 +808,18 @@ def test_the_planner_stopped_in_the_middle_of_a_route_optimisation_exits_0(tmp_p
     stretches it)."""
     import time
 
-    dom = domain_id()
-    probe = Probe(dom)
-    status = []
-    probe.node.create_subscription(DiagnosticArray, "/nmpc/status", lambda m: status.append(_values(m)), 100)
-    goal_pub = probe.node.create_publisher(PoseStamped, "/goal_pose", 10)
-    stand_in = _StandIn(probe, lockstep=True)
-    log = tmp_path / "planner.log"
-    proc = start("nmpc_planner", dom, *node_args("nmpc_planner", ROOT / "test" / "data" / "short_goal.yaml", tmp_path,
-                                                 route_lockstep=True), log=log)
+    far = _FarGoal(tmp_path, lockstep=True)
     try:
-        while not any(s.get("mode") == "track" for s in status):
-            stand_in.advance(stand_in.t + 0.5)
-            assert stand_in.t < 60.0, "the planner never started tracking"
-        before = len(status)
-        goal_pub.publish(pose_stamped("map", stand_in.t, 40.0, 30.0, 0.0))
-        while not any(s.get("route_pending") == "yes" for s in status[before:]):
-            stand_in.advance(stand_in.t + 0.05)
-            assert stand_in.t < 120.0, "the new route never started"
+        while not far.pending():
+            far.stand_in.advance(far.stand_in.t + 0.05)
+            assert far.stand_in.t < 120.0, "the new route never started"
         sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        code = proc.wait(timeout=120)
+        far.proc.send_signal(signal.SIGINT)
+        code = far.proc.wait(timeout=120)
         took = time.monotonic() - sent
     finally:
-        stop(proc)
-        probe.close()
-    text = log.read_text()
+        far.close()
+    text = far.log.read_text()
     print(f"the planner stopped {took:.2f} s after SIGINT, mid route optimisation")
     assert code == 0, (code, text[-2000:])
     assert "Traceback" not in text, text[-2000:]

@@ -235,7 +235,6 @@ class NmpcPlannerNode(ManagedNode):
         self.obstacle_history: collections.deque = collections.deque(maxlen=20)   # (stamp, static, moving)
         self._tick_pose = None
         self._tick_obstacles_stamp = None
-        self._inputs_lost: set[str] = set()
         self.path_msg: ReferencePath | None = None
         self.goal_msg: Goal | None = None
         self._listen_lock = threading.Lock()
@@ -653,15 +652,14 @@ class NmpcPlannerNode(ManagedNode):
         if self.pose is not None:
             checks["pose"] = lambda: settled(("ndt_pose", "points_raw"), lambda: self.pose[0])
         if self.perceived and self._newest_obstacles() > -math.inf:
-            checks["obstacles"] = lambda: settled(("points_raw",), self._newest_obstacles)
-        # an input that timed out (its producer stalled or died) is not waited for again until it is back
-        self._inputs_lost -= {name for name, ok in checks.items() if ok()}
-        waited = {name: ok for name, ok in checks.items() if name not in self._inputs_lost}
+            checks["obstacles"] = lambda: settled(("points_raw", OBJECTS_TOPIC.rsplit("/", 1)[-1]),
+                                                  self._newest_obstacles)
+        # an input that does not come (its producer died) is waited for at every tick: which tick it
+        # comes back at is then the same in every run (a tick that skipped it would take it, or not)
         with self._inputs_cv:
-            arrived = self._inputs_cv.wait_for(lambda: all(ok() for ok in waited.values()), self.input_wait)
+            arrived = self._inputs_cv.wait_for(lambda: all(ok() for ok in checks.values()), self.input_wait)
         if not arrived:
             self.input_timeouts += 1
-            self._inputs_lost |= {name for name, ok in waited.items() if not ok()}
         newest = lambda history, stamp_of: max((h for h in list(history) if stamp_of(h) <= scan + 1e-6),  # noqa: E731
                                                key=stamp_of, default=None)
         self._tick_pose = newest(self.pose_history, lambda h: h[0])

@@ -29,7 +29,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, PointCloud2
-from std_msgs.msg import UInt32
+from std_msgs.msg import Header, UInt32
 from tf2_msgs.msg import TFMessage
 
 from sim_bridge.geometry import load_world
@@ -42,7 +42,7 @@ from rclpy.parameter import Parameter
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle, obstacle_triples
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
-from tt_common.ros.lockstep import ScanAnswers, Withheld
+from tt_common.ros.lockstep import HELD_TOPIC, RESUME_TOPIC, ScanAnswers, Withheld
 from tt_common.ros.conversions import cloud_msg, pose_stamped, quat_from_yaw, seconds_of, stamp_of
 from sim_bridge.odometry import WheelOdometry
 from sim_bridge.world import PhysicsConfig, SimWorld
@@ -94,6 +94,9 @@ class SimBridge(LeanNode):
                                      "(an evaluation monitor that must not miss the start)", low=0, high=100)
         self.startup_scan_subscribers = d("startup_scan_subscribers", 0, "... and until points_raw has this many "
                                           "(a recorder that must not miss the first scans)", low=0, high=100)
+        self.holds = sorted(d("hold_at", Parameter.Type.DOUBLE_ARRAY, "in lockstep, sim times [s] at which the "
+                              "simulation stops before its scan, announces it on lockstep/held and waits for "
+                              "lockstep/resume (tt-bringup kills and restarts a node there); unset = none") or [])
         self.step_period = d("step_period", 0.01, "sim step between publications [s]", low=0.001, high=0.1)
         physics_dt = d("physics_dt", 0.005, "fixed physics step [s]", low=1e-4, high=0.05)
         self.cmd_timeout = d("cmd_timeout", 0.5, "a command older than this (sim time) brakes [s]", low=0.01,
@@ -167,6 +170,10 @@ class SimBridge(LeanNode):
         self._published_collisions = -1
         self._executor = None
         self._last_out: dict = {}
+        self.pub_held = self.create_publisher(Header, HELD_TOPIC, LATCHED)
+        self.resumed = -math.inf
+        self.create_subscription(Header, RESUME_TOPIC, lambda m: setattr(self, "resumed", max(
+            self.resumed, seconds_of(m.stamp))), LATCHED)
         self.get_logger().info(f"world {world.name!r}: {len(world.cylinders)} cylinders, {len(world.boxes)} boxes; "
                                f"lidar {self.sim.lidar.n_rays} rays at {lidar.rate_hz} Hz ({self.lidar_backend})")
 
@@ -255,6 +262,8 @@ class SimBridge(LeanNode):
             # the scan is cast first: in lockstep that overlaps the consumers' work on the last one
             if self._executor is not None and self.sync_sensors and self.lockstep and not self.realtime:
                 self._wait_for_sensors(self._executor)
+                if self.holds and self.holds[0] <= t + 0.5 * self.step_period:
+                    self._hold(self._executor, self.holds.pop(0), t)
             self._out(self.pub_points, cloud)
             self.last_scan = t
         if sim.collision_events != self._published_collisions:
@@ -305,6 +314,15 @@ class SimBridge(LeanNode):
         level = WARN if self.sim.braking or self.sim.collision_events else OK
         message = "collision" if self.sim.collision_events else ("braking" if self.sim.braking else "running")
         self.diagnostics.update(t, level, message, values)
+
+    def _hold(self, executor, at: float, t: float) -> None:
+        """Stop before the scan of ``t`` (every consumer has answered the last one), say so on
+        lockstep/held and wait for lockstep/resume of ``at``, re-sending the last messages meanwhile (a
+        node started during the hold gets the last scan, and answers it, before the next goes out)."""
+        self.get_logger().info(f"held at sim {t:.2f} s")
+        self.pub_held.publish(Header(stamp=stamp_of(at)))
+        if not self._spin_until(executor, lambda: self.resumed >= at - 1e-6, self.startup_timeout, republish=0.5):
+            self.get_logger().warn(f"no lockstep/resume of the hold at {at:.2f} s within startup_timeout; going on")
 
     def _spin_until(self, executor, predicate, wall_timeout: float, republish: float | None = None) -> bool:
         deadline = time.monotonic() + wall_timeout

@@ -14,6 +14,12 @@ from std_msgs.msg import Header
 from tt_common.ros.conversions import seconds_of
 from tt_common.topics import SCAN_DONE_TOPIC, WITHHELD_TOPIC
 
+HELD_TOPIC = "/lockstep/held"
+"""The simulation's hold (``std_msgs/Header``, latched: the hold's sim time), before a scan, for a
+kill fault of tt-bringup; it goes on at ``RESUME_TOPIC`` of that time."""
+RESUME_TOPIC = "/lockstep/resume"
+"""tt-bringup's word that the simulation held at the stamp's sim time may go on."""
+
 
 class ScanDone:
     """A consumer's side: ``publish(stamp)`` answers the scan of that stamp."""
@@ -31,10 +37,13 @@ class ScanAnswers:
 
     def __init__(self, node, topic: str = SCAN_DONE_TOPIC):
         self.newest: dict[str, float] = {}
+        self.count: dict[str, int] = {}
+        """Answers heard from each consumer."""
         node.create_subscription(Header, topic, self._on_answer, 50)
 
     def _on_answer(self, msg: Header) -> None:
         self.newest[msg.frame_id] = max(self.newest.get(msg.frame_id, -math.inf), seconds_of(msg.stamp))
+        self.count[msg.frame_id] = self.count.get(msg.frame_id, 0) + 1
 
     def has(self, who: str, t: float) -> bool:
         """Whether ``who`` has answered the scan stamped ``t`` [s] (or a later one)."""
