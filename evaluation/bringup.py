@@ -462,6 +462,12 @@ class Monitor:
                  or str(s.get("mission", "")).startswith("failed")]
         return min(ended) if ended else math.inf
 
+    def final_mission(self) -> str:
+        """The mission's text at the tick that ended it (what the planner says after that depends on how
+        long this monitor stayed: a pose gone stale after the goal), else the latest."""
+        t = self.end_tick()
+        return next((s["mission"] for s in self.status if s.get("t") == t and "mission" in s), self.mission)
+
     def wait_for_end_state(self, timeout: float = 10.0) -> None:
         """Spin until the ground truth one control period after the ending tick has arrived (the last
         state of the run's log) and, once the localizer has spoken, its pose of the last scan at or
@@ -995,7 +1001,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             "cpu_s_per_sim_s": {n: round((cpu1[n] - cpu0[n]) / sim_span, 4) for n in cpu1
                                 if n in cpu0 and cpu1[n] >= cpu0[n] and sim_span > 0},
             "realtime": bool(args.realtime), "recorded": bool(args.record), "exit_codes": codes,
-            "mission": monitor.mission,
+            "mission": monitor.final_mission(),
             "faults": [dataclasses.asdict(f) for f in faults],
             "diagnostics": monitor.diagnostics,
         })

@@ -393,8 +393,10 @@ def _bringup(out, *args):
     return json.loads((out / "metrics.json").read_text())
 
 
-# what a run measures of the machine, not of the mission (missed_deadlines: solves longer than a tick)
-TIMING = {"solve_time_ms", "real_time_factor", "cpu_s_per_sim_s", "diagnostics", "missed_deadlines"}
+# what a run measures of the machine, not of the mission (missed_deadlines: solves longer than a tick;
+# maneuver_time_s: the wall time of the first planning)
+TIMING = {"solve_time_ms", "real_time_factor", "cpu_s_per_sim_s", "diagnostics", "missed_deadlines",
+          "maneuver_time_s"}
 
 
 def test_bringup_survives_a_stalled_localizer_and_a_killed_perception_and_the_run_repeats(tmp_path):
