@@ -38,7 +38,7 @@ from evaluation.scenario import Scenario, load_scenario
 from nmpc_planner.ocp import NmpcSettings
 from tt_common.resources import find_executable, package_share
 from tt_common.stack import managed_names, param_files, stack_nodes
-from tt_common.topics import DEFAULT_RECORD
+from tt_common.topics import DEFAULT_RECORD, OBJECTS_TOPIC
 
 FAULTS = ("drop_pose", "drop_points", "delay_pose", "pose_noise", "stall_localizer", "kill_localizer",
           "kill_perception")
@@ -53,8 +53,7 @@ RELAYED = {"drop_pose": "/ndt_pose", "delay_pose": "/ndt_pose", "pose_noise": "/
 
 KILLED = {"kill_localizer": "ndt_localizer", "kill_perception": "perception"}
 """The faults that kill a node, and the node."""
-KILLED_OUTPUTS = {"ndt_localizer": ("/ndt_pose", "/detection/lidar_detector/objects"),
-                  "perception": ("/detection/lidar_detector/objects",)}
+KILLED_OUTPUTS = {"ndt_localizer": ("/ndt_pose", "/" + OBJECTS_TOPIC), "perception": ("/" + OBJECTS_TOPIC,)}
 """What the planner misses while a node is down (perception drops the scans of a missing lidar pose)."""
 RESTART_AFTER = 2.0
 """A killed node is restarted this long after it was killed [s]: of sim time in lockstep, of wall time
@@ -243,7 +242,7 @@ class Monitor:
         from tt_common.topics import OBJECTS_TOPIC
         from tt_common.ros.conversions import (moving_from_markers, obstacles_from_markers, pose_xy_yaw, seconds_of,
                                                stamp_of)
-        from tt_common.topics import SCAN_DONE_TOPIC
+        from tt_common.topics import HELD_TOPIC, RESUME_TOPIC, SCAN_DONE_TOPIC
 
         from tt_common.ros.node import LeanNode, make_executor
 
@@ -284,11 +283,11 @@ class Monitor:
         self._gt_sub = None
         self._made = time.monotonic()
         from std_msgs.msg import Header
-        from tt_common.ros.lockstep import HELD_TOPIC, RESUME_TOPIC, ScanAnswers, WithheldNotice
+        from tt_common.ros.lockstep import ScanAnswers, WithheldNotice
         self.held: float | None = None
         """Sim time of the simulation's latest hold (lockstep/held; kill faults in lockstep)."""
-        n.create_subscription(Header, HELD_TOPIC, lambda m: setattr(self, "held", seconds_of(m.stamp)), LATCHED)
-        self._resume = n.create_publisher(Header, RESUME_TOPIC, LATCHED)
+        n.create_subscription(Header, "/" + HELD_TOPIC, lambda m: setattr(self, "held", seconds_of(m.stamp)), LATCHED)
+        self._resume = n.create_publisher(Header, "/" + RESUME_TOPIC, LATCHED)
         self._header, self._stamp_of = Header, stamp_of
         self.answers = ScanAnswers(n, "/" + SCAN_DONE_TOPIC)
         self._withheld = WithheldNotice(n)
@@ -632,7 +631,7 @@ def put_param(tree: dict, name: str, value) -> None:
     tree[parts[-1]] = value
 
 
-def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, list[Path]]:
+def _write_params(out: Path, scenario: Scenario, args, faults=(), holds=None) -> dict[str, list[Path]]:
     pdir = out / "params"
     pdir.mkdir(parents=True, exist_ok=True)
     csv = None
@@ -654,8 +653,7 @@ def _write_params(out: Path, scenario: Scenario, args, faults=()) -> dict[str, l
     if args.record and not any(f.kind == "drop_points" for f in faults):   # localizer, perception, recorder
         params["sim_bridge"]["startup_scan_subscribers"] = 3
     params["lifecycle_manager"] = {}
-    holds = {} if args.realtime else kill_holds(faults, 1.0 / _lidar_rate(), scenario.settings.dt)
-    if holds:
+    if holds:       # kill_holds
         params["sim_bridge"]["hold_at"] = sorted(holds)
     for node, name, value in getattr(args, "set", ()):
         put_param(params[node], name, value)
@@ -820,7 +818,11 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     bag = out / "bag"
     if args.record and bag.exists():
         shutil.rmtree(bag)
-    params = _write_params(out, scenario, args, faults)
+    scan_period = 1.0 / _lidar_rate()
+    # in lockstep the simulation holds where a node is killed and restarted; in real time it is killed
+    # once the sim passes the time and restarted RESTART_AFTER wall seconds later
+    holds = {} if args.realtime else kill_holds(faults, scan_period, scenario.settings.dt)
+    params = _write_params(out, scenario, args, faults, holds)
     env = dict(os.environ)
     if args.domain_id is None:
         from evaluation.domains import reserve_domain
@@ -852,11 +854,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                                                                            "use_sim_time": True}}}))
             procs["tt-record"] = _start("tt-record", rec, logs, env)
         remaps: dict[str, list[str]] = {}
-        # in lockstep the simulation holds where a node is killed and restarted (kill_holds); in real time
-        # it is killed once the sim passes the time and restarted RESTART_AFTER wall seconds later
-        kills: dict[str, list] = {}       # node -> [sim time to kill, wall time it was killed or None]
-        scan_period = 1.0 / _lidar_rate()
-        holds = {} if args.realtime else kill_holds(faults, scan_period, scenario.settings.dt)
+        kills: dict[str, list] = {}       # real time: node -> [sim time to kill, wall time it was killed or None]
         down: set[str] = set()            # killed, not restarted yet
         restarting: list = []             # (node, its scan answers before, wall time) the hold waits for
         resume_at = None
@@ -887,6 +885,26 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         print(f"tt-bringup: {len(procs)} processes on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; logs in {logs}")
         from evaluation.progress import Progress
         progress = Progress(scenario.max_time, scenario.name, unit=" s sim", stream=sys.stdout, every=10.0)
+
+        def restart(name: str) -> None:
+            files = list(params[name])
+            if name == "ndt_localizer":       # restarted from its last pose
+                last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
+                rfile = out / "params" / "ndt_localizer_restart.yaml"
+                rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
+                    "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
+                files.append(rfile)
+            # without MANAGED: back to active by itself (the lifecycle_manager has done its bring-up)
+            procs[name] = _start(name, files, logs, env, remaps.get(name, []), mode="a")
+            down.discard(name)
+            progress.write(f"tt-bringup: fault: {name} restarted at sim {monitor.sim_time:.1f} s")
+
+        def kill(name: str) -> None:
+            procs[name].kill()
+            procs[name].wait()
+            down.add(name)
+            progress.write(f"tt-bringup: fault: {name} killed at sim {monitor.sim_time:.1f} s")
+
         while True:
             monitor.spin(0.05)
             if args.navigate:
@@ -894,25 +912,6 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             if args.goal_pose and not monitor.goal_sent and monitor.send_goal_pose():
                 progress.write(f"tt-bringup: goal sent on /goal_pose: ({scenario.goal.x:.2f}, {scenario.goal.y:.2f}, "
                                f"{scenario.goal.yaw:.3f})")
-            def restart(name: str) -> None:
-                files = list(params[name])
-                if name == "ndt_localizer":       # restarted from its last pose
-                    last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
-                    rfile = out / "params" / "ndt_localizer_restart.yaml"
-                    rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
-                        "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))
-                    files.append(rfile)
-                # without MANAGED: back to active by itself (the lifecycle_manager has done its bring-up)
-                procs[name] = _start(name, files, logs, env, remaps.get(name, []), mode="a")
-                down.discard(name)
-                progress.write(f"tt-bringup: fault: {name} restarted at sim {monitor.sim_time:.1f} s")
-
-            def kill(name: str) -> None:
-                procs[name].kill()
-                procs[name].wait()
-                down.add(name)
-                progress.write(f"tt-bringup: fault: {name} killed at sim {monitor.sim_time:.1f} s")
-
             if monitor.held is not None and monitor.held in holds:
                 resume_at = monitor.held
                 for name, action, back in holds.pop(resume_at):

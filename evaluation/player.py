@@ -40,6 +40,8 @@ from tt_common.topics import BY_NAME, RAW_SENSORS, SCAN_DONE_TOPIC
 
 STACK_NODES = ("ndt_localizer", "perception", "nmpc_planner")
 """What ``--stack`` replays: the nodes between the sensors and the commands."""
+SCAN_CONSUMERS = STACK_NODES[:2]
+"""The replayed nodes that answer each scan (lockstep/scan_done)."""
 STACK_INPUTS = ("/global_path", "/goal_pose", "/speed_limit", "/initialpose")
 """The planner's and localizer's inputs besides the sensors, played with ``--stack`` when in the bag."""
 
@@ -79,18 +81,30 @@ def stack_commands(run: Path) -> dict[str, list[str]]:
     return commands
 
 
+def _ns(stamp) -> int:
+    """A builtin_interfaces Time in nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _without_map_tf(msg, args):
+    """A /tf message without the transforms from the map frame (the replayed localizer publishes its
+    own) unless ``--keep-map-tf``; None when nothing is left."""
+    if not args.keep_map_tf:
+        msg.transforms = [tf for tf in msg.transforms if tf.header.frame_id != args.map_frame]
+    return msg if msg.transforms else None
+
+
 def _order_key(topic: str, msg, bag_ns: int) -> int:
     """When a message goes out in a stack replay [ns]: a sensor's own stamp (the clock's time, the newest
     transform's), latched topics first, the other inputs at the time they were recorded."""
     if topic == "/clock":
-        return msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+        return _ns(msg.clock)
     if topic in BY_NAME and BY_NAME[topic].qos == "latched":
         return -1
     if topic == "/tf":
-        return max((tf.header.stamp.sec * 1_000_000_000 + tf.header.stamp.nanosec for tf in msg.transforms),
-                   default=bag_ns)
+        return max((_ns(tf.header.stamp) for tf in msg.transforms), default=bag_ns)
     if topic in RAW_SENSORS and hasattr(msg, "header"):
-        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        return _ns(msg.header.stamp)
     return bag_ns
 
 
@@ -187,10 +201,8 @@ def _play(args, reader, in_bag: dict, topics: Sequence[str]) -> int:
                 if ahead > 0:
                     player.spin_until(lambda: False, ahead)
             msg = deserialize_message(raw, player.classes[conn.topic])
-            if conn.topic == "/tf" and not args.keep_map_tf:
-                msg.transforms = [tf for tf in msg.transforms if tf.header.frame_id != args.map_frame]
-                if not msg.transforms:
-                    continue
+            if conn.topic == "/tf" and _without_map_tf(msg, args) is None:
+                continue
             player.pubs[conn.topic].publish(msg)
             counts[conn.topic] += 1
             if conn.topic == "/points_raw" and args.rate == 0:
@@ -218,13 +230,13 @@ def _play_stack(args, reader, in_bag: dict, commands: dict[str, list[str]], logs
     from tt_common.ros.qos import LATCHED, QOS
 
     topics = [t for t in (*RAW_SENSORS, *STACK_INPUTS) if t in in_bag]
-    ms = lambda ns: int(round(ns / 1e6))  # noqa: E731
+    ms = lambda stamp: int(round(_ns(stamp) / 1e6))  # noqa: E731   tick stamps as ms keys
     recorded: dict[int, tuple[float, float]] = {}
     messages = []
     for conn, stamp, raw in reader.messages(connections=[in_bag[t] for t in (*topics, "/ctrl_raw")]):
         if conn.topic == "/ctrl_raw":
             cmd = deserialize_message(raw, AckermannDriveStamped)
-            recorded[ms(cmd.header.stamp.sec * 1_000_000_000 + cmd.header.stamp.nanosec)] = (
+            recorded[ms(cmd.header.stamp)] = (
                 cmd.drive.speed, cmd.drive.steering_angle)
         else:
             messages.append((conn.topic, stamp, raw))
@@ -233,15 +245,13 @@ def _play_stack(args, reader, in_bag: dict, commands: dict[str, list[str]], logs
     decoded = []
     for topic, stamp, raw in messages:
         msg = deserialize_message(raw, player.classes[topic])
-        if topic == "/tf" and not args.keep_map_tf:
-            msg.transforms = [tf for tf in msg.transforms if tf.header.frame_id != args.map_frame]
-            if not msg.transforms:
-                continue
+        if topic == "/tf" and _without_map_tf(msg, args) is None:
+            continue
         decoded.append((_order_key(topic, msg, stamp), topic, msg))
     decoded.sort(key=lambda m: m[0])      # stable: messages of one stamp keep the order they were recorded in
     replayed: dict[int, tuple[float, float]] = {}
     player.node.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: replayed.__setitem__(
-        ms(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec), (m.drive.speed, m.drive.steering_angle)),
+        ms(m.header.stamp), (m.drive.speed, m.drive.steering_angle)),
         QOS["reliable"])
     mission = {"text": ""}
     player.node.create_subscription(String, "/nmpc/mission", lambda m: mission.__setitem__("text", m.data), LATCHED)
@@ -258,7 +268,7 @@ def _play_stack(args, reader, in_bag: dict, commands: dict[str, list[str]], logs
             # in this process group: a Ctrl-C or a SIGTERM to the group reaches them too
             with open(logs / f"{node}.log", "w") as log:
                 procs[node] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
-        player.wait_for_nodes(["ndt_localizer", "perception"], args.startup_timeout)
+        player.wait_for_nodes(SCAN_CONSUMERS, args.startup_timeout)
         if not player.spin_until(lambda: mission["text"] not in ("", "inactive"), args.startup_timeout):
             dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
             raise _ReplayError(f"the planner is not active after {args.startup_timeout} s"
@@ -282,7 +292,7 @@ def _play_stack(args, reader, in_bag: dict, commands: dict[str, list[str]], logs
                 next_tick += 1
             player.pubs[topic].publish(msg)
             if topic == "/points_raw":
-                player.scan_answered(msg, ("ndt_localizer", "perception"), args.timeout, args.startup_timeout)
+                player.scan_answered(msg, SCAN_CONSUMERS, args.timeout, args.startup_timeout)
             else:
                 player.executor.spin_once(timeout_sec=0.0)
         for k in ticks[next_tick:]:

@@ -20,8 +20,8 @@ import numpy as np
 
 from nmpc_planner import transient
 from nmpc_planner.mission import Mission
-from nmpc_planner.model import hitch_rate_per_metre, steady_hitch, steady_steer
-from nmpc_planner.path import ReferencePath
+from nmpc_planner.model import hitch_rate_per_metre
+from nmpc_planner.path import ReferencePath, hitch_and_steer
 from nmpc_planner.ocp import NmpcSettings
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
@@ -83,8 +83,7 @@ def path_limits(vehicle: VehicleParams, settings: NmpcSettings, path: ReferenceP
     A path that carries its own hitch and steering (a planned, feasible trajectory) is not checked."""
     if path.hitch is not None and path.steer is not None:
         return []
-    hitch = np.array([steady_hitch(direction * k, vehicle) for k in path.curvature])
-    steer = np.array([steady_steer(h, vehicle) for h in hitch])
+    hitch, steer = hitch_and_steer(path, vehicle, direction)
     warnings = []
     for name, values, allowed, limit in (
             ("hitch", hitch, settings.hitch_max - settings.hitch_margin, "planner.hitch_max - planner.hitch_margin"),
@@ -109,12 +108,14 @@ the same bound as on ``dt`` to the millimetre, in 2 s instead of 24-35 s."""
 
 
 def curvature_changes(vehicle: VehicleParams, settings: NmpcSettings, path: ReferencePath,
-                      direction: int) -> list[tuple[float, float, float]]:
+                      direction: int, hitch: np.ndarray | None = None) -> list[tuple[float, float, float]]:
     """The stretches ``(s_from, s_to, ratio)`` [m] of ``path`` where its steady hitch, over a trailer
     length, changes faster per metre than the hitch turns with the wheels at ``steering_max``
     (``ratio`` the most it asks, as a multiple of that), overlapping stretches merged. The last
-    trailer length is left out: the mission ends there, and a path's end bends its curvature."""
-    hitch = transient.steady_hitches(path, vehicle, direction)
+    trailer length is left out: the mission ends there, and a path's end bends its curvature.
+    ``hitch``: the path's steady hitch per point, when the caller has it."""
+    if hitch is None:
+        hitch = transient.steady_hitches(path, vehicle, direction)
     window = vehicle.trailer_length
     last = path.index_at(max(0.0, path.length - window))
     ahead = np.array([path.index_at(min(s + window, path.length)) for s in path.s[:last]], dtype=int)
@@ -152,7 +153,7 @@ def change_bounds(vehicle: VehicleParams, settings: NmpcSettings, path: Referenc
     lead = 2.0 * (vehicle.tractor_wheelbase + vehicle.trailer_length + abs(vehicle.hitch_offset))
     hitch = transient.steady_hitches(path, vehicle, direction)
     out = []
-    for a, b, ratio in curvature_changes(vehicle, settings, path, direction):
+    for a, b, ratio in curvature_changes(vehicle, settings, path, direction, hitch):
         i0 = path.index_at(max(0.0, a - lead))
         start = np.array([*path.points[i0], path.heading[i0] + (0.0 if direction > 0 else math.pi), hitch[i0]])
         steps = int((min(path.length, b + lead) - path.s[i0]) / (s.speed_max * limits.dt))

@@ -94,6 +94,11 @@ name. The simulator's lockstep and ``tt-play`` wait on it before sending the nex
 WITHHELD_TOPIC = "lockstep/withheld"
 """A fault relay's notice, in lockstep, of a message it dropped or holds back (``std_msgs/Header``: the
 message's stamp; ``frame_id`` the topic, followed by `` until <sim s>`` when it is held until then)."""
+HELD_TOPIC = "lockstep/held"
+"""The simulation's hold (``std_msgs/Header``, latched: the hold's sim time), before a scan, for a
+kill fault of tt-bringup; it goes on at ``RESUME_TOPIC`` of that time."""
+RESUME_TOPIC = "lockstep/resume"
+"""tt-bringup's word that the simulation held at the stamp's sim time may go on."""
 BY_NAME = {t.name: t for t in TOPICS}
 DERIVED_CLOUDS = ("/filtered_points", "/points_no_ground", "/ndt/points_aligned")
 DEFAULT_RECORD = tuple(t.name for t in TOPICS if t.name not in DERIVED_CLOUDS)

@@ -802,9 +802,7 @@ class NmpcPlannerNode(ManagedNode):
             self._end_mission(t, f"failed: no_route: {exc}")
             return False
         except InfeasibleMission as exc:   # a curvature change of the path (path_change_limits)
-            self.rejected["path"] += 1
-            self.path_msg = None
-            self._end_mission(t, f"rejected: {exc}")
+            self._refuse(t, str(exc))
             return False
         self.planner.defer_routes = True
         m = self.planner.maneuver
@@ -845,15 +843,18 @@ class NmpcPlannerNode(ManagedNode):
             for warning in check_mission(self.vehicle, self.settings, state, mission):
                 self.get_logger().warn(f"mission accepted near its limits: {warning}")
         except InfeasibleMission as exc:
-            reason = str(exc)
-            self.rejected["path" if reason.startswith("path") else "goal"] += 1
-            if reason.startswith("path"):
-                self.path_msg = None
-            else:
-                self.goal_msg = self.goal_param = None
-            self._end_mission(t, f"rejected: {reason}")
+            self._refuse(t, str(exc))
             return False
         return True
+
+    def _refuse(self, t: float, reason: str) -> None:
+        """End a mission refused before it moves: the path or the goal it names is dropped."""
+        self.rejected["path" if reason.startswith("path") else "goal"] += 1
+        if reason.startswith("path"):
+            self.path_msg = None
+        else:
+            self.goal_msg = self.goal_param = None
+        self._end_mission(t, f"rejected: {reason}")
 
     def _end_mission(self, t: float, text: str) -> None:
         """The mission is over (refused, no route, stalled, canceled): stop, and wait for a new goal or

@@ -42,7 +42,8 @@ from rclpy.parameter import Parameter
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle, obstacle_triples
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
-from tt_common.ros.lockstep import HELD_TOPIC, RESUME_TOPIC, ScanAnswers, Withheld
+from tt_common.ros.lockstep import ScanAnswers, Withheld
+from tt_common.topics import HELD_TOPIC, RESUME_TOPIC
 from tt_common.ros.conversions import cloud_msg, pose_stamped, quat_from_yaw, seconds_of, stamp_of
 from sim_bridge.odometry import WheelOdometry
 from sim_bridge.world import PhysicsConfig, SimWorld
@@ -170,9 +171,9 @@ class SimBridge(LeanNode):
         self._published_collisions = -1
         self._executor = None
         self._last_out: dict = {}
-        self.pub_held = self.create_publisher(Header, HELD_TOPIC, LATCHED)
+        self.pub_held = self.create_publisher(Header, "/" + HELD_TOPIC, LATCHED)
         self.resumed = -math.inf
-        self.create_subscription(Header, RESUME_TOPIC, lambda m: setattr(self, "resumed", max(
+        self.create_subscription(Header, "/" + RESUME_TOPIC, lambda m: setattr(self, "resumed", max(
             self.resumed, seconds_of(m.stamp))), LATCHED)
         self.get_logger().info(f"world {world.name!r}: {len(world.cylinders)} cylinders, {len(world.boxes)} boxes; "
                                f"lidar {self.sim.lidar.n_rays} rays at {lidar.rate_hz} Hz ({self.lidar_backend})")

@@ -14,12 +14,6 @@ from std_msgs.msg import Header
 from tt_common.ros.conversions import seconds_of
 from tt_common.topics import SCAN_DONE_TOPIC, WITHHELD_TOPIC
 
-HELD_TOPIC = "/lockstep/held"
-"""The simulation's hold (``std_msgs/Header``, latched: the hold's sim time), before a scan, for a
-kill fault of tt-bringup; it goes on at ``RESUME_TOPIC`` of that time."""
-RESUME_TOPIC = "/lockstep/resume"
-"""tt-bringup's word that the simulation held at the stamp's sim time may go on."""
-
 
 class ScanDone:
     """A consumer's side: ``publish(stamp)`` answers the scan of that stamp."""
