@@ -8,11 +8,11 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper bound bench bench-start bench-stack fields goals fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper bound bench bench-start bench-stack fields goals courses rates fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
-$(VENV)/.installed: requirements.txt setup.py pyproject.toml scripts/setup_venv.sh scripts/build_interfaces.sh \
+$(VENV)/.installed: requirements.txt requirements-acados.txt setup.py pyproject.toml scripts/setup_venv.sh scripts/build_interfaces.sh \
 		interfaces/build-requirements.txt $(wildcard interfaces/*/msg/*.msg interfaces/*/action/*.action)
 	VENV=$(VENV) ./scripts/setup_venv.sh
 
@@ -86,6 +86,10 @@ fields: venv
 goals: venv
 	$(BATCH) config/suites/goals.yaml --out $(OUT)/goals
 
+# seeded random courses per vehicle preset, steering-only, on and off course: docs/results/courses.md
+courses: venv
+	$(BATCH) config/suites/courses.yaml --out $(OUT)/courses
+
 # the demo scenario under each fault: docs/results/faults.md
 faults: venv
 	$(BATCH) config/suites/faults.yaml --out $(OUT)/faults
@@ -93,6 +97,11 @@ faults: venv
 # path missions from starts off the steady state against the physical bound (about 6 min): docs/results/transients.md
 transients: venv
 	$(BIN)/tt-transients --report $(REPORTS)
+
+# the paper's circles with control steps at 5 / 12.5 / 25 / 50 Hz, the OCP on an equal grid and on
+# the paper's 0.2 s grid, side by side: docs/results/rates.md
+rates: venv
+	$(BIN)/python -m evaluation.rate_bench --report $(REPORTS)
 
 # the moving-obstacle missions, headless and full stack (about 3 min): docs/results/moving.md
 moving: venv

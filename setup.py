@@ -21,6 +21,7 @@ setup(
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/suites", glob("config/suites/*.yaml")),
         (f"share/{PACKAGE}/config/worlds", glob("config/worlds/*.yaml")),
+        (f"share/{PACKAGE}/config/vehicles", glob("config/vehicles/*.yaml")),
         (f"share/{PACKAGE}/config/maps", glob("config/maps/*")),
         (f"share/{PACKAGE}/config/waypoints", glob("config/waypoints/*")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*")),

@@ -29,10 +29,13 @@
     input_wait: 0.5                # with input_lockstep, the longest a tick waits for those inputs [wall s]
     # -- generated from NmpcSettings (python -m evaluation.config_files); a test checks it --
     planner:
-      dt: 0.2  # Sampling time [s]. (range [0.01, 2]; read-only)
-      horizon: 60  # Prediction horizon N [steps]. (range [2, 1000]; read-only)
+      dt: 0.2  # Sampling time of the OCP's grid [s]. (range [0.01, 2]; read-only)
+      horizon: 60  # Prediction horizon N [steps of dt]; ``horizon_time`` or ``horizon_distance`` set it instead. (range [2, 1000]; read-only)
+      horizon_time: 0.0  # The horizon as a duration [s]: when > 0, N = ceil(horizon_time / dt) and ``horizon`` is not used. (range [0, 3600]; read-only)
+      horizon_distance: 0.0  # The horizon as the travel at ``speed_max`` [m]: when > 0, N = ceil(horizon_distance / (speed_max dt)) and ``horizon`` is not used. Several trailer lengths keep a reversing trailer's swing in view. (range [0, 10000]; read-only)
+      control_period: 0.0  # Period of the control steps [s], at most ``dt``; 0 = ``dt``. Shorter: ``step()`` is called at this rate (the planner node's control rate) while the OCP keeps its grid of ``dt``; the first stage's rate limits are those of one control period and the warm start shifts by it. (range [0, 2]; read-only)
       shooting: multiple  # Transcription: ``multiple`` (default) or ``single`` shooting. (one of multiple, single; read-only)
-      solver: ipopt  # NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp`` (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP). (one of ipopt, fatrop, sqp, sqp_rti, rti; read-only)
+      solver: ipopt  # NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp`` (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP) or ``acados`` (the same OCP generated with acados, one SQP_RTI step with HPIPM per control step; multiple shooting; nmpc_planner.acados_backend). (one of ipopt, fatrop, sqp, sqp_rti, rti, acados; read-only)
       integrator: rk4  # Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's). (one of rk4, euler; read-only)
       integrator_substeps: 1  # Integrator steps per ``dt``. (range [1, 100]; read-only)
       mode: preview  # Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2). (one of preview, lookahead; read-only)

@@ -40,7 +40,7 @@ from evaluation.reports import cm
 
 MODES = ("headless", "fullstack")
 SUITE_KEYS = ("suite", "description", "mode", "timeout", "realtime", "record", "workers", "report", "cases")
-CASE_KEYS = ("scenario", "fields", "goals", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name",
+CASE_KEYS = ("scenario", "fields", "goals", "courses", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name",
              "goal_pose", "navigate")
 REPORT_KEYS = ("name", "title", "command", "summary")
 FAILED = ("crash", "wall_timeout")
@@ -134,6 +134,8 @@ def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dic
     """``fields: {seeds: [first, end), directions: [...]}`` (a seeded random obstacle field per seed and
     direction, :mod:`evaluation.fields`) or ``goals: {...}`` (a seeded random goal pose,
     :mod:`evaluation.goals`)."""
+    if kind == "courses":
+        return _course_cases(spec, where)
     if kind == "fields":
         from evaluation.fields import field as make
         allowed, label = ("forward", "backward"), "field"
@@ -143,12 +145,7 @@ def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dic
     if not isinstance(spec, Mapping):
         raise ConfigError(f"{where}: expected {{seeds: [first, end], directions: [{', '.join(allowed)}]}}")
     check_keys(spec, ("seeds", "directions"), where, required=("seeds",))
-    seeds = spec["seeds"]
-    if (not isinstance(seeds, list) or len(seeds) != 2 or not all(isinstance(s, int) and not isinstance(s, bool)
-                                                                    for s in seeds)
-            or not 0 <= seeds[0] < seeds[1] or seeds[1] - seeds[0] > CASES_MAX):
-        raise ConfigError(f"{where}.seeds: expected [first, end] integers with 0 <= first < end "
-                          f"(at most {CASES_MAX} seeds), got {seeds!r}")
+    seeds = _seeds(spec["seeds"], f"{where}.seeds")
     directions = spec.get("directions", ["forward", "backward"])
     if not isinstance(directions, list) or not directions or any(d not in allowed for d in directions):
         raise ConfigError(f"{where}.directions: expected a list of {' / '.join(allowed)}, got {directions!r}")
@@ -161,6 +158,52 @@ def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dic
     return out
 
 
+def _course_cases(spec: Any, where: str) -> list[tuple[str, dict, dict]]:
+    """``courses: {seeds: [first, end), directions: [...], offsets: [[m, deg, deg], ...], vehicle_params:
+    preset, speed: m/s}``: a seeded random course per seed, direction and start offset, driven
+    steering-only by the preset (:mod:`evaluation.courses`)."""
+    from evaluation.courses import course_case
+    from evaluation.scenario import preset_names
+
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"{where}: expected {{seeds: [first, end], directions: [...], offsets: [...], "
+                          f"vehicle_params: ..., speed: ...}}")
+    check_keys(spec, ("seeds", "directions", "offsets", "vehicle_params", "speed"), where, required=("seeds",))
+    seeds = _seeds(spec["seeds"], f"{where}.seeds")
+    directions = spec.get("directions", ["forward", "backward"])
+    if not isinstance(directions, list) or not directions or any(d not in ("forward", "backward") for d in directions):
+        raise ConfigError(f"{where}.directions: expected a list of forward / backward, got {directions!r}")
+    offsets = spec.get("offsets", [[0.0, 0.0, 0.0]])
+    if (not isinstance(offsets, list) or not offsets
+            or any(not isinstance(o, list) or len(o) != 3 or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                                                   for v in o) for o in offsets)):
+        raise ConfigError(f"{where}.offsets: expected a list of [lateral m, heading deg, hitch deg], got {offsets!r}")
+    preset = spec.get("vehicle_params", "paper")
+    if preset not in preset_names():
+        raise ConfigError(f"{where}.vehicle_params: one of {', '.join(preset_names())}, got {preset!r}")
+    speed = spec.get("speed")
+    if speed is not None:
+        speed = _positive(speed, f"{where}.speed")
+    out = []
+    for d in directions:
+        for offset in offsets:
+            for seed in range(*seeds):
+                data = course_case(seed, d, [float(v) for v in offset], preset, speed)
+                out.append((data["name"], data, {"course": data["name"], "seed": seed, "direction": d,
+                                                 "offset": "/".join(f"{float(v):g}" for v in offset),
+                                                 "vehicle_params": preset, "speed": data["speed"]}))
+    return out
+
+
+def _seeds(seeds: Any, where: str) -> tuple[int, int]:
+    if (not isinstance(seeds, list) or len(seeds) != 2 or not all(isinstance(s, int) and not isinstance(s, bool)
+                                                                    for s in seeds)
+            or not 0 <= seeds[0] < seeds[1] or seeds[1] - seeds[0] > CASES_MAX):
+        raise ConfigError(f"{where}: expected [first, end] integers with 0 <= first < end "
+                          f"(at most {CASES_MAX} seeds), got {seeds!r}")
+    return seeds[0], seeds[1]
+
+
 def _flag(value: Any, where: str) -> bool:
     if not isinstance(value, bool):
         raise ConfigError(f"{where}: expected true or false, got {value!r}")
@@ -170,10 +213,10 @@ def _flag(value: Any, where: str) -> bool:
 def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[Case]:
     where = f"{where}: cases[{i}]"
     if not isinstance(entry, Mapping):
-        raise ConfigError(f"{where}: expected a mapping with scenario:, fields: or goals:, got {entry!r}")
+        raise ConfigError(f"{where}: expected a mapping with scenario:, fields:, goals: or courses:, got {entry!r}")
     check_keys(entry, CASE_KEYS, where)
-    if sum(key in entry for key in ("scenario", "fields", "goals")) != 1:
-        raise ConfigError(f"{where}: give exactly one of scenario: (a name or a file), fields: and goals:")
+    if sum(key in entry for key in ("scenario", "fields", "goals", "courses")) != 1:
+        raise ConfigError(f"{where}: give exactly one of scenario: (a name or a file), fields:, goals: and courses:")
     mode = entry.get("mode", defaults["mode"])
     if mode not in MODES:
         raise ConfigError(f"{where}.mode: must be one of {', '.join(MODES)}, got {mode!r}")
@@ -189,7 +232,7 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
     navigate = _flag(entry.get("navigate", False), f"{where}.navigate")
     if navigate and (mode != "fullstack" or goal_pose):
         raise ConfigError(f"{where}.navigate: a navigate_to_pose goal needs mode: fullstack, and not goal_pose too")
-    seeded = next((key for key in ("fields", "goals") if key in entry), None)
+    seeded = next((key for key in ("fields", "goals", "courses") if key in entry), None)
     if seeded is not None:
         bases = _seeded_cases(entry[seeded], f"{where}.{seeded}", seeded)
     else:
@@ -486,6 +529,12 @@ def summary_goals(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
     return summary(rows)
 
 
+def summary_courses(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
+    from evaluation.courses import summary
+
+    return summary(rows)
+
+
 def summary_fullstack_goals(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
     """The full-stack table, and each goal mission's manoeuvre as the planner node drove it."""
     from evaluation.goals import fullstack_maneuvers
@@ -523,7 +572,7 @@ def summary_fullstack_nav2(rows: list[dict], suite: Suite) -> tuple[str, str, bo
 
 SUMMARIES: dict[str, Callable[[list[dict], Suite], tuple[str, str, bool]]] = {
     "cases": summary_cases, "fields": summary_fields, "fullstack": summary_fullstack, "faults": summary_faults,
-    "goals": summary_goals, "fullstack_goals": summary_fullstack_goals, "fullstack_nav2": summary_fullstack_nav2}
+    "goals": summary_goals, "courses": summary_courses, "fullstack_goals": summary_fullstack_goals, "fullstack_nav2": summary_fullstack_nav2}
 
 
 def _goals_figure(rows: list[dict], folder: Path) -> Path:

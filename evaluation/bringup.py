@@ -176,7 +176,7 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
     sensor_wait, input_wait = 5.0, 10.0
     x, y, yaw = (float(v) for v in scenario.start[:3])
     world = {"world": scenario.world, "start": _floats(scenario.start), "realtime": bool(realtime), "gui": bool(gui),
-             "control_period": float(scenario.settings.dt), "max_sim_time": float(scenario.max_time + 5.0),
+             "control_period": float(scenario.settings.period), "max_sim_time": float(scenario.max_time + 5.0),
              # longer than the planner's wait for a route job in route lockstep (8 s)
              "lockstep_timeout": 10.0, "sensor_timeout": sensor_wait,
              # the localizer gets the start as its initial_pose parameter (and again after a restart)
@@ -478,7 +478,7 @@ class Monitor:
             self.spin(0.01)
         if math.isinf(self.end_tick()):
             return
-        key = self._key(self.end_tick() + self.scenario.settings.dt)
+        key = self._key(self.end_tick() + self.scenario.settings.period)
         while (not self.gt or max(self.gt) < key) and time.monotonic() < deadline:
             self.spin(0.01)
         scan = self._last_scan_at(self.end_tick())
@@ -516,8 +516,8 @@ class Monitor:
             return np.array([x, y, yaw, hitch])
 
         log.state.append(state_at(gt_keys[0]))
-        dt = sc.settings.dt
-        # every control tick from the first command to the last (a lockstep run has one each dt): a
+        dt = sc.settings.period
+        # every control tick from the first command to the last (a lockstep run has one each period): a
         # command this monitor did not hear (its subscription matched late) leaves a NaN control, not a gap
         by_tick = {int(round(t / dt)): (v, steer) for t, v, steer in cmds}
         first = 0 if self.lockstep else min(by_tick, default=0)     # in lockstep the first command is at t = 0
@@ -821,7 +821,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
     scan_period = 1.0 / _lidar_rate()
     # in lockstep the simulation holds where a node is killed and restarted; in real time it is killed
     # once the sim passes the time and restarted RESTART_AFTER wall seconds later
-    holds = {} if args.realtime else kill_holds(faults, scan_period, scenario.settings.dt)
+    holds = {} if args.realtime else kill_holds(faults, scan_period, scenario.settings.period)
     params = _write_params(out, scenario, args, faults, holds)
     env = dict(os.environ)
     if args.domain_id is None:
@@ -991,7 +991,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
             **monitor.moving_tracking(),
             "real_time_factor": float(sim_span / wall) if wall > 0 else None,
             "sim_contacts": int(monitor.collisions),
-            "missed_deadlines": int(sum(1 for s in solve if s > 1e3 * scenario.settings.dt)),
+            "missed_deadlines": int(sum(1 for s in solve if s > 1e3 * scenario.settings.period)),
             "stale_ticks": int(monitor.status[-1].get("stale_ticks", 0)) if monitor.status else None,
             # the last status (goal reached, stopped) may carry no solve and so no counters: the largest seen
             "replans": max((int(s["replans"]) for s in monitor.status if "replans" in s), default=0),

@@ -44,6 +44,11 @@ def _load(path: str, shooting: str | None, solver: str | None, mode: str | None)
     if mode:
         scenario.settings.mode = mode
     scenario.settings.validate()
+    if scenario.settings.solver == "acados":     # refused at once where it cannot be built or loaded
+        from nmpc_planner.acados_backend import AcadosUnavailable, unavailable
+        why = unavailable()
+        if why:
+            raise AcadosUnavailable(f"planner.solver: acados: {why}")
     return scenario
 
 
@@ -166,12 +171,18 @@ def _paper_job(job: tuple) -> dict:
 
 
 @functools.lru_cache(maxsize=None)
-def _scenario_bound(path: str) -> float:
+def _scenario_bound(path: str) -> float | None:
     """``tt-bound``'s figure of a scenario file: the same for all of its rows (it depends on the start,
-    the path and the limits, not on the shooting, solver or mode), so solved once per worker."""
+    the path and the limits, not on the shooting, solver or mode), so solved once per worker. None
+    when the path asks for more than the limits somewhere or the bound does not cover the whole path."""
     from evaluation.bound import min_max_path_error
+    from nmpc_planner.feasibility import path_limits
 
-    return min_max_path_error(_load(path, None, None, None))[0]
+    scenario = _load(path, None, None, None)
+    if path_limits(scenario.vehicle, scenario.settings, scenario.path, scenario.direction_sign()):
+        return None     # beyond the limits somewhere: tt-bound prints the finding, not a bound
+    bound = min_max_path_error(scenario)
+    return bound.error_m if bound.whole else None
 
 
 def _fmt(v, scale=1.0, digits=1):
@@ -311,20 +322,27 @@ def bound_main(argv: Sequence[str] | None = None) -> int:
         return _fail_config(parser.prog, ConfigError(f"{args.scenario}: path: the bound needs a path"))
     if args.steps is not None and not 1 <= args.steps <= 5000:
         return _fail_config(parser.prog, ConfigError(f"--steps: must be within [1, 5000], got {args.steps}"))
+    from nmpc_planner.feasibility import change_bounds, path_limits
+    from nmpc_planner.transient import TransientError
+
+    findings = path_limits(scenario.vehicle, scenario.settings, scenario.path, scenario.direction_sign())
+    if findings:    # tracked at the limit, off the path: the finding is the answer, not a bound
+        print(json.dumps({"scenario": scenario.name, "min_max_path_error_m": None, "path_check": findings}))
+        return 0
     from evaluation.bound import BoundError, min_max_path_error
 
     try:
-        bound, reached = min_max_path_error(scenario, args.steps)
+        bound = min_max_path_error(scenario, args.steps)
     except BoundError as exc:
         sys.stderr.write(f"{parser.prog}: {exc}\n")
         return 1
-    from nmpc_planner.feasibility import change_bounds
-    from nmpc_planner.transient import TransientError
-
     changes = [{"from_m": round(a, 3), "to_m": round(b, 3), "hitch_rate_ratio": round(ratio, 3),
                 "bound_m": None if isinstance(e, TransientError) else e}
                for a, b, ratio, e in change_bounds(scenario.vehicle, scenario.settings, scenario.path,
                                                    scenario.direction_sign())]
-    print(json.dumps({"scenario": scenario.name, "min_max_path_error_m": bound, "reached_path_end": reached,
+    # a bound over part of the path is printed under its own key, never as the path's bound
+    key = "min_max_path_error_m" if bound.whole else "partial_bound_m"
+    print(json.dumps({"scenario": scenario.name, key: bound.error_m, "covers": bound.label(),
+                      "covered_m": round(bound.covered_m, 3), "path_length_m": round(bound.length_m, 3),
                       "curvature_changes": changes}))
     return 0

@@ -44,6 +44,8 @@ class RunLog:
     predicted: list = dataclasses.field(default_factory=list)
     segment: list = dataclasses.field(default_factory=list)
     """Index of the manoeuvre's segment driven at each step (changes at a cusp)."""
+    iterations: list = dataclasses.field(default_factory=list)
+    """The solver's iterations at each step (:attr:`nmpc_planner.ocp.SolveResult.iterations`)."""
     route: np.ndarray | None = None
     """The coarse route followed by a point-to-point mission, (K, 2), if any."""
 
@@ -82,39 +84,42 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         metrics = compute_metrics(scenario, log, "no_route", 0)
         metrics["no_route"] = str(exc)
         return metrics, log
-    plant = make_plant(vehicle, s.dt, scenario.plant.substeps)
+    period = s.period                 # a control step: dt, or the shorter control_period
+    plant = make_plant(vehicle, period, scenario.plant.substeps)
     rng = np.random.default_rng(scenario.plant.seed)
     noise = np.array([scenario.plant.noise_position, scenario.plant.noise_position,
                       scenario.plant.noise_yaw, scenario.plant.noise_hitch])
 
     log.route = planner.route
-    steps_limit = int(math.ceil(scenario.max_time / s.dt))
+    steps_limit = int(math.ceil(scenario.max_time / period))
     if max_steps is not None:
         steps_limit = min(steps_limit, max_steps)
     outcome = "timeout"
     no_route = None
+    steered = None if scenario.speed is None else scenario.direction_sign() * scenario.speed
     knowledge = movers
     movers = scenario.movers if knowledge != "blind" else ()
     for step in range(steps_limit):
         measured = state + noise * rng.standard_normal(4) if noise.any() else state
         if movers:      # the planner knows where each moving obstacle is (and how fast it goes)
-            rows = rows_at(movers, step * s.dt)
+            rows = rows_at(movers, step * period)
             if knowledge == "position":
                 rows[:, 3:] = 0.0
             planner.set_moving(rows)
         try:
-            out = planner.step(measured)
+            out = planner.step(measured, speed=steered)
         except NoRouteError as exc:    # a recovery's re-plan found no way on
             outcome, no_route = "no_route", str(exc)
             break
         u, result = out.u, out.result
         state = plant(state, u)
-        clearance = true_clearance(scenario, state, (step + 1) * s.dt)
-        log.t.append((step + 1) * s.dt)
+        clearance = true_clearance(scenario, state, (step + 1) * period)
+        log.t.append((step + 1) * period)
         log.state.append(state.copy())
         log.control.append(u.copy())
         log.solve_time_s.append(result.solve_time_s)
         log.solver_ok.append(result.success)
+        log.iterations.append(result.iterations)
         log.status.append(result.status)
         log.clearance.append(clearance)
         log.segment.append(planner.segment)
@@ -128,7 +133,7 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         if replanned and planner.route is not None:
             log.route = planner.route
         if progress is not None:
-            progress(step, (step + 1) * s.dt, state, {"pos_err": planner.distance_to_goal(state),
+            progress(step, (step + 1) * period, state, {"pos_err": planner.distance_to_goal(state),
                                                        "solve_ms": result.solve_time_s * 1e3, "status": result.status})
         if clearance < 0.0:
             outcome = "collision"
@@ -142,6 +147,9 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         if planner.stalled is not None:
             outcome = "stalled"
             break
+        if planner.missed is not None:
+            outcome = "missed"
+            break
         if reached:
             outcome = "goal"
             break
@@ -150,6 +158,10 @@ def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
         metrics["no_route"] = no_route
     if planner.stalled is not None:
         metrics["stalled"] = planner.stalled
+    if planner.missed is not None:
+        metrics["missed"] = planner.missed
+    if planner.crossing is not None:    # steering-only: judged where it crossed the goal's line
+        metrics["final_position_error_m"], metrics["final_yaw_error_rad"] = planner.crossing
     metrics.update(maneuver_metrics(planner))
     if planner.maneuver is not None:      # the trailer axle's track, for the reports' figures (<= 300 points)
         states = np.asarray(log.state)
@@ -216,11 +228,12 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
         inside = np.nonzero(hitch_abs <= hitch_limit)[0]
         judged = hitch_abs[inside[0]:] if len(inside) else hitch_abs
     max_judged = float(np.max(judged))
-    path_max = path_rmse = None
+    path_max = path_rmse = heading_max = None
     if scenario.path is not None:
         err = polyline_distance(states[:, :2], scenario.path.points)
         path_max = float(np.max(err))
         path_rmse = float(np.sqrt(np.mean(err ** 2)))
+        heading_max = path_heading_error(scenario.path, states, scenario.direction_sign())
     clearance = arr["clearance"]
     min_clear = float(np.min(clearance)) if len(clearance) and np.isfinite(clearance).any() else None
     collisions = int(np.sum(np.diff(np.concatenate([[0], (clearance < 0).astype(int)])) == 1)) if len(clearance) else 0
@@ -244,11 +257,23 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
         "hitch_limit_rad": hitch_limit,
         "path_max_error_m": path_max,
         "path_rmse_m": path_rmse,
+        "path_heading_max_error_rad": heading_max,
         "steps": len(log.t),
         "sim_time_s": float(log.t[-1]) if log.t else 0.0,
         "solver_failures": int(solver_failures),
         "solve_time_ms": _stats_ms(arr["solve_time_s"]),
     }
+
+
+def path_heading_error(path, states: np.ndarray, direction: int) -> float:
+    """The largest angle between the trailer's direction of travel and the path's tangent at the
+    nearest point (followed along the path, not jumped across where it passes close to itself) [rad]."""
+    index, worst = None, 0.0
+    offset = 0.0 if direction > 0 else math.pi
+    for x in states:
+        index = path.nearest(x[:2], index)
+        worst = max(worst, abs(float(wrap_angle(x[2] + offset - path.heading[index]))))
+    return worst
 
 
 def tractor_track(vehicle, states: np.ndarray) -> np.ndarray:

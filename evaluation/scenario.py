@@ -38,11 +38,11 @@ from nmpc_planner.ocp import NmpcSettings
 from nmpc_planner.planner import relevant_obstacles
 from nmpc_planner.path import ReferencePath, _check_waypoints, read_waypoint_file
 from tt_common.movers import MovingObstacle, parse_mover
-from tt_common.vehicle import VehicleParams
+from tt_common.vehicle import VehicleParams, vehicle_mapping
 from tt_common.resources import package_share
 
 TOP_KEYS = ("name", "description", "direction", "vehicle", "limits", "planner", "start", "goal",
-            "obstacles", "path", "max_time", "plant", "world")
+            "obstacles", "path", "max_time", "plant", "world", "speed", "vehicle_params")
 LIMIT_KEYS = ("speed_max", "steering_max", "hitch_max", "x_range", "y_range", "accel_max", "steer_rate_max")
 PLANNER_KEYS = tuple(f.name for f in dataclasses.fields(NmpcSettings) if f.name not in LIMIT_KEYS)
 PLANT_KEYS = ("substeps", "seed", "noise_position", "noise_yaw", "noise_hitch")
@@ -87,6 +87,10 @@ class Scenario:
     """``direction: auto`` without a path: the planner may change direction (see :class:`Mission`)."""
     warnings: tuple[str, ...] = ()
     """What the feasibility checks accepted near a limit (a path within ``planner.path_limit_margin``)."""
+    speed: float | None = None
+    """Steering-only: the caller drives at this speed [m/s, > 0] in the mission's direction and the
+    planner steers (``LocalPlanner.step(state, speed=...)``); the mission is judged where the trailer
+    axle crosses the goal's line. None: the planner chooses the speed."""
 
     def direction_sign(self) -> int:
         """+1 forward, -1 backward (``auto`` is resolved when the file is read)."""
@@ -190,6 +194,44 @@ def _parse_path(data: Mapping[str, Any], where: str, base_dir: Path) -> Referenc
     raise ConfigError(f"{where}.type: must be 'arc' or 'waypoints', got {kind!r}")
 
 
+def preset_names() -> list[str]:
+    """The vehicle presets: ``paper`` (``config/vehicle.yaml``, the default) and ``config/vehicles/*``."""
+    return ["paper"] + sorted(p.stem for p in package_share("config", "vehicles").glob("*.yaml"))
+
+
+def preset_file(value: str, base_dir: Path = Path(".")) -> Path:
+    """The params file of a preset name, or ``value`` itself as a path (relative to ``base_dir``)."""
+    if "/" in value or value.endswith(".yaml"):
+        return base_dir / value
+    return package_share("config", "vehicle.yaml") if value == "paper" else package_share("config", "vehicles", f"{value}.yaml")
+
+
+def preset_settings(value: str) -> tuple[VehicleParams, NmpcSettings]:
+    """The vehicle and the planner settings of a preset (the NmpcSettings defaults under its tuning)."""
+    path, planner = _vehicle_params(value, "vehicle_params", Path("."))
+    check_keys(planner, [f.name for f in dataclasses.fields(NmpcSettings)], f"{path}: planner")
+    return VehicleParams.load(path), NmpcSettings(**{k: tuple(v) if isinstance(v, list) else v
+                                                     for k, v in planner.items()}).validate()
+
+
+def _vehicle_params(value: Any, where: str, base_dir: Path) -> tuple[Path, Mapping[str, Any]]:
+    """A vehicle preset: a name of :func:`preset_names` or a params file (``/**: ros__parameters:
+    {vehicle: {...}, planner: {...}}``, as ``vehicle_params:=`` of the launch files takes). Returns
+    the file and its ``planner`` block."""
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(f"{where}: expected a preset name or a params file, got {value!r}")
+    path = preset_file(value, base_dir)
+    if not path.is_file():
+        raise ConfigError(f"{where}: no such file {path} (presets: {', '.join(preset_names())})")
+    data = read_yaml_mapping(path)
+    vehicle_mapping(data, str(path))          # a params file with a vehicle block
+    (node,) = data.values()
+    planner = node["ros__parameters"].get("planner", {}) if isinstance(node, Mapping) and "ros__parameters" in node else {}
+    if not isinstance(planner, Mapping):
+        raise ConfigError(f"{path}: planner: expected a mapping of planner settings, got {planner!r}")
+    return path, planner
+
+
 def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir: Path | None = None,
                    vehicle_file: Path | None = None) -> Scenario:
     """Validate a scenario mapping and build a :class:`Scenario`."""
@@ -206,20 +248,25 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
     if direction not in ("forward", "backward", "auto"):
         raise ConfigError(f"{where}: direction: must be forward, backward or auto, got {direction!r}")
 
+    preset_planner: Mapping[str, Any] = {}
+    if "vehicle_params" in data:      # a vehicle preset: its dimensions and its planner tuning
+        vehicle_file, preset_planner = _vehicle_params(data["vehicle_params"], f"{where}: vehicle_params", base_dir)
     vehicle = VehicleParams.load(vehicle_file)
     v_data = _mapping(data, "vehicle", where)
     if v_data:
         vehicle = vehicle.replace_checked(v_data, where=f"{where}: vehicle")
 
     settings_kw: dict[str, Any] = {}
-    limits = _mapping(data, "limits", where)
+    limits = dict(_mapping(data, "limits", where))
+    planner = dict(_mapping(data, "planner", where))
+    for key, value in preset_planner.items():     # the scenario's own values win
+        (limits if key in LIMIT_KEYS else planner).setdefault(key, value)
     check_keys(limits, LIMIT_KEYS, f"{where}: limits")
     for key, value in limits.items():
         if key in ("x_range", "y_range"):
             settings_kw[key] = _pair(value, f"{where}: limits.{key}")
         else:
             settings_kw[key] = _number(value, f"{where}: limits.{key}", positive=True)
-    planner = _mapping(data, "planner", where)
     check_keys(planner, PLANNER_KEYS, f"{where}: planner")
     defaults = NmpcSettings()
     for key, value in planner.items():
@@ -322,9 +369,14 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
             axis = "x_range" if label.endswith("x") else "y_range"
             raise ConfigError(f"{where}: {label}: {value} is outside limits.{axis} {list(rng)}")
 
+    speed = None
+    if "speed" in data:
+        speed = _number(data["speed"], f"{where}: speed", positive=True)
+        if speed > settings.speed_max:
+            raise ConfigError(f"{where}: speed: {speed:g} m/s is above limits.speed_max {settings.speed_max:g}")
     scenario = Scenario(name=name, direction=direction, vehicle=vehicle, settings=settings, start=start,
                         goal=goal, obstacles=obstacles_arr, path=path, max_time=max_time, plant=plant,
-                        description=description, source=source, world=world, movers=tuple(movers))
+                        description=description, source=source, world=world, movers=tuple(movers), speed=speed)
     scenario.direction = resolve_direction(direction, start, goal, path)
     scenario.cusps = direction == "auto" and path is None
     try:   # a mission that cannot succeed is refused before anything drives

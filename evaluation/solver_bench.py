@@ -20,6 +20,7 @@ from typing import Sequence
 import numpy as np
 
 from evaluation.closed_loop import run_closed_loop
+from nmpc_planner.backend import make_solver
 from nmpc_planner.model import make_plant
 from nmpc_planner.ocp import SOLVERS, NmpcSolver, bind_buffer
 from nmpc_planner.planner import LocalPlanner
@@ -28,7 +29,7 @@ from tt_common.resources import package_share
 
 SCENARIOS = ("forward_circle", "backward_circle", "forward_obstacles", "backward_obstacles",
              "forward_circle_paper_start", "backward_circle_paper_start")
-BACKENDS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti/qrqp", "rti/hpipm")
+BACKENDS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti/qrqp", "rti/hpipm", "acados")
 CHOICES = tuple(SOLVERS) + ("rti/qrqp", "rti/hpipm")
 HORIZONS = (20, 40, 60, 100, 200)
 
@@ -46,8 +47,9 @@ def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str], progress=
             sc = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
             sc.settings = configured(sc.settings, solver)
             t0 = time.perf_counter()
-            metrics, _ = run_closed_loop(sc)
+            metrics, log = run_closed_loop(sc)
             rows.append({"scenario": name, "solver": solver, "success": metrics["success"],
+                         "qp_iterations": float(np.median(log.iterations)) if log.iterations else None,
                          "path_max_error_m": metrics["path_max_error_m"],
                          "final_position_error_m": metrics["final_position_error_m"],
                          "min_clearance_m": metrics["min_clearance_m"], "solver_failures": metrics["solver_failures"],
@@ -71,7 +73,7 @@ def horizon_rows(solvers: Sequence[str], steps: int = 60, progress=None) -> list
         for n in HORIZONS:
             sc = load_scenario(package_share("config", "scenarios", "forward_circle.yaml"))
             sc.settings = dataclasses.replace(configured(sc.settings, solver), horizon=n)
-            planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start, NmpcSolver(sc.settings, sc.vehicle))
+            planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start, make_solver(sc.settings, sc.vehicle))
             plant = make_plant(sc.vehicle, sc.settings.dt)
             x = sc.start.copy()
             times = []
@@ -256,7 +258,7 @@ def breakdown_main(argv: Sequence[str] | None = None) -> int:
 def table(rows: list[dict]) -> str:
     base = {r["scenario"]: r["solve_time_ms"]["median"] for r in rows if r["solver"] == "ipopt"}
     lines = ["| scenario | solver | success | path max / final [cm] | clearance [m] | solve median / p95 / p99 / max [ms] "
-             "| speed-up vs IPOPT (median) | failures |", "|---|---|---|---|---|---|---|---|"]
+             "| speed-up vs IPOPT (median) | iterations (median) | failures |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         st = r["solve_time_ms"]
         speed = base.get(r["scenario"], float("nan")) / st["median"] if st["median"] else float("nan")
@@ -264,7 +266,8 @@ def table(rows: list[dict]) -> str:
         clear = "-" if r["min_clearance_m"] is None else f"{r['min_clearance_m']:.2f}"
         lines.append(f"| {r['scenario']} | {r['solver']} | {'yes' if r['success'] else 'NO'} | "
                      f"{path} / {100 * r['final_position_error_m']:.1f} | {clear} | {st['median']:.2f} / {st['p95']:.2f} / "
-                     f"{st['p99']:.2f} / {st['max']:.1f} | {speed:.1f}x | {r['solver_failures']} |")
+                     f"{st['p99']:.2f} / {st['max']:.1f} | {speed:.1f}x | "
+                     f"{'-' if r.get('qp_iterations') is None else format(r['qp_iterations'], 'g')} | {r['solver_failures']} |")
     return "\n".join(lines)
 
 

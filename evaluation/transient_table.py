@@ -41,8 +41,8 @@ def measure(name: str) -> dict:
     from tt_common.resources import package_share
 
     scenario = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
-    bound, _ = min_max_path_error(scenario)
-    row = {"scenario": name, "direction": scenario.direction, "bound_m": bound,
+    bound = min_max_path_error(scenario)
+    row = {"scenario": name, "direction": scenario.direction, "bound_m": bound.error_m, "bound_covers": bound.label(),
            "offset": steady_offset(scenario.path, scenario.vehicle, scenario.direction_sign(), scenario.start)}
     for key, planned in (("planned", True), ("unplanned", False)):
         variant = dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, transient_plan=planned))
@@ -60,8 +60,10 @@ def table(rows: list[dict]) -> str:
         p, u, b = r["planned"], r["unplanned"], r["bound_m"]
         d, yaw, hitch = r["offset"]
         solve = p["transient_solve_time_s"]
+        covers = r.get("bound_covers", "whole path")
+        partial = "" if covers == "whole path" else f" ({covers})"
         lines.append(
-            f"| {r['scenario']} | {r['direction']} | {d:.2f} / {yaw:.2f} / {hitch:.2f} | {cm(b)} | "
+            f"| {r['scenario']} | {r['direction']} | {d:.2f} / {yaw:.2f} / {hitch:.2f} | {cm(b)}{partial} | "
             f"{cm(p['path_max_error_m'])} ({p['path_max_error_m'] / b:.2f}) | "
             f"{'yes' if p['success'] else 'NO (' + p['outcome'] + ')'}, {cm(p['final_position_error_m'])} | "
             f"{p['transients_planned']}, {'-' if solve is None else f'{solve:.1f}'} | "

@@ -102,6 +102,20 @@ def path_limits(vehicle: VehicleParams, settings: NmpcSettings, path: ReferenceP
     return warnings
 
 
+def horizon_warning(vehicle: VehicleParams, settings: NmpcSettings) -> str | None:
+    """A warning when the horizon's travel at ``speed_max`` is shorter than the vehicle (front axle to
+    trailer axle): a reversing trailer that swings off its course then turns back beyond what the
+    horizon sees. None when it is long enough."""
+    travel = settings.steps * settings.dt * settings.speed_max
+    length = vehicle.tractor_wheelbase + vehicle.hitch_offset + vehicle.trailer_length
+    if travel >= length - 1e-9:
+        return None
+    return (f"planner: the horizon ({settings.steps} steps of {settings.dt:g} s) covers {travel:.2f} m of travel "
+            f"at planner.speed_max {settings.speed_max:g} m/s, less than the vehicle's length {length:.2f} m "
+            f"(vehicle.tractor_wheelbase + hitch_offset + trailer_length); set planner.horizon_distance "
+            f"to a few vehicle lengths")
+
+
 BOUND_COARSEN = 4
 """The curvature changes' bounds are solved on a grid this many times ``dt``: on the shipped S-curve
 the same bound as on ``dt`` to the millimetre, in 2 s instead of 24-35 s."""

@@ -41,7 +41,7 @@ from tt_common.movers import COLUMNS as OBSTACLE_COLUMNS, as_rows, is_moving, pr
 from nmpc_planner.model import NU, NX, discretize, rates_casadi
 from tt_common.vehicle import VehicleParams
 
-SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti")
+SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti", "acados")
 SHOOTINGS = ("multiple", "single")
 INTEGRATORS = ("rk4", "euler")
 TERMINALS = ("none", "equality", "region")
@@ -134,9 +134,18 @@ class NmpcSettings:
     """Settings of the NMPC; field names equal the YAML keys of ``planner:``."""
 
     dt: float = 0.2
-    """Sampling time [s]."""
+    """Sampling time of the OCP's grid [s]."""
     horizon: int = 60
-    """Prediction horizon N [steps]."""
+    """Prediction horizon N [steps of dt]; ``horizon_time`` or ``horizon_distance`` set it instead."""
+    horizon_time: float = 0.0
+    """The horizon as a duration [s]: when > 0, N = ceil(horizon_time / dt) and ``horizon`` is not used."""
+    horizon_distance: float = 0.0
+    """The horizon as the travel at ``speed_max`` [m]: when > 0, N = ceil(horizon_distance / (speed_max
+    dt)) and ``horizon`` is not used. Several trailer lengths keep a reversing trailer's swing in view."""
+    control_period: float = 0.0
+    """Period of the control steps [s], at most ``dt``; 0 = ``dt``. Shorter: ``step()`` is called at
+    this rate (the planner node's control rate) while the OCP keeps its grid of ``dt``; the first
+    stage's rate limits are those of one control period and the warm start shifts by it."""
     shooting: str = "multiple"
     """Transcription: ``multiple`` (default) or ``single`` shooting."""
     solver: str = "ipopt"
@@ -144,7 +153,9 @@ class NmpcSettings:
     (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian
     QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs
     (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple
-    shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP)."""
+    shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP) or ``acados``
+    (the same OCP generated with acados, one SQP_RTI step with HPIPM per control step; multiple
+    shooting; nmpc_planner.acados_backend)."""
     integrator: str = "rk4"
     """Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's)."""
     integrator_substeps: int = 1
@@ -257,6 +268,20 @@ class NmpcSettings:
     compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a
     compiler, or with another QP solver, the CasADi virtual machine is used (logged once)."""
 
+    @property
+    def steps(self) -> int:
+        """N, the OCP's stages: from ``horizon_distance``, ``horizon_time`` or ``horizon``."""
+        if self.horizon_distance > 0.0:
+            return max(2, math.ceil(self.horizon_distance / (self.speed_max * self.dt) - 1e-9))
+        if self.horizon_time > 0.0:
+            return max(2, math.ceil(self.horizon_time / self.dt - 1e-9))
+        return self.horizon
+
+    @property
+    def period(self) -> float:
+        """The control period [s]: ``control_period``, or ``dt`` when it is 0."""
+        return self.control_period if self.control_period > 0.0 else self.dt
+
     def validate(self) -> "NmpcSettings":
         """Check every field against :data:`SETTINGS_RANGES` and :data:`SETTINGS_CHOICES` and the rules
         that tie fields together; raise :class:`ConfigError` naming the first bad field."""
@@ -289,7 +314,18 @@ class NmpcSettings:
         if not self.hitch_margin < 0.5 * self.hitch_max:
             raise ConfigError(f"planner.hitch_margin: must be below hitch_max / 2 = {0.5 * self.hitch_max:g}, "
                               f"got {self.hitch_margin!r}")
-        if self.solver in ("fatrop", "sqp_rti") and self.shooting != "multiple":
+        if self.horizon_time > 0.0 and self.horizon_distance > 0.0:
+            raise ConfigError(f"planner.horizon_time and planner.horizon_distance: set one of them, got "
+                              f"{self.horizon_time!r} s and {self.horizon_distance!r} m")
+        if not 2 <= self.steps <= SETTINGS_RANGES["horizon"][1]:
+            given = (f"horizon_distance {self.horizon_distance:g} m" if self.horizon_distance > 0.0
+                     else f"horizon_time {self.horizon_time:g} s")
+            raise ConfigError(f"planner.{given.split()[0]}: {given} at dt {self.dt:g} s is {self.steps} steps, "
+                              f"more than {SETTINGS_RANGES['horizon'][1]:g}")
+        if self.control_period > self.dt + 1e-12:
+            raise ConfigError(f"planner.control_period: must be at most dt = {self.dt:g} s (0 = dt), "
+                              f"got {self.control_period!r}")
+        if self.solver in ("fatrop", "sqp_rti", "acados") and self.shooting != "multiple":
             raise ConfigError(f"planner.solver: {self.solver} needs shooting: multiple")
         if self.solver == "rti" and self.shooting == "single" and self.rti_qp == "hpipm":
             raise ConfigError("planner.rti_qp: hpipm needs shooting: multiple (single shooting has no stage structure)")
@@ -297,7 +333,8 @@ class NmpcSettings:
 
 
 SETTINGS_RANGES: dict[str, tuple[float, float]] = {
-    "dt": (0.01, 2.0), "horizon": (2, 1000), "integrator_substeps": (1, 100),
+    "dt": (0.01, 2.0), "horizon": (2, 1000), "horizon_time": (0.0, 3600.0), "horizon_distance": (0.0, 10000.0),
+    "control_period": (0.0, 2.0), "integrator_substeps": (1, 100),
     "lookahead_distance": (1.01, 50.0),
     "weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
     "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
@@ -319,7 +356,7 @@ SETTINGS_CHOICES: dict[str, tuple[str, ...]] = {
     "route_solver": ("ipopt", "fatrop"),
 }
 """The allowed values of every text setting."""
-STRUCTURAL = ("dt", "horizon", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
+STRUCTURAL = ("dt", "horizon", "horizon_time", "horizon_distance", "control_period", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
               "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
               "codegen", "route_solver")
 """Settings that shape the NLP: fixed once a solver is built (read-only ROS parameters)."""
@@ -341,6 +378,27 @@ class SolveResult:
     max_slack: float
 
 
+def obstacle_slots(x0: np.ndarray, obstacles: np.ndarray, slots: int, horizon_s: float,
+                   moving_prediction: float) -> np.ndarray:
+    """The OCP's obstacle slots, ``(slots, 6)`` rows ``x, y, radius, vx, vy, constrained until [s]``: the
+    ``slots`` obstacles that come nearest the trailer axle at ``x0`` within ``horizon_s`` seconds (a
+    moving one constrained over ``moving_prediction`` seconds), unused slots parked far away."""
+    obs = np.zeros((slots, OBSTACLE_COLUMNS + 1))
+    obs[:, 0:2] = FAR_AWAY
+    obs[:, 5] = math.inf
+    obstacles = as_rows(obstacles)
+    if slots and len(obstacles):
+        d = np.full(len(obstacles), np.inf)
+        for t in np.linspace(0.0, horizon_s, 5 if np.any(obstacles[:, 3:]) else 1):
+            c = predict(obstacles, t)
+            d = np.minimum(d, np.hypot(c[:, 0] - x0[0], c[:, 1] - x0[1]) - c[:, 2])
+        keep = obstacles[np.argsort(d)[:slots]]
+        obs[: len(keep), :OBSTACLE_COLUMNS] = keep
+        moving = is_moving(keep, speed=0.0)
+        obs[: len(keep), 5] = np.where(moving, moving_prediction, math.inf)
+    return obs
+
+
 class NmpcSolver:
     """The NLP built once; :meth:`solve` updates parameters and warm-starts."""
 
@@ -348,7 +406,7 @@ class NmpcSolver:
         self.settings = settings.validate()
         self.vehicle = vehicle
         s = self.settings
-        self.N = s.horizon
+        self.N = s.steps
         self.M = s.max_obstacles
         self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
@@ -392,6 +450,8 @@ class NmpcSolver:
         Rd = ca.diag(ca.DM([s.weight_speed_rate, s.weight_steer_rate]))
         P = s.terminal_weight_scale * Q
         du_max = ca.DM([s.accel_max * s.dt, s.steer_rate_max * s.dt])
+        # the first stage's input follows the last applied one by one control period, not by dt
+        du_first = ca.DM([s.accel_max * s.period, s.steer_rate_max * s.period])
 
         w, lbw, ubw = [], [], []
         g, lbg, ubg = [], [], []
@@ -466,8 +526,9 @@ class NmpcSolver:
                 init_constraint = False
             # input-rate limit of stage k
             g.append(u_k - u_cur_prev)
-            lbg.extend([-float(v) for v in np.asarray(du_max).ravel()])
-            ubg.extend([float(v) for v in np.asarray(du_max).ravel()])
+            du_k = du_first if k == 0 else du_max
+            lbg.extend([-float(v) for v in np.asarray(du_k).ravel()])
+            ubg.extend([float(v) for v in np.asarray(du_k).ravel()])
             # state constraints on x_k for k >= 1 (x_0 is given)
             if k >= 1:
                 self._state_constraints(x_cur, s_k, p_obs, k * s.dt, g, lbg, ubg)
@@ -672,21 +733,8 @@ class NmpcSolver:
                     obstacles: np.ndarray) -> np.ndarray:
         """Parameter vector. ``ref`` (N+1, 4), ``uref`` (N, 2), ``obstacles`` (K, 3) rows ``x, y, radius``
         or (K, 5) rows ``x, y, radius, vx, vy`` (see :mod:`tt_common.movers`)."""
-        N, M = self.N, self.M
-        obs = np.zeros((M, OBSTACLE_COLUMNS + 1))
-        obs[:, 0:2] = FAR_AWAY
-        obs[:, 5] = math.inf
-        obstacles = as_rows(obstacles)
-        if M and len(obstacles):
-            # keep the M obstacles that come nearest the trailer axle's start within the horizon
-            d = np.full(len(obstacles), np.inf)
-            for t in np.linspace(0.0, N * self.settings.dt, 5 if np.any(obstacles[:, 3:]) else 1):
-                c = predict(obstacles, t)
-                d = np.minimum(d, np.hypot(c[:, 0] - x0[0], c[:, 1] - x0[1]) - c[:, 2])
-            keep = obstacles[np.argsort(d)[:M]]
-            obs[: len(keep), :OBSTACLE_COLUMNS] = keep
-            moving = is_moving(keep, speed=0.0)
-            obs[: len(keep), 5] = np.where(moving, self.settings.moving_prediction, math.inf)
+        N = self.N
+        obs = obstacle_slots(x0, obstacles, self.M, N * self.settings.dt, self.settings.moving_prediction)
         return np.concatenate([np.asarray(x0, float), np.asarray(u_prev, float),
                                np.asarray(ref, float).reshape(N + 1, NX).ravel(),   # column-major of (NX, N+1)
                                np.asarray(uref, float).reshape(N, NU).ravel(),
@@ -820,5 +868,10 @@ class NmpcSolver:
                            iterations=iterations, cost=cost, max_slack=slack)
 
     def _shift(self, w: np.ndarray) -> np.ndarray:
-        """Shift a solution one stage ahead, repeating the last stage."""
-        return w[self._shift_at]
+        """Shift a solution ahead by one control period, repeating the last stage: one stage when the
+        period is ``dt``, else the fraction ``period / dt`` of one, linearly interpolated."""
+        shifted = w[self._shift_at]
+        fraction = self.settings.period / self.settings.dt
+        if fraction >= 1.0 - 1e-12:
+            return shifted
+        return w + fraction * (shifted - w)

@@ -225,6 +225,9 @@ class PathTracker:
         self.lookahead_distance = lookahead_distance
         self.index: int | None = None
         self.target_index: int | None = None
+        self.run_through = False
+        """The vehicle does not stop at the path's end (a caller's fixed speed, steering-only): the
+        preview reference runs on past the end along its tangent instead of holding there."""
         self.transient = None
         """The planned transient that starts ``path`` (:class:`nmpc_planner.transient.Transient`), the
         :class:`~nmpc_planner.transient.TransientError` of a failed plan, or None (none was needed)."""
@@ -277,8 +280,16 @@ class PathTracker:
             s, i = s_next, min(bisect.bisect_left(s_list, s_next), last)
             s_k[k], idx[k] = s, i
         ref = self._pose(idx)
+        end = self.path.s[-1]
+        if self.run_through and s_k[-1] > end:
+            beyond = np.maximum(s_k - end, 0.0)
+            heading = self.path.heading[-1]
+            ref[:, 0] += beyond * math.cos(heading)
+            ref[:, 1] += beyond * math.sin(heading)
+            moving = pace
+        else:
+            moving = (s_k[:-1] < end).astype(float) * pace
         ref[:, 2] = np.unwrap(unwrap_to(ref[:, 2], float(state[2])))
-        moving = (s_k[:-1] < self.path.s[-1]).astype(float) * pace
         uref = np.column_stack([self.direction * self.speed * moving, self._steer[idx[:-1]]])
         return ref, uref
 

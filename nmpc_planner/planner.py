@@ -12,7 +12,7 @@ Example::
                            Mission(Goal(20.0, 0.0, 0.0)), start=state)
     while True:
         out = planner.step(state)          # out.u = (speed [m/s], steering [rad])
-        state = my_vehicle.apply(out.u)    # for dt seconds
+        state = my_vehicle.apply(out.u)    # for settings.period seconds (dt, or control_period)
         if planner.after_move(state)[0]:   # goal reached
             break
 """
@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from nmpc_planner.model import wrap_angle
+from nmpc_planner.backend import make_solver
 from nmpc_planner.ocp import NmpcSettings, NmpcSolver, SolveResult, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.maneuver import Maneuver, Segment, coarse_route, plan_maneuver
@@ -73,6 +74,10 @@ CUSP_SPEED = 0.05
 STALL_PROGRESS = 0.2
 """Getting this much (or half the way left, if less) nearer the end [m] than at the last stall is
 progress: it clears the stall detector's strikes."""
+
+
+CROSSING_RADIUS = 2.0
+"""A steering-only mission ends where its trailer axle crosses the goal's line within this of the goal [m]."""
 
 
 @dataclasses.dataclass
@@ -301,7 +306,7 @@ def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mis
     plan = None
     if route is None and s.transient_plan and s.mode == "preview":
         path, plan = with_transient(s, vehicle, sign, path, start, steer0, path_index)
-    tracker = PathTracker(path, vehicle, sign, s.horizon, s.dt, s.speed_max, s.mode,
+    tracker = PathTracker(path, vehicle, sign, s.steps, s.dt, s.speed_max, s.mode,
                           s.lookahead_distance, s.hitch_max)
     tracker.transient = plan
     tracker.maneuver = maneuver
@@ -368,11 +373,19 @@ class LocalPlanner:
         """Every manoeuvre planned in this mission: the first, and those of new goals and stalls."""
         self.stalled: str | None = None
         """Why the mission stopped making progress (it is then over); None while it makes progress."""
+        self.missed: str | None = None
+        """Steering-only (``step(state, speed=...)``): how the trailer axle crossed the goal's line outside
+        the goal's tolerances (the mission is then over: at the caller's speed it cannot stop there)."""
+        self.crossing: tuple[float, float] | None = None
+        """Steering-only: ``(lateral offset [m], yaw error [rad])`` where the trailer axle crossed the
+        goal's line, once it has."""
+        self._steered_from: np.ndarray | None = None
+        """The state of the last steering-only step (None: the last step chose its speed)."""
         self._stall_strikes = 0
         self._stall_best = math.inf
         self.settings = settings
         self.vehicle = vehicle
-        self.solver = solver or NmpcSolver(self.settings, self.vehicle)
+        self.solver = solver or make_solver(self.settings, self.vehicle)
         self.solver.reset()
         self.obstacles = np.asarray(mission.obstacles if obstacles is None else obstacles, float).reshape(-1, 3)
         self.path = mission.path if path is None else path
@@ -564,7 +577,7 @@ class LocalPlanner:
             self.install(job, job.run())
 
     def _stall_detector(self) -> StallDetector:
-        return StallDetector(self.settings.dt, window=self.settings.stall_time)
+        return StallDetector(self.settings.period, window=self.settings.stall_time)
 
     def _reset_stall(self) -> None:
         self.stall = self._stall_detector()
@@ -582,7 +595,7 @@ class LocalPlanner:
                 stops = yield_stops(self.tracker, self.moving, self.vehicle, self.settings.safety_margin,
                                     self.settings.dt)
             return self.tracker.reference(state, stops)
-        N = self.settings.horizon
+        N = self.settings.steps
         goal = self.mission.goal.state.copy()
         goal[2] = state[2] + float(wrap_angle(goal[2] - state[2]))
         return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
@@ -613,7 +626,7 @@ class LocalPlanner:
         the hitch limit is soft, so the OCP stays feasible from beyond it.
         """
         s = self.settings
-        N = s.horizon
+        N = s.steps
         k = np.arange(N + 1)
         dist = np.minimum(k * s.dt * s.speed_max * 0.5, 2.0 * self.vehicle.trailer_length)
         ref = np.column_stack([state[0] + dist * np.cos(state[2]), state[1] + dist * np.sin(state[2]),
@@ -667,7 +680,7 @@ class LocalPlanner:
         self._reapproach_steps += 1
         gone = float(np.hypot(*(state[:2] - self.reapproach_from)))
         if (gone < REAPPROACH_DISTANCE * self.vehicle.trailer_length
-                and self._reapproach_steps * self.settings.dt < REAPPROACH_MAX_TIME):
+                and self._reapproach_steps * self.settings.period < REAPPROACH_MAX_TIME):
             return True
         self.reapproach_from = None
         self.solver.reset()
@@ -687,12 +700,14 @@ class LocalPlanner:
         s = self.settings
         state = np.asarray(state, dtype=float)
         fixed = None
+        self._steered_from = state.copy() if speed is not None else None
         if speed is not None:
             if not math.isfinite(speed):
                 raise ValueError(f"speed: must be finite, got {speed!r}")
             fixed = float(np.clip(speed, -s.speed_max, s.speed_max))
             if self.tracker is not None:
                 self.tracker.speed = max(abs(fixed), 1e-3)
+                self.tracker.run_through = True     # at the caller's speed the vehicle passes the end
         elif self.tracker is not None:      # the reference advances at the speed allowed
             self.tracker.speed = max(self.solver.speed_allowed, 1e-3)
         reapproach = self._reapproach_update(state)
@@ -715,7 +730,7 @@ class LocalPlanner:
             fixed = 0.0
         result = self.solver.solve(state, self.u_prev, ref, uref, obstacles, fixed_speed=fixed, no_retreat=no_retreat)
         if presteer:
-            rate = s.steer_rate_max * s.dt
+            rate = s.steer_rate_max * s.period
             u = np.array([0.0, self.u_prev[1] + np.clip(self.presteer - self.u_prev[1], -rate, rate)])
             if abs(u[1] - self.presteer) < 1e-9:
                 self.presteer = None
@@ -731,9 +746,10 @@ class LocalPlanner:
             self.failures += 1
             self.consecutive += 1
             self.plan_age += 1
-            if self.plan is not None and self.plan_age < len(self.plan) and \
+            age = int(self.plan_age * s.period / s.dt + 1e-9)     # stages of the plan gone by
+            if self.plan is not None and age < len(self.plan) and \
                     self.consecutive < MAX_CONSECUTIVE_FAILURES:
-                u, mode = self.plan[self.plan_age], "fallback"   # shifted previous plan
+                u, mode = self.plan[age], "fallback"   # shifted previous plan
             else:
                 u, mode = np.zeros(2), "stop"
         if not np.all(np.isfinite(u)):
@@ -762,6 +778,16 @@ class LocalPlanner:
         """
         pos_err, yaw_err, reached = self.goal_status(state)
         replanned = False
+        if self._steered_from is not None and not self.segments:
+            crossed = self._goal_line_crossing(self._steered_from, state)
+            if crossed is not None:     # a vehicle at the caller's speed is judged where it passes the goal
+                self.crossing = lateral, yaw_off = crossed
+                goal = self.mission.goal
+                if lateral <= goal.tolerance and yaw_off <= goal.yaw_tolerance:
+                    return True, False
+                self.missed = (f"crossed the goal's line {lateral:.2f} m aside and {yaw_off:.2f} rad off "
+                               f"(tolerances {goal.tolerance:g} m, {goal.yaw_tolerance:g} rad)")
+                return False, False
         if self.segments and not self.recovering and self.reapproach_from is None \
                 and goal_reached(self.mission.goal, state, self.tracker)[2] and abs(self.u_prev[0]) < CUSP_SPEED:
             self._next_segment(state)
@@ -791,6 +817,25 @@ class LocalPlanner:
                 elif self.uses_route():
                     self._replan_from(state, stall=True)
         return reached, replanned
+
+    def _goal_line_crossing(self, before: np.ndarray, after: np.ndarray) -> tuple[float, float] | None:
+        """``(lateral offset [m], yaw error [rad])`` where the trailer axle, moving from ``before`` to
+        ``after``, crossed the goal's line (through the goal, across its direction of travel) within
+        :data:`CROSSING_RADIUS` of the goal, near the end of a tracked path; None when it did not."""
+        goal = self.mission.goal
+        sign = self.mission.direction_sign()
+        travel = sign * np.array([math.cos(goal.yaw), math.sin(goal.yaw)])
+        along = [float(np.dot(x[:2] - (goal.x, goal.y), travel)) for x in (before, after)]
+        if not along[0] < 0.0 <= along[1]:
+            return None
+        if self.tracker is not None and self.tracker.remaining() > CROSSING_RADIUS:
+            return None
+        f = along[0] / (along[0] - along[1])
+        at = before + f * (after - before)
+        lateral = abs(float(np.dot(at[:2] - (goal.x, goal.y), [-travel[1], travel[0]])))
+        if lateral > CROSSING_RADIUS:
+            return None
+        return lateral, float(abs(wrap_angle(at[2] - goal.yaw)))
 
     def _to_go(self, state: np.ndarray, pos_err: float) -> float:
         """How far the mission still has to go [m], the measure of progress: along the tracked path from

@@ -20,7 +20,7 @@ def run(*args, timeout=300):
 
 def test_help_lists_choices():
     out = run("headless_main", "--help").stdout
-    assert "{ipopt,fatrop,sqp,sqp_rti,rti}" in out and "{multiple,single}" in out
+    assert "{ipopt,fatrop,sqp,sqp_rti,rti,acados}" in out and "{multiple,single}" in out
 
 
 def test_backward_circle_run_writes_metrics_and_plots(tmp_path):
@@ -70,11 +70,46 @@ def test_failed_mission_exits_1(tmp_path):
     assert json.loads((tmp_path / "o" / "metrics.json").read_text())["outcome"] == "timeout"
 
 
+def _partial_bound(res) -> float:
+    """The bound of a run with --steps short of the path's end: printed as partial, never as the path's."""
+    out = json.loads(res.stdout)
+    assert "min_max_path_error_m" not in out and out["covers"].startswith("partial: "), out
+    assert out["covered_m"] < out["path_length_m"], out
+    return out["partial_bound_m"]
+
+
 def test_bound_of_the_paper_start():
     res = run("bound_main", str(SCENARIOS / "forward_circle_paper_start.yaml"), "--steps", "200")
     assert res.returncode == 0, res.stderr
-    bound = json.loads(res.stdout)["min_max_path_error_m"]
-    assert 0.9 < bound < 1.1
+    assert 0.9 < _partial_bound(res) < 1.1
+
+
+def test_bound_over_the_whole_path_is_labelled_so():
+    """Without --steps the bound's stages run to near the path's end: the path's bound, with what it
+    covered (the paper's start, 1 m beside its half circle: the bound is that metre)."""
+    res = run("bound_main", str(SCENARIOS / "forward_circle_paper_start.yaml"))
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["covers"].startswith("path to ") and "partial_bound_m" not in out, out
+    assert 0.85 * out["path_length_m"] <= out["covered_m"] <= out["path_length_m"], out
+    assert 0.9 < out["min_max_path_error_m"] < 1.1, out
+
+
+def test_bound_of_a_path_beyond_the_hitch_limit_is_the_path_checks_finding(tmp_path):
+    """The figure eight needs a steady hitch of 0.68 rad in its lobes: with hitch_max 0.65 (within
+    the 10 % margin, so the mission is accepted, tracked at the limit) tt-bound prints the finding,
+    not a bound."""
+    import yaml
+    data = yaml.safe_load((SCENARIOS / "transient_backward_figure8_offset.yaml").read_text())
+    data["limits"]["hitch_max"] = 0.65
+    data["path"]["file"] = str(SCENARIOS / data["path"]["file"])
+    (tmp_path / "f8.yaml").write_text(yaml.safe_dump(data))
+    res = run("bound_main", str(tmp_path / "f8.yaml"))
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["min_max_path_error_m"] is None and "partial_bound_m" not in out, out
+    (finding,) = out["path_check"]
+    assert "the steady turn needs a hitch of" in finding and "planner.hitch_max" in finding, finding
 
 
 def test_bound_prints_each_curvature_change_the_hitch_cannot_follow_with_its_bound():
@@ -102,7 +137,7 @@ def test_bound_of_a_waypoint_path_matches_the_same_arc_in_closed_form(tmp_path):
     arc = run("bound_main", str(SCENARIOS / "forward_circle_paper_start.yaml"), "--steps", "200")
     wp = run("bound_main", str(tmp_path / "wp.yaml"), "--steps", "200")
     assert arc.returncode == 0 and wp.returncode == 0, wp.stderr
-    a, b = (json.loads(r.stdout)["min_max_path_error_m"] for r in (arc, wp))
+    a, b = (_partial_bound(r) for r in (arc, wp))
     assert abs(a - b) < 0.01, (a, b)
     # an S: a left arc, then a right one; started 0.5 m to the side, the bound is at least that,
     # and more than from a start on the path
@@ -117,5 +152,5 @@ def test_bound_of_a_waypoint_path_matches_the_same_arc_in_closed_form(tmp_path):
     for name in ("s.yaml", "s_on.yaml"):
         res = run("bound_main", str(tmp_path / name), "--steps", "150")
         assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
-        bounds.append(json.loads(res.stdout)["min_max_path_error_m"])
+        bounds.append(_partial_bound(res))
     assert bounds[0] >= 0.5 - 1e-3 and bounds[1] < bounds[0], bounds

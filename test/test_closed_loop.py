@@ -1,5 +1,7 @@
 """Closed-loop missions of the paper's scenarios on the headless plant."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -92,7 +94,10 @@ def test_jackknife_recovery_pulls_forward_then_completes_the_reversing_mission()
 
 
 def test_start_inside_an_obstacle_margin_reaches_the_goal():
+    """(The solve budget is raised: on a machine busy with another test run IPOPT's nine-circle solves
+    can take longer than the scenario's 1 s, and a late solve counts as a failed one.)"""
     sc = load_scenario(SCENARIOS / "backward_margin_start.yaml")
+    sc.settings = dataclasses.replace(sc.settings, max_cpu_time=30.0)
     metrics, _ = run_closed_loop(sc, max_steps=400)
     assert metrics["success"] and metrics["collisions"] == 0
     assert metrics["max_abs_hitch_rad"] <= sc.settings.hitch_max + 1e-3

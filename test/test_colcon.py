@@ -22,7 +22,7 @@ def test_colcon_build_installs_the_package_and_a_mission_runs_from_install(tmp_p
         assert (lib / name).is_file() and os.access(lib / name, os.X_OK), name
         assert (lib / name).read_text().splitlines()[0] == f"#!{sys.executable}", name     # the venv's rclpy
     for rel in ("package.xml", "config/vehicle.yaml", "config/nmpc_planner.yaml", "config/sim_time.yaml",
-                "config/maps/yard.pcd", "urdf/tractor_trailer.urdf", "launch/sim_stack.launch.py",
+                "config/vehicles/semi_trailer.yaml", "config/maps/yard.pcd", "urdf/tractor_trailer.urdf", "launch/sim_stack.launch.py",
                 "launch/vehicle_stack.launch.py"):
         assert (share / rel).is_file(), rel
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()

@@ -179,11 +179,16 @@ def test_a_namespaced_sim_stack_reaches_a_goal_set_in_an_overrides_file(install,
 
 
 def test_the_vehicle_stack_starts_and_says_what_it_waits_for(install, tmp_path):
-    """``vehicle_stack.launch.py`` without a vehicle: every node starts and warns about the input it
-    misses (the lidar, the initial pose, the hitch angle), nothing is commanded; Ctrl-C ends them cleanly."""
+    """``vehicle_stack.launch.py vehicle_params:=<the road semi-trailer preset>`` without a vehicle: every
+    node starts and warns about the input it misses (the lidar, the initial pose, the hitch angle),
+    nothing is commanded; the planner builds the preset's OCP (its planner.* over the package's
+    defaults: 40 stages of 0.4 s at a 0.08 s control period, no short-horizon warning); Ctrl-C ends
+    them cleanly."""
     domain = domain_id()
     log = tmp_path / "launch.log"
-    proc = launch(install, domain, log, "vehicle_stack.launch.py")
+    preset = install / PACKAGE / "share" / PACKAGE / "config" / "vehicles" / "semi_trailer.yaml"
+    assert preset.is_file(), preset
+    proc = launch(install, domain, log, "vehicle_stack.launch.py", f"vehicle_params:={preset}")
     waiting = ("ndt_localizer", "perception", "nmpc_planner")
 
     def warned() -> dict[str, list[str]]:
@@ -202,6 +207,9 @@ def test_the_vehicle_stack_starts_and_says_what_it_waits_for(install, tmp_path):
     assert any("/points_raw" in w for w in found["perception"]), found
     assert any("/initialpose" in w or "/points_raw" in w for w in found["ndt_localizer"]), found
     assert any("/joint_states" in w or "/ndt_pose" in w for w in found["nmpc_planner"]), found
+    built = [line for line in text.splitlines() if line.startswith("[nmpc_planner-") and "NLP built" in line]
+    assert built and "N=40 stages of 0.4 s, control period 0.08 s" in built[0], built or text[-3000:]
+    assert "less than the vehicle's length" not in text
     ended_cleanly(text, ("state_publisher",) + waiting)
 
 

@@ -31,7 +31,7 @@ class StackNode:
 
 COMMON_PARAMS = {
     "sim": ("config/vehicle.yaml", "config/sim_time.yaml"),
-    "vehicle": ("config/vehicle.yaml",),
+    "vehicle": ("config/vehicle.yaml",),     # VEHICLE_FILE
 }
 """Parameter files every node of a stack gets before its own (the vehicle, and sim time in simulation)."""
 
@@ -59,6 +59,12 @@ def managed_names() -> tuple[str, ...]:
     return tuple(n.executable for n in NODES if n.managed)
 
 
+VEHICLE_FILE = "config/vehicle.yaml"
+"""The vehicle's params file (the launch argument ``vehicle_params`` replaces it)."""
+
+
 def param_files(stack: str, node: StackNode) -> tuple[str, ...]:
-    """The parameter files of ``node`` in ``stack``, in the order they are applied."""
-    return COMMON_PARAMS[stack] + node.params
+    """The parameter files of ``node`` in ``stack``, in the order they are applied: the vehicle's file
+    comes first and again after the node's own, so that a vehicle preset's tuning of a node
+    (``config/vehicles/*``: ``planner.*`` beside ``vehicle.*``) overrides the package's defaults."""
+    return COMMON_PARAMS[stack] + node.params + (VEHICLE_FILE,)

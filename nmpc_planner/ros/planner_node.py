@@ -11,7 +11,7 @@ Subscribes ``ndt_pose`` (trailer axle PoseStamped in the map frame), ``joint_sta
 ``global_path`` (nav_msgs/Path), ``goal_pose`` (PoseStamped, as RViz sends it) and ``speed_limit``
 (nav2_msgs/SpeedLimit). Serves ``navigate_to_pose`` and ``follow_path`` (Nav2's actions,
 :mod:`nmpc_planner.ros.nav2_actions`).
-Publishes at 1/dt ``ctrl_raw`` (ackermann_msgs/AckermannDriveStamped: drive.speed = tractor
+Publishes every control period (planner.control_period, else planner.dt) ``ctrl_raw`` (ackermann_msgs/AckermannDriveStamped: drive.speed = tractor
 rear-axle speed [m/s, negative = reverse], drive.steering_angle = front steering angle [rad],
 drive.steering_angle_velocity and drive.acceleration = the planner's rate limits
 ``planner.steer_rate_max`` and ``planner.accel_max``), ``twist_raw`` (TwistStamped: linear.x =
@@ -59,8 +59,9 @@ from rclpy.parameter import Parameter
 
 from tt_common.errors import ConfigError
 from nmpc_planner.model import rates_numpy, tractor_axle
-from nmpc_planner.feasibility import InfeasibleMission, check_mission, path_change_limits
+from nmpc_planner.feasibility import InfeasibleMission, check_mission, horizon_warning, path_change_limits
 from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal, Mission, direction_name, resolve_direction
+from nmpc_planner.backend import make_solver
 from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolver
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
@@ -181,10 +182,17 @@ class NmpcPlannerNode(ManagedNode):
         self.fixed_obstacles = obstacle_triples(fixed)
         self.settings = settings
         t0 = time.perf_counter()
-        self.solver = NmpcSolver(settings, self.vehicle)
+        try:
+            self.solver = make_solver(settings, self.vehicle)
+        except ConfigError as exc:      # acados selected where it cannot be used: what is missing
+            raise ParamError(f"parameter {exc}") from None
         self.planner: LocalPlanner | None = None
-        self.get_logger().info(f"NLP built in {time.perf_counter() - t0:.2f} s: N={settings.horizon}, "
+        self.get_logger().info(f"NLP built in {time.perf_counter() - t0:.2f} s: N={settings.steps} stages of "
+                               f"{settings.dt:g} s, control period {settings.period:g} s, "
                                f"{settings.shooting} shooting, {settings.solver}; direction {self.direction}")
+        short = horizon_warning(self.vehicle, settings)
+        if short:
+            self.get_logger().warn(short)
         self.refiner = RouteRefiner(settings, self.vehicle)
         self._pending_settings: NmpcSettings | None = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -209,7 +217,8 @@ class NmpcPlannerNode(ManagedNode):
         # in input lockstep, what a fault relay dropped or holds is not waited for (tt-bringup --fault)
         self.withheld = (Withheld(self, callback_group=sensors, on_notice=self._inputs_arrived)
                          if self.input_lockstep > 0 else None)
-        self.dt = settings.dt
+        self.period = settings.period
+        """The control period [s]: planner.control_period, or planner.dt (read-only, fixed at start)."""
         self._cv = threading.Condition()
         self._inputs_cv = threading.Condition()
         """Notified by the input callbacks: a tick in input lockstep sleeps on it until its inputs are in."""
@@ -221,7 +230,7 @@ class NmpcPlannerNode(ManagedNode):
         if self.sim_time:
             self.create_subscription(Clock, "/clock", self._on_clock, 10, callback_group=control)
         else:
-            self.create_timer(self.dt, lambda: self._trigger(self.get_clock().now().nanoseconds * 1e-9),
+            self.create_timer(self.period, lambda: self._trigger(self.get_clock().now().nanoseconds * 1e-9),
                               callback_group=control)
         self.pose: tuple[float, float, float, float] | None = None   # (t, x, y, yaw)
         self.hitch: tuple[float, float] | None = None               # (t, hitch)
@@ -534,7 +543,7 @@ class NmpcPlannerNode(ManagedNode):
         tick (a missed deadline), apply the next input of the last plan right away."""
         if t < self.next_tick - 1e-6:
             return
-        self.next_tick = (math.floor(t / self.dt + 1e-6) + 1) * self.dt
+        self.next_tick = (math.floor(t / self.period + 1e-6) + 1) * self.period
         with self._cv:
             if self._busy and self.input_lockstep <= 0:
                 self.missed_deadlines += 1
@@ -887,8 +896,8 @@ class NmpcPlannerNode(ManagedNode):
             return state
         times = self.planner.refiner.solve_times
         # in route lockstep the route is in place at the next tick; else after about a median solve
-        lead = (0.0 if self.route_lockstep else float(np.median(times)) if times else 1.0) + self.dt
-        return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.dt))].copy()
+        lead = (0.0 if self.route_lockstep else float(np.median(times)) if times else 1.0) + self.period
+        return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.settings.dt))].copy()
 
     def _lead_transient(self, job: RouteJob) -> RouteJob:
         """A transient planned while driving starts where the current plan puts the vehicle once it is
@@ -897,7 +906,7 @@ class NmpcPlannerNode(ManagedNode):
                 or self.planner.last_prediction is None:
             return job
         times = [p.solve_time_s for p in self.planner.transients if not p.presteer]
-        k = min(len(self.planner.plan) - 1, 1 + math.ceil((float(np.median(times)) if times else 3.0) / self.dt))
+        k = min(len(self.planner.plan) - 1, 1 + math.ceil((float(np.median(times)) if times else 3.0) / self.settings.dt))
         return dataclasses.replace(job, start=self.planner.last_prediction[k].copy(),
                                    steer0=float(self.planner.plan[k - 1][1]))
 
@@ -945,7 +954,7 @@ class NmpcPlannerNode(ManagedNode):
     def _rebuild(self, settings: NmpcSettings) -> None:
         t0 = time.perf_counter()
         self._pending_settings = None
-        self.solver = NmpcSolver(settings, self.vehicle)
+        self.solver = make_solver(settings, self.vehicle)
         self.refiner = RouteRefiner(settings, self.vehicle)   # built lazily from here on
         self.settings = settings
         # the mission restarts from where the vehicle is (next tick, route on the route thread); a
@@ -953,6 +962,9 @@ class NmpcPlannerNode(ManagedNode):
         self._queued_job = self._start_future = None
         self.planner = None
         self.get_logger().info(f"settings changed: NLP rebuilt in {time.perf_counter() - t0:.2f} s")
+        short = horizon_warning(self.vehicle, settings)
+        if short:
+            self.get_logger().warn(short)
 
     def _send(self, t: float, v: float, steer: float, predicted: np.ndarray | None) -> None:
         s = self.settings
@@ -981,7 +993,7 @@ class NmpcPlannerNode(ManagedNode):
                 path = Path()
                 path.header.frame_id = self.map_frame
                 path.header.stamp = cmd.header.stamp
-                path.poses = [pose_stamped(self.map_frame, t + k * self.dt, p[0], p[1], float(predicted[k, 2]))
+                path.poses = [pose_stamped(self.map_frame, t + k * self.settings.dt, p[0], p[1], float(predicted[k, 2]))
                               for k, p in enumerate(pts)]
                 pub.publish(path)
 

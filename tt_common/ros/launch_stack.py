@@ -4,7 +4,8 @@ The launch files in ``launch/`` call :func:`generate_stack_description`; ``tt-br
 same table without ``launch``. Launch arguments:
 
 * ``namespace``: the namespace of every node (topic names are relative), default none;
-* ``vehicle_params``: the vehicle's params file, default the package's ``config/vehicle.yaml``;
+* ``vehicle_params``: the vehicle's params file, default the package's ``config/vehicle.yaml`` (a
+  preset: ``config/vehicles/*.yaml``, whose ``planner.*`` tuning overrides ``config/nmpc_planner.yaml``);
 * ``overrides``: a params file applied last to every node (your tuning), default none;
 * ``waypoints_file``: a waypoint CSV; the waypoint loader starts only when it is given;
 * ``autostart``: the lifecycle_manager brings the managed nodes (localizer, perception, planner) to
@@ -17,7 +18,7 @@ manager exits (a node failed to configure or activate: the manager's last line s
 from __future__ import annotations
 
 from tt_common.resources import share_directory
-from tt_common.stack import PACKAGE, param_files, stack_nodes
+from tt_common.stack import PACKAGE, VEHICLE_FILE, param_files, stack_nodes
 
 
 def generate_stack_description(stack: str):
@@ -32,7 +33,7 @@ def generate_stack_description(stack: str):
     arguments = [
         DeclareLaunchArgument("namespace", default_value="", description="namespace of every node"),
         DeclareLaunchArgument("vehicle_params", default_value=str(share / "config" / "vehicle.yaml"),
-                              description="the vehicle's params file (dimensions)"),
+                              description="the vehicle's params file (dimensions; a preset's planner tuning)"),
         DeclareLaunchArgument("overrides", default_value=str(share / "config" / "overrides.yaml"),
                               description="a params file applied last to every node"),
         DeclareLaunchArgument("autostart", default_value="true",
@@ -42,7 +43,7 @@ def generate_stack_description(stack: str):
         arguments.append(DeclareLaunchArgument(need, default_value="", description=f"{need}; empty = not started"))
     actions = []
     for spec in nodes:
-        files = [LaunchConfiguration("vehicle_params") if f == "config/vehicle.yaml" else str(share / f)
+        files = [LaunchConfiguration("vehicle_params") if f == VEHICLE_FILE else str(share / f)
                  for f in param_files(stack, spec)]
         parameters = files + [LaunchConfiguration("overrides")]
         condition = None

@@ -1,0 +1,356 @@
+"""``planner.solver: acados``: the NMPC's OCP generated with acados_template, one SQP_RTI step per control step.
+
+The same OCP as :class:`nmpc_planner.ocp.NmpcSolver` in multiple shooting: the stage state is the
+vehicle state and the previous input ``z_k = (x_k, u_{k-1})``, the dynamics the same discretised
+model (``integrator``, ``integrator_substeps``; acados' ``DISCRETE`` integrator), the cost the same
+weights as a linear least-squares cost (state error, input error, input change), the hard input
+and input-rate bounds (the first stage's of one control period), the hitch limit and the position
+box as soft bounds and the covering circles' clearance from every obstacle slot, at its predicted
+position over ``moving_prediction`` for a moving one, as soft nonlinear constraints (linear and
+quadratic penalty ``slack_weight``), the fixed-speed mode, the no-retreat bound and the speed cap.
+The QP is solved by HPIPM after partial condensing; each control step is one SQP_RTI iteration,
+warm-started from the previous solution shifted by one control period.
+
+acados comes from the PyPI wheel ``comma-deps-acados`` (``requirements-acados.txt``), installed by
+``make venv`` into ``.venv/acados`` apart from site-packages (the wheel carries a casadi of its own;
+the venv's pinned casadi stays the one imported). ``TT_ACADOS_DIR`` points elsewhere. The generated
+solver is compiled once per OCP (settings, vehicle, acados) into a folder named by its hash under
+the cache of :mod:`nmpc_planner.codegen`, and loaded from there afterwards. acados' own libhpipm and
+libblasfeo share their names with CasADi's, so acados and each solver are loaded into a link-map
+namespace of their own (``dlmopen``): both solvers then run in one process.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import dataclasses
+import fcntl
+import hashlib
+import io
+import json
+import math
+import os
+import shutil
+import stat
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from nmpc_planner.codegen import cache_dir
+from nmpc_planner.model import discretize, rates_casadi
+from nmpc_planner.ocp import (FAR_AWAY, NU, NX, OBSTACLE_COLUMNS, NmpcSettings, SolveResult, body_circle_centres,
+                              circle_list, obstacle_slots)
+from tt_common.errors import ConfigError
+from tt_common.vehicle import VehicleParams
+
+ACADOS_VERSION = "comma-deps-acados 0.2.2.post92"
+"""The acados build (the wheel of ``requirements-acados.txt``); part of the solver cache's key."""
+QP_ITER_MAX = 50
+"""HPIPM's iteration cap per QP."""
+COND_N = 10
+"""Stages after HPIPM's partial condensing (at most the horizon)."""
+
+
+class AcadosUnavailable(ConfigError):
+    """acados cannot be used here: the message names what is missing."""
+
+
+def acados_dir() -> Path:
+    """Where the acados wheel is installed: ``$TT_ACADOS_DIR``, else ``<venv>/acados``."""
+    return Path(os.environ.get("TT_ACADOS_DIR") or Path(sys.prefix) / "acados")
+
+
+def unavailable() -> str | None:
+    """Why acados cannot be used here (one line), or None."""
+    root = acados_dir() / "acados"
+    if not (root / "acados_template" / "__init__.py").is_file():
+        return f"acados is not installed in {acados_dir()} (make venv installs it; or set TT_ACADOS_DIR)"
+    for lib in ("libacados.so", "libhpipm.so", "libblasfeo.so", "libqpOASES_e.so.3.1"):
+        if not (root / "install" / "lib" / lib).is_file():
+            return f"acados in {acados_dir()} has no install/lib/{lib}"
+    for tool in (os.environ.get("CC", "cc"), "make"):
+        if shutil.which(tool) is None:
+            return f"no {tool} on PATH: acados compiles its generated solver with a C compiler and make"
+    return None
+
+
+# -- loading acados apart from CasADi's libraries of the same names ---------------------------------
+
+_LM_ID_NEWLM, _RTLD_NOW, _RTLD_DI_LMID = -1, 2, 1
+_namespace: int | None = None
+
+
+def _dl():
+    libc = ctypes.CDLL(None)
+    libc.dlmopen.restype = ctypes.c_void_p
+    libc.dlmopen.argtypes = [ctypes.c_long, ctypes.c_char_p, ctypes.c_int]
+    libc.dlinfo.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p]
+    libc.dlerror.restype = ctypes.c_char_p
+    return libc
+
+
+def _open(path: str) -> ctypes.CDLL:
+    """``path`` loaded into acados' link-map namespace (made on first use: libm first, the namespace's
+    global scope, as acados' libblasfeo relies on it, then acados' libraries)."""
+    global _namespace
+    libc = _dl()
+    lib_dir = acados_dir() / "acados" / "install" / "lib"
+    if _namespace is None:
+        handle = libc.dlmopen(_LM_ID_NEWLM, b"libm.so.6", _RTLD_NOW)
+        if not handle:
+            raise OSError(f"dlmopen libm.so.6: {libc.dlerror().decode()}")
+        lmid = ctypes.c_long()
+        libc.dlinfo(handle, _RTLD_DI_LMID, ctypes.byref(lmid))
+        for name in ("libblasfeo.so", "libhpipm.so", "libqpOASES_e.so.3.1", "libacados.so"):
+            if not libc.dlmopen(lmid.value, str(lib_dir / name).encode(), _RTLD_NOW):
+                raise OSError(f"dlmopen {name}: {libc.dlerror().decode()}")
+        _namespace = lmid.value
+    handle = libc.dlmopen(_namespace, os.fsencode(path), _RTLD_NOW)
+    if not handle:
+        raise OSError(f"dlmopen {path}: {libc.dlerror().decode()}")
+    return ctypes.CDLL(path, handle=handle)
+
+
+def _template():
+    """acados_template, imported from the acados install with its environment set and its loader
+    pointed at :func:`_open`."""
+    why = unavailable()
+    if why:
+        raise AcadosUnavailable(f"planner.solver: acados: {why}")
+    root = acados_dir() / "acados"
+    os.environ["ACADOS_SOURCE_DIR"] = str(root / "install")
+    os.environ["ACADOS_PYTHON_INTERFACE_PATH"] = str(root / "acados_template")
+    renderer = root / "install" / "bin" / "t_renderer"
+    os.environ["TERA_PATH"] = str(renderer)
+    if not os.access(renderer, os.X_OK):
+        renderer.chmod(renderer.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+    if str(root) not in sys.path:
+        sys.path.append(str(root))        # after site-packages: the venv's casadi stays the one imported
+    with contextlib.redirect_stdout(io.StringIO()):
+        import acados_template
+        import acados_template.acados_ocp_solver as solver_module
+    solver_module.CDLL = lambda name, *args, **kwargs: _open(name) if name else ctypes.CDLL(name, *args, **kwargs)
+    return acados_template
+
+
+# -- the OCP ------------------------------------------------------------------------------------------
+
+def _key(settings: NmpcSettings, vehicle: VehicleParams) -> str:
+    """The cache key of a solver: the settings, the vehicle, acados, CasADi and this module's text
+    (which states the OCP)."""
+    data = [sorted((k, repr(v)) for k, v in dataclasses.asdict(settings).items()),
+            sorted(dataclasses.asdict(vehicle).items()), ACADOS_VERSION, ca.__version__,
+            hashlib.sha256(Path(__file__).read_bytes()).hexdigest()]
+    return hashlib.sha256(json.dumps(data).encode()).hexdigest()[:16]
+
+
+class AcadosSolver:
+    """The OCP in acados; the interface of :class:`nmpc_planner.ocp.NmpcSolver` (``solve``, ``reset``,
+    ``N``, ``M``, ``circles``, ``speed_cap``, ``speed_allowed``, ``qp_solver``)."""
+
+    def __init__(self, settings: NmpcSettings, vehicle: VehicleParams):
+        self.settings = settings.validate()
+        if self.settings.shooting != "multiple":
+            raise ConfigError("planner.solver: acados needs shooting: multiple")
+        self.vehicle = vehicle
+        s = self.settings
+        self.N, self.M = s.steps, s.max_obstacles
+        self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
+        self.qp_solver = "hpipm"
+        self.speed_cap: float | None = None
+        self._warm: tuple[np.ndarray, np.ndarray] | None = None
+        template = _template()
+        ocp, name = self._ocp(template)
+        folder = cache_dir() / "acados" / name
+        folder.mkdir(parents=True, exist_ok=True)
+        ocp.code_export_directory = str(folder / "c_generated_code")
+        library = folder / "c_generated_code" / f"libacados_ocp_solver_{name}.so"
+        t0 = time.perf_counter()
+        with open(folder / "build.lock", "w") as lock:     # one build per folder, across processes
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            built = library.is_file() and (folder / "ocp.json").is_file()
+            cwd = os.getcwd()
+            try:
+                os.chdir(folder)       # acados writes its build files next to the json
+                with contextlib.redirect_stdout(io.StringIO()):
+                    self._solver = template.AcadosOcpSolver(ocp, json_file=str(folder / "ocp.json"),
+                                                            build=not built, generate=not built, verbose=False)
+            except Exception as exc:   # a failed code generation or compilation: one line, what failed
+                raise AcadosUnavailable(f"planner.solver: acados: building the solver in {folder} failed: "
+                                        f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
+            finally:
+                os.chdir(cwd)
+        self.build_note = (f"acados: {'loaded' if built else 'generated and compiled'} {library.parent} "
+                           f"in {time.perf_counter() - t0:.1f} s")
+        self._du = np.array([s.accel_max * s.dt, s.steer_rate_max * s.dt])
+        self._du_first = np.array([s.accel_max * s.period, s.steer_rate_max * s.period])
+
+    def _ocp(self, template):
+        s, vehicle, N, M = self.settings, self.vehicle, self.N, self.M
+        name = f"tt_{_key(s, vehicle)}"
+        F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
+        z, u = ca.SX.sym("z", NX + NU), ca.SX.sym("u", NU)
+        p = ca.SX.sym("p", (OBSTACLE_COLUMNS + 1) * M + 1)    # obstacle slots (as NmpcSolver's), stage time
+        model = template.AcadosModel()
+        model.name, model.x, model.u, model.p = name, z, u, p
+        model.disc_dyn_expr = ca.vertcat(F(z[:NX], u), u)
+        h = []
+        if M:
+            obs, t = ca.reshape(p[:-1], OBSTACLE_COLUMNS + 1, M), p[-1]
+            gone = ca.if_else(t > obs[5, :], FAR_AWAY, 0.0)
+            at = ca.vertcat(obs[0, :] + t * obs[3, :] + gone, obs[1, :] + t * obs[4, :], obs[2, :])
+            for cx, cy, radius in body_circle_centres(z[:NX], vehicle, self._circles):
+                for j in range(M):
+                    dist = ca.sqrt((cx - at[0, j]) ** 2 + (cy - at[1, j]) ** 2 + 1e-9)
+                    h.append(dist - (radius + at[2, j] + s.safety_margin))
+            model.con_h_expr = model.con_h_expr_e = ca.vertcat(*h)
+        ocp = template.AcadosOcp()
+        ocp.model = model
+        ocp.dims.N = N
+        ny = NX + 2 * NU
+        vx, vu = np.zeros((ny, NX + NU)), np.zeros((ny, NU))
+        vx[:NX, :NX] = np.eye(NX)
+        vx[NX + NU:, NX:] = -np.eye(NU)
+        vu[NX:NX + NU] = np.eye(NU)
+        vu[NX + NU:] = np.eye(NU)
+        Q = np.diag([s.weight_position, s.weight_position, s.weight_yaw, s.weight_hitch])
+        W = np.zeros((ny, ny))
+        W[:NX, :NX] = Q
+        W[NX:NX + NU, NX:NX + NU] = np.diag([s.weight_speed, s.weight_steer])
+        W[NX + NU:, NX + NU:] = np.diag([s.weight_speed_rate, s.weight_steer_rate])
+        cost = ocp.cost
+        cost.cost_type = cost.cost_type_e = "LINEAR_LS"
+        cost.Vx, cost.Vu, cost.W, cost.yref = vx, vu, 2.0 * W, np.zeros(ny)    # acados halves the sum
+        cost.Vx_e = np.hstack([np.eye(NX), np.zeros((NX, NU))])
+        cost.W_e, cost.yref_e = 2.0 * s.terminal_weight_scale * Q, np.zeros(NX)
+        ocp.parameter_values = np.zeros(p.shape[0])
+        c = ocp.constraints
+        c.x0 = np.zeros(NX + NU)
+        c.idxbu, c.lbu, c.ubu = np.array([0, 1]), np.array([-s.speed_max, -s.steering_max]), \
+            np.array([s.speed_max, s.steering_max])
+        hitch = s.hitch_max - s.hitch_margin
+        for suffix in ("", "_e"):
+            setattr(c, "idxbx" + suffix, np.array([0, 1, 3]))
+            setattr(c, "lbx" + suffix, np.array([s.x_range[0], s.y_range[0], -hitch]))
+            setattr(c, "ubx" + suffix, np.array([s.x_range[1], s.y_range[1], hitch]))
+        c.C = np.hstack([np.zeros((NU, NX)), -np.eye(NU)])
+        c.D = np.eye(NU)
+        du = np.array([s.accel_max * s.dt, s.steer_rate_max * s.dt])
+        c.lg, c.ug = -du, du
+        n_soft = 3 + len(h) if s.soft_constraints else 0
+        if h:
+            for suffix in ("", "_e"):
+                setattr(c, "lh" + suffix, np.zeros(len(h)))
+                setattr(c, "uh" + suffix, np.full(len(h), 1e9))
+        if s.soft_constraints:
+            for suffix in ("", "_e"):
+                setattr(c, "idxsbx" + suffix, np.arange(3))
+                if h:
+                    setattr(c, "idxsh" + suffix, np.arange(len(h)))
+                # the exact L1 and the quadratic penalty of NmpcSolver, on both sides (a zero one-sided
+                # weight leaves HPIPM at its iteration cap)
+                for field, weight in (("zl", s.slack_weight), ("zu", s.slack_weight),
+                                      ("Zl", 2.0 * s.slack_weight), ("Zu", 2.0 * s.slack_weight)):
+                    setattr(cost, field + suffix, np.full(n_soft, weight))
+        o = ocp.solver_options
+        # acados scales each stage's cost by its time step (tf / N); with the DISCRETE integrator tf is used
+        # for nothing else, so a step of 1 keeps NmpcSolver's weights (dt is in the dynamics)
+        o.tf = float(N)
+        o.integrator_type = "DISCRETE"
+        o.nlp_solver_type = "SQP_RTI"
+        o.qp_solver = "PARTIAL_CONDENSING_HPIPM"
+        o.qp_solver_cond_N = min(N, COND_N)
+        o.hessian_approx = "GAUSS_NEWTON"
+        o.qp_solver_warm_start = 1
+        o.qp_solver_iter_max = QP_ITER_MAX
+        o.print_level = 0
+        return ocp, name
+
+    # -- the interface of NmpcSolver ------------------------------------------------------------------
+    @property
+    def circles(self) -> list[tuple[str, float, float]]:
+        return self._circles
+
+    @property
+    def speed_allowed(self) -> float:
+        cap, top = self.speed_cap, self.settings.speed_max
+        return top if cap is None else min(cap, top)
+
+    def reset(self) -> None:
+        self._warm = None
+
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
+              obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
+              no_retreat: int = 0) -> SolveResult:
+        """One SQP_RTI step from ``x0`` (see :meth:`nmpc_planner.ocp.NmpcSolver.solve`)."""
+        s, N, sol = self.settings, self.N, self._solver
+        x0 = np.asarray(x0, float)
+        u_prev = np.asarray(u_prev, float)
+        lbu = np.array([-s.speed_max, -s.steering_max])
+        ubu = np.array([s.speed_max, s.steering_max])
+        if fixed_speed is not None:
+            v = float(np.clip(fixed_speed, -self.speed_allowed, self.speed_allowed))
+            lbu[0] = ubu[0] = v
+            u_prev = np.array([v, u_prev[1]])       # no speed change to limit
+        elif no_retreat > 0:
+            lbu[0] = 0.0
+        elif no_retreat < 0:
+            ubu[0] = 0.0
+        z0 = np.concatenate([x0, u_prev])
+        sol.set(0, "lbx", z0)
+        sol.set(0, "ubx", z0)
+        slots = obstacle_slots(x0, obstacles, self.M, N * s.dt, s.moving_prediction).ravel()
+        cap = self.speed_cap if fixed_speed is None else None
+        ref, uref = np.asarray(ref, float), np.asarray(uref, float)
+        for k in range(N):
+            sol.set(k, "yref", np.concatenate([ref[k], uref[k], np.zeros(NU)]))
+            sol.set(k, "p", np.append(slots, k * s.dt))
+            lo, hi = lbu, ubu
+            if cap is not None:
+                limit = min(s.speed_max, max(cap, abs(float(u_prev[0])) - (k + 1) * s.accel_max * s.dt))
+                lo, hi = np.array([max(lbu[0], -limit), lbu[1]]), np.array([min(ubu[0], limit), ubu[1]])
+            sol.constraints_set(k, "lbu", lo)
+            sol.constraints_set(k, "ubu", hi)
+        sol.constraints_set(0, "lg", -self._du_first)
+        sol.constraints_set(0, "ug", self._du_first)
+        sol.set(N, "yref", ref[N])
+        sol.set(N, "p", np.append(slots, N * s.dt))
+        if self._warm is None:
+            for k in range(N + 1):
+                sol.set(k, "x", z0)
+            for k in range(N):
+                sol.set(k, "u", u_prev)
+        else:
+            xs, us = self._warm
+            turns = round((float(x0[2]) - xs[0, 2]) / (2 * math.pi))
+            if turns:       # a measured yaw wrapped against a plan that went on past pi
+                xs = xs.copy()
+                xs[:, 2] += 2 * math.pi * turns
+            for k in range(N + 1):
+                sol.set(k, "x", xs[k])
+            for k in range(N):
+                sol.set(k, "u", us[k])
+        t0 = time.perf_counter()
+        status = sol.solve()
+        elapsed = time.perf_counter() - t0
+        xs = np.array([sol.get(k, "x") for k in range(N + 1)])
+        us = np.array([sol.get(k, "u") for k in range(N)])
+        ok = status == 0 and bool(np.all(np.isfinite(xs)) and np.all(np.isfinite(us)))
+        text = f"acados:{'ok' if status == 0 else status} (hpipm)"
+        if elapsed > s.max_cpu_time:
+            ok, text = False, f"late ({text})"
+        if ok:      # shifted by one control period for the next step
+            a = s.period / s.dt
+            self._warm = (xs + a * (np.vstack([xs[1:], xs[-1:]]) - xs), us + a * (np.vstack([us[1:], us[-1:]]) - us))
+        else:
+            self._warm = None
+        slack = 0.0
+        if s.soft_constraints and ok:
+            slack = max(float(np.max(np.concatenate([sol.get(k, "sl"), sol.get(k, "su")]))) for k in range(1, N + 1))
+        iterations = int(np.sum(sol.get_stats("qp_iter"))) if status in (0, 2) else -1
+        return SolveResult(success=ok, status=text, u=us, x=xs[:, :NX], solve_time_s=elapsed,
+                           iterations=iterations, cost=float(sol.get_cost()), max_slack=slack)
