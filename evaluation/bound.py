@@ -27,6 +27,8 @@ WHOLE_PATH = 0.93
 """The default bound's stages: the trailer axle, at the steady turns' pace, drives this fraction of
 the path left (at a constant speed the stages must not run past the path's end, where the distance
 to the path grows again)."""
+SHORTER = 0.95
+"""The fallback's stages: the tractor drives this fraction of the path left (the trailer axle less)."""
 COVERS_PATH = 0.85
 """A bound whose stages reached this fraction of the path from the start is the path's bound (a
 start off the path and the transients make the trailer axle lag the steady pace a little); one that
@@ -78,13 +80,18 @@ def min_max_path_error(scenario: Scenario, steps: int | None = None) -> Bound:
         raise ConfigError(f"{scenario.source}: path: the bound needs a path")
     path, limits = scenario.path, limits_of(scenario)
     start_index = path.nearest(scenario.start[:2])
-    if steps is None:
-        steps = whole_path_steps(path, scenario, start_index)
-    try:
-        plan = transient.plan(path, scenario.vehicle, limits, scenario.start, scenario.direction_sign(), steps,
-                              settle=False)
-    except transient.TransientError as exc:
-        raise BoundError(f"{scenario.source}: {exc}; try fewer --steps") from None
+    # by default the stages at the steady pace, else (an OCP that does not converge over the whole
+    # path, seen on the figure eights) the tractor driving SHORTER of the path; the label says which
+    tries = [steps] if steps is not None else [whole_path_steps(path, scenario, start_index),
+                                               transient.steps_for(path, limits, start_index, fraction=SHORTER)]
+    for i, count in enumerate(tries):
+        try:
+            plan = transient.plan(path, scenario.vehicle, limits, scenario.start, scenario.direction_sign(), count,
+                                  settle=False)
+            break
+        except transient.TransientError as exc:
+            if i == len(tries) - 1:
+                raise BoundError(f"{scenario.source}: {exc}; try fewer --steps") from None
     return Bound(float(plan.error), covered(path, plan.states, start_index), path.length, float(path.s[start_index]))
 
 
