@@ -43,7 +43,7 @@ import numpy as np
 from nmpc_planner.codegen import cache_dir
 from nmpc_planner.model import discretize, rates_casadi
 from nmpc_planner.ocp import (FAR_AWAY, NU, NX, OBSTACLE_COLUMNS, NmpcSettings, SolveResult, body_circle_centres,
-                              circle_list, obstacle_slots)
+                              capped_speed, circle_list, obstacle_slots)
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -186,7 +186,6 @@ class AcadosSolver:
                 os.chdir(cwd)
         self.build_note = (f"acados: {'loaded' if built else 'generated and compiled'} {library.parent} "
                            f"in {time.perf_counter() - t0:.1f} s")
-        self._du = np.array([s.accel_max * s.dt, s.steer_rate_max * s.dt])
         self._du_first = np.array([s.accel_max * s.period, s.steer_rate_max * s.period])
 
     def _ocp(self, template):
@@ -311,7 +310,7 @@ class AcadosSolver:
             sol.set(k, "p", np.append(slots, k * s.dt))
             lo, hi = lbu, ubu
             if cap is not None:
-                limit = min(s.speed_max, max(cap, abs(float(u_prev[0])) - (k + 1) * s.accel_max * s.dt))
+                limit = capped_speed(s, cap, float(u_prev[0]), k)
                 lo, hi = np.array([max(lbu[0], -limit), lbu[1]]), np.array([min(ubu[0], limit), ubu[1]])
             sol.constraints_set(k, "lbu", lo)
             sol.constraints_set(k, "ubu", hi)

@@ -378,6 +378,13 @@ class SolveResult:
     max_slack: float
 
 
+def capped_speed(settings: NmpcSettings, cap: float, speed_now: float, k: int) -> float:
+    """The largest |speed| of stage ``k`` under a speed cap: the cap, or ``|speed_now|`` less k + 1
+    steps of the acceleration limit when that is more (a cap below the speed driven is reached by
+    braking at the limit), never above ``speed_max`` [m/s]."""
+    return min(settings.speed_max, max(cap, abs(speed_now) - (k + 1) * settings.accel_max * settings.dt))
+
+
 def obstacle_slots(x0: np.ndarray, obstacles: np.ndarray, slots: int, horizon_s: float,
                    moving_prediction: float) -> np.ndarray:
     """The OCP's obstacle slots, ``(slots, 6)`` rows ``x, y, radius, vx, vy, constrained until [s]``: the
@@ -792,9 +799,8 @@ class NmpcSolver:
             return self._lbw, self._ubw
         lbw, ubw = self._lbw.copy(), self._ubw.copy()
         if cap is not None and fixed_speed is None:
-            step = self.settings.accel_max * self.settings.dt
             for k, (a, _) in enumerate(self._idx["u"]):
-                limit = min(self.settings.speed_max, max(cap, abs(speed_now) - (k + 1) * step))
+                limit = capped_speed(self.settings, cap, speed_now, k)
                 lbw[a], ubw[a] = max(lbw[a], -limit), min(ubw[a], limit)
         if fixed_speed is not None:
             v = float(np.clip(fixed_speed, -self.speed_allowed, self.speed_allowed))
