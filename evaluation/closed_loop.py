@@ -18,7 +18,7 @@ import numpy as np
 
 from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
 from nmpc_planner.feasibility import vehicle_clearance
-from nmpc_planner.ocp import NmpcSolver
+from nmpc_planner.ocp import ControlBackend
 from nmpc_planner.route import NoRouteError
 from nmpc_planner.path import PathTracker, polyline_distance
 from nmpc_planner.mission import direction_name
@@ -66,7 +66,7 @@ MOVER_KNOWLEDGE = ("velocity", "position", "blind")
 default), only where it is (as if static), or nothing (the baselines of the moving-obstacle table)."""
 
 
-def run_closed_loop(scenario: Scenario, solver: NmpcSolver | None = None,
+def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
                     progress: Callable[[int, float, np.ndarray, dict], None] | None = None,
                     max_steps: int | None = None, movers: str = "velocity") -> tuple[dict, RunLog]:
     """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys.

@@ -68,14 +68,14 @@ def control_row(backend: str, count: int, steps: int, horizon: int | None = None
     """Median / p95 control solve [ms] over ``steps`` closed-loop steps with ``count`` obstacle slots
     (``horizon``: the OCP's N instead of the scenario's; then the mission's own obstacles)."""
     from nmpc_planner.model import make_plant
-    from nmpc_planner.ocp import NmpcSolver
+    from nmpc_planner.backend import make_solver
     from nmpc_planner.planner import LocalPlanner
 
     sc = _mission()
     settings = dataclasses.replace(sc.settings, solver=backend, max_obstacles=count, route_optimize=False,
                                    **({"horizon": horizon} if horizon else {}))
     mission = dataclasses.replace(sc.mission, obstacles=field(count))
-    solver = NmpcSolver(settings, sc.vehicle)
+    solver = make_solver(settings, sc.vehicle)
     planner = LocalPlanner(sc.vehicle, settings, mission, sc.start, solver)
     plant = make_plant(sc.vehicle, settings.dt)
     x, times = sc.start.copy(), []

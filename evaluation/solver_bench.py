@@ -22,7 +22,8 @@ import numpy as np
 from evaluation.closed_loop import run_closed_loop
 from nmpc_planner.backend import make_solver
 from nmpc_planner.model import make_plant
-from nmpc_planner.ocp import SOLVERS, NmpcSolver, bind_buffer
+from nmpc_planner.ocp import SOLVERS
+from nmpc_planner.rti import RtiBackend, bind_buffer
 from nmpc_planner.planner import LocalPlanner
 from evaluation.scenario import load_scenario
 from tt_common.resources import package_share
@@ -135,19 +136,19 @@ def step_breakdown(name: str, steps: int = 300) -> dict:
     import casadi as ca
     sc = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
     sc.settings = dataclasses.replace(sc.settings, solver="rti")
-    solver = NmpcSolver(sc.settings, sc.vehicle)
+    solver = make_solver(sc.settings, sc.vehicle)
     if solver.rti_parts["H"] is None:
         raise ValueError(f"{name}: the step breakdown needs multiple shooting (a constant QP Hessian)")
     planner = LocalPlanner(sc.vehicle, sc.settings, sc.mission, sc.start, solver)
     plant = make_plant(sc.vehicle, sc.settings.dt)
-    solver._rti = calls = _Timed(solver._rti)
+    solver._step = calls = _Timed(solver._step)
     solver.solve = solve = _Timed(solver.solve)
     solver.pack_params = pack = _Timed(solver.pack_params)
     lin, qp = _Nonzeros(solver.rti_parts["lin"]), _Nonzeros(solver.rti_parts["qp"])
     capped = {}
     if solver.qp_solver == "hpipm":
-        capped = {k: _Nonzeros(NmpcSolver._rti_qp("hpipm", solver.rti_parts["H"], solver.rti_parts["lin"].sparsity_out(2),
-                                                  iter_max=k)) for k in ITERATION_CAPS}
+        capped = {k: _Nonzeros(RtiBackend.rti_qp("hpipm", solver.rti_parts["H"], solver.rti_parts["lin"].sparsity_out(2),
+                                                    iter_max=k)) for k in ITERATION_CAPS}
     for f in (qp, *capped.values()):
         f.args["h"][:] = solver.rti_parts["H"].nonzeros()
     lbg, ubg = solver._lbg, solver._ubg

@@ -38,6 +38,7 @@ def problem_times(repeats: int) -> list[dict]:
     import casadi as ca
 
     import nmpc_planner.ocp as ocp
+    from nmpc_planner.backend import make_solver
     import nmpc_planner.trajopt as trajopt
     from tt_common.vehicle import VehicleParams
 
@@ -50,7 +51,7 @@ def problem_times(repeats: int) -> list[dict]:
         return nlpsol(name, solver, nlp, opts)
 
     problems = [(f"NMPC ({settings.solver}, N={settings.horizon}, {settings.shooting} shooting)",
-                 lambda: ocp.NmpcSolver(settings, vehicle))]
+                 lambda: make_solver(settings, vehicle))]
     problems += [(f"route optimiser ({settings.route_solver}, {m} stages)",
                   lambda m=m: trajopt.RouteRefiner(settings, vehicle)._optimizer(m)) for m in trajopt.STAGE_BUCKETS]
     rows = []

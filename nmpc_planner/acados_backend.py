@@ -1,6 +1,6 @@
 """``planner.solver: acados``: the NMPC's OCP generated with acados_template, one SQP_RTI step per control step.
 
-The same OCP as :class:`nmpc_planner.ocp.NmpcSolver` in multiple shooting: the stage state is the
+The same OCP as :class:`nmpc_planner.casadi_ocp.CasadiOcp` in multiple shooting: the stage state is the
 vehicle state and the previous input ``z_k = (x_k, u_{k-1})``, the dynamics the same discretised
 model (``integrator``, ``integrator_substeps``; acados' ``DISCRETE`` integrator), the cost the same
 weights as a linear least-squares cost (state error, input error, input change), the hard input
@@ -42,8 +42,8 @@ import numpy as np
 
 from nmpc_planner.codegen import cache_dir
 from nmpc_planner.model import discretize, rates_casadi
-from nmpc_planner.ocp import (FAR_AWAY, NU, NX, OBSTACLE_COLUMNS, NmpcSettings, SolveResult, body_circle_centres,
-                              capped_speed, circle_list, obstacle_slots)
+from nmpc_planner.ocp import (FAR_AWAY, NU, NX, OBSTACLE_COLUMNS, ControlBackend, NmpcSettings, SolveResult,
+                              body_circle_centres, obstacle_slots)
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -148,20 +148,17 @@ def _key(settings: NmpcSettings, vehicle: VehicleParams) -> str:
     return hashlib.sha256(json.dumps(data).encode()).hexdigest()[:16]
 
 
-class AcadosSolver:
-    """The OCP in acados; the interface of :class:`nmpc_planner.ocp.NmpcSolver` (``solve``, ``reset``,
-    ``N``, ``M``, ``circles``, ``speed_cap``, ``speed_allowed``, ``qp_solver``)."""
+class AcadosBackend(ControlBackend):
+    """``solver: acados``: the OCP generated, compiled (once per OCP) and solved by acados."""
+
+    name = "acados"
+    qp_solver = "hpipm"
 
     def __init__(self, settings: NmpcSettings, vehicle: VehicleParams):
-        self.settings = settings.validate()
-        if self.settings.shooting != "multiple":
-            raise ConfigError("planner.solver: acados needs shooting: multiple")
-        self.vehicle = vehicle
+        super().__init__(settings, vehicle)
         s = self.settings
-        self.N, self.M = s.steps, s.max_obstacles
-        self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
-        self.qp_solver = "hpipm"
-        self.speed_cap: float | None = None
+        if s.shooting != "multiple":
+            raise ConfigError("planner.solver: acados needs shooting: multiple")
         self._warm: tuple[np.ndarray, np.ndarray] | None = None
         template = _template()
         ocp, name = self._ocp(template)
@@ -193,7 +190,7 @@ class AcadosSolver:
         name = f"tt_{_key(s, vehicle)}"
         F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         z, u = ca.SX.sym("z", NX + NU), ca.SX.sym("u", NU)
-        p = ca.SX.sym("p", (OBSTACLE_COLUMNS + 1) * M + 1)    # obstacle slots (as NmpcSolver's), stage time
+        p = ca.SX.sym("p", (OBSTACLE_COLUMNS + 1) * M + 1)    # obstacle slots (as CasadiOcp's), stage time
         model = template.AcadosModel()
         model.name, model.x, model.u, model.p = name, z, u, p
         model.disc_dyn_expr = ca.vertcat(F(z[:NX], u), u)
@@ -202,7 +199,7 @@ class AcadosSolver:
             obs, t = ca.reshape(p[:-1], OBSTACLE_COLUMNS + 1, M), p[-1]
             gone = ca.if_else(t > obs[5, :], FAR_AWAY, 0.0)
             at = ca.vertcat(obs[0, :] + t * obs[3, :] + gone, obs[1, :] + t * obs[4, :], obs[2, :])
-            for cx, cy, radius in body_circle_centres(z[:NX], vehicle, self._circles):
+            for cx, cy, radius in body_circle_centres(z[:NX], vehicle, self.circles):
                 for j in range(M):
                     dist = ca.sqrt((cx - at[0, j]) ** 2 + (cy - at[1, j]) ** 2 + 1e-9)
                     h.append(dist - (radius + at[2, j] + s.safety_margin))
@@ -250,14 +247,14 @@ class AcadosSolver:
                 setattr(c, "idxsbx" + suffix, np.arange(3))
                 if h:
                     setattr(c, "idxsh" + suffix, np.arange(len(h)))
-                # the exact L1 and the quadratic penalty of NmpcSolver, on both sides (a zero one-sided
+                # the exact L1 and the quadratic penalty of CasadiOcp, on both sides (a zero one-sided
                 # weight leaves HPIPM at its iteration cap)
                 for field, weight in (("zl", s.slack_weight), ("zu", s.slack_weight),
                                       ("Zl", 2.0 * s.slack_weight), ("Zu", 2.0 * s.slack_weight)):
                     setattr(cost, field + suffix, np.full(n_soft, weight))
         o = ocp.solver_options
         # acados scales each stage's cost by its time step (tf / N); with the DISCRETE integrator tf is used
-        # for nothing else, so a step of 1 keeps NmpcSolver's weights (dt is in the dynamics)
+        # for nothing else, so a step of 1 keeps CasadiOcp's weights (dt is in the dynamics)
         o.tf = float(N)
         o.integrator_type = "DISCRETE"
         o.nlp_solver_type = "SQP_RTI"
@@ -269,49 +266,30 @@ class AcadosSolver:
         o.print_level = 0
         return ocp, name
 
-    # -- the interface of NmpcSolver ------------------------------------------------------------------
-    @property
-    def circles(self) -> list[tuple[str, float, float]]:
-        return self._circles
-
-    @property
-    def speed_allowed(self) -> float:
-        cap, top = self.speed_cap, self.settings.speed_max
-        return top if cap is None else min(cap, top)
-
     def reset(self) -> None:
         self._warm = None
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
               obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
               no_retreat: int = 0) -> SolveResult:
-        """One SQP_RTI step from ``x0`` (see :meth:`nmpc_planner.ocp.NmpcSolver.solve`)."""
+        """One SQP_RTI step from ``x0`` (see :meth:`nmpc_planner.ocp.ControlBackend.solve`)."""
         s, N, sol = self.settings, self.N, self._solver
         x0 = np.asarray(x0, float)
         u_prev = np.asarray(u_prev, float)
-        lbu = np.array([-s.speed_max, -s.steering_max])
-        ubu = np.array([s.speed_max, s.steering_max])
+        speeds = self.speed_bounds(fixed_speed, no_retreat, float(u_prev[0]))
         if fixed_speed is not None:
-            v = float(np.clip(fixed_speed, -self.speed_allowed, self.speed_allowed))
-            lbu[0] = ubu[0] = v
-            u_prev = np.array([v, u_prev[1]])       # no speed change to limit
-        elif no_retreat > 0:
-            lbu[0] = 0.0
-        elif no_retreat < 0:
-            ubu[0] = 0.0
+            u_prev = np.array([speeds[0][0], u_prev[1]])       # no speed change to limit
         z0 = np.concatenate([x0, u_prev])
         sol.set(0, "lbx", z0)
         sol.set(0, "ubx", z0)
         slots = obstacle_slots(x0, obstacles, self.M, N * s.dt, s.moving_prediction).ravel()
-        cap = self.speed_cap if fixed_speed is None else None
         ref, uref = np.asarray(ref, float), np.asarray(uref, float)
+        lo, hi = np.array([-s.speed_max, -s.steering_max]), np.array([s.speed_max, s.steering_max])
         for k in range(N):
             sol.set(k, "yref", np.concatenate([ref[k], uref[k], np.zeros(NU)]))
             sol.set(k, "p", np.append(slots, k * s.dt))
-            lo, hi = lbu, ubu
-            if cap is not None:
-                limit = capped_speed(s, cap, float(u_prev[0]), k)
-                lo, hi = np.array([max(lbu[0], -limit), lbu[1]]), np.array([min(ubu[0], limit), ubu[1]])
+            if speeds is not None:
+                lo[0], hi[0] = speeds[0][k], speeds[1][k]
             sol.constraints_set(k, "lbu", lo)
             sol.constraints_set(k, "ubu", hi)
         sol.constraints_set(0, "lg", -self._du_first)

@@ -27,10 +27,9 @@ neighbouring stages through the dynamics.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import math
-import threading
-import time
 from typing import Any
 
 import casadi as ca
@@ -38,7 +37,7 @@ import numpy as np
 
 from tt_common.errors import ConfigError
 from tt_common.movers import COLUMNS as OBSTACLE_COLUMNS, as_rows, is_moving, predict
-from nmpc_planner.model import NU, NX, discretize, rates_casadi
+from nmpc_planner.model import NU, NX
 from tt_common.vehicle import VehicleParams
 
 SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti", "acados")
@@ -84,49 +83,6 @@ def obstacle_clearances(x, vehicle: VehicleParams, circles, obstacles, margin: f
             dist = ca.sqrt((cx - obstacles[0, j]) ** 2 + (cy - obstacles[1, j]) ** 2 + 1e-9)
             rows.append(dist - (radius + obstacles[2, j] + margin))
     return rows
-
-
-def bind_buffer(fn: ca.Function) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
-    """``(inputs, outputs, evaluate, buffer)``: arrays for the nonzeros of each of ``fn``'s inputs and
-    outputs, bound to its buffer: fill the inputs, call ``evaluate()``, read the outputs
-    (``buffer.ret()``: the evaluation's return code). Keep ``buffer`` as long as ``evaluate``: it
-    holds the memory that ``evaluate`` runs in (dropping it crashed the interpreter)."""
-    inputs = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
-    outputs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-    buffer, evaluate = fn.buffer()
-    for i, a in enumerate(inputs):
-        buffer.set_arg(i, memoryview(a))
-    for i, o in enumerate(outputs):
-        buffer.set_res(i, memoryview(o))
-    return inputs, outputs, evaluate, buffer
-
-
-class BufferedFunction:
-    """A CasADi Function with dense inputs and outputs called through its buffer (:func:`bind_buffer`):
-    the arguments are copied into preallocated arrays and the results come out of others, with none
-    of the DM conversions of a plain call (0.3-0.4 ms less per ``rti`` step call at N = 60:
-    ``tt-bench-step``). One call at a time (a lock); the results are copies. A Function with a sparse
-    input or output is called the plain way."""
-
-    def __init__(self, fn: ca.Function):
-        self.fn = fn
-        dense = all(fn.sparsity_in(i).is_dense() for i in range(fn.n_in())) and \
-            all(fn.sparsity_out(i).is_dense() for i in range(fn.n_out()))
-        self._eval = None
-        if dense:
-            self._args, self._outs, self._eval, self._buffer = bind_buffer(fn)
-        self._lock = threading.Lock()
-
-    def __call__(self, *args) -> list[np.ndarray]:
-        if self._eval is None:
-            return [np.asarray(v).ravel() for v in self.fn.call([ca.DM(np.ravel(a)) for a in args])]
-        with self._lock:
-            for dst, src in zip(self._args, args):
-                dst[:] = np.ravel(src)
-            self._eval()
-            if self._buffer.ret():      # a failed evaluation: no results (NaN) rather than the last call's
-                return [np.full_like(o, np.nan) for o in self._outs]
-            return [o.copy() for o in self._outs]
 
 
 @dataclasses.dataclass
@@ -406,379 +362,42 @@ def obstacle_slots(x0: np.ndarray, obstacles: np.ndarray, slots: int, horizon_s:
     return obs
 
 
-class NmpcSolver:
-    """The NLP built once; :meth:`solve` updates parameters and warm-starts."""
+class ControlBackend(abc.ABC):
+    """The interface of a control backend: built once from the vehicle and the OCP's settings, then one
+    :meth:`solve` per control step. The planner knows only this; :func:`nmpc_planner.backend.make_solver`
+    chooses the class by ``planner.solver`` (and ``shooting`` for ``rti``)."""
+
+    name = ""
+    """The backend as ``planner.solver`` names it."""
+    qp_solver = ""
+    """The QP solver inside the backend (``hpipm``, ``qrqp``, ...); empty for the NLP solvers."""
 
     def __init__(self, settings: NmpcSettings, vehicle: VehicleParams):
         self.settings = settings.validate()
         self.vehicle = vehicle
         s = self.settings
         self.N = s.steps
+        """Stages of the OCP."""
         self.M = s.max_obstacles
-        self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
-        self._circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
-        self._rti: BufferedFunction | None = None
-        self.qp_solver = ""
-        """The QP solver ``rti`` uses (``qrqp`` or ``hpipm``); empty for the other backends."""
-        if s.solver == "rti":
-            self.qp_solver = s.rti_qp if s.rti_qp != "auto" else (
-                "qpoases" if s.shooting == "single" else "hpipm")
-        self.codegen_note = ""
-        """How the ``rti`` step function runs when ``codegen`` is set: compiled, or why not."""
-        self._build()
-        self._warm: dict[str, np.ndarray] | None = None
+        """Obstacle slots of the OCP."""
+        self.circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
+        """The covering circles ``(body, offset, radius)`` used in the obstacle constraints."""
         self.speed_cap: float | None = None
         """A speed limit below ``speed_max`` [m/s] (a ``speed_limit`` message), or None: the planned
         speeds keep within it, reached at the acceleration limit from a faster start."""
 
-    # -- symbolic pieces ------------------------------------------------------------------
-    @property
-    def circles(self) -> list[tuple[str, float, float]]:
-        """The covering circles ``(body, offset, radius)`` used in the obstacle constraints."""
-        return self._circles
+    @abc.abstractmethod
+    def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
+              obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
+              no_retreat: int = 0) -> SolveResult:
+        """One solve from the state ``x0`` after the input ``u_prev``, tracking ``ref`` (N+1, 4) and
+        ``uref`` (N, 2) clear of ``obstacles`` (K, 3) rows ``x, y, radius`` or (K, 5) with ``vx, vy``;
+        ``fixed_speed``: plan the steering for this speed, ``no_retreat``: never drive against this
+        direction (see :meth:`speed_bounds`). Warm-started from the previous solve's plan."""
 
-    def _build(self) -> None:
-        s, N, M = self.settings, self.N, self.M
-        soft = s.soft_constraints
-        terminal_in_last_stage = self.qp_solver == "hpipm"
-        n_slack = 2 if soft else 0  # [state-constraint slack, obstacle slack] per stage
-
-        # parameters
-        p_x0 = ca.SX.sym("x0", NX)
-        p_uprev = ca.SX.sym("u_prev", NU)
-        p_ref = ca.SX.sym("ref", NX, N + 1)
-        p_uref = ca.SX.sym("uref", NU, N)
-        p_obs = ca.SX.sym("obs", OBSTACLE_COLUMNS + 1, M)     # x, y, radius, vx, vy, constrained until [s]
-        params = ca.vertcat(p_x0, p_uprev, ca.vec(p_ref), ca.vec(p_uref), ca.vec(p_obs))
-        self._n_params = params.shape[0]
-
-        Q = ca.diag(ca.DM([s.weight_position, s.weight_position, s.weight_yaw, s.weight_hitch]))
-        R = ca.diag(ca.DM([s.weight_speed, s.weight_steer]))
-        Rd = ca.diag(ca.DM([s.weight_speed_rate, s.weight_steer_rate]))
-        P = s.terminal_weight_scale * Q
-        du_max = ca.DM([s.accel_max * s.dt, s.steer_rate_max * s.dt])
-        # the first stage's input follows the last applied one by one control period, not by dt
-        du_first = ca.DM([s.accel_max * s.period, s.steer_rate_max * s.period])
-
-        w, lbw, ubw = [], [], []
-        g, lbg, ubg = [], [], []
-        self._idx: dict[str, list[tuple[int, int]]] = {"x": [], "u": [], "s": []}
-        offset = 0
-
-        def add_var(sym, lb, ub, kind):
-            nonlocal offset
-            w.append(sym)
-            lbw.extend(lb)
-            ubw.extend(ub)
-            self._idx[kind].append((offset, offset + sym.shape[0]))
-            offset += sym.shape[0]
-
-        inf = float("inf")
-        cost = 0
-        # the cost again as least squares plus a linear slack term, cost = |resid|^2 + lin_cost (single
-        # shooting's real-time iteration takes its Gauss-Newton Hessian from the residuals)
-        resid: list = []
-        lin_cost = 0
-        sq = lambda m: ca.sqrt(ca.diag(m))   # noqa: E731  the weights are diagonal
-        sw = math.sqrt(s.slack_weight)
-        multiple = s.shooting == "multiple"
-        x_k = None
-        # multiple shooting: the stage state is z_k = (x_k, u_{k-1}) so that the rate limit
-        # u_k - u_{k-1} is a function of stage k only
-        if multiple:
-            z0 = ca.SX.sym("Z0", NX + NU)
-            add_var(z0, [-inf] * (NX + NU), [inf] * (NX + NU), "x")
-            x_k, u_prev = z0[:NX], z0[NX:]
-        else:
-            x_k, u_prev = p_x0, p_uprev
-        init_constraint = multiple
-        for k in range(N):
-            u_k = ca.SX.sym(f"U{k}", NU)
-            add_var(u_k, [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max], "u")
-            s_k = s_N = None
-            if soft:
-                s_k = ca.SX.sym(f"S{k}", n_slack)
-                add_var(s_k, [0.0] * n_slack, [inf] * n_slack, "s")
-                if k == N - 1 and terminal_in_last_stage:   # x_N's slack, a control of the last stage
-                    s_N = ca.SX.sym("SN", n_slack)
-                    add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
-                    cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
-                    resid.append(sw * s_N)
-                    lin_cost += s.slack_weight * ca.sum1(s_N)
-            x_next = self._F(x_k, u_k)
-            e = x_k - p_ref[:, k]
-            eu = u_k - p_uref[:, k]
-            du = u_k - u_prev
-            cost += ca.mtimes([e.T, Q, e]) + ca.mtimes([eu.T, R, eu]) + ca.mtimes([du.T, Rd, du])
-            resid += [sq(Q) * e, sq(R) * eu, sq(Rd) * du]
-            if soft:
-                cost += s.slack_weight * (ca.sum1(s_k) + ca.sumsqr(s_k))
-                resid.append(sw * s_k)
-                lin_cost += s.slack_weight * ca.sum1(s_k)
-            x_cur, u_cur_prev = x_k, u_prev
-            if multiple:
-                # dynamics gap first, then the path constraints of stage k (fatrop's structure detection)
-                z_k = ca.SX.sym(f"Z{k + 1}", NX + NU)
-                add_var(z_k, [-inf] * (NX + NU), [inf] * (NX + NU), "x")
-                g.append(z_k - ca.vertcat(x_next, u_k))   # fatrop wants x_{k+1} - F(x_k, u_k)
-                lbg.extend([0.0] * (NX + NU))
-                ubg.extend([0.0] * (NX + NU))
-                x_k, u_prev = z_k[:NX], z_k[NX:]
-            else:
-                x_k, u_prev = x_next, u_k
-            if init_constraint:
-                g.append(z0 - ca.vertcat(p_x0, p_uprev))
-                lbg.extend([0.0] * (NX + NU))
-                ubg.extend([0.0] * (NX + NU))
-                init_constraint = False
-            # input-rate limit of stage k
-            g.append(u_k - u_cur_prev)
-            du_k = du_first if k == 0 else du_max
-            lbg.extend([-float(v) for v in np.asarray(du_k).ravel()])
-            ubg.extend([float(v) for v in np.asarray(du_k).ravel()])
-            # state constraints on x_k for k >= 1 (x_0 is given)
-            if k >= 1:
-                self._state_constraints(x_cur, s_k, p_obs, k * s.dt, g, lbg, ubg)
-            if k == N - 1 and terminal_in_last_stage:
-                # x_N's constraints, stated on F(x_{N-1}, u_{N-1}) (= x_N by the dynamics) so that they
-                # and their slack belong to the last stage, as hpipm's stage structure needs
-                self._state_constraints(x_next, s_N, p_obs, N * s.dt, g, lbg, ubg)
-        # terminal stage
-        if not terminal_in_last_stage:
-            # x_N's slack after x_N (fatrop detects this; qrqp is markedly more reliable with it)
-            if soft:
-                s_N = ca.SX.sym("SN", n_slack)
-                add_var(s_N, [0.0] * n_slack, [inf] * n_slack, "s")
-                cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
-                resid.append(sw * s_N)
-                lin_cost += s.slack_weight * ca.sum1(s_N)
-            self._state_constraints(x_k, s_N, p_obs, N * s.dt, g, lbg, ubg)
-        e_N = x_k - p_ref[:, N]
-        cost += ca.mtimes([e_N.T, P, e_N])
-        resid.append(sq(P) * e_N)
-        self._resid, self._lin_cost, self._cost, self._params = ca.vertcat(*resid), lin_cost, cost, params
-        if s.terminal_constraint == "equality":
-            g.append(e_N)
-            lbg.extend([0.0] * NX)
-            ubg.extend([0.0] * NX)
-        elif s.terminal_constraint == "region":
-            g.append(ca.sumsqr(e_N[:2]))
-            lbg.append(-inf)
-            ubg.append(s.terminal_tolerance ** 2)
-
-        self._w = ca.vertcat(*w)
-        self._yaw_idx = np.array([a + 2 for a, _ in self._idx["x"]], dtype=int)   # yaw of each stage state
-        self._gather_indices()
-        self._lbw = np.array(lbw, dtype=float)
-        self._ubw = np.array(ubw, dtype=float)
-        self._lbg = np.array(lbg, dtype=float)
-        self._ubg = np.array(ubg, dtype=float)
-        self._n_w = self._w.shape[0]
-        nlp = {"x": self._w, "p": params, "f": cost, "g": ca.vertcat(*g)}
-        # predicted state trajectory as a function of the variables (needed for single shooting)
-        self._traj = ca.Function("traj", [self._w, params], [self._state_trajectory(p_x0)])
-        self._solver = self._make_solver(nlp)
-
-    def _state_trajectory(self, p_x0: ca.SX) -> ca.SX:
-        if self.settings.shooting == "multiple":
-            return ca.horzcat(*[self._w[a:a + NX] for a, b in self._idx["x"]])
-        xs = [p_x0]
-        for a, b in self._idx["u"]:
-            xs.append(self._F(xs[-1], self._w[a:b]))
-        return ca.horzcat(*xs)
-
-    def _state_constraints(self, x, slack, p_obs, t: float, g, lbg, ubg) -> None:
-        """The hitch, box and obstacle rows of the state ``x`` at ``t`` seconds into the horizon."""
-        s = self.settings
-        inf = float("inf")
-        s_state = slack[0] if slack is not None else 0
-        s_obs = slack[1] if slack is not None else 0
-        # hitch and position box, as h(x) + slack >= 0 so each is a single-sided row
-        hitch_bound = s.hitch_max - s.hitch_margin
-        for expr in (hitch_bound - x[3], hitch_bound + x[3],
-                     x[0] - s.x_range[0], s.x_range[1] - x[0],
-                     x[1] - s.y_range[0], s.y_range[1] - x[1]):
-            g.append(expr + s_state)
-            lbg.append(0.0)
-            ubg.append(inf)
-        if self.M == 0:
-            return
-        if t:     # where each obstacle will be at t, at its current velocity; far away after its time
-            gone = ca.if_else(t > p_obs[5, :], FAR_AWAY, 0.0)
-            p_obs = ca.vertcat(p_obs[0, :] + t * p_obs[3, :] + gone, p_obs[1, :] + t * p_obs[4, :], p_obs[2, :])
-        for clearance in obstacle_clearances(x, self.vehicle, self._circles, p_obs, s.safety_margin):
-            g.append(clearance + s_obs)
-            lbg.append(0.0)
-            ubg.append(inf)
-
-    def _make_solver(self, nlp: dict) -> ca.Function:
-        s = self.settings
-        common = {"expand": True, "print_time": False, "error_on_fail": False}
-        if s.solver == "rti":
-            self._rti = BufferedFunction(self._make_rti(nlp))
-            return self._rti.fn
-        if s.solver == "ipopt":
-            opts = dict(common)
-            opts["ipopt"] = {
-                "print_level": 0, "sb": "yes", "max_iter": s.max_iter, "max_cpu_time": s.max_cpu_time,
-                "tol": 1e-6, "acceptable_tol": 1e-4, "acceptable_iter": 5,
-                "warm_start_init_point": "yes", "mu_strategy": "adaptive",
-                "linear_solver": "mumps",
-            }
-            return ca.nlpsol("nmpc", "ipopt", nlp, opts)
-        if s.solver == "fatrop":
-            opts = dict(common)
-            opts["structure_detection"] = "auto"
-            opts["equality"] = [bool(lo == hi) for lo, hi in zip(self._lbg, self._ubg)]
-            opts["fatrop"] = {"print_level": 0, "max_iter": s.max_iter, "tol": 1e-6}
-            return ca.nlpsol("nmpc", "fatrop", nlp, opts)
-        # sqp: CasADi sqpmethod with the qrqp active-set QP solver
-        opts = dict(common)
-        opts.update({"qpsol": "qrqp", "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-                     "max_iter": 1 if s.solver == "sqp_rti" else s.max_iter, "print_header": False,
-                     "print_iteration": False,
-                     "print_status": False, "tol_pr": 1e-6, "tol_du": 1e-4, "hessian_approximation": "exact",
-                     "convexify_strategy": "regularize", "convexify_margin": 1e-6})
-        return ca.nlpsol("nmpc", "sqpmethod", nlp, opts)
-
-    def _make_rti(self, nlp: dict) -> ca.Function:
-        """One Gauss-Newton real-time iteration as a single CasADi function
-
-            (w, p, lam_x, lam_g) -> (w + dw, lam_x+, lam_g+, f(w), infeasibility, max |dw|)
-
-        With multiple shooting the cost is quadratic in the variables, so its Hessian is constant:
-        the Gauss-Newton Hessian (the constraints' curvature is left out, which keeps the QP convex).
-        The constraints are linearised at ``w``; the QP is warm-started from the previous multipliers;
-        ``infeasibility`` is the largest violation of the linearised constraints by ``dw`` (a failed QP
-        shows there)."""
-        w, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
-        n = w.shape[0]
-        if self.settings.shooting == "multiple":
-            hess = ca.hessian(f, w)[0]
-            if ca.depends_on(hess, ca.vertcat(w, p)):
-                raise ConfigError("planner.solver: rti needs a cost quadratic in the variables (multiple shooting)")
-            H = ca.DM(ca.evalf(hess)) + 1e-8 * ca.DM.eye(n)    # the tiny diagonal keeps zero weights solvable
-            lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f])
-        else:
-            # single shooting: the states are functions of the inputs, the cost is not quadratic in the
-            # variables; Gauss-Newton Hessian 2 J^T J of the residuals (cost = |resid|^2 + lin_cost)
-            lin = ca.Function("rti_lin", [w, p], [ca.gradient(f, w), g, ca.jacobian(g, w), f,
-                                                  ca.jacobian(self._resid, w)])
-            H = None
-        W, P = ca.MX.sym("w", n), ca.MX.sym("p", p.shape[0])
-        LX, LG = ca.MX.sym("lam_x", n), ca.MX.sym("lam_g", g.shape[0])
-        LBW, UBW = ca.MX.sym("lbw", n), ca.MX.sym("ubw", n)       # variable bounds, per call (a fixed speed)
-        outs = lin(W, P)
-        grad, gv, jac, fv = outs[:4]
-        lbg, ubg = ca.DM(self._lbg), ca.DM(self._ubg)
-        name = self.qp_solver
-        if H is None:      # H = 2 J^T J, formed numerically at each call (symbolically it is huge)
-            ones = ca.DM(lin.sparsity_out(4), 1.0)
-            pattern = ca.mtimes(ones.T, ones) + ca.DM.eye(n)
-            qp = self._rti_qp(name, pattern, lin.sparsity_out(2))
-            H = 2 * ca.mtimes(outs[4].T, outs[4]) + 1e-8 * ca.DM.eye(n)
-        else:
-            qp = self._rti_qp(name, H, lin.sparsity_out(2))
-        sol = qp(h=H, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=LBW - W, ubx=UBW - W, lam_x0=LX, lam_a0=LG)
-        dw = sol["x"]
-        g_lin = gv + ca.mtimes(jac, dw)
-        infeasibility = ca.mmax(ca.vertcat(ca.fmax(lbg - g_lin, 0), ca.fmax(g_lin - ubg, 0)))
-        step = ca.Function(f"rti_step_{name}", [W, P, LX, LG, LBW, UBW],
-                           [W + dw, sol["lam_x"], sol["lam_a"], fv, infeasibility, ca.mmax(ca.fabs(dw))],
-                           ["w", "p", "lam_x", "lam_g", "lbw", "ubw"],
-                           ["w_next", "lam_x_next", "lam_g_next", "f", "infeasibility", "step"])
-        self.rti_parts = {"lin": lin, "qp": qp, "H": H if isinstance(H, ca.DM) else None}
-        """The step's two parts on their own (linearisation, QP), for ``tt-bench``'s breakdown of a step."""
-        if self.settings.codegen and name == "qrqp":
-            from nmpc_planner.codegen import compiled
-            step, self.codegen_note = compiled(step)
-        elif self.settings.codegen:
-            self.codegen_note = "codegen: not for the hpipm QP (it links hpipm/blasfeo), using the CasADi virtual machine"
-        return step
-
-    @staticmethod
-    def _rti_qp(name: str, H: ca.DM, a_sparsity: ca.Sparsity, iter_max: int | None = None) -> ca.Function:
-        """qrqp (sparse active set: one factorisation per step when warm) or hpipm (Riccati interior
-        point; the stage structure is detected from the order of variables and constraints).
-        ``iter_max`` caps hpipm's iterations (``tt-bench-step`` times it so: its cost per iteration)."""
-        if name == "hpipm":
-            cap = {} if iter_max is None else {"iter_max": int(iter_max)}
-            return ca.conic("rti_qp_hpipm", "hpipm", {"h": H.sparsity(), "a": a_sparsity},
-                            {"error_on_fail": False, "hpipm": {"mode": "speed_abs", "warm_start": 1, **cap}})
-        if name == "qpoases":
-            return ca.conic("rti_qp_qpoases", "qpoases", {"h": H.sparsity(), "a": a_sparsity},
-                            {"error_on_fail": False, "printLevel": "none", "sparse": False})
-        if name == "daqp":
-            return ca.conic("rti_qp_daqp", "daqp", {"h": H.sparsity(), "a": a_sparsity}, {"error_on_fail": False})
-        return ca.conic("rti_qp_qrqp", "qrqp", {"h": H.sparsity(), "a": a_sparsity},
-                        {"print_iter": False, "print_header": False, "error_on_fail": False, "max_iter": QRQP_MAX_ITER})
-
-    def _solve_rti(self, w: np.ndarray, p: np.ndarray, lam_x: np.ndarray, lam_g: np.ndarray, t0: float,
-                   lbw: np.ndarray, ubw: np.ndarray):
-        """Up to ``rti_max_qps`` Gauss-Newton steps; the next is skipped once the step is below
-        ``rti_tolerance`` or when it would not fit in ``max_cpu_time``. A failed first QP fails the
-        solve; a failed later one leaves the iterate before it."""
-        s = self.settings
-        cost, qps, status, ok = float("nan"), 0, "rti:no_step", False
-        while qps < s.rti_max_qps:
-            out = self._rti(w, p, lam_x, lam_g, lbw, ubw)
-            qps += 1
-            w_next, infeasible, step = out[0], float(out[4][0]), float(out[5][0])
-            if not (np.all(np.isfinite(w_next)) and infeasible <= RTI_QP_INFEASIBILITY and step < 1e3):
-                if not ok:
-                    status = f"rti:qp_failed ({self.qp_solver}, infeasibility {infeasible:.2g})"
-                break
-            w, lam_x, lam_g, cost, ok = w_next, out[1], out[2], float(out[3][0]), True
-            status = f"rti:{'converged' if step < s.rti_tolerance else 'step'} ({self.qp_solver})"
-            spent = time.perf_counter() - t0
-            if step < s.rti_tolerance or spent * (qps + 1) / qps > s.max_cpu_time:
-                break
-        return w, lam_x, lam_g, cost, status, ok, qps
-
-    # -- numeric ---------------------------------------------------------------------
-    def pack_params(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
-                    obstacles: np.ndarray) -> np.ndarray:
-        """Parameter vector. ``ref`` (N+1, 4), ``uref`` (N, 2), ``obstacles`` (K, 3) rows ``x, y, radius``
-        or (K, 5) rows ``x, y, radius, vx, vy`` (see :mod:`tt_common.movers`)."""
-        N = self.N
-        obs = obstacle_slots(x0, obstacles, self.M, N * self.settings.dt, self.settings.moving_prediction)
-        return np.concatenate([np.asarray(x0, float), np.asarray(u_prev, float),
-                               np.asarray(ref, float).reshape(N + 1, NX).ravel(),   # column-major of (NX, N+1)
-                               np.asarray(uref, float).reshape(N, NU).ravel(),
-                               obs.ravel()])
-
-    def initial_guess(self, x0: np.ndarray, ref: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-        """Cold start: inputs held at ``u_prev``, states rolled out from ``x0``."""
-        w0 = np.zeros(self._n_w)
-        x = np.asarray(x0, float)
-        xs = [x]
-        for _ in range(self.N):
-            x = np.asarray(self._F(x, u_prev)).ravel()
-            xs.append(x)
-        for (a, b) in self._idx["u"]:
-            w0[a:b] = u_prev
-        for k, (a, b) in enumerate(self._idx["x"]):
-            w0[a:b] = np.concatenate([xs[k], u_prev])
-        return w0
-
-    def _gather_indices(self) -> None:
-        """Index arrays that read the inputs, slacks and (multiple shooting) states out of the
-        variables, and shift them a stage, in one numpy take each instead of a loop of slices."""
-        n = self._w.shape[0]
-        self._u_at = np.array([np.arange(a, b) for a, b in self._idx["u"]], dtype=int).reshape(-1, NU)
-        self._s_at = np.concatenate([np.arange(a, b) for a, b in self._idx["s"]] or [np.zeros(0)]).astype(int)
-        self._x_at = (np.array([np.arange(a, a + NX) for a, _ in self._idx["x"]], dtype=int)
-                      if self.settings.shooting == "multiple" else None)
-        shift = np.arange(n)
-        for kind in ("x", "u", "s"):
-            idx = self._idx[kind]
-            for (a, b), (c, d) in zip(idx[:-1], idx[1:]):
-                shift[a:b] = np.arange(c, d)
-        self._shift_at = shift
-
+    @abc.abstractmethod
     def reset(self) -> None:
         """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
-        self._warm = None
 
     @property
     def speed_allowed(self) -> float:
@@ -786,98 +405,28 @@ class NmpcSolver:
         cap, top = self.speed_cap, self.settings.speed_max
         return top if cap is None else min(cap, top)
 
-    def bounds(self, fixed_speed: float | None = None, no_retreat: int = 0,
-               speed_now: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper bounds of the variables; with ``fixed_speed`` [m/s] every planned speed is
-        pinned to it (clipped to +-speed_max and the :attr:`speed_cap`), so only the steering is
-        optimised. ``no_retreat`` +1 (-1): no planned speed below (above) zero, i.e. never against the
-        mission's direction. A :attr:`speed_cap` bounds stage k's speed by the larger of the cap and
-        ``|speed_now|`` less k + 1 steps of the acceleration limit (a cap below the speed driven is
-        reached by braking at the limit, not by an infeasible problem)."""
-        cap = self.speed_cap
+    def speed_bounds(self, fixed_speed: float | None, no_retreat: int,
+                     speed_now: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Lower and upper bounds (N,) of the planned speeds, or None when they are the plain
+        +-``speed_max``. ``fixed_speed`` [m/s] pins every stage to it (clipped to +-speed_max and the
+        :attr:`speed_cap`), so only the steering is optimised. ``no_retreat`` +1 (-1): no planned speed
+        below (above) zero, i.e. never against the mission's direction. A :attr:`speed_cap` bounds stage
+        k's speed by the larger of the cap and ``|speed_now|`` less k + 1 steps of the acceleration
+        limit (a cap below the speed driven is reached by braking at the limit, not by an infeasible
+        problem)."""
+        cap, s = self.speed_cap, self.settings
         if fixed_speed is None and not no_retreat and cap is None:
-            return self._lbw, self._ubw
-        lbw, ubw = self._lbw.copy(), self._ubw.copy()
-        if cap is not None and fixed_speed is None:
-            for k, (a, _) in enumerate(self._idx["u"]):
-                limit = capped_speed(self.settings, cap, speed_now, k)
-                lbw[a], ubw[a] = max(lbw[a], -limit), min(ubw[a], limit)
+            return None
+        lo, hi = np.full(self.N, -s.speed_max), np.full(self.N, s.speed_max)
         if fixed_speed is not None:
             v = float(np.clip(fixed_speed, -self.speed_allowed, self.speed_allowed))
-            for a, _ in self._idx["u"]:        # u_k = (speed, steering)
-                lbw[a] = ubw[a] = v
-        elif no_retreat > 0:
-            for a, _ in self._idx["u"]:
-                lbw[a] = 0.0
+            lo[:] = hi[:] = v
+            return lo, hi
+        if cap is not None:
+            limit = np.array([capped_speed(s, cap, speed_now, k) for k in range(self.N)])
+            lo, hi = np.maximum(lo, -limit), np.minimum(hi, limit)
+        if no_retreat > 0:
+            lo[:] = 0.0
         elif no_retreat < 0:
-            for a, _ in self._idx["u"]:
-                ubw[a] = 0.0
-        return lbw, ubw
-
-    def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
-              obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
-              no_retreat: int = 0) -> SolveResult:
-        """One solve from ``x0``; ``fixed_speed``: plan the steering for this speed, ``no_retreat``: never
-        drive against this direction (see :meth:`bounds`)."""
-        lbw, ubw = self.bounds(fixed_speed, no_retreat, float(u_prev[0]))
-        if fixed_speed is not None:
-            u_prev = np.array([lbw[self._idx["u"][0][0]], u_prev[1]])   # no speed change to limit
-        p = self.pack_params(x0, u_prev, ref, uref, obstacles)
-        if self._warm is None:
-            w0 = self.initial_guess(x0, ref, u_prev)
-            lam_x0 = np.zeros(self._n_w)
-            lam_g0 = np.zeros(len(self._lbg))
-        else:
-            w0, lam_x0, lam_g0 = self._warm["w"], self._warm["lam_x"], self._warm["lam_g"]
-            if self._idx["x"]:
-                w0 = w0.copy()
-                # a measured yaw wrapped to (-pi, pi] (a pose topic) against a plan that went on past
-                # pi: move the plan by whole turns, or the first gap is 2 pi (fatal for an RTI step)
-                turns = round((float(x0[2]) - w0[self._yaw_idx[0]]) / (2 * math.pi))
-                if turns:
-                    w0[self._yaw_idx] += 2 * math.pi * turns
-                a, b = self._idx["x"][0]
-                w0[a:b] = np.concatenate([x0, u_prev])
-        t0 = time.perf_counter()
-        if self._rti is not None:
-            w, lam_x, lam_g, cost, status, ok, iterations = self._solve_rti(w0, p, lam_x0, lam_g0, t0, lbw, ubw)
-            elapsed = time.perf_counter() - t0
-        else:
-            sol = self._solver(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=self._lbg, ubg=self._ubg,
-                               lam_x0=lam_x0, lam_g0=lam_g0)
-            elapsed = time.perf_counter() - t0
-            stats = self._solver.stats()
-            status = stats.get("return_status", "unknown")
-            status = f"{self.settings.solver}:{status}" if isinstance(status, int) else str(status)
-            ok = bool(stats.get("success", False))
-            if status in ("Solved_To_Acceptable_Level",):
-                ok = True
-            if self.settings.solver == "sqp_rti" and status == "Maximum_Iterations_Exceeded":
-                ok = True          # one QP per step is the scheme, not a failure
-            w, cost, iterations = np.asarray(sol["x"]).ravel(), float(sol["f"]), int(stats.get("iter_count", -1))
-            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
-        if elapsed > self.settings.max_cpu_time:
-            ok, status = False, f"late ({status})"
-        u = w[self._u_at]
-        x = w[self._x_at] if self._x_at is not None else np.asarray(self._traj(w, p)).T
-        slack = float(np.max(w[self._s_at])) if len(self._s_at) else 0.0
-        finite = np.all(np.isfinite(w))
-        if ok and finite:
-            self._warm = {"w": self._shift(w), "lam_x": lam_x, "lam_g": lam_g}
-        elif self._rti is not None and self._warm is not None:
-            # a failed QP: start the next one from the last good plan, shifted once more, rather than
-            # from a cold roll-out (the QP's active set from scratch is what tends to fail again)
-            self._warm["w"] = self._shift(self._warm["w"])
-        else:
-            self._warm = None
-        return SolveResult(success=ok and finite, status=status, u=u, x=x, solve_time_s=elapsed,
-                           iterations=iterations, cost=cost, max_slack=slack)
-
-    def _shift(self, w: np.ndarray) -> np.ndarray:
-        """Shift a solution ahead by one control period, repeating the last stage: one stage when the
-        period is ``dt``, else the fraction ``period / dt`` of one, linearly interpolated."""
-        shifted = w[self._shift_at]
-        fraction = self.settings.period / self.settings.dt
-        if fraction >= 1.0 - 1e-12:
-            return shifted
-        return w + fraction * (shifted - w)
+            hi[:] = 0.0
+        return lo, hi

@@ -26,7 +26,7 @@ import numpy as np
 
 from nmpc_planner.model import wrap_angle
 from nmpc_planner.backend import make_solver
-from nmpc_planner.ocp import NmpcSettings, NmpcSolver, SolveResult, obstacle_clearances
+from nmpc_planner.ocp import ControlBackend, NmpcSettings, SolveResult, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.maneuver import Maneuver, Segment, coarse_route, plan_maneuver
 from nmpc_planner.route import NoRouteError
@@ -355,7 +355,7 @@ class LocalPlanner:
     mission's."""
 
     def __init__(self, vehicle: VehicleParams, settings: NmpcSettings, mission: Mission, start: np.ndarray,
-                 solver: NmpcSolver | None = None, obstacles: np.ndarray | None = None,
+                 solver: ControlBackend | None = None, obstacles: np.ndarray | None = None,
                  path: ReferencePath | None = None, refiner: RouteRefiner | None = None):
         self.final = mission
         """The mission as asked (its goal, its first direction, ``cusps``)."""

@@ -45,7 +45,7 @@ def test_acados_beside_the_venv_keeps_the_pinned_casadi_the_one_imported():
 @needs_acados
 def test_acados_iterated_to_convergence_reaches_ipopts_optimum():
     """The same OCP: from 0.3 m off the paper circle, SQP iterations of the acados solver end at the
-    optimum IPOPT finds for NmpcSolver (cost and inputs)."""
+    optimum IPOPT finds for the CasADi transcription (cost and inputs)."""
     from nmpc_planner.planner import LocalPlanner
     sc = load_scenario(SCENARIOS / "forward_circle.yaml")
     x = sc.start + np.array([0.0, 0.3, 0.0, 0.0])
@@ -110,7 +110,7 @@ def test_selecting_acados_where_it_cannot_be_used_fails_with_one_line_naming_wha
     assert text.startswith("planner.solver: acados: acados is not installed in ") and "\n" not in text, text
     # every other backend still works
     rti = make_solver(dataclasses.replace(sc.settings, solver="rti"), sc.vehicle)
-    assert type(rti).__name__ == "NmpcSolver"
+    assert type(rti).__name__ == "RtiMultipleShooting"
 
 
 def test_tt_headless_refuses_acados_where_it_cannot_be_used_with_exit_2(tmp_path):

@@ -10,7 +10,9 @@ import pytest
 from conftest import SCENARIOS
 from evaluation.closed_loop import vehicle_clearance
 from nmpc_planner.model import discretize, rates_casadi
-from nmpc_planner.ocp import BufferedFunction, NmpcSettings, NmpcSolver
+from nmpc_planner.backend import make_solver
+from nmpc_planner.ocp import NmpcSettings
+from nmpc_planner.rti import BufferedFunction
 from tt_common.vehicle import VehicleParams
 
 VEH = VehicleParams()
@@ -20,7 +22,7 @@ def solve(settings, x0, goal, obstacles=np.zeros((0, 3)), u_prev=np.zeros(2)):
     # these tests check what a solve finds, not how fast: a cold IPOPT solve on a busy machine took
     # 1.1 s, past the default 1 s budget, and came back 'late'
     settings = dataclasses.replace(settings, max_cpu_time=30.0)
-    solver = NmpcSolver(settings, VEH)
+    solver = make_solver(settings, VEH)
     N = settings.horizon
     return solver, solver.solve(np.asarray(x0, float), u_prev, np.tile(goal, (N + 1, 1)), np.zeros((N, 2)), obstacles)
 
@@ -122,7 +124,7 @@ def test_gauss_newton_rti_closed_loop(name):
 def test_the_buffered_rti_step_returns_what_a_plain_call_returns():
     import casadi as ca
     settings = NmpcSettings(solver="rti", horizon=20, max_obstacles=2)
-    solver = NmpcSolver(settings, VehicleParams.load())
+    solver = make_solver(settings, VehicleParams.load())
     x0 = np.array([0.0, 0.0, 0.0, 0.1])
     ref = np.column_stack([np.linspace(0.0, 4.0, 21), np.zeros((21, 3))])
     p = solver.pack_params(x0, np.zeros(2), ref, np.tile([1.0, 0.0], (20, 1)), np.array([[2.0, 1.5, 0.4]]))
@@ -130,7 +132,7 @@ def test_the_buffered_rti_step_returns_what_a_plain_call_returns():
     n, ng = len(w), len(solver._lbg)
     lbw, ubw = np.asarray(solver._lbw, float), np.asarray(solver._ubw, float)
     args = (w, p, np.zeros(n), np.zeros(ng), lbw, ubw)
-    buffered = solver._rti
+    buffered = solver._step
     plain = [np.asarray(v).ravel() for v in buffered.fn(*args)]
     first = buffered(*args)
     assert all(np.array_equal(a, b) for a, b in zip(plain, first))
@@ -147,7 +149,7 @@ def test_rti_takes_a_measured_yaw_wrapped_past_pi(qp):
     moves its warm start by whole turns (an RTI step across a 2 pi gap fails)."""
     s = NmpcSettings(horizon=20, solver="rti", rti_qp=qp)
     N = s.horizon
-    solver = NmpcSolver(s, VEH)
+    solver = make_solver(s, VEH)
 
     def ref_from(x0):      # straight ahead along the trailer's heading, 0.2 m per stage
         k = np.arange(N + 1)[:, None]
@@ -299,3 +301,46 @@ def test_the_scaling_bench_tiles_the_map_and_tabulates_each_sweep():
     rows = table(sweep).splitlines()
     assert rows[0].startswith("| horizon N (cells: ms) | 20 | 40 |")
     assert rows[2] == "| a | 1.00 | 2.00 | 1.00 | about linear |" and rows[3] == "| b | - | 4.00 | - | - |"
+
+
+BACKEND_CLASSES = [("ipopt", "multiple", "IpoptBackend"), ("ipopt", "single", "IpoptBackend"),
+                   ("fatrop", "multiple", "FatropBackend"), ("sqp", "multiple", "SqpBackend"),
+                   ("sqp_rti", "multiple", "SqpRtiBackend"), ("rti", "multiple", "RtiMultipleShooting"),
+                   ("rti", "single", "RtiSingleShooting"), ("acados", "multiple", "AcadosBackend")]
+
+
+def _short_drive(solver: str, shooting: str, steps: int = 25):
+    """``steps`` control steps of forward_circle from its start, the planner on the backend that
+    ``make_solver`` builds: (the backend, every solve's success, the states driven)."""
+    from evaluation.scenario import load_scenario
+    from nmpc_planner.model import make_plant
+    from nmpc_planner.planner import LocalPlanner
+    sc = load_scenario(SCENARIOS / "forward_circle.yaml")
+    settings = dataclasses.replace(sc.settings, solver=solver, shooting=shooting, max_cpu_time=30.0)
+    backend = make_solver(settings, sc.vehicle)
+    planner = LocalPlanner(sc.vehicle, settings, sc.mission, sc.start, backend)
+    plant = make_plant(sc.vehicle, settings.dt)
+    x, ok, states = sc.start.copy(), [], []
+    for _ in range(steps):
+        out = planner.step(x)
+        ok.append(out.result.success)
+        x = plant(x, out.u)
+        states.append(x)
+    return backend, ok, np.array(states)
+
+
+@pytest.mark.parametrize("solver, shooting, cls", BACKEND_CLASSES)
+def test_every_backend_drives_a_short_mission_through_the_one_interface(solver, shooting, cls):
+    """make_solver picks one class per backend, each a ControlBackend; the planner drives 5 s of the
+    paper's forward circle on each with every solve a success, to within 2 cm of where IPOPT (same
+    transcription) drives it: the same OCP behind the one interface."""
+    from nmpc_planner.ocp import ControlBackend
+    if solver == "acados":
+        from nmpc_planner.acados_backend import unavailable
+        if unavailable():
+            pytest.skip(unavailable())
+    backend, ok, states = _short_drive(solver, shooting)
+    assert isinstance(backend, ControlBackend) and type(backend).__name__ == cls and backend.name == solver
+    assert all(ok), ok
+    _, _, reference = _short_drive("ipopt", shooting)
+    assert np.max(np.hypot(*(states[:, :2] - reference[:, :2]).T)) < 0.02

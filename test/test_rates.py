@@ -12,7 +12,8 @@ from evaluation.closed_loop import run_closed_loop
 from evaluation.courses import course_case
 from evaluation.scenario import load_scenario, parse_scenario
 from nmpc_planner.feasibility import horizon_warning
-from nmpc_planner.ocp import NmpcSettings, NmpcSolver
+from nmpc_planner.backend import make_solver
+from nmpc_planner.ocp import NmpcSettings
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -25,7 +26,7 @@ def test_the_horizon_by_distance_or_time_gives_the_papers_step_count_for_the_pap
     assert NmpcSettings(horizon_distance=2.4).validate().steps == 60
     assert NmpcSettings(horizon_time=12.0).validate().steps == 60
     assert NmpcSettings(horizon_distance=40.0, speed_max=2.5, dt=0.4).validate().steps == 40
-    assert NmpcSolver(NmpcSettings(horizon_distance=1.2, solver="rti"), VehicleParams()).N == 30
+    assert make_solver(NmpcSettings(horizon_distance=1.2, solver="rti"), VehicleParams()).N == 30
 
 
 @pytest.mark.parametrize("settings, key", [
@@ -52,7 +53,7 @@ def test_the_warm_start_shifts_by_the_control_period():
     """With a control period of a fifth of dt the next warm start is the plan a fifth of a stage on."""
     sc = load_scenario(SCENARIOS / "forward_circle.yaml")
     s = dataclasses.replace(sc.settings, solver="rti", control_period=0.04)
-    solver = NmpcSolver(s, sc.vehicle)
+    solver = make_solver(s, sc.vehicle)
     ref = np.tile(sc.start, (s.steps + 1, 1))
     ref[:, 0] += np.arange(s.steps + 1) * 0.04
     uref = np.tile([0.2, 0.0], (s.steps, 1))

@@ -62,7 +62,7 @@ from nmpc_planner.model import rates_numpy, tractor_axle
 from nmpc_planner.feasibility import InfeasibleMission, check_mission, horizon_warning, path_change_limits
 from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal, Mission, direction_name, resolve_direction
 from nmpc_planner.backend import make_solver
-from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings, NmpcSolver
+from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, ControlBackend, NmpcSettings
 from nmpc_planner.path import ReferencePath
 from nmpc_planner.planner import LocalPlanner, RouteJob
 from nmpc_planner.route import NoRouteError
@@ -824,7 +824,7 @@ class NmpcPlannerNode(ManagedNode):
                                + (f"; {age:.2f} s after the process started" if age is not None else ""))
         return True
 
-    def _new_planner(self, mission: Mission, state: np.ndarray, solver: NmpcSolver,
+    def _new_planner(self, mission: Mission, state: np.ndarray, solver: ControlBackend,
                      refiner: RouteRefiner | None) -> LocalPlanner:
         """The mission's planner (on the route thread), once its path's curvature changes are checked
         against ``planner.path_error_max`` (:class:`InfeasibleMission` when one asks more)."""
