@@ -29,17 +29,15 @@
     input_wait: 0.5                # with input_lockstep, the longest a tick waits for those inputs [wall s]
     # -- generated from NmpcSettings (python -m evaluation.config_files); a test checks it --
     planner:
+      # OcpSettings: The optimal control problem: its grid and horizon, model discretisation, cost weights, limits, obstacle constraints and terminal condition (what every backend solves).
       dt: 0.2  # Sampling time of the OCP's grid [s]. (range [0.01, 2]; read-only)
       horizon: 60  # Prediction horizon N [steps of dt]; ``horizon_time`` or ``horizon_distance`` set it instead. (range [2, 1000]; read-only)
       horizon_time: 0.0  # The horizon as a duration [s]: when > 0, N = ceil(horizon_time / dt) and ``horizon`` is not used. (range [0, 3600]; read-only)
       horizon_distance: 0.0  # The horizon as the travel at ``speed_max`` [m]: when > 0, N = ceil(horizon_distance / (speed_max dt)) and ``horizon`` is not used. Several trailer lengths keep a reversing trailer's swing in view. (range [0, 10000]; read-only)
       control_period: 0.0  # Period of the control steps [s], at most ``dt``; 0 = ``dt``. Shorter: ``step()`` is called at this rate (the planner node's control rate) while the OCP keeps its grid of ``dt``; the first stage's rate limits are those of one control period and the warm start shifts by it. (range [0, 2]; read-only)
       shooting: multiple  # Transcription: ``multiple`` (default) or ``single`` shooting. (one of multiple, single; read-only)
-      solver: ipopt  # NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp`` (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP) or ``acados`` (the same OCP generated with acados, one SQP_RTI step with HPIPM per control step; multiple shooting; nmpc_planner.acados_backend). (one of ipopt, fatrop, sqp, sqp_rti, rti, acados; read-only)
       integrator: rk4  # Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's). (one of rk4, euler; read-only)
       integrator_substeps: 1  # Integrator steps per ``dt``. (range [1, 100]; read-only)
-      mode: preview  # Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2). (one of preview, lookahead; read-only)
-      lookahead_distance: 3.0  # L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1). (range [1.01, 50])
       weight_position: 10.0  # Q on x and y of the trailer axle [1/m^2]. (range [0, 1e+06])
       weight_yaw: 1.0  # Q on trailer yaw [1/rad^2]. (range [0, 1e+06])
       weight_hitch: 0.5  # Q on the hitch angle [1/rad^2]. (range [0, 1e+06])
@@ -52,8 +50,6 @@
       steering_max: 0.5  # Hard bound on |steer| [rad]. (range [0.01, 1.5])
       hitch_max: 0.7  # Bound on |hitch| [rad] (soft when ``soft_constraints``). (range [0.05, 1.5])
       hitch_margin: 0.0  # The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``. (range [0, 0.7])
-      path_limit_margin: 0.1  # A path whose steady turn somewhere needs a hitch beyond ``hitch_max - hitch_margin`` or a steering beyond ``steering_max`` is refused; by at most this fraction of the limit it is accepted with a warning (tracked at the limit, off the path there). The same margin applies to ``path_error_max``. (range [0, 1])
-      path_error_max: 0.5  # A path whose curvature changes faster than the hitch can follow is refused when the transients bound there (the least max path error any controller reaches, from the steady state before it) exceeds this [m]; 0 = not checked. (range [0, 100])
       accel_max: 0.5  # Hard bound on |dv/dt| [m/s^2]. (range [0.01, 10])
       steer_rate_max: 0.6  # Hard bound on |d steer/dt| [rad/s]. (range [0.01, 10])
       x_range: [-1000.0, 1000.0]  # Box on the trailer axle x [m]. (range [-1e+06, 1e+06])
@@ -67,13 +63,21 @@
       slack_weight: 10000.0  # Linear penalty on slack [1/unit]; the quadratic one is ``slack_weight``. (range [0, 1e+09])
       terminal_constraint: none  # ``none``, ``equality`` (x_N = r_N) or ``region`` (|pos_N - r_N| <= terminal_tolerance). (one of none, equality, region; read-only)
       terminal_tolerance: 0.1  # Radius of the terminal region [m]. (range [0.001, 10])
+      # TrackingSettings: How a mission's reference is made and supervised: path following, the path checks, the planned transients and the stall detector.
+      mode: preview  # Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2). (one of preview, lookahead; read-only)
+      lookahead_distance: 3.0  # L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1). (range [1.01, 50])
+      path_limit_margin: 0.1  # A path whose steady turn somewhere needs a hitch beyond ``hitch_max - hitch_margin`` or a steering beyond ``steering_max`` is refused; by at most this fraction of the limit it is accepted with a warning (tracked at the limit, off the path there). The same margin applies to ``path_error_max``. (range [0, 1])
+      path_error_max: 0.5  # A path whose curvature changes faster than the hitch can follow is refused when the transients bound there (the least max path error any controller reaches, from the steady state before it) exceeds this [m]; 0 = not checked. (range [0, 100])
+      transient_plan: true  # Path missions plan the transients that the path's steady state does not hold (a start off it, a curvature change ahead) with the smallest possible max path error, and track the plans (nmpc_planner.transient); false = the path's steady state from the first stage.
+      transient_horizon: 60.0  # Longest planned transient [s] (never past 80 % of the path left). (range [1, 600])
+      stall_time: 20.0  # A mission that gets no closer to its goal (0.2 m) for this long re-plans from where it is; when it stalls again without having got closer, it ends with outcome ``stalled`` [s]. (range [1, 3600])
+      # RouteSettings: The route of a point-to-point mission, planned before the vehicle moves.
       global_route: true  # Point-to-point missions track a kinematically feasible trajectory to the goal pose, planned before the vehicle moves (nmpc_planner.maneuver; with ``direction: auto`` possibly with a change of direction); false = the paper's goal-only reference.
       route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m]. (range [0.05, 20])
       route_optimize: true  # The coarse route is refined by one whole-mission trajectory optimisation into a feasible path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is.
       route_solver: fatrop  # Solver of that optimisation: ``fatrop`` (the problem stated stage-wise for a Riccati interior point, each stage with its nearest obstacles, about ten times faster on long routes; IPOPT takes over a route that fatrop does not solve) or ``ipopt`` (the problem with the total travel as one variable and every obstacle on every stage). (one of ipopt, fatrop; read-only)
-      transient_plan: true  # Path missions plan the transients that the path's steady state does not hold (a start off it, a curvature change ahead) with the smallest possible max path error, and track the plans (nmpc_planner.transient); false = the path's steady state from the first stage.
-      transient_horizon: 60.0  # Longest planned transient [s] (never past 80 % of the path left). (range [1, 600])
-      stall_time: 20.0  # A mission that gets no closer to its goal (0.2 m) for this long re-plans from where it is; when it stalls again without having got closer, it ends with outcome ``stalled`` [s]. (range [1, 3600])
+      # BackendSettings: The control backend that solves the OCP each step, and its iteration and time budgets.
+      solver: ipopt  # NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp`` (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP) or ``acados`` (the same OCP generated with acados, one SQP_RTI step with HPIPM per control step; multiple shooting; nmpc_planner.acados_backend). (one of ipopt, fatrop, sqp, sqp_rti, rti, acados; read-only)
       max_iter: 200  # Iteration cap of the NLP solver per step. (range [1, 10000])
       max_cpu_time: 1.0  # Wall-time budget of one solve [s]; a late solve counts as a failure. (range [0.001, 120])
       rti_max_qps: 3  # ``rti``: at most this many QPs (Gauss-Newton steps) per control step. (range [1, 100])

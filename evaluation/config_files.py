@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from nmpc_planner.ocp import SETTINGS_CHOICES, SETTINGS_RANGES, STRUCTURAL, NmpcSettings
+from nmpc_planner.ocp import SETTINGS_CHOICES, SETTINGS_CONCERNS, SETTINGS_RANGES, STRUCTURAL, NmpcSettings
 from tt_common.fields import field_docs
 
 PLANNER_BLOCK_START = "    # -- generated from NmpcSettings (python -m evaluation.config_files); a test checks it --"
@@ -32,7 +32,11 @@ def planner_block() -> str:
     docs = field_docs(NmpcSettings)
     defaults = NmpcSettings()
     lines = [PLANNER_BLOCK_START, "    planner:"]
+    heading = {dataclasses.fields(c)[0].name: c for c in SETTINGS_CONCERNS}
     for f in dataclasses.fields(NmpcSettings):
+        if f.name in heading:
+            concern = heading[f.name]
+            lines.append(f"      # {concern.__name__}: {' '.join(concern.__doc__.split())}")
         notes = []
         if f.name in SETTINGS_RANGES:
             lo, hi = SETTINGS_RANGES[f.name]

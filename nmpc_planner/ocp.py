@@ -46,9 +46,6 @@ INTEGRATORS = ("rk4", "euler")
 TERMINALS = ("none", "equality", "region")
 
 FAR_AWAY = 1.0e4  # where unused obstacle slots are parked [m]
-RTI_QP_INFEASIBILITY = 0.02  # a QP step violating its linearised constraints by more has failed [m, rad];
-# seen: failed QPs 0.19-7.3, steps of a not quite converged hpipm 1e-4-5e-3 (usable, the next QP corrects)
-QRQP_MAX_ITER = 1000  # rti: active-set changes of one qrqp QP (a warm one takes 1-20, a cold one a few hundred)
 
 
 def circle_list(vehicle: VehicleParams, n_tractor: int, n_trailer: int) -> list[tuple[str, float, float]]:
@@ -85,9 +82,78 @@ def obstacle_clearances(x, vehicle: VehicleParams, circles, obstacles, margin: f
     return rows
 
 
+OCP_RANGES: dict[str, tuple[float, float]] = {
+    "dt": (0.01, 2.0), "horizon": (2, 1000), "horizon_time": (0.0, 3600.0), "horizon_distance": (0.0, 10000.0),
+    "control_period": (0.0, 2.0), "integrator_substeps": (1, 100), "weight_position": (0.0, 1e6),
+    "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6), "weight_speed": (0.0, 1e6),
+    "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6), "weight_steer_rate": (0.0, 1e6),
+    "terminal_weight_scale": (0.001, 1e6), "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5),
+    "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "accel_max": (0.01, 10.0),
+    "steer_rate_max": (0.01, 10.0), "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6), "max_obstacles": (0, 64),
+    "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10),
+    "trailer_circles": (1, 10), "slack_weight": (0.0, 1e9), "terminal_tolerance": (0.001, 10.0),
+}
+OCP_CHOICES: dict[str, tuple[str, ...]] = {"shooting": SHOOTINGS, "integrator": INTEGRATORS, "terminal_constraint": TERMINALS}
+TRACKING_RANGES: dict[str, tuple[float, float]] = {
+    "lookahead_distance": (1.01, 50.0), "path_limit_margin": (0.0, 1.0), "path_error_max": (0.0, 100.0),
+    "transient_horizon": (1.0, 600.0), "stall_time": (1.0, 3600.0),
+}
+TRACKING_CHOICES: dict[str, tuple[str, ...]] = {"mode": ("preview", "lookahead")}
+ROUTE_RANGES: dict[str, tuple[float, float]] = {
+    "route_clearance": (0.05, 20.0),
+}
+ROUTE_CHOICES: dict[str, tuple[str, ...]] = {"route_solver": ("ipopt", "fatrop")}
+BACKEND_RANGES: dict[str, tuple[float, float]] = {
+    "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100),
+    "rti_tolerance": (1e-9, 10.0),
+}
+BACKEND_CHOICES: dict[str, tuple[str, ...]] = {"solver": SOLVERS, "rti_qp": ("auto", "qrqp", "hpipm", "qpoases", "daqp")}
+"""The allowed range [low, high] of every numeric setting and the allowed values of every text setting,
+per concern (units as in the settings classes)."""
+
+SETTINGS_RANGES: dict[str, tuple[float, float]] = {**OCP_RANGES, **TRACKING_RANGES, **ROUTE_RANGES, **BACKEND_RANGES}
+"""The allowed range of every numeric setting; used by :meth:`NmpcSettings.validate` and by the planner
+node's parameter descriptors alike."""
+SETTINGS_CHOICES: dict[str, tuple[str, ...]] = {**OCP_CHOICES, **TRACKING_CHOICES, **ROUTE_CHOICES, **BACKEND_CHOICES}
+"""The allowed values of every text setting."""
+
+
+def check_fields(obj, cls: type, ranges: dict, choices: dict) -> None:
+    """Check the fields of the dataclass ``cls`` on ``obj`` (an instance of it or of a class that
+    includes it): each of its type, within ``ranges`` and one of ``choices``; raise
+    :class:`ConfigError` naming the first bad field."""
+    for field in dataclasses.fields(cls):
+        name = field.name
+        value = getattr(obj, name)
+        kind = type(field.default) if not isinstance(field.default, tuple) else tuple
+        if kind is bool:
+            if not isinstance(value, bool):
+                raise ConfigError(f"planner.{name}: must be true or false, got {value!r}")
+        elif kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"planner.{name}: must be an integer, got {value!r}")
+        elif kind is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(f"planner.{name}: must be a finite number, got {value!r}")
+        elif kind is tuple:
+            if (not isinstance(value, (list, tuple)) or len(value) != 2
+                    or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                           for v in value) or value[0] >= value[1]):
+                raise ConfigError(f"limits.{name}: must be [min, max] with min < max, got {value!r}")
+        if name in choices and value not in choices[name]:
+            raise ConfigError(f"planner.{name}: must be one of {', '.join(choices[name])}, got {value!r}")
+        if name in ranges:
+            lo, hi = ranges[name]
+            values = value if kind is tuple else (value,)
+            if any(not lo <= v <= hi for v in values):
+                where = "limits" if kind is tuple else "planner"
+                raise ConfigError(f"{where}.{name}: must be within [{lo:g}, {hi:g}], got {value!r}")
+
+
 @dataclasses.dataclass
-class NmpcSettings:
-    """Settings of the NMPC; field names equal the YAML keys of ``planner:``."""
+class OcpSettings:
+    """The optimal control problem: its grid and horizon, model discretisation, cost weights,
+    limits, obstacle constraints and terminal condition (what every backend solves)."""
 
     dt: float = 0.2
     """Sampling time of the OCP's grid [s]."""
@@ -104,22 +170,10 @@ class NmpcSettings:
     stage's rate limits are those of one control period and the warm start shifts by it."""
     shooting: str = "multiple"
     """Transcription: ``multiple`` (default) or ``single`` shooting."""
-    solver: str = "ipopt"
-    """NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp``
-    (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian
-    QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs
-    (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple
-    shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP) or ``acados``
-    (the same OCP generated with acados, one SQP_RTI step with HPIPM per control step; multiple
-    shooting; nmpc_planner.acados_backend)."""
     integrator: str = "rk4"
     """Discretisation of the model over one ``dt``: ``rk4`` or ``euler`` (the paper's)."""
     integrator_substeps: int = 1
     """Integrator steps per ``dt``."""
-    mode: str = "preview"
-    """Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2)."""
-    lookahead_distance: float = 3.0
-    """L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1)."""
     weight_position: float = 10.0
     """Q on x and y of the trailer axle [1/m^2]."""
     weight_yaw: float = 1.0
@@ -145,15 +199,6 @@ class NmpcSettings:
     hitch_margin: float = 0.0
     """The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a
     real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``."""
-    path_limit_margin: float = 0.1
-    """A path whose steady turn somewhere needs a hitch beyond ``hitch_max - hitch_margin`` or a
-    steering beyond ``steering_max`` is refused; by at most this fraction of the limit it is accepted
-    with a warning (tracked at the limit, off the path there). The same margin applies to
-    ``path_error_max``."""
-    path_error_max: float = 0.5
-    """A path whose curvature changes faster than the hitch can follow is refused when the transients
-    bound there (the least max path error any controller reaches, from the steady state before it)
-    exceeds this [m]; 0 = not checked."""
     accel_max: float = 0.5
     """Hard bound on |dv/dt| [m/s^2]."""
     steer_rate_max: float = 0.6
@@ -183,6 +228,81 @@ class NmpcSettings:
     """``none``, ``equality`` (x_N = r_N) or ``region`` (|pos_N - r_N| <= terminal_tolerance)."""
     terminal_tolerance: float = 0.1
     """Radius of the terminal region [m]."""
+
+    @property
+    def steps(self) -> int:
+        """N, the OCP's stages: from ``horizon_distance``, ``horizon_time`` or ``horizon``."""
+        if self.horizon_distance > 0.0:
+            return max(2, math.ceil(self.horizon_distance / (self.speed_max * self.dt) - 1e-9))
+        if self.horizon_time > 0.0:
+            return max(2, math.ceil(self.horizon_time / self.dt - 1e-9))
+        return self.horizon
+
+    @property
+    def period(self) -> float:
+        """The control period [s]: ``control_period``, or ``dt`` when it is 0."""
+        return self.control_period if self.control_period > 0.0 else self.dt
+
+    def validate(self) -> "OcpSettings":
+        """Check this concern's fields against :data:`OCP_RANGES` and :data:`OCP_CHOICES` and the
+        rules that tie them together; raise :class:`ConfigError` naming the first bad field."""
+        check_fields(self, OcpSettings, OCP_RANGES, OCP_CHOICES)
+        if not self.hitch_margin < 0.5 * self.hitch_max:
+            raise ConfigError(f"planner.hitch_margin: must be below hitch_max / 2 = {0.5 * self.hitch_max:g}, "
+                              f"got {self.hitch_margin!r}")
+        if self.horizon_time > 0.0 and self.horizon_distance > 0.0:
+            raise ConfigError(f"planner.horizon_time and planner.horizon_distance: set one of them, got "
+                              f"{self.horizon_time!r} s and {self.horizon_distance!r} m")
+        if not 2 <= self.steps <= OCP_RANGES["horizon"][1]:
+            given = (f"horizon_distance {self.horizon_distance:g} m" if self.horizon_distance > 0.0
+                     else f"horizon_time {self.horizon_time:g} s")
+            raise ConfigError(f"planner.{given.split()[0]}: {given} at dt {self.dt:g} s is {self.steps} steps, "
+                              f"more than {OCP_RANGES['horizon'][1]:g}")
+        if self.control_period > self.dt + 1e-12:
+            raise ConfigError(f"planner.control_period: must be at most dt = {self.dt:g} s (0 = dt), "
+                              f"got {self.control_period!r}")
+        return self
+
+
+@dataclasses.dataclass
+class TrackingSettings:
+    """How a mission's reference is made and supervised: path following, the path checks, the
+    planned transients and the stall detector."""
+
+    mode: str = "preview"
+    """Path following: ``preview`` (reference over the whole horizon) or ``lookahead`` (Algorithm 2)."""
+    lookahead_distance: float = 3.0
+    """L of Algorithm 2 [m]; the target settles L - 1 m ahead of the trailer (needs L > 1)."""
+    path_limit_margin: float = 0.1
+    """A path whose steady turn somewhere needs a hitch beyond ``hitch_max - hitch_margin`` or a
+    steering beyond ``steering_max`` is refused; by at most this fraction of the limit it is accepted
+    with a warning (tracked at the limit, off the path there). The same margin applies to
+    ``path_error_max``."""
+    path_error_max: float = 0.5
+    """A path whose curvature changes faster than the hitch can follow is refused when the transients
+    bound there (the least max path error any controller reaches, from the steady state before it)
+    exceeds this [m]; 0 = not checked."""
+    transient_plan: bool = True
+    """Path missions plan the transients that the path's steady state does not hold (a start off it, a
+    curvature change ahead) with the smallest possible max path error, and track the plans
+    (nmpc_planner.transient); false = the path's steady state from the first stage."""
+    transient_horizon: float = 60.0
+    """Longest planned transient [s] (never past 80 % of the path left)."""
+    stall_time: float = 20.0
+    """A mission that gets no closer to its goal (0.2 m) for this long re-plans from where it is; when
+    it stalls again without having got closer, it ends with outcome ``stalled`` [s]."""
+
+    def validate(self) -> "TrackingSettings":
+        """Check this concern's fields against :data:`TRACKING_RANGES` and :data:`TRACKING_CHOICES` and the
+        rules that tie them together; raise :class:`ConfigError` naming the first bad field."""
+        check_fields(self, TrackingSettings, TRACKING_RANGES, TRACKING_CHOICES)
+        return self
+
+
+@dataclasses.dataclass
+class RouteSettings:
+    """The route of a point-to-point mission, planned before the vehicle moves."""
+
     global_route: bool = True
     """Point-to-point missions track a kinematically feasible trajectory to the goal pose, planned
     before the vehicle moves (nmpc_planner.maneuver; with ``direction: auto`` possibly with a change
@@ -197,15 +317,26 @@ class NmpcSettings:
     point, each stage with its nearest obstacles, about ten times faster on long routes; IPOPT takes
     over a route that fatrop does not solve) or ``ipopt`` (the problem with the total travel as one
     variable and every obstacle on every stage)."""
-    transient_plan: bool = True
-    """Path missions plan the transients that the path's steady state does not hold (a start off it, a
-    curvature change ahead) with the smallest possible max path error, and track the plans
-    (nmpc_planner.transient); false = the path's steady state from the first stage."""
-    transient_horizon: float = 60.0
-    """Longest planned transient [s] (never past 80 % of the path left)."""
-    stall_time: float = 20.0
-    """A mission that gets no closer to its goal (0.2 m) for this long re-plans from where it is; when
-    it stalls again without having got closer, it ends with outcome ``stalled`` [s]."""
+
+    def validate(self) -> "RouteSettings":
+        """Check this concern's fields against :data:`ROUTE_RANGES` and :data:`ROUTE_CHOICES` and the
+        rules that tie them together; raise :class:`ConfigError` naming the first bad field."""
+        check_fields(self, RouteSettings, ROUTE_RANGES, ROUTE_CHOICES)
+        return self
+
+
+@dataclasses.dataclass
+class BackendSettings:
+    """The control backend that solves the OCP each step, and its iteration and time budgets."""
+
+    solver: str = "ipopt"
+    """NLP solver: ``ipopt`` (the paper's), ``fatrop`` (structure-exploiting interior point), ``sqp``
+    (CasADi sqpmethod + qrqp, to convergence), ``sqp_rti`` (sqpmethod stopped after one exact-Hessian
+    QP per step) or ``rti`` (Gauss-Newton real-time iteration: one to ``rti_max_qps`` warm-started QPs
+    (``rti_qp``) per step, each one call of a single CasADi function; the Hessian is constant in multiple
+    shooting and 2 J^T J of the cost's residuals in single shooting, a dense condensed QP) or ``acados``
+    (the same OCP generated with acados, one SQP_RTI step with HPIPM per control step; multiple
+    shooting; nmpc_planner.acados_backend)."""
     max_iter: int = 200
     """Iteration cap of the NLP solver per step."""
     max_cpu_time: float = 1.0
@@ -224,63 +355,24 @@ class NmpcSettings:
     compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a
     compiler, or with another QP solver, the CasADi virtual machine is used (logged once)."""
 
-    @property
-    def steps(self) -> int:
-        """N, the OCP's stages: from ``horizon_distance``, ``horizon_time`` or ``horizon``."""
-        if self.horizon_distance > 0.0:
-            return max(2, math.ceil(self.horizon_distance / (self.speed_max * self.dt) - 1e-9))
-        if self.horizon_time > 0.0:
-            return max(2, math.ceil(self.horizon_time / self.dt - 1e-9))
-        return self.horizon
+    def validate(self) -> "BackendSettings":
+        """Check this concern's fields against :data:`BACKEND_RANGES` and :data:`BACKEND_CHOICES` and the
+        rules that tie them together; raise :class:`ConfigError` naming the first bad field."""
+        check_fields(self, BackendSettings, BACKEND_RANGES, BACKEND_CHOICES)
+        return self
 
-    @property
-    def period(self) -> float:
-        """The control period [s]: ``control_period``, or ``dt`` when it is 0."""
-        return self.control_period if self.control_period > 0.0 else self.dt
+
+@dataclasses.dataclass
+class NmpcSettings(BackendSettings, RouteSettings, TrackingSettings, OcpSettings):
+    """Settings of the NMPC, by concern (:class:`OcpSettings`, :class:`TrackingSettings`,
+    :class:`RouteSettings`, :class:`BackendSettings`); field names equal the YAML keys of ``planner:``
+    (one flat namespace: the ROS parameters ``planner.<field>``)."""
 
     def validate(self) -> "NmpcSettings":
-        """Check every field against :data:`SETTINGS_RANGES` and :data:`SETTINGS_CHOICES` and the rules
-        that tie fields together; raise :class:`ConfigError` naming the first bad field."""
-        defaults = NmpcSettings.__dataclass_fields__
-        for name, field in defaults.items():
-            value = getattr(self, name)
-            kind = type(field.default) if not isinstance(field.default, tuple) else tuple
-            if kind is bool:
-                if not isinstance(value, bool):
-                    raise ConfigError(f"planner.{name}: must be true or false, got {value!r}")
-            elif kind is int:
-                if isinstance(value, bool) or not isinstance(value, int):
-                    raise ConfigError(f"planner.{name}: must be an integer, got {value!r}")
-            elif kind is float:
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                    raise ConfigError(f"planner.{name}: must be a finite number, got {value!r}")
-            elif kind is tuple:
-                if (not isinstance(value, (list, tuple)) or len(value) != 2
-                        or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-                               for v in value) or value[0] >= value[1]):
-                    raise ConfigError(f"limits.{name}: must be [min, max] with min < max, got {value!r}")
-            if name in SETTINGS_CHOICES and value not in SETTINGS_CHOICES[name]:
-                raise ConfigError(f"planner.{name}: must be one of {', '.join(SETTINGS_CHOICES[name])}, got {value!r}")
-            if name in SETTINGS_RANGES:
-                lo, hi = SETTINGS_RANGES[name]
-                values = value if kind is tuple else (value,)
-                if any(not lo <= v <= hi for v in values):
-                    where = "limits" if kind is tuple else "planner"
-                    raise ConfigError(f"{where}.{name}: must be within [{lo:g}, {hi:g}], got {value!r}")
-        if not self.hitch_margin < 0.5 * self.hitch_max:
-            raise ConfigError(f"planner.hitch_margin: must be below hitch_max / 2 = {0.5 * self.hitch_max:g}, "
-                              f"got {self.hitch_margin!r}")
-        if self.horizon_time > 0.0 and self.horizon_distance > 0.0:
-            raise ConfigError(f"planner.horizon_time and planner.horizon_distance: set one of them, got "
-                              f"{self.horizon_time!r} s and {self.horizon_distance!r} m")
-        if not 2 <= self.steps <= SETTINGS_RANGES["horizon"][1]:
-            given = (f"horizon_distance {self.horizon_distance:g} m" if self.horizon_distance > 0.0
-                     else f"horizon_time {self.horizon_time:g} s")
-            raise ConfigError(f"planner.{given.split()[0]}: {given} at dt {self.dt:g} s is {self.steps} steps, "
-                              f"more than {SETTINGS_RANGES['horizon'][1]:g}")
-        if self.control_period > self.dt + 1e-12:
-            raise ConfigError(f"planner.control_period: must be at most dt = {self.dt:g} s (0 = dt), "
-                              f"got {self.control_period!r}")
+        """Check every concern, then the rules between concerns; raise :class:`ConfigError` naming
+        the first bad field."""
+        for concern in SETTINGS_CONCERNS:
+            concern.validate(self)
         if self.solver in ("fatrop", "sqp_rti", "acados") and self.shooting != "multiple":
             raise ConfigError(f"planner.solver: {self.solver} needs shooting: multiple")
         if self.solver == "rti" and self.shooting == "single" and self.rti_qp == "hpipm":
@@ -288,30 +380,16 @@ class NmpcSettings:
         return self
 
 
-SETTINGS_RANGES: dict[str, tuple[float, float]] = {
-    "dt": (0.01, 2.0), "horizon": (2, 1000), "horizon_time": (0.0, 3600.0), "horizon_distance": (0.0, 10000.0),
-    "control_period": (0.0, 2.0), "integrator_substeps": (1, 100),
-    "lookahead_distance": (1.01, 50.0),
-    "weight_position": (0.0, 1e6), "weight_yaw": (0.0, 1e6), "weight_hitch": (0.0, 1e6),
-    "weight_speed": (0.0, 1e6), "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6),
-    "weight_steer_rate": (0.0, 1e6), "terminal_weight_scale": (1e-3, 1e6),
-    "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5), "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "path_limit_margin": (0.0, 1.0),
-    "path_error_max": (0.0, 100.0),
-    "accel_max": (0.01, 10.0), "steer_rate_max": (0.01, 10.0),
-    "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6),
-    "max_obstacles": (0, 64), "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10), "trailer_circles": (1, 10),
-    "slack_weight": (0.0, 1e9), "terminal_tolerance": (0.001, 10.0), "route_clearance": (0.05, 20.0),
-    "transient_horizon": (1.0, 600.0), "stall_time": (1.0, 3600.0),
-    "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100), "rti_tolerance": (1e-9, 10.0),
-}
-"""The allowed range [low, high] of every numeric setting (units as in :class:`NmpcSettings`); used by
-:meth:`NmpcSettings.validate` and by the planner node's parameter descriptors alike."""
-SETTINGS_CHOICES: dict[str, tuple[str, ...]] = {
-    "shooting": SHOOTINGS, "solver": SOLVERS, "integrator": INTEGRATORS, "terminal_constraint": TERMINALS,
-    "mode": ("preview", "lookahead"), "rti_qp": ("auto", "qrqp", "hpipm", "qpoases", "daqp"),
-    "route_solver": ("ipopt", "fatrop"),
-}
-"""The allowed values of every text setting."""
+SETTINGS_CONCERNS = (OcpSettings, TrackingSettings, RouteSettings, BackendSettings)
+"""The settings classes :class:`NmpcSettings` joins, in the order of its fields."""
+STRUCTURAL = ("dt", "horizon", "horizon_time", "horizon_distance", "control_period", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
+              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
+              "codegen", "route_solver")
+"""Settings that shape the NLP: fixed once a solver is built (read-only ROS parameters)."""
+
+
+
+
 STRUCTURAL = ("dt", "horizon", "horizon_time", "horizon_distance", "control_period", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
               "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
               "codegen", "route_solver")

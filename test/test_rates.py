@@ -120,3 +120,26 @@ def test_the_semi_trailer_preset_reverses_from_off_its_course_without_swinging_o
     metrics, _ = run_closed_loop(scenario)
     assert metrics["success"], metrics
     assert metrics["path_heading_max_error_rad"] < math.radians(45), metrics["path_heading_max_error_rad"]
+
+
+def test_the_settings_split_by_concern_each_with_its_own_ranges():
+    """NmpcSettings joins four concern classes; every field belongs to exactly one, each concern checks
+    only its own fields against its own ranges, and the joined class checks them all plus the rules
+    between concerns (a backend that needs multiple shooting)."""
+    from nmpc_planner import ocp
+    concerns = {c: {f.name for f in dataclasses.fields(c)} for c in ocp.SETTINGS_CONCERNS}
+    names = [n for fields in concerns.values() for n in fields]
+    assert len(names) == len(set(names)) and set(names) == {f.name for f in dataclasses.fields(NmpcSettings)}
+    ranges = {ocp.OcpSettings: ocp.OCP_RANGES, ocp.TrackingSettings: ocp.TRACKING_RANGES,
+              ocp.RouteSettings: ocp.ROUTE_RANGES, ocp.BackendSettings: ocp.BACKEND_RANGES}
+    for concern, table in ranges.items():
+        assert set(table) <= concerns[concern]
+        name, (lo, hi) = next(iter(table.items()))
+        bad = dataclasses.replace(NmpcSettings(), **{name: type(hi)(hi * 2 + 1)})
+        with pytest.raises(ConfigError, match=f"planner.{name}: must be within"):
+            concern.validate(bad)
+        for other in set(ranges) - {concern}:
+            other.validate(bad)        # not this concern's field: not its check
+    with pytest.raises(ConfigError, match="planner.solver: fatrop needs shooting: multiple"):
+        NmpcSettings(solver="fatrop", shooting="single").validate()
+    ocp.BackendSettings.validate(NmpcSettings(solver="fatrop", shooting="single"))   # a rule between concerns

@@ -15,14 +15,18 @@ import textwrap
 
 @functools.lru_cache(maxsize=None)
 def field_docs(cls: type) -> dict[str, str]:
-    """``{field name: its docstring, on one line}`` of a dataclass (empty text where there is none)."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-    body = tree.body[0].body
+    """``{field name: its docstring, on one line}`` of a dataclass (empty text where there is none),
+    its own fields and those of the dataclasses it derives from."""
     docs: dict[str, str] = {}
-    for node, after in zip(body, body[1:] + [None]):
-        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
-            text = ""
-            if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str):
-                text = " ".join(after.value.value.split())
-            docs[node.target.id] = text
+    for klass in reversed(cls.__mro__):
+        if not dataclasses.is_dataclass(klass):
+            continue
+        tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        body = tree.body[0].body
+        for node, after in zip(body, body[1:] + [None]):
+            if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                text = ""
+                if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str):
+                    text = " ".join(after.value.value.split())
+                docs[node.target.id] = text
     return {f.name: docs.get(f.name, "") for f in dataclasses.fields(cls)}
