@@ -477,14 +477,14 @@ def summary_cases(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
 
 
 def summary_fields(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
-    from evaluation.fields import field_row, fields_table, summarize
+    from evaluation.fields import field_row, fields_table, percent, summarize
 
     runs = [field_row(r) for r in rows]
     summary = summarize(runs)
     text = fields_table(runs)
     total = sum(s["fields"] for s in summary.values())
     head = (f"{sum(r['success'] for r in runs)}/{total} seeded random obstacle fields succeed (" + ", ".join(
-        f"{d} {100 * s['success_rate']:.0f} %" for d, s in summary.items()) + f"), "
+        f"{d} {percent(s['success_rate'])}" for d, s in summary.items()) + f"), "
         f"{sum(s['collisions'] for s in summary.values())} collisions, "
         f"{sum(s['hitch_violations'] for s in summary.values())} hitch violations")
     ok = all(s["success_rate"] >= 0.95 and s["collisions"] == 0 and s["hitch_violations"] == 0

@@ -81,18 +81,27 @@ def summarize(rows: list[dict]) -> dict:
             for d, sel in by_direction(rows).items()}
 
 
+def percent(rate: float) -> str:
+    """``rate`` (0-1) as a percentage that never rounds a shortfall up: 199/200 is 99.5 %, not 100 %."""
+    return f"{math.floor(rate * 1000 + 1e-9) / 10:g} %"
+
+
 def fields_table(rows: list[dict]) -> str:
-    """Markdown table of a ``tt-fields`` run, one row per direction."""
-    lines = ["| direction | fields | succeeded | collisions | hitch violations | final error median / max [cm] "
-             "| final yaw error max [rad] | route re-plans | mission time median / max [s] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    """Markdown table of a ``tt-fields`` run, one row per direction. The final errors are those of the
+    missions that drove: a mission refused before moving (``no_route``) is counted apart."""
+    lines = ["| direction | fields | succeeded | collisions | hitch violations | refused (no route) "
+             "| final error median / max [cm] | final yaw error max [rad] | route re-plans "
+             "| mission time median / max [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     summary = summarize(rows)
     for d, sel in by_direction(rows).items():
         s = summary[d]
-        err = np.array([r["final_error_m"] for r in sel if r["final_error_m"] is not None] or [np.nan]) * 100
-        t = np.array([r["sim_time_s"] for r in sel if r["sim_time_s"] is not None] or [np.nan])
-        lines.append(f"| {d} | {s['fields']} | {sum(r['success'] for r in sel)} ({100 * s['success_rate']:.0f} %) "
-                     f"| {s['collisions']} | {s['hitch_violations']} | {np.median(err):.1f} / {err.max():.1f} "
+        refused = sum(r.get("outcome") == "no_route" for r in sel)
+        drove = [r for r in sel if r.get("outcome") != "no_route"]
+        err = np.array([r["final_error_m"] for r in drove if r["final_error_m"] is not None] or [np.nan]) * 100
+        t = np.array([r["sim_time_s"] for r in drove if r["sim_time_s"] is not None] or [np.nan])
+        lines.append(f"| {d} | {s['fields']} | {sum(r['success'] for r in sel)} ({percent(s['success_rate'])}) "
+                     f"| {s['collisions']} | {s['hitch_violations']} | {refused} | {np.median(err):.1f} / {err.max():.1f} "
                      f"| {max((r['final_yaw_error_rad'] for r in sel if r['final_yaw_error_rad'] is not None), default=np.nan):.3f} | {sum(r['replans'] for r in sel)} "
                      f"| {np.median(t):.0f} / {t.max():.0f} |")
     return "\n".join(lines)

@@ -33,6 +33,13 @@ def test_one_reversing_field_succeeds_in_its_own_process_and_the_table_reports_i
     crashed = {**row, "outcome": "crash", "metrics": None, "success": False}
     table, head, ok = summary_fields([row, crashed], None)
     assert not ok and "| backward | 2 | 1 (50 %) |" in table
+    # 199 of 200 is 99.5 %, never rounded up to 100 %; a field refused before moving is counted apart
+    # and its distance to the goal is no final error
+    refused = {**row, "outcome": "no_route", "success": False,
+               "metrics": {**row["metrics"], "success": False, "outcome": "no_route", "final_position_error_m": 32.0}}
+    table, head, ok = summary_fields([row] * 199 + [refused], None)
+    assert "(backward 99.5 %)" in head and "| backward | 200 | 199 (99.5 %) | 0 | 0 | 1 |" in table
+    assert "/ 3200.0 |" not in table
 
 
 def test_tt_fields_and_make_fields_run_the_same_suite():
