@@ -55,6 +55,7 @@
       x_range: [-1000.0, 1000.0]  # Box on the trailer axle x [m]. (range [-1e+06, 1e+06])
       y_range: [-1000.0, 1000.0]  # Box on the trailer axle y [m]. (range [-1e+06, 1e+06])
       max_obstacles: 8  # Obstacle slots in the NLP; the nearest ones are used. (range [0, 64]; read-only)
+      stage_obstacles: 0  # Slots each stage is constrained against: the ones nearest the body circles at that stage of the previous plan (of the cold start's roll-out when there is none); 0 = all ``max_obstacles``. Fewer rows make each QP iteration cheaper. (range [0, 64]; read-only)
       safety_margin: 0.3  # Extra clearance between body circles and obstacles [m]. (range [0, 5])
       moving_prediction: 3.0  # A moving obstacle is constrained over this much of the horizon, at its current velocity, and left out beyond [s]; static obstacles over the whole horizon. (range [0, 600])
       tractor_circles: 2  # Covering circles of the tractor body. (range [1, 10]; read-only)

@@ -4,8 +4,9 @@ Closed-loop runs (headless plant) of the four paper scenarios (circles forward a
 obstacle missions forward and backward) and of the circles from the paper's start, with each
 backend: per-step solve time median / p95 / p99 / max, solver failures, tracking error and
 success. A backend is a solver name, or ``rti/qrqp`` / ``rti/hpipm`` for the real-time iteration
-with a given QP solver (plain ``rti`` picks one itself). Then solve time versus horizon N for
-IPOPT and the RTI variants (a PNG). ``make bench`` writes them to docs/results/bench.md.
+with a given QP solver (plain ``rti`` picks one itself), with ``+stage<K>`` for ``stage_obstacles: K``
+(e.g. ``acados+stage2``). Then solve time versus horizon N for IPOPT and the RTI variants (a PNG).
+``make bench`` writes them to docs/results/bench.md.
 """
 
 from __future__ import annotations
@@ -30,15 +31,50 @@ from tt_common.resources import package_share
 
 SCENARIOS = ("forward_circle", "backward_circle", "forward_obstacles", "backward_obstacles",
              "forward_circle_paper_start", "backward_circle_paper_start")
-BACKENDS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti/qrqp", "rti/hpipm", "acados")
-CHOICES = tuple(SOLVERS) + ("rti/qrqp", "rti/hpipm")
+BACKENDS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti/qrqp", "rti/hpipm", "acados", "rti/hpipm+stage2",
+            "acados+stage2")
+CHOICES = tuple(SOLVERS) + ("rti/qrqp", "rti/hpipm", "rti/hpipm+stage2", "acados+stage2")
+SAME_ACCURACY_M = 0.005
+"""A backend's closed loop is as accurate as IPOPT's when its path error (max) and final error are
+each within this of IPOPT's on every scenario."""
 HORIZONS = (20, 40, 60, 100, 200)
 
 
 def configured(settings, backend: str):
-    """``settings`` with the backend ``solver`` or ``solver/qp`` applied."""
+    """``settings`` with the backend ``solver``, ``solver/qp`` and ``+stage<K>`` applied (K at most the
+    scenario's slots: without obstacle slots ``+stage<K>`` is the plain backend)."""
+    backend, _, stage = backend.partition("+stage")
     solver, _, qp = backend.partition("/")
-    return dataclasses.replace(settings, solver=solver, **({"rti_qp": qp} if qp else {}))
+    return dataclasses.replace(settings, solver=solver, **({"rti_qp": qp} if qp else {}),
+                               **({"stage_obstacles": min(int(stage), settings.max_obstacles)} if stage else {}))
+
+
+def accuracy_lines(rows: list[dict]) -> list[str]:
+    """Per backend: whether its path and final errors are within :data:`SAME_ACCURACY_M` of IPOPT's on
+    every scenario both completed, and its median solve time against rti/hpipm's, scenario by scenario."""
+    by = {(r["scenario"], r["solver"]): r for r in rows}
+    lines = []
+    for solver in dict.fromkeys(r["solver"] for r in rows):
+        if solver == "ipopt":
+            continue
+        worst, ratios, missed = 0.0, [], []
+        for (name, other), r in by.items():
+            base, fast = by.get((name, "ipopt")), by.get((name, "rti/hpipm"))
+            if other != solver or base is None:
+                continue
+            if not (r["success"] and base["success"]):
+                missed.append(name)
+                continue
+            for key in ("path_max_error_m", "final_position_error_m"):
+                if r[key] is not None and base[key] is not None:
+                    worst = max(worst, abs(r[key] - base[key]))
+            if fast is not None and solver != "rti/hpipm" and r["solve_time_ms"]["median"]:
+                ratios.append(fast["solve_time_ms"]["median"] / r["solve_time_ms"]["median"])
+        same = "as accurate as IPOPT" if worst <= SAME_ACCURACY_M and not missed else "not as accurate as IPOPT"
+        speed = (f"; median solve {min(ratios):.2f}-{max(ratios):.2f}x the speed of rti/hpipm" if ratios else "")
+        fails = f"; failed {', '.join(missed)}" if missed else ""
+        lines.append(f"- {solver}: {same} (largest path or final difference {100 * worst:.2f} cm){speed}{fails}")
+    return lines
 
 
 def closed_loop_rows(solvers: Sequence[str], scenarios: Sequence[str], progress=None) -> list[dict]:
@@ -320,7 +356,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for n in HORIZONS:
         cells = [f"{r['median_ms']:.2f}" for r in sorted(hrows, key=lambda r: r["solver"]) if r["horizon"] == n]
         htext.append(f"| {n} | " + " | ".join(cells) + " |")
-    full = (text + "\n\nMedian solve time [ms] against the horizon (forward_circle, 60 closed-loop steps, "
+    full = (text + f"\n\nAgainst IPOPT's closed loop (within {100 * SAME_ACCURACY_M:g} cm of its path and final "
+            "errors on every scenario) and rti/hpipm's solve time:\n\n" + "\n".join(accuracy_lines(rows))
+            + "\n\nMedian solve time [ms] against the horizon (forward_circle, 60 closed-loop steps, "
             f"`{args.plot}`):\n\n" + "\n".join(htext))
     print(full)
     if args.report:
@@ -334,7 +372,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if ratios else f"fastest backend: {fastest}")
         write_report("bench", "Solve speed of the backends", "make bench", head,
                      "The headless closed loop of each scenario with each backend, one after the other in one run "
-                     "(medians, p95/p99 over the mission's control steps).\n\n" + full, Path(args.report))
+                     "(medians, p95/p99 over the mission's control steps). A solve is the backend's solver calls: "
+                     "for acados also its stage data written and the plan read back through its C functions; a "
+                     "CasADi backend's parameter packing, 0.02-0.2 ms, is outside (results/step.md). "
+                     "`+stage2`: `planner.stage_obstacles: 2`.\n\n" + full, Path(args.report))
     # a backend that fails is a measurement; the bench fails when IPOPT or the RTI variant that
     # `rti_qp: auto` picks (hpipm in multiple shooting) fails a paper scenario
     return 0 if all(r["success"] for r in rows if r["solver"] in ("ipopt", "rti/hpipm")) else 1

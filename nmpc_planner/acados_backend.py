@@ -41,9 +41,7 @@ import casadi as ca
 import numpy as np
 
 from nmpc_planner.codegen import cache_dir
-from nmpc_planner.model import discretize, rates_casadi
-from nmpc_planner.ocp import (FAR_AWAY, NU, NX, OBSTACLE_COLUMNS, ControlBackend, NmpcSettings, SolveResult,
-                              body_circle_centres, obstacle_slots)
+from nmpc_planner.ocp import NU, NX, ControlBackend, NmpcSettings, SolveResult, obstacle_clearances
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -53,6 +51,11 @@ QP_ITER_MAX = 50
 """HPIPM's iteration cap per QP."""
 COND_N = 10
 """Stages after HPIPM's partial condensing (at most the horizon)."""
+QP_TOL = 1e-5
+"""HPIPM's tolerance on the QP's stationarity, equality, inequality and complementarity residuals.
+Left unset (HPIPM's own tolerances in acados) the obstacle missions' QPs run to the iteration cap;
+1e-5 ends them in about 8 iterations with the closed loop unchanged (forward_circle path max 1.549
+against 1.550 cm, backward_obstacles final 3.93 against 3.94 cm); 1e-3 loosens the path (1.84 cm)."""
 
 
 class AcadosUnavailable(ConfigError):
@@ -137,6 +140,41 @@ def _template():
     return acados_template
 
 
+class _StageData:
+    """Per-stage writes and reads of an ``AcadosOcpSolver``'s data through acados' C functions, bound
+    once. acados' Python ``set`` / ``get`` declare the ctypes signature and ask the field's size at every
+    call (about 20 us each here), and a control step makes about eight per stage; these copy rows of
+    preallocated arrays (``float64``, C order, each row the field's size) in and out."""
+
+    def __init__(self, solver, model_name: str):
+        lib, vp = solver.shared_lib, ctypes.c_void_p
+        cfg, dims = solver.nlp_config, solver.nlp_dims
+
+        def bind(symbol: str, data):
+            fn = lib[symbol]               # a function object of its own: acados' set/get keep theirs
+            fn.argtypes = [vp, vp, vp, ctypes.c_int, ctypes.c_char_p, vp]
+            fn.restype = None
+            return lambda k, field, address: fn(cfg, dims, data, k, field, address)
+
+        self.cost = bind("ocp_nlp_cost_model_set", solver.nlp_in)
+        self.constraint = bind("ocp_nlp_constraints_model_set", solver.nlp_in)
+        self.write = bind("ocp_nlp_out_set", solver.nlp_out)
+        self.read = bind("ocp_nlp_out_get", solver.nlp_out)
+        params = lib[f"{model_name}_acados_update_params"]
+        params.argtypes = [vp, ctypes.c_int, vp, ctypes.c_int]
+        params.restype = ctypes.c_int
+        capsule = solver.capsule
+        self.params = lambda k, field, address, n=0: params(capsule, k, address, n)
+
+    @staticmethod
+    def rows(call, field: bytes, array: np.ndarray, stages, *extra) -> None:
+        """``call(k, field, <address of array[k]>, *extra)`` for each stage ``k``."""
+        assert array.dtype == np.float64 and array.flags.c_contiguous
+        step, base = array.strides[0], array.ctypes.data
+        for k in stages:
+            call(k, field, base + k * step, *extra)
+
+
 # -- the OCP ------------------------------------------------------------------------------------------
 
 def _key(settings: NmpcSettings, vehicle: VehicleParams) -> str:
@@ -183,26 +221,27 @@ class AcadosBackend(ControlBackend):
                 os.chdir(cwd)
         self.build_note = (f"acados: {'loaded' if built else 'generated and compiled'} {library.parent} "
                            f"in {time.perf_counter() - t0:.1f} s")
-        self._du_first = np.array([s.accel_max * s.period, s.steer_rate_max * s.period])
+        self._io = _StageData(self._solver, name)
+        du_first = np.array([s.accel_max * s.period, s.steer_rate_max * s.period])   # the first stage's
+        low_first = -du_first
+        self._io.constraint(0, b"lg", low_first.ctypes.data)
+        self._io.constraint(0, b"ug", du_first.ctypes.data)
+        n_soft = (3 + len(self.circles) * self.K) if s.soft_constraints else 0
+        self._yref = np.zeros((self.N, NX + 2 * NU))
+        self._sl, self._su = np.zeros((self.N + 1, n_soft)), np.zeros((self.N + 1, n_soft))
+        self._speeds_set: np.ndarray | None = None
+        """The speed bounds set in the solver (N, 4) ``lbu, ubu``, or None for the plain ones."""
 
     def _ocp(self, template):
-        s, vehicle, N, M = self.settings, self.vehicle, self.N, self.M
+        s, vehicle, N, K = self.settings, self.vehicle, self.N, self.K
         name = f"tt_{_key(s, vehicle)}"
-        F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         z, u = ca.SX.sym("z", NX + NU), ca.SX.sym("u", NU)
-        p = ca.SX.sym("p", (OBSTACLE_COLUMNS + 1) * M + 1)    # obstacle slots (as CasadiOcp's), stage time
+        p = ca.SX.sym("p", 3 * K)    # the stage's obstacle rows x, y, radius (ControlBackend.obstacle_rows)
         model = template.AcadosModel()
         model.name, model.x, model.u, model.p = name, z, u, p
-        model.disc_dyn_expr = ca.vertcat(F(z[:NX], u), u)
-        h = []
-        if M:
-            obs, t = ca.reshape(p[:-1], OBSTACLE_COLUMNS + 1, M), p[-1]
-            gone = ca.if_else(t > obs[5, :], FAR_AWAY, 0.0)
-            at = ca.vertcat(obs[0, :] + t * obs[3, :] + gone, obs[1, :] + t * obs[4, :], obs[2, :])
-            for cx, cy, radius in body_circle_centres(z[:NX], vehicle, self.circles):
-                for j in range(M):
-                    dist = ca.sqrt((cx - at[0, j]) ** 2 + (cy - at[1, j]) ** 2 + 1e-9)
-                    h.append(dist - (radius + at[2, j] + s.safety_margin))
+        model.disc_dyn_expr = ca.vertcat(self._F(z[:NX], u), u)
+        h = obstacle_clearances(z[:NX], vehicle, self.circles, ca.reshape(p, 3, K), s.safety_margin) if K else []
+        if h:
             model.con_h_expr = model.con_h_expr_e = ca.vertcat(*h)
         ocp = template.AcadosOcp()
         ocp.model = model
@@ -263,59 +302,71 @@ class AcadosBackend(ControlBackend):
         o.hessian_approx = "GAUSS_NEWTON"
         o.qp_solver_warm_start = 1
         o.qp_solver_iter_max = QP_ITER_MAX
+        o.qp_tol = QP_TOL
         o.print_level = 0
         return ocp, name
 
     def reset(self) -> None:
         self._warm = None
+        self.remember_plan(None)
 
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
               obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
               no_retreat: int = 0) -> SolveResult:
-        """One SQP_RTI step from ``x0`` (see :meth:`nmpc_planner.ocp.ControlBackend.solve`)."""
-        s, N, sol = self.settings, self.N, self._solver
+        """One SQP_RTI step from ``x0`` (see :meth:`nmpc_planner.ocp.ControlBackend.solve`). Its
+        ``solve_time_s`` is the step's acados calls: the stage data written, the SQP_RTI step and the
+        plan read back."""
+        s, N, sol, io = self.settings, self.N, self._solver, self._io
         x0 = np.asarray(x0, float)
         u_prev = np.asarray(u_prev, float)
         speeds = self.speed_bounds(fixed_speed, no_retreat, float(u_prev[0]))
         if fixed_speed is not None:
             u_prev = np.array([speeds[0][0], u_prev[1]])       # no speed change to limit
         z0 = np.concatenate([x0, u_prev])
-        sol.set(0, "lbx", z0)
-        sol.set(0, "ubx", z0)
-        slots = obstacle_slots(x0, obstacles, self.M, N * s.dt, s.moving_prediction).ravel()
-        ref, uref = np.asarray(ref, float), np.asarray(uref, float)
-        lo, hi = np.array([-s.speed_max, -s.steering_max]), np.array([s.speed_max, s.steering_max])
-        for k in range(N):
-            sol.set(k, "yref", np.concatenate([ref[k], uref[k], np.zeros(NU)]))
-            sol.set(k, "p", np.append(slots, k * s.dt))
+        y, y_n = self._yref, np.ascontiguousarray(ref[N], float)
+        y[:, :NX], y[:, NX:NX + NU] = ref[:N], uref[:N]
+        rows = np.ascontiguousarray(self.obstacle_rows(x0, u_prev, uref, obstacles, speeds).transpose(0, 2, 1)
+                                    .reshape(N + 1, -1))
+        bounds = None
+        if speeds is not None or self._speeds_set is not None:
+            bounds = np.tile([[-s.speed_max, -s.steering_max, s.speed_max, s.steering_max]], (N, 1))
             if speeds is not None:
-                lo[0], hi[0] = speeds[0][k], speeds[1][k]
-            sol.constraints_set(k, "lbu", lo)
-            sol.constraints_set(k, "ubu", hi)
-        sol.constraints_set(0, "lg", -self._du_first)
-        sol.constraints_set(0, "ug", self._du_first)
-        sol.set(N, "yref", ref[N])
-        sol.set(N, "p", np.append(slots, N * s.dt))
+                bounds[:, 0], bounds[:, 2] = speeds
+            if self._speeds_set is not None and np.array_equal(bounds, self._speeds_set):
+                bounds = None                         # as set for the previous step
         if self._warm is None:
-            for k in range(N + 1):
-                sol.set(k, "x", z0)
-            for k in range(N):
-                sol.set(k, "u", u_prev)
+            states, us = self.cold_start(x0, u_prev, uref, obstacles, speeds)
+            xs = np.hstack([states, np.vstack([u_prev, us])])      # z_k = (x_k, u_{k-1})
         else:
             xs, us = self._warm
             turns = round((float(x0[2]) - xs[0, 2]) / (2 * math.pi))
             if turns:       # a measured yaw wrapped against a plan that went on past pi
                 xs = xs.copy()
                 xs[:, 2] += 2 * math.pi * turns
-            for k in range(N + 1):
-                sol.set(k, "x", xs[k])
-            for k in range(N):
-                sol.set(k, "u", us[k])
         t0 = time.perf_counter()
+        io.constraint(0, b"lbx", z0.ctypes.data)
+        io.constraint(0, b"ubx", z0.ctypes.data)
+        io.rows(io.cost, b"yref", y, range(N))
+        io.cost(N, b"yref", y_n.ctypes.data)
+        if self.K:
+            io.rows(io.params, b"", rows, range(N + 1), rows.shape[1])
+        if bounds is not None:
+            low, high = np.ascontiguousarray(bounds[:, :NU]), np.ascontiguousarray(bounds[:, NU:])
+            io.rows(io.constraint, b"lbu", low, range(N))
+            io.rows(io.constraint, b"ubu", high, range(N))
+            self._speeds_set = None if speeds is None else bounds
+        io.rows(io.write, b"x", np.ascontiguousarray(xs), range(N + 1))
+        io.rows(io.write, b"u", np.ascontiguousarray(us), range(N))
         status = sol.solve()
+        xs, us = np.empty((N + 1, NX + NU)), np.empty((N, NU))
+        io.rows(io.read, b"x", xs, range(N + 1))
+        io.rows(io.read, b"u", us, range(N))
+        slack = 0.0
+        if s.soft_constraints and status == 0:
+            io.rows(io.read, b"sl", self._sl, range(1, N + 1))
+            io.rows(io.read, b"su", self._su, range(1, N + 1))
+            slack = max(float(np.max(self._sl[1:])), float(np.max(self._su[1:])))
         elapsed = time.perf_counter() - t0
-        xs = np.array([sol.get(k, "x") for k in range(N + 1)])
-        us = np.array([sol.get(k, "u") for k in range(N)])
         ok = status == 0 and bool(np.all(np.isfinite(xs)) and np.all(np.isfinite(us)))
         text = f"acados:{'ok' if status == 0 else status} (hpipm)"
         if elapsed > s.max_cpu_time:
@@ -323,11 +374,11 @@ class AcadosBackend(ControlBackend):
         if ok:      # shifted by one control period for the next step
             a = s.period / s.dt
             self._warm = (xs + a * (np.vstack([xs[1:], xs[-1:]]) - xs), us + a * (np.vstack([us[1:], us[-1:]]) - us))
+            self.remember_plan(xs[:, :NX])
         else:
             self._warm = None
-        slack = 0.0
-        if s.soft_constraints and ok:
-            slack = max(float(np.max(np.concatenate([sol.get(k, "sl"), sol.get(k, "su")]))) for k in range(1, N + 1))
+            self.remember_plan(None)
+            slack = 0.0
         iterations = int(np.sum(sol.get_stats("qp_iter"))) if status in (0, 2) else -1
         return SolveResult(success=ok, status=text, u=us, x=xs[:, :NX], solve_time_s=elapsed,
                            iterations=iterations, cost=float(sol.get_cost()), max_slack=slack)

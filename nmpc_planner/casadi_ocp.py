@@ -18,9 +18,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.model import NU, NX, discretize, rates_casadi
-from nmpc_planner.ocp import (FAR_AWAY, OBSTACLE_COLUMNS, ControlBackend, NmpcSettings, SolveResult,
-                              obstacle_clearances, obstacle_slots)
+from nmpc_planner.model import NU, NX
+from nmpc_planner.ocp import ControlBackend, NmpcSettings, SolveResult, obstacle_clearances
 from tt_common.vehicle import VehicleParams
 
 
@@ -37,8 +36,6 @@ class CasadiOcp(ControlBackend):
 
     def __init__(self, settings: NmpcSettings, vehicle: VehicleParams):
         super().__init__(settings, vehicle)
-        s = self.settings
-        self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         self._build()
         self._warm: dict[str, np.ndarray] | None = None
 
@@ -54,7 +51,7 @@ class CasadiOcp(ControlBackend):
 
     # -- symbolic pieces ------------------------------------------------------------------
     def _build(self) -> None:
-        s, N, M = self.settings, self.N, self.M
+        s, N, K = self.settings, self.N, self.K
         soft = s.soft_constraints
         terminal_in_last_stage = self.terminal_in_last_stage
         n_slack = 2 if soft else 0  # [state-constraint slack, obstacle slack] per stage
@@ -64,8 +61,10 @@ class CasadiOcp(ControlBackend):
         p_uprev = ca.SX.sym("u_prev", NU)
         p_ref = ca.SX.sym("ref", NX, N + 1)
         p_uref = ca.SX.sym("uref", NU, N)
-        p_obs = ca.SX.sym("obs", OBSTACLE_COLUMNS + 1, M)     # x, y, radius, vx, vy, constrained until [s]
+        # each stage's obstacle rows x, y, radius at the stage's time (ControlBackend.obstacle_rows)
+        p_obs = ca.SX.sym("obs", 3 * K, N + 1)
         params = ca.vertcat(p_x0, p_uprev, ca.vec(p_ref), ca.vec(p_uref), ca.vec(p_obs))
+        obs_at = lambda k: ca.reshape(p_obs[:, k], 3, K)   # noqa: E731
         self._n_params = params.shape[0]
 
         Q = ca.diag(ca.DM([s.weight_position, s.weight_position, s.weight_yaw, s.weight_hitch]))
@@ -154,11 +153,11 @@ class CasadiOcp(ControlBackend):
             ubg.extend([float(v) for v in np.asarray(du_k).ravel()])
             # state constraints on x_k for k >= 1 (x_0 is given)
             if k >= 1:
-                self._state_constraints(x_cur, s_k, p_obs, k * s.dt, g, lbg, ubg)
+                self._state_constraints(x_cur, s_k, obs_at(k), g, lbg, ubg)
             if k == N - 1 and terminal_in_last_stage:
                 # x_N's constraints, stated on F(x_{N-1}, u_{N-1}) (= x_N by the dynamics) so that they
                 # and their slack belong to the last stage, as hpipm's stage structure needs
-                self._state_constraints(x_next, s_N, p_obs, N * s.dt, g, lbg, ubg)
+                self._state_constraints(x_next, s_N, obs_at(N), g, lbg, ubg)
         # terminal stage
         if not terminal_in_last_stage:
             # x_N's slack after x_N (fatrop detects this; qrqp is markedly more reliable with it)
@@ -168,7 +167,7 @@ class CasadiOcp(ControlBackend):
                 cost += s.slack_weight * (ca.sum1(s_N) + ca.sumsqr(s_N))
                 resid.append(sw * s_N)
                 lin_cost += s.slack_weight * ca.sum1(s_N)
-            self._state_constraints(x_k, s_N, p_obs, N * s.dt, g, lbg, ubg)
+            self._state_constraints(x_k, s_N, obs_at(N), g, lbg, ubg)
         e_N = x_k - p_ref[:, N]
         cost += ca.mtimes([e_N.T, P, e_N])
         resid.append(sq(P) * e_N)
@@ -203,8 +202,9 @@ class CasadiOcp(ControlBackend):
             xs.append(self._F(xs[-1], self._w[a:b]))
         return ca.horzcat(*xs)
 
-    def _state_constraints(self, x, slack, p_obs, t: float, g, lbg, ubg) -> None:
-        """The hitch, box and obstacle rows of the state ``x`` at ``t`` seconds into the horizon."""
+    def _state_constraints(self, x, slack, p_obs, g, lbg, ubg) -> None:
+        """The hitch, box and obstacle rows of a stage's state ``x`` against that stage's obstacle
+        rows ``p_obs`` (3, K)."""
         s = self.settings
         inf = float("inf")
         s_state = slack[0] if slack is not None else 0
@@ -217,11 +217,8 @@ class CasadiOcp(ControlBackend):
             g.append(expr + s_state)
             lbg.append(0.0)
             ubg.append(inf)
-        if self.M == 0:
+        if self.K == 0:
             return
-        if t:     # where each obstacle will be at t, at its current velocity; far away after its time
-            gone = ca.if_else(t > p_obs[5, :], FAR_AWAY, 0.0)
-            p_obs = ca.vertcat(p_obs[0, :] + t * p_obs[3, :] + gone, p_obs[1, :] + t * p_obs[4, :], p_obs[2, :])
         for clearance in obstacle_clearances(x, self.vehicle, self.circles, p_obs, s.safety_margin):
             g.append(clearance + s_obs)
             lbg.append(0.0)
@@ -230,6 +227,7 @@ class CasadiOcp(ControlBackend):
     # -- numeric ---------------------------------------------------------------------
     def reset(self) -> None:
         self._warm = None
+        self.remember_plan(None)
 
     def bounds(self, fixed_speed: float | None = None, no_retreat: int = 0,
                speed_now: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -244,12 +242,13 @@ class CasadiOcp(ControlBackend):
     def solve(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
               obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
               no_retreat: int = 0) -> SolveResult:
+        speeds = self.speed_bounds(fixed_speed, no_retreat, float(u_prev[0]))
         lbw, ubw = self.bounds(fixed_speed, no_retreat, float(u_prev[0]))
         if fixed_speed is not None:
             u_prev = np.array([lbw[self._u_at[0, 0]], u_prev[1]])   # no speed change to limit
-        p = self.pack_params(x0, u_prev, ref, uref, obstacles)
+        p = self.pack_params(x0, u_prev, ref, uref, obstacles, speeds)
         if self._warm is None:
-            w0 = self.initial_guess(x0, ref, u_prev)
+            w0 = self.initial_guess(x0, u_prev, uref, obstacles, speeds)
             lam_x0 = np.zeros(self._n_w)
             lam_g0 = np.zeros(len(self._lbg))
         else:
@@ -274,36 +273,37 @@ class CasadiOcp(ControlBackend):
         finite = np.all(np.isfinite(w))
         if ok and finite:
             self._warm = {"w": self._shift(w), "lam_x": lam_x, "lam_g": lam_g}
+            self.remember_plan(x)
         elif self.keep_warm_on_failure and self._warm is not None:
             self._warm["w"] = self._shift(self._warm["w"])
+            self.remember_plan(self._predicted)
         else:
             self._warm = None
+            self.remember_plan(None)
         return SolveResult(success=bool(ok and finite), status=status, u=u, x=x, solve_time_s=elapsed,
                            iterations=iterations, cost=cost, max_slack=slack)
 
     def pack_params(self, x0: np.ndarray, u_prev: np.ndarray, ref: np.ndarray, uref: np.ndarray,
-                    obstacles: np.ndarray) -> np.ndarray:
+                    obstacles: np.ndarray, speeds: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """Parameter vector. ``ref`` (N+1, 4), ``uref`` (N, 2), ``obstacles`` (K, 3) rows ``x, y, radius``
         or (K, 5) rows ``x, y, radius, vx, vy`` (see :mod:`tt_common.movers`)."""
         N = self.N
-        obs = obstacle_slots(x0, obstacles, self.M, N * self.settings.dt, self.settings.moving_prediction)
+        rows = self.obstacle_rows(x0, u_prev, uref, obstacles, speeds)     # (N+1, 3, K)
         return np.concatenate([np.asarray(x0, float), np.asarray(u_prev, float),
                                np.asarray(ref, float).reshape(N + 1, NX).ravel(),   # column-major of (NX, N+1)
                                np.asarray(uref, float).reshape(N, NU).ravel(),
-                               obs.ravel()])
+                               rows.transpose(0, 2, 1).ravel()])                  # column-major of (3K, N+1)
 
-    def initial_guess(self, x0: np.ndarray, ref: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-        """Cold start: inputs held at ``u_prev``, states rolled out from ``x0``."""
+    def initial_guess(self, x0: np.ndarray, u_prev: np.ndarray, uref: np.ndarray, obstacles: np.ndarray,
+                      speeds: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """Cold start: the variables of the :meth:`ControlBackend.cold_start` plan."""
+        states, inputs = self.cold_start(x0, u_prev, uref, obstacles, speeds)
         w0 = np.zeros(self._n_w)
-        x = np.asarray(x0, float)
-        xs = [x]
-        for _ in range(self.N):
-            x = np.asarray(self._F(x, u_prev)).ravel()
-            xs.append(x)
-        for (a, b) in self._idx["u"]:
-            w0[a:b] = u_prev
-        for k, (a, b) in enumerate(self._idx["x"]):
-            w0[a:b] = np.concatenate([xs[k], u_prev])
+        w0[self._u_at] = inputs
+        if self._x_at is not None:
+            before = np.vstack([np.asarray(u_prev, float), inputs])      # z_k = (x_k, u_{k-1})
+            for k, (a, b) in enumerate(self._idx["x"]):
+                w0[a:b] = np.concatenate([states[k], before[k]])
         return w0
 
     def _gather_indices(self) -> None:

@@ -37,7 +37,7 @@ import numpy as np
 
 from tt_common.errors import ConfigError
 from tt_common.movers import COLUMNS as OBSTACLE_COLUMNS, as_rows, is_moving, predict
-from nmpc_planner.model import NU, NX
+from nmpc_planner.model import NU, NX, discretize, rates_casadi
 from tt_common.vehicle import VehicleParams
 
 SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti", "acados")
@@ -54,19 +54,20 @@ def circle_list(vehicle: VehicleParams, n_tractor: int, n_trailer: int) -> list[
     return [("tractor", float(o), t_r) for o in t_off] + [("trailer", float(o), r_r) for o in r_off]
 
 
-def body_circle_centres(x, vehicle: VehicleParams, circles) -> list[tuple[Any, Any, float]]:
-    """Symbolic centres ``(cx, cy, radius)`` of the covering ``circles`` for state ``x``."""
+def body_circle_centres(x, vehicle: VehicleParams, circles, lib=ca) -> list[tuple[Any, Any, float]]:
+    """Centres ``(cx, cy, radius)`` of the covering ``circles`` for state ``x``: symbolic with ``lib``
+    casadi, or with numpy for states as rows ``x (4, n)`` (one centre per column)."""
     yaw, yaw1 = x[2], x[2] + x[3]
-    hx = x[0] + vehicle.trailer_length * ca.cos(yaw)
-    hy = x[1] + vehicle.trailer_length * ca.sin(yaw)
-    s1x = hx + vehicle.hitch_offset * ca.cos(yaw1)
-    s1y = hy + vehicle.hitch_offset * ca.sin(yaw1)
+    hx = x[0] + vehicle.trailer_length * lib.cos(yaw)
+    hy = x[1] + vehicle.trailer_length * lib.sin(yaw)
+    s1x = hx + vehicle.hitch_offset * lib.cos(yaw1)
+    s1y = hy + vehicle.hitch_offset * lib.sin(yaw1)
     out = []
     for body, offset, radius in circles:
         if body == "tractor":
-            out.append((s1x + offset * ca.cos(yaw1), s1y + offset * ca.sin(yaw1), radius))
+            out.append((s1x + offset * lib.cos(yaw1), s1y + offset * lib.sin(yaw1), radius))
         else:
-            out.append((x[0] + offset * ca.cos(yaw), x[1] + offset * ca.sin(yaw), radius))
+            out.append((x[0] + offset * lib.cos(yaw), x[1] + offset * lib.sin(yaw), radius))
     return out
 
 
@@ -89,7 +90,7 @@ OCP_RANGES: dict[str, tuple[float, float]] = {
     "weight_steer": (0.0, 1e6), "weight_speed_rate": (0.0, 1e6), "weight_steer_rate": (0.0, 1e6),
     "terminal_weight_scale": (0.001, 1e6), "speed_max": (0.01, 20.0), "steering_max": (0.01, 1.5),
     "hitch_max": (0.05, 1.5), "hitch_margin": (0.0, 0.7), "accel_max": (0.01, 10.0),
-    "steer_rate_max": (0.01, 10.0), "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6), "max_obstacles": (0, 64),
+    "steer_rate_max": (0.01, 10.0), "x_range": (-1e6, 1e6), "y_range": (-1e6, 1e6), "max_obstacles": (0, 64), "stage_obstacles": (0, 64),
     "safety_margin": (0.0, 5.0), "moving_prediction": (0.0, 600.0), "tractor_circles": (1, 10),
     "trailer_circles": (1, 10), "slack_weight": (0.0, 1e9), "terminal_tolerance": (0.001, 10.0),
 }
@@ -209,6 +210,10 @@ class OcpSettings:
     """Box on the trailer axle y [m]."""
     max_obstacles: int = 8
     """Obstacle slots in the NLP; the nearest ones are used."""
+    stage_obstacles: int = 0
+    """Slots each stage is constrained against: the ones nearest the body circles at that stage of
+    the previous plan (of the cold start's roll-out when there is none); 0 = all ``max_obstacles``.
+    Fewer rows make each QP iteration cheaper."""
     safety_margin: float = 0.3
     """Extra clearance between body circles and obstacles [m]."""
     # over a whole 8 s horizon a cart coming at walking pace would sweep through the vehicle whatever it
@@ -258,6 +263,9 @@ class OcpSettings:
                      else f"horizon_time {self.horizon_time:g} s")
             raise ConfigError(f"planner.{given.split()[0]}: {given} at dt {self.dt:g} s is {self.steps} steps, "
                               f"more than {OCP_RANGES['horizon'][1]:g}")
+        if self.stage_obstacles > self.max_obstacles:
+            raise ConfigError(f"planner.stage_obstacles: must be at most max_obstacles = {self.max_obstacles} "
+                              f"(0 = all), got {self.stage_obstacles!r}")
         if self.control_period > self.dt + 1e-12:
             raise ConfigError(f"planner.control_period: must be at most dt = {self.dt:g} s (0 = dt), "
                               f"got {self.control_period!r}")
@@ -382,15 +390,7 @@ class NmpcSettings(BackendSettings, RouteSettings, TrackingSettings, OcpSettings
 
 SETTINGS_CONCERNS = (OcpSettings, TrackingSettings, RouteSettings, BackendSettings)
 """The settings classes :class:`NmpcSettings` joins, in the order of its fields."""
-STRUCTURAL = ("dt", "horizon", "horizon_time", "horizon_distance", "control_period", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
-              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
-              "codegen", "route_solver")
-"""Settings that shape the NLP: fixed once a solver is built (read-only ROS parameters)."""
-
-
-
-
-STRUCTURAL = ("dt", "horizon", "horizon_time", "horizon_distance", "control_period", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles",
+STRUCTURAL = ("dt", "horizon", "horizon_time", "horizon_distance", "control_period", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles", "stage_obstacles",
               "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
               "codegen", "route_solver")
 """Settings that shape the NLP: fixed once a solver is built (read-only ROS parameters)."""
@@ -440,6 +440,28 @@ def obstacle_slots(x0: np.ndarray, obstacles: np.ndarray, slots: int, horizon_s:
     return obs
 
 
+def stage_positions(slots: np.ndarray, states: np.ndarray | None, per_stage: int, dt: float,
+                    vehicle: VehicleParams, circles) -> np.ndarray:
+    """Each stage's obstacle rows ``(n, 3, K)`` ``x, y, radius`` from the :func:`obstacle_slots`
+    ``slots`` (M, 6): where each slot is at stage k's time ``k dt`` (a moving one at its velocity, parked
+    far away after its time). ``per_stage`` K < M keeps at stage k the K slots nearest the body circles
+    of ``states[k]``, in slot order; otherwise every slot. ``states`` (n, 4): one row per stage (only
+    their count is read when every slot is kept)."""
+    n = len(states)
+    t = np.arange(n)[:, None] * dt
+    gone = np.where(t > slots[None, :, 5], FAR_AWAY, 0.0)
+    pos = np.stack([slots[None, :, 0] + t * slots[None, :, 3] + gone, slots[None, :, 1] + t * slots[None, :, 4],
+                    np.broadcast_to(slots[None, :, 2], t.shape[:1] + slots.shape[:1])], axis=1)
+    if not 0 < per_stage < len(slots):
+        return pos
+    clearance = np.full((n, len(slots)), np.inf)
+    for cx, cy, radius in body_circle_centres(np.asarray(states, float).T, vehicle, circles, lib=np):
+        d = np.hypot(cx[:, None] - pos[:, 0, :], cy[:, None] - pos[:, 1, :]) - radius - pos[:, 2, :]
+        clearance = np.minimum(clearance, d)
+    pick = np.sort(np.argsort(clearance, axis=1, kind="stable")[:, :per_stage], axis=1)
+    return np.take_along_axis(pos, pick[:, None, :], axis=2)
+
+
 class ControlBackend(abc.ABC):
     """The interface of a control backend: built once from the vehicle and the OCP's settings, then one
     :meth:`solve` per control step. The planner knows only this; :func:`nmpc_planner.backend.make_solver`
@@ -458,8 +480,12 @@ class ControlBackend(abc.ABC):
         """Stages of the OCP."""
         self.M = s.max_obstacles
         """Obstacle slots of the OCP."""
+        self.K = s.stage_obstacles if 0 < s.stage_obstacles < self.M else self.M
+        """Obstacle slots each stage is constrained against (``stage_obstacles``, or all)."""
         self.circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
         """The covering circles ``(body, offset, radius)`` used in the obstacle constraints."""
+        self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
+        self._predicted: np.ndarray | None = None
         self.speed_cap: float | None = None
         """A speed limit below ``speed_max`` [m/s] (a ``speed_limit`` message), or None: the planned
         speeds keep within it, reached at the acceleration limit from a faster start."""
@@ -476,6 +502,47 @@ class ControlBackend(abc.ABC):
     @abc.abstractmethod
     def reset(self) -> None:
         """Forget the warm start (e.g. after a mode change or a jump in the pose)."""
+
+    def cold_start(self, x0: np.ndarray, u_prev: np.ndarray, uref: np.ndarray, obstacles: np.ndarray,
+                   speeds: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The plan a solve without a warm start begins from, and the states (N+1, 4) it rolls out to
+        from ``x0``: with ``obstacles`` the inputs (N, 2) of the reference when it has any (a path's or
+        a planned trajectory's feedforward), so that the first solve starts on the side of an obstacle
+        the reference passes, not on the side a straight roll-out through it would be pushed to;
+        otherwise (and under a goal-only reference) ``u_prev`` held. Within the input bounds and the
+        :meth:`speed_bounds` ``speeds``."""
+        s = self.settings
+        uref = np.asarray(uref, float)
+        follow = len(obstacles) > 0 and np.any(uref)
+        inputs = uref.copy() if follow else np.tile(np.asarray(u_prev, float), (self.N, 1))
+        inputs = np.clip(inputs, [-s.speed_max, -s.steering_max], [s.speed_max, s.steering_max])
+        if speeds is not None:
+            inputs[:, 0] = np.clip(inputs[:, 0], speeds[0], speeds[1])
+        states = [np.asarray(x0, float)]
+        for k in range(self.N):
+            states.append(np.asarray(self._F(states[-1], inputs[k])).ravel())
+        return np.array(states), inputs
+
+    def obstacle_rows(self, x0: np.ndarray, u_prev: np.ndarray, uref: np.ndarray, obstacles: np.ndarray,
+                      speeds: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """The obstacle rows ``(N+1, 3, K)`` of each stage (:func:`stage_positions`), chosen along the
+        previous plan shifted one control period (:meth:`remember_plan`), or the :meth:`cold_start`."""
+        s = self.settings
+        slots = obstacle_slots(x0, obstacles, self.M, self.N * s.dt, s.moving_prediction)
+        states = np.zeros((self.N + 1, NX))          # only their count is read with every slot kept
+        if self.K < self.M:
+            states = (self._predicted if self._predicted is not None
+                      else self.cold_start(x0, u_prev, uref, obstacles, speeds)[0])
+        return stage_positions(slots, states, self.K, s.dt, self.vehicle, self.circles)
+
+    def remember_plan(self, states: np.ndarray | None) -> None:
+        """The planned states ``(N+1, 4)`` of a successful solve (None: forget), kept shifted by one
+        control period for the next step's :meth:`obstacle_rows`."""
+        if states is None or self.K == self.M:
+            self._predicted = None
+            return
+        a = self.settings.period / self.settings.dt
+        self._predicted = states + a * (np.vstack([states[1:], states[-1:]]) - states)
 
     @property
     def speed_allowed(self) -> float:

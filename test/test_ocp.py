@@ -128,7 +128,7 @@ def test_the_buffered_rti_step_returns_what_a_plain_call_returns():
     x0 = np.array([0.0, 0.0, 0.0, 0.1])
     ref = np.column_stack([np.linspace(0.0, 4.0, 21), np.zeros((21, 3))])
     p = solver.pack_params(x0, np.zeros(2), ref, np.tile([1.0, 0.0], (20, 1)), np.array([[2.0, 1.5, 0.4]]))
-    w = solver.initial_guess(x0, ref, np.zeros(2))
+    w = solver.initial_guess(x0, np.zeros(2), np.tile([1.0, 0.0], (20, 1)), np.array([[2.0, 1.5, 0.4]]))
     n, ng = len(w), len(solver._lbg)
     lbw, ubw = np.asarray(solver._lbw, float), np.asarray(solver._ubw, float)
     args = (w, p, np.zeros(n), np.zeros(ng), lbw, ubw)
@@ -344,3 +344,63 @@ def test_every_backend_drives_a_short_mission_through_the_one_interface(solver, 
     assert all(ok), ok
     _, _, reference = _short_drive("ipopt", shooting)
     assert np.max(np.hypot(*(states[:, :2] - reference[:, :2]).T)) < 0.02
+
+
+def test_stage_positions_keep_each_stages_nearest_slots_at_the_stages_time():
+    """Each stage's obstacle rows are the slots where they are at the stage's time (a moving one at its
+    velocity, parked far away after its time); with ``per_stage`` K the K nearest the stage's body
+    circles, in slot order; K >= slots keeps every slot."""
+    from nmpc_planner.ocp import FAR_AWAY, body_circle_centres, circle_list, obstacle_slots, stage_positions
+    vehicle = VehicleParams.load()
+    circles = circle_list(vehicle, 2, 3)
+    # the trailer axle drives along y = 0 at 1 m per stage; the obstacles: one ahead on the line, one
+    # far to the side, one beside the start, one crossing (vx 0) for 1 s
+    states = np.column_stack([np.arange(11.0), np.zeros((11, 3))])
+    obstacles = np.array([[8.0, 0.0, 0.5, 0.0, 0.0], [5.0, 30.0, 0.5, 0.0, 0.0],
+                          [1.0, 2.0, 0.5, 0.0, 0.0], [4.0, -3.0, 0.5, 0.0, 2.0]])
+    slots = obstacle_slots(states[0], obstacles, 4, 2.0, 1.0)
+    every = stage_positions(slots, states, 0, 0.2, vehicle, circles)
+    assert every.shape == (11, 3, 4)
+    assert np.array_equal(stage_positions(slots, states, 4, 0.2, vehicle, circles), every)
+    order = list(map(tuple, slots[:, :2]))
+    crossing = order.index((4.0, -3.0))
+    assert every[3, 1, crossing] == pytest.approx(-3.0 + 0.6 * 2.0)        # at 0.6 s, 2 m/s
+    assert every[6, 0, crossing] == pytest.approx(4.0 + FAR_AWAY)           # after its 1 s
+    two = stage_positions(slots, states, 2, 0.2, vehicle, circles)
+    assert two.shape == (11, 3, 2)
+    for k in range(11):
+        x = states[k][:, None]
+        gaps = [min(np.hypot(cx - every[k, 0, j], cy - every[k, 1, j]) - r - every[k, 2, j]
+                    for cx, cy, r in body_circle_centres(x, vehicle, circles, lib=np)).item() for j in range(4)]
+        keep = sorted(np.argsort(gaps, kind="stable")[:2])
+        assert np.array_equal(two[k], every[k][:, keep])
+    far = order.index((5.0, 30.0))
+    assert not np.any(np.isclose(two[:, 1, :], every[0, 1, far]))           # the far one is never kept
+
+
+def test_stage_obstacles_must_fit_in_the_slots():
+    from tt_common.errors import ConfigError
+    with pytest.raises(ConfigError, match="planner.stage_obstacles: must be at most max_obstacles = 3"):
+        NmpcSettings(max_obstacles=3, stage_obstacles=4).validate()
+
+
+@pytest.mark.parametrize("solver", ["rti", "acados"])
+def test_fewer_obstacle_rows_per_stage_drive_the_obstacle_mission_as_every_row_does(solver):
+    """``stage_obstacles: 2`` (each stage against its two nearest of five slots): the forward obstacle
+    mission succeeds without a failed solve or a collision, within 1 cm of the final error and the
+    clearance of the mission with every slot on every stage."""
+    from conftest import SCENARIOS
+    from evaluation.closed_loop import run_closed_loop
+    from evaluation.scenario import load_scenario
+    if solver == "acados":
+        from nmpc_planner.acados_backend import unavailable
+        if unavailable():
+            pytest.skip(unavailable())
+    runs = {}
+    for k in (0, 2):
+        sc = load_scenario(SCENARIOS / "forward_obstacles.yaml")
+        sc.settings.solver, sc.settings.stage_obstacles = solver, k
+        runs[k], _ = run_closed_loop(sc)
+        assert runs[k]["success"] and runs[k]["solver_failures"] == 0 and runs[k]["collisions"] == 0
+    assert abs(runs[2]["final_position_error_m"] - runs[0]["final_position_error_m"]) < 0.01
+    assert abs(runs[2]["min_clearance_m"] - runs[0]["min_clearance_m"]) < 0.01
