@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from nmpc_planner.codegen import cache_dir
-from nmpc_planner.ocp import NU, NX, ControlBackend, NmpcSettings, SolveResult, obstacle_clearances
+from nmpc_planner.ocp import NU, NX, ControlBackend, NmpcSettings, SolveResult, obstacle_clearances, shifted_plan
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -373,7 +373,7 @@ class AcadosBackend(ControlBackend):
             ok, text = False, f"late ({text})"
         if ok:      # shifted by one control period for the next step
             a = s.period / s.dt
-            self._warm = (xs + a * (np.vstack([xs[1:], xs[-1:]]) - xs), us + a * (np.vstack([us[1:], us[-1:]]) - us))
+            self._warm = (shifted_plan(xs, a), shifted_plan(us, a))
             self.remember_plan(xs[:, :NX])
         else:
             self._warm = None

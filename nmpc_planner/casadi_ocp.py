@@ -232,7 +232,10 @@ class CasadiOcp(ControlBackend):
     def bounds(self, fixed_speed: float | None = None, no_retreat: int = 0,
                speed_now: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of the variables, the planned speeds as :meth:`speed_bounds` says."""
-        speeds = self.speed_bounds(fixed_speed, no_retreat, speed_now)
+        return self._bounds_for(self.speed_bounds(fixed_speed, no_retreat, speed_now))
+
+    def _bounds_for(self, speeds: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`bounds` for speed bounds already computed."""
         if speeds is None:
             return self._lbw, self._ubw
         lbw, ubw = self._lbw.copy(), self._ubw.copy()
@@ -243,7 +246,7 @@ class CasadiOcp(ControlBackend):
               obstacles: np.ndarray = np.zeros((0, 3)), fixed_speed: float | None = None,
               no_retreat: int = 0) -> SolveResult:
         speeds = self.speed_bounds(fixed_speed, no_retreat, float(u_prev[0]))
-        lbw, ubw = self.bounds(fixed_speed, no_retreat, float(u_prev[0]))
+        lbw, ubw = self._bounds_for(speeds)
         if fixed_speed is not None:
             u_prev = np.array([lbw[self._u_at[0, 0]], u_prev[1]])   # no speed change to limit
         p = self.pack_params(x0, u_prev, ref, uref, obstacles, speeds)

@@ -462,6 +462,12 @@ def stage_positions(slots: np.ndarray, states: np.ndarray | None, per_stage: int
     return np.take_along_axis(pos, pick[:, None, :], axis=2)
 
 
+def shifted_plan(rows: np.ndarray, fraction: float) -> np.ndarray:
+    """A plan's stage rows ``(n, k)`` moved ahead by ``fraction`` of a stage (one control period over
+    ``dt``), linearly interpolated, the last row repeated."""
+    return rows + fraction * (np.vstack([rows[1:], rows[-1:]]) - rows)
+
+
 class ControlBackend(abc.ABC):
     """The interface of a control backend: built once from the vehicle and the OCP's settings, then one
     :meth:`solve` per control step. The planner knows only this; :func:`nmpc_planner.backend.make_solver`
@@ -541,8 +547,7 @@ class ControlBackend(abc.ABC):
         if states is None or self.K == self.M:
             self._predicted = None
             return
-        a = self.settings.period / self.settings.dt
-        self._predicted = states + a * (np.vstack([states[1:], states[-1:]]) - states)
+        self._predicted = shifted_plan(states, self.settings.period / self.settings.dt)
 
     @property
     def speed_allowed(self) -> float:
