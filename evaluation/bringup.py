@@ -244,12 +244,12 @@ class Monitor:
                                                stamp_of)
         from tt_common.topics import HELD_TOPIC, RESUME_TOPIC, SCAN_DONE_TOPIC
 
-        from tt_common.ros.node import LeanNode, make_executor
+        from tt_common.ros.node import GuardedExecutor, LeanNode, make_executor
 
         self.node = LeanNode("tt_bringup_monitor")
         # one executor for the whole run: rclpy.spin_once(node) adds and removes the node on every call
         # (an action client needs the Python executor: rclpy's events executor serves no actions)
-        self.executor = make_executor("single" if navigate else None)
+        self.executor = GuardedExecutor(make_executor("single" if navigate else None), self.node.get_logger().warn)
         self.executor.add_node(self.node)
         self.scenario = scenario
         self.lockstep = lockstep

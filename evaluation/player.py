@@ -129,13 +129,13 @@ class _Player:
         import rclpy
         from evaluation.recorder import get_message
         from tt_common.ros.lockstep import ScanAnswers
-        from tt_common.ros.node import LeanNode, make_executor
+        from tt_common.ros.node import GuardedExecutor, LeanNode, make_executor
         from tt_common.ros.qos import QOS
 
         rclpy.init(args=["tt-play"])
         self.rclpy = rclpy
         self.node = LeanNode("tt_play")
-        self.executor = make_executor()
+        self.executor = GuardedExecutor(make_executor(), self.node.get_logger().warn)
         self.executor.add_node(self.node)
         self.pubs, self.classes = {}, {}
         for t in topics:

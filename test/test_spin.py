@@ -4,7 +4,7 @@ events executor once did: a pybind11 conversion error out of spin_once."""
 import pytest
 import rclpy
 
-from tt_common.ros.node import EXECUTOR_GLITCH, GLITCHES_IN_A_ROW, spin
+from tt_common.ros.node import EXECUTOR_GLITCH, GLITCHES_IN_A_ROW, GuardedExecutor, LeanNode, run_node, spin
 
 
 class _Executor:
@@ -49,3 +49,24 @@ def test_spin_stops_on_a_glitch_that_keeps_coming_and_on_any_other_error(rclpy_c
         spin(_Executor([RuntimeError("a callback's own error")]), lambda m: None)
     with pytest.raises(ValueError):
         spin(_Executor([ValueError("bad")]), lambda m: None)
+
+
+def test_a_node_s_own_loop_rides_out_the_glitch_as_spin_does():
+    """run_node hands a node's own loop (the simulator's) a guarded executor: the glitch that ended
+    sim_bridge under launch in a CI run is logged and the loop goes on; another error still ends it."""
+    seen = {}
+
+    def run(node, executor):
+        inner = _Executor([GLITCH, None, GLITCH])
+        guarded = GuardedExecutor(inner, seen.setdefault("log", []).append)
+        for _ in range(3):
+            guarded.spin_once(timeout_sec=0.0)
+        seen["calls"] = inner.calls
+        seen["kind"] = type(executor)
+        with pytest.raises(RuntimeError, match="other"):
+            GuardedExecutor(_Executor([RuntimeError("other")])).spin_once(timeout_sec=0.0)
+        return 3
+
+    assert run_node("probe", lambda args: LeanNode("probe"), ["probe"], run=run) == 3
+    assert seen["kind"] is GuardedExecutor
+    assert seen["calls"] == 3 and len(seen["log"]) == 2

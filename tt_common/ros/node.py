@@ -74,26 +74,42 @@ GLITCHES_IN_A_ROW = 5
 """:func:`spin` logs and rides out up to this many of them in a row; more stop the node."""
 
 
-def spin(executor, log: Callable[[str], None] | None = None) -> None:
-    """Spin ``executor`` on this (the main) thread until the context shuts down.
+class GuardedExecutor:
+    """An executor whose ``spin_once`` rides out :data:`EXECUTOR_GLITCH` (every other attribute is the
+    wrapped executor's).
 
-    An :data:`EXECUTOR_GLITCH` from the executor itself costs the callback it was about to run (a
-    message or a timer tick, as a lost message would), not the node: it is logged through ``log``
-    and spinning goes on, unless it repeats :data:`GLITCHES_IN_A_ROW` times in a row. Any other
-    exception, and every exception a callback raises, still ends the spin."""
+    The glitch costs the callback the executor was about to run (a message or a timer tick, as a
+    lost message would), not the node: it is logged through ``log`` and the call returns as a spin
+    that found nothing, unless it repeats :data:`GLITCHES_IN_A_ROW` times in a row. Any other
+    exception, and every exception a callback raises, still comes out. :func:`run_node` hands one to
+    a node's own loop (the simulator's), :func:`spin` spins one."""
+
+    def __init__(self, executor, log: Callable[[str], None] | None = None):
+        self.executor, self.log, self.in_a_row = executor, log, 0
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        try:
+            self.executor.spin_once(timeout_sec=timeout_sec)
+            self.in_a_row = 0
+        except RuntimeError as exc:
+            self.in_a_row += 1
+            if not str(exc).startswith(EXECUTOR_GLITCH) or self.in_a_row > GLITCHES_IN_A_ROW:
+                raise
+            if self.log is not None:
+                self.log(f"executor: {str(exc).splitlines()[0][:120]}; a callback was lost, spinning on")
+
+    def __getattr__(self, name: str):
+        return getattr(self.executor, name)
+
+
+def spin(executor, log: Callable[[str], None] | None = None) -> None:
+    """Spin ``executor`` on this (the main) thread until the context shuts down, through a
+    :class:`GuardedExecutor` (logging to ``log``)."""
     import rclpy
 
-    in_a_row = 0
+    guarded = executor if isinstance(executor, GuardedExecutor) else GuardedExecutor(executor, log)
     while rclpy.ok():
-        try:
-            executor.spin_once(timeout_sec=0.5)
-            in_a_row = 0
-        except RuntimeError as exc:
-            in_a_row += 1
-            if not str(exc).startswith(EXECUTOR_GLITCH) or in_a_row > GLITCHES_IN_A_ROW:
-                raise
-            if log is not None:
-                log(f"executor: {str(exc).splitlines()[0][:120]}; a callback was lost, spinning on")
+        guarded.spin_once(timeout_sec=0.5)
 
 
 class ParamError(ValueError):
@@ -159,8 +175,9 @@ def run_node(prog: str, factory: Callable[[Sequence[str]], Any], argv: Sequence[
                 return 2
             node.log_failures = True
             node.trigger_activate()
-        if run is not None:
-            return int(run(node, ex) or 0)
+        if run is not None:     # the node's own loop spins a guarded executor, as spin does
+            log = node.get_logger().error if hasattr(node, "get_logger") else None
+            return int(run(node, GuardedExecutor(ex, log)) or 0)
         ex.add_node(node)
         spin(ex, node.get_logger().error)
         return 0
