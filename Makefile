@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper bound bench bench-start bench-stack fields goals courses rates fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper trailers bound bench bench-start bench-stack fields goals courses rates fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -115,6 +115,10 @@ detection: venv
 
 map: venv
 	$(BIN)/tt-ndt-mapping
+
+# the paper's missions for two and three trailers, headless (about 5 min): docs/results/trailers.md
+trailers: venv
+	$(BIN)/python -m evaluation.trailers --out $(OUT)/trailers --report $(REPORTS)
 
 paper: venv
 	$(BIN)/tt-paper --out $(OUT)/paper --report $(REPORTS) $(PAPER_ARGS)

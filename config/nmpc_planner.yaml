@@ -50,6 +50,7 @@
       steering_max: 0.5  # Hard bound on |steer| [rad]. (range [0.01, 1.5])
       hitch_max: 0.7  # Bound on |hitch| [rad] (soft when ``soft_constraints``). (range [0.05, 1.5])
       hitch_margin: 0.0  # The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``. (range [0, 0.7])
+      # extra_hitch_max: [...]  # Bound on |hitch| [rad] of each trailer behind the first, front to back (``vehicle.extra_*``); empty: ``hitch_max`` for every hitch.
       accel_max: 0.5  # Hard bound on |dv/dt| [m/s^2]. (range [0.01, 10])
       steer_rate_max: 0.6  # Hard bound on |d steer/dt| [rad/s]. (range [0.01, 10])
       x_range: [-1000.0, 1000.0]  # Box on the trailer axle x [m]. (range [-1e+06, 1e+06])

@@ -161,7 +161,9 @@ def _lidar_rate() -> float:
 
 
 def vehicle_parameters(scenario: Scenario) -> dict:
-    return {"vehicle": {k: float(v) for k, v in dataclasses.asdict(scenario.vehicle).items()}}
+    """The scenario's ``vehicle.*`` parameters (the nodes drive one trailer: no extra trailer lists)."""
+    return {"vehicle": {k: float(v) for k, v in dataclasses.asdict(scenario.vehicle).items()
+                        if not isinstance(v, tuple)}}
 
 
 def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realtime: bool = False,
@@ -802,6 +804,9 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         if args.overrides is not None:
             args.overrides = check_params_file(Path(args.overrides), "--overrides")
         scenario = load_scenario(scenario_file)
+        if scenario.vehicle.n_trailers > 1:
+            raise ConfigError(f"{scenario_file}: the vehicle has {scenario.vehicle.n_trailers} trailers; the nodes and "
+                              "the simulator drive one (run it headless: tt-headless)")
         if args.max_time is not None:
             if not (math.isfinite(args.max_time) and args.max_time > 0):
                 raise ConfigError(f"--max-time: must be a number of seconds > 0, got {args.max_time}")

@@ -18,7 +18,7 @@ import numpy as np
 
 from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
 from nmpc_planner.feasibility import vehicle_clearance
-from nmpc_planner.ocp import ControlBackend
+from nmpc_planner.ocp import ControlBackend, hitch_limits
 from nmpc_planner.route import NoRouteError
 from nmpc_planner.path import PathTracker, polyline_distance
 from nmpc_planner.mission import direction_name
@@ -88,7 +88,7 @@ def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
     plant = make_plant(vehicle, period, scenario.plant.substeps)
     rng = np.random.default_rng(scenario.plant.seed)
     noise = np.array([scenario.plant.noise_position, scenario.plant.noise_position,
-                      scenario.plant.noise_yaw, scenario.plant.noise_hitch])
+                      scenario.plant.noise_yaw] + [scenario.plant.noise_hitch] * vehicle.n_trailers)
 
     log.route = planner.route
     steps_limit = int(math.ceil(scenario.max_time / period))
@@ -100,7 +100,7 @@ def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
     knowledge = movers
     movers = scenario.movers if knowledge != "blind" else ()
     for step in range(steps_limit):
-        measured = state + noise * rng.standard_normal(4) if noise.any() else state
+        measured = state + noise * rng.standard_normal(len(noise)) if noise.any() else state
         if movers:      # the planner knows where each moving obstacle is (and how fast it goes)
             rows = rows_at(movers, step * period)
             if knowledge == "position":
@@ -138,7 +138,7 @@ def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
         if clearance < 0.0:
             outcome = "collision"
             break
-        if abs(state[3]) > PHYSICAL_HITCH_STOP:
+        if np.max(np.abs(state[3:])) > PHYSICAL_HITCH_STOP:
             outcome = "jackknife"
             break
         if planner.failed:
@@ -219,15 +219,18 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
     final = states[-1]
     goal = scenario.goal
     hitch_limit = scenario.settings.hitch_max
-    max_hitch = float(np.max(np.abs(states[:, 3])))
-    # a mission that starts beyond the hitch limit (jackknife recovery) is judged from the moment
-    # the hitch is back within the limit
-    hitch_abs = np.abs(states[:, 3])
+    limits = np.array(hitch_limits(scenario.settings, scenario.vehicle))
+    hitch_abs = np.abs(states[:, 3:])           # (steps, N): every hitch
+    max_hitch = float(np.max(hitch_abs))
+    # a mission that starts beyond a hitch limit (jackknife recovery) is judged from the moment
+    # every hitch is back within its limit
+    over = hitch_abs > limits
     judged = hitch_abs
-    if hitch_abs[0] > hitch_limit:
-        inside = np.nonzero(hitch_abs <= hitch_limit)[0]
+    if over[0].any():
+        inside = np.nonzero(~over.any(axis=1))[0]
         judged = hitch_abs[inside[0]:] if len(inside) else hitch_abs
     max_judged = float(np.max(judged))
+    within = bool(np.all(np.max(judged, axis=0) <= limits + 1e-3))
     path_max = path_rmse = heading_max = None
     if scenario.path is not None:
         err = polyline_distance(states[:, :2], scenario.path.points)
@@ -238,7 +241,12 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
     min_clear = float(np.min(clearance)) if len(clearance) and np.isfinite(clearance).any() else None
     collisions = int(np.sum(np.diff(np.concatenate([[0], (clearance < 0).astype(int)])) == 1)) if len(clearance) else 0
     reached = outcome == "goal"
-    success = reached and collisions == 0 and max_judged <= hitch_limit + 1e-3
+    success = reached and collisions == 0 and within
+    chain = {}
+    if scenario.vehicle.n_trailers > 1:
+        chain = {"trailers": scenario.vehicle.n_trailers,
+                 "max_abs_hitch_per_trailer_rad": [float(v) for v in np.max(hitch_abs, axis=0)],
+                 "hitch_limits_rad": [float(v) for v in limits]}
     return {
         "scenario": scenario.name,
         "direction": scenario.direction,
@@ -262,6 +270,7 @@ def compute_metrics(scenario: Scenario, log: RunLog, outcome: str, solver_failur
         "sim_time_s": float(log.t[-1]) if log.t else 0.0,
         "solver_failures": int(solver_failures),
         "solve_time_ms": _stats_ms(arr["solve_time_s"]),
+        **chain,
     }
 
 

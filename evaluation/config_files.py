@@ -46,7 +46,11 @@ def planner_block() -> str:
         if f.name in STRUCTURAL:
             notes.append("read-only")
         note = f" ({'; '.join(notes)})" if notes else ""
-        lines.append(f"      {f.name}: {_yaml_value(getattr(defaults, f.name))}  # {docs[f.name]}{note}")
+        value = getattr(defaults, f.name)
+        if value == ():     # an empty list is no ROS parameter value (rcl leaves it unset): shown, not set
+            lines.append(f"      # {f.name}: [...]  # {docs[f.name]}{note}")
+            continue
+        lines.append(f"      {f.name}: {_yaml_value(value)}  # {docs[f.name]}{note}")
     lines.append(PLANNER_BLOCK_END)
     return "\n".join(lines) + "\n"
 

@@ -34,7 +34,7 @@ def save_plots(scenario: Scenario, log: RunLog, out_dir: Path, route: np.ndarray
     tractor = tractor_track(veh, states)
     ax.plot(*tractor.T, "r-", lw=1, label="tractor rear axle")
     for k in np.linspace(0, len(states) - 1, 8).astype(int):
-        for rect, color in zip(veh.rectangles(states[k]), ("r", "b")):
+        for rect, color in zip(veh.rectangles(states[k]), ("r",) + ("b", "c", "m") * veh.n_trailers):
             ax.fill(*np.vstack([rect, rect[:1]]).T, fill=False, ec=color, lw=0.7)
     ax.plot(scenario.goal.x, scenario.goal.y, "g*", ms=12, label="goal")
     ax.set_aspect("equal")
@@ -63,7 +63,8 @@ def save_plots(scenario: Scenario, log: RunLog, out_dir: Path, route: np.ndarray
 
     fig, ax = plt.subplots(figsize=(8, 3.5))
     t_states = np.concatenate([[0.0], t])
-    ax.plot(t_states, states[:, 3], "b-", label="hitch angle")
+    for i in range(veh.n_trailers):
+        ax.plot(t_states, states[:, 3 + i], "-", label="hitch angle" + (f" {i + 1}" if veh.n_trailers > 1 else ""))
     ax.axhline(s.hitch_max, color="r", ls="--", lw=0.8, label="limit")
     ax.axhline(-s.hitch_max, color="r", ls="--", lw=0.8)
     ax.set_xlabel("time [s]")

@@ -280,15 +280,21 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
             value = _number(value, f"{where}: planner.{key}", limit=1e12)
         elif isinstance(default, str) and not isinstance(value, str):
             raise ConfigError(f"{where}: planner.{key}: expected text, got {value!r}")
+        elif isinstance(default, tuple):
+            if not isinstance(value, list):
+                raise ConfigError(f"{where}: planner.{key}: expected a list of numbers, got {value!r}")
+            value = tuple(_number(v, f"{where}: planner.{key}[{i}]") for i, v in enumerate(value))
         settings_kw[key] = value
 
     start_d = _mapping(data, "start", where, required=True)
     check_keys(start_d, ("x", "y", "yaw", "hitch"), f"{where}: start", required=("x", "y", "yaw"))
     start = np.array([_number(start_d["x"], f"{where}: start.x"), _number(start_d["y"], f"{where}: start.y"),
                       _number(start_d["yaw"], f"{where}: start.yaw"),
-                      _number(start_d.get("hitch", 0.0), f"{where}: start.hitch")])
-    if abs(start[3]) >= math.pi / 2:
-        raise ConfigError(f"{where}: start.hitch: must be within +-pi/2, got {start[3]}")
+                      *_hitches(start_d.get("hitch", 0.0), vehicle.n_trailers, f"{where}: start.hitch")])
+    for i, hitch in enumerate(start[3:]):
+        if abs(hitch) >= math.pi / 2:
+            label = "start.hitch" if vehicle.n_trailers == 1 else f"start.hitch[{i}]"
+            raise ConfigError(f"{where}: {label}: must be within +-pi/2, got {hitch}")
 
     path = None
     if "path" in data:
@@ -385,6 +391,19 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>", base_dir
     except InfeasibleMission as exc:
         raise InfeasibleMission(f"{where}: {exc}") from None
     return scenario
+
+
+def _hitches(value: Any, n: int, where: str) -> list[float]:
+    """The start's hitch angles: a number (one trailer; 0 also means straight for more), or a list of
+    one per trailer, front to back."""
+    if isinstance(value, list):
+        if len(value) != n:
+            raise ConfigError(f"{where}: {len(value)} angle(s) for {n} trailer(s); give {n}")
+        return [_number(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    number = _number(value, where)
+    if n > 1 and number != 0.0:
+        raise ConfigError(f"{where}: the vehicle has {n} trailers: give a list of {n} angles, front to back")
+    return [number] * n
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -18,6 +18,7 @@ from __future__ import annotations
 from nmpc_planner.casadi_ocp import FatropBackend, IpoptBackend, SqpBackend, SqpRtiBackend
 from nmpc_planner.ocp import SOLVERS, ControlBackend, NmpcSettings
 from nmpc_planner.rti import RtiMultipleShooting, RtiSingleShooting
+from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
 _CASADI: dict[str, type[ControlBackend]] = {"ipopt": IpoptBackend, "fatrop": FatropBackend, "sqp": SqpBackend,
@@ -42,4 +43,8 @@ def make_solver(settings: NmpcSettings, vehicle: VehicleParams) -> ControlBacken
     """The backend of ``settings.solver`` for ``vehicle``, built (an acados solver compiled, or loaded
     from its cache). Raises :class:`nmpc_planner.acados_backend.AcadosUnavailable` (a ConfigError
     naming what is missing) where acados cannot be used, a ConfigError for bad settings."""
-    return backend_class(settings.validate())(settings, vehicle)
+    cls = backend_class(settings.validate())
+    if vehicle.n_trailers > 1 and settings.solver == "acados":
+        raise ConfigError(f"planner.solver: acados drives one trailer, the vehicle has {vehicle.n_trailers} "
+                          "(vehicle.extra_trailer_length); use ipopt, rti, fatrop, sqp or sqp_rti")
+    return cls(settings, vehicle)

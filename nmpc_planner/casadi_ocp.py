@@ -18,7 +18,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.model import NU, NX
+from nmpc_planner.model import NU
 from nmpc_planner.ocp import ControlBackend, NmpcSettings, SolveResult, obstacle_clearances
 from tt_common.vehicle import VehicleParams
 
@@ -51,7 +51,7 @@ class CasadiOcp(ControlBackend):
 
     # -- symbolic pieces ------------------------------------------------------------------
     def _build(self) -> None:
-        s, N, K = self.settings, self.N, self.K
+        s, N, K, NX = self.settings, self.N, self.K, self.nx
         soft = s.soft_constraints
         terminal_in_last_stage = self.terminal_in_last_stage
         n_slack = 2 if soft else 0  # [state-constraint slack, obstacle slack] per stage
@@ -67,7 +67,7 @@ class CasadiOcp(ControlBackend):
         obs_at = lambda k: ca.reshape(p_obs[:, k], 3, K)   # noqa: E731
         self._n_params = params.shape[0]
 
-        Q = ca.diag(ca.DM([s.weight_position, s.weight_position, s.weight_yaw, s.weight_hitch]))
+        Q = ca.diag(ca.DM([s.weight_position, s.weight_position, s.weight_yaw] + [s.weight_hitch] * (NX - 3)))
         R = ca.diag(ca.DM([s.weight_speed, s.weight_steer]))
         Rd = ca.diag(ca.DM([s.weight_speed_rate, s.weight_steer_rate]))
         P = s.terminal_weight_scale * Q
@@ -196,7 +196,7 @@ class CasadiOcp(ControlBackend):
 
     def _state_trajectory(self, p_x0: ca.SX) -> ca.SX:
         if self.settings.shooting == "multiple":
-            return ca.horzcat(*[self._w[a:a + NX] for a, b in self._idx["x"]])
+            return ca.horzcat(*[self._w[a:a + self.nx] for a, b in self._idx["x"]])
         xs = [p_x0]
         for a, b in self._idx["u"]:
             xs.append(self._F(xs[-1], self._w[a:b]))
@@ -210,8 +210,8 @@ class CasadiOcp(ControlBackend):
         s_state = slack[0] if slack is not None else 0
         s_obs = slack[1] if slack is not None else 0
         # hitch and position box, as h(x) + slack >= 0 so each is a single-sided row
-        hitch_bound = s.hitch_max - s.hitch_margin
-        for expr in (hitch_bound - x[3], hitch_bound + x[3],
+        hitches = [expr for i, bound in enumerate(self.hitch_bounds) for expr in (bound - x[3 + i], bound + x[3 + i])]
+        for expr in (*hitches,
                      x[0] - s.x_range[0], s.x_range[1] - x[0],
                      x[1] - s.y_range[0], s.y_range[1] - x[1]):
             g.append(expr + s_state)
@@ -293,7 +293,7 @@ class CasadiOcp(ControlBackend):
         N = self.N
         rows = self.obstacle_rows(x0, u_prev, uref, obstacles, speeds)     # (N+1, 3, K)
         return np.concatenate([np.asarray(x0, float), np.asarray(u_prev, float),
-                               np.asarray(ref, float).reshape(N + 1, NX).ravel(),   # column-major of (NX, N+1)
+                               np.asarray(ref, float).reshape(N + 1, self.nx).ravel(),   # column-major of (nx, N+1)
                                np.asarray(uref, float).reshape(N, NU).ravel(),
                                rows.transpose(0, 2, 1).ravel()])                  # column-major of (3K, N+1)
 
@@ -315,7 +315,7 @@ class CasadiOcp(ControlBackend):
         n = self._w.shape[0]
         self._u_at = np.array([np.arange(a, b) for a, b in self._idx["u"]], dtype=int).reshape(-1, NU)
         self._s_at = np.concatenate([np.arange(a, b) for a, b in self._idx["s"]] or [np.zeros(0)]).astype(int)
-        self._x_at = (np.array([np.arange(a, a + NX) for a, _ in self._idx["x"]], dtype=int)
+        self._x_at = (np.array([np.arange(a, a + self.nx) for a, _ in self._idx["x"]], dtype=int)
                       if self.settings.shooting == "multiple" else None)
         shift = np.arange(n)
         for kind in ("x", "u", "s"):

@@ -22,7 +22,7 @@ from nmpc_planner import transient
 from nmpc_planner.mission import Mission
 from nmpc_planner.model import hitch_rate_per_metre
 from nmpc_planner.path import ReferencePath, hitch_and_steer
-from nmpc_planner.ocp import NmpcSettings
+from nmpc_planner.ocp import NmpcSettings, hitch_limits
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -63,6 +63,11 @@ def _overlapping(vehicle: VehicleParams, state: np.ndarray, obstacles: np.ndarra
     return None
 
 
+def straight(pose: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
+    """A goal's ``(x, y, yaw, hitch)`` as a state of ``vehicle``: the trailers behind the first straight."""
+    return np.concatenate([pose, np.zeros(vehicle.state_size - len(pose))])
+
+
 def _obstacle(k: int, ob: np.ndarray) -> str:
     return f"obstacle {k} at ({ob[0]:.2f}, {ob[1]:.2f}), radius {ob[2]:.2f} m"
 
@@ -85,9 +90,13 @@ def path_limits(vehicle: VehicleParams, settings: NmpcSettings, path: ReferenceP
         return []
     hitch, steer = hitch_and_steer(path, vehicle, direction)
     warnings = []
+    checks = [("hitch", hitch, settings.hitch_max - settings.hitch_margin, "planner.hitch_max - planner.hitch_margin")]
+    if vehicle.n_trailers > 1:      # each hitch against its own limit
+        checks = [(f"hitch {i + 1}", hitch[:, i], limit - settings.hitch_margin,
+                   ("planner.hitch_max" if i == 0 else f"planner.extra_hitch_max[{i - 1}]") + " - planner.hitch_margin")
+                  for i, limit in enumerate(hitch_limits(settings, vehicle))]
     for name, values, allowed, limit in (
-            ("hitch", hitch, settings.hitch_max - settings.hitch_margin, "planner.hitch_max - planner.hitch_margin"),
-            ("steering", steer, settings.steering_max, "planner.steering_max")):
+            *checks, ("steering", steer, settings.steering_max, "planner.steering_max")):
         i = int(np.argmax(np.abs(values)))
         need = float(abs(values[i]))
         if need <= allowed:
@@ -107,12 +116,14 @@ def horizon_warning(vehicle: VehicleParams, settings: NmpcSettings) -> str | Non
     trailer axle): a reversing trailer that swings off its course then turns back beyond what the
     horizon sees. None when it is long enough."""
     travel = settings.steps * settings.dt * settings.speed_max
-    length = vehicle.tractor_wheelbase + vehicle.hitch_offset + vehicle.trailer_length
+    length = (vehicle.tractor_wheelbase + vehicle.hitch_offset + vehicle.trailer_length
+              + sum(t.hitch_offset + t.length for t in vehicle.trailers[1:]))
     if travel >= length - 1e-9:
         return None
     return (f"planner: the horizon ({settings.steps} steps of {settings.dt:g} s) covers {travel:.2f} m of travel "
             f"at planner.speed_max {settings.speed_max:g} m/s, less than the vehicle's length {length:.2f} m "
-            f"(vehicle.tractor_wheelbase + hitch_offset + trailer_length); set planner.horizon_distance "
+            f"(vehicle.tractor_wheelbase + hitch_offset + trailer_length"
+            f"{' + the extra trailers' if vehicle.n_trailers > 1 else ''}); set planner.horizon_distance "
             f"to a few vehicle lengths")
 
 
@@ -191,6 +202,9 @@ def path_change_limits(vehicle: VehicleParams, settings: NmpcSettings, path: Ref
     s = settings
     if s.path_error_max <= 0 or (path.hitch is not None and path.steer is not None):
         return []
+    if vehicle.n_trailers > 1:
+        return [f"path: the transients bound of its curvature changes is computed for one trailer, the vehicle "
+                f"has {vehicle.n_trailers}: planner.path_error_max not checked"]
     warnings = []
     for a, b, ratio, bound in change_bounds(vehicle, settings, path, direction):
         where = (f"path: the curvature change at {a:.2f}-{b:.2f} m of {path.length:.2f} m asks the hitch to turn "
@@ -240,7 +254,7 @@ def check_mission(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndar
         if d[k] < 0.0:
             raise InfeasibleMission(f"goal: ({goal.x:.2f}, {goal.y:.2f}) lies inside {_obstacle(k, obstacles[k])} "
                                     f"plus the {margin:g} m safety margin")
-        k = _overlapping(vehicle, goal.state, obstacles)
+        k = _overlapping(vehicle, straight(goal.state, vehicle), obstacles)
         if k is not None:
             raise InfeasibleMission(f"goal: the vehicle at the goal pose overlaps {_obstacle(k, obstacles[k])}")
     path = mission.path
@@ -280,6 +294,6 @@ def check_movers(vehicle: VehicleParams, settings: NmpcSettings, start: np.ndarr
             continue
         ob = np.array([*rest, mover.radius])
         if (math.hypot(rest[0] - goal.x, rest[1] - goal.y) - mover.radius - margin < 0.0
-                or _overlapping(vehicle, goal.state, ob[None, :]) is not None):
+                or _overlapping(vehicle, straight(goal.state, vehicle), ob[None, :]) is not None):
             raise InfeasibleMission(f"goal: moving {_obstacle(k, ob)} comes to rest on the goal "
                                     f"({goal.x:.2f}, {goal.y:.2f}) at t = {mover.times[-1]:g} s")

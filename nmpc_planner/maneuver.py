@@ -36,8 +36,8 @@ import numpy as np
 
 from nmpc_planner.dubins import dubins_paths
 from nmpc_planner.feasibility import vehicle_clearance
-from nmpc_planner.model import steady_curvature
-from nmpc_planner.ocp import circle_list, obstacle_clearances
+from nmpc_planner.model import chain_curvature, steady_curvature
+from nmpc_planner.ocp import circle_list, hitch_limits, obstacle_clearances
 from nmpc_planner.path import polyline_lengths
 from nmpc_planner.mission import direction_name
 from nmpc_planner.route import NoRouteError, mission_route
@@ -116,8 +116,9 @@ def coarse_route(settings, vehicle: VehicleParams, start: np.ndarray, goal: np.n
     ``obstacles`` (:func:`nmpc_planner.route.mission_route`), its nodes inside the position box
     (``bounded``) or anywhere."""
     s = settings
-    # tightest steady turn of the trailer at the hitch limit, with 3 % to spare
-    kappa = steady_curvature(s.hitch_max, vehicle)
+    # tightest steady turn of the trailer at the hitch limit (every hitch at its own), with 3 % to spare
+    kappa = (steady_curvature(s.hitch_max, vehicle) if vehicle.n_trailers == 1
+             else chain_curvature(hitch_limits(s, vehicle), vehicle))
     # the narrowest passage the trailer axle may take: half the body width plus the safety margin
     return mission_route(start, goal, direction, obstacles, s.route_clearance, 1.03 / kappa,
                          bounds=(s.x_range, s.y_range) if bounded else None,

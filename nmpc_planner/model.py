@@ -22,6 +22,18 @@ divided by the tractor wheelbase L1 (it is the tractor's yaw rate), and the
 when driving forward, which makes the hitch stable forward and unstable in reverse).
 With the paper's convention ``yaw = theta2 - pi/2`` and ``hitch = theta1`` its
 position equations are the same as ours for M = 0.
+
+N trailers (:attr:`VehicleParams.trailers`): the state is ``(x, y, yaw, hitch_1, ..., hitch_N)``, the
+pose of the *last* trailer's axle and each hitch angle, hitch_i = yaw of the unit ahead - yaw of
+trailer i. Front to back, unit i-1 moving at ``v_{i-1}`` and turning at ``w_{i-1}`` (the tractor:
+``v``, ``v t``) drags trailer i, hitched ``M_i`` behind its axle, with length ``L_i``::
+
+    w_i = (v_{i-1} sin(hitch_i) - M_i w_{i-1} cos(hitch_i)) / L_i
+    v_i = v_{i-1} cos(hitch_i) + M_i w_{i-1} sin(hitch_i)
+    hitch_i_dot = w_{i-1} - w_i
+
+and the last trailer's axle moves at ``v_N`` along its yaw. N = 1 is the system above, computed
+with the same operations in the same order (bit for bit).
 """
 
 from __future__ import annotations
@@ -35,27 +47,37 @@ import numpy as np
 from tt_common.vehicle import VehicleParams
 
 NX = 4
+"""State size of the one-trailer vehicle (``VehicleParams.state_size`` in general)."""
 NU = 2
 
 
 def _rates(state, control, vehicle: VehicleParams, sin, cos, tan):
-    yaw, hitch = state[2], state[3]      # the rates do not depend on the position
+    yaw = state[2]      # the rates do not depend on the position
     v, steer = control[0], control[1]
-    L1, L2, M = vehicle.tractor_wheelbase, vehicle.trailer_length, vehicle.hitch_offset
-    t = tan(steer) / L1
-    yaw_dot = v * (sin(hitch) - M * t * cos(hitch)) / L2
-    v2 = v * (cos(hitch) + M * t * sin(hitch))
-    return (v2 * cos(yaw), v2 * sin(yaw), yaw_dot, v * t - yaw_dot)
+    t = tan(steer) / vehicle.tractor_wheelbase
+    # front to back, the speed and yaw rate of the unit ahead per unit of v: (1, t) for the tractor
+    # (``ahead`` None: a factor of exactly 1, left out so that N = 1 is today's expression)
+    ahead, turn, w_ahead = None, t, v * t
+    hitch_dots = []
+    for i, trailer in enumerate(vehicle.trailers):
+        hitch, L, M = state[3 + i], trailer.length, trailer.hitch_offset
+        lateral = sin(hitch) if ahead is None else ahead * sin(hitch)
+        along = cos(hitch) if ahead is None else ahead * cos(hitch)
+        w = v * (lateral - M * turn * cos(hitch)) / L
+        hitch_dots.append(w_ahead - w)
+        ahead, turn, w_ahead = along + M * turn * sin(hitch), (lateral - M * turn * cos(hitch)) / L, w
+    v_last = v * ahead
+    return (v_last * cos(yaw), v_last * sin(yaw), w_ahead, *hitch_dots)
 
 
 def rates_numpy(state: np.ndarray, control: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
-    """Time derivative of the state, shape ``(4,)``."""
+    """Time derivative of the state, shape ``(3 + N,)``."""
     return np.array(_rates(state, control, vehicle, math.sin, math.cos, math.tan))
 
 
 def rates_casadi(vehicle: VehicleParams) -> ca.Function:
-    """CasADi function ``f(x[4], u[2]) -> x_dot[4]``."""
-    x = ca.SX.sym("x", NX)
+    """CasADi function ``f(x[3 + N], u[2]) -> x_dot[3 + N]``."""
+    x = ca.SX.sym("x", vehicle.state_size)
     u = ca.SX.sym("u", NU)
     return ca.Function("f", [x, u], [ca.vertcat(*_rates(x, u, vehicle, ca.sin, ca.cos, ca.tan))],
                        ["x", "u"], ["x_dot"])
@@ -75,7 +97,7 @@ def discretize(f: ca.Function, dt: float, method: str = "rk4", substeps: int = 1
 
     ``method`` is ``euler`` (the paper's discretisation) or ``rk4``.
     """
-    x = ca.SX.sym("x", NX)
+    x = ca.SX.sym("x", f.size1_in(0))
     u = ca.SX.sym("u", NU)
     h = dt / substeps
     xn = x
@@ -94,7 +116,7 @@ def make_plant(vehicle: VehicleParams, dt: float, substeps: int = 20) -> Callabl
     F = discretize(rates_casadi(vehicle), dt, "rk4", substeps)
 
     def step(state: np.ndarray, control: np.ndarray) -> np.ndarray:
-        return np.asarray(F(state, control)).reshape(NX)
+        return np.asarray(F(state, control)).reshape(-1)
 
     return step
 
@@ -126,6 +148,36 @@ def steady_steer(hitch: float, vehicle: VehicleParams) -> float:
     return math.atan(L1 * math.sin(hitch) / (L2 + M * math.cos(hitch)))
 
 
+def steady_chain(curvature: float, vehicle: VehicleParams) -> tuple[np.ndarray, float, float]:
+    """The steady turn of the whole chain with the last trailer's axle on a circle of signed
+    ``curvature`` [1/m]: ``(hitches (N,), steering [rad], speed of the last axle per unit tractor
+    speed)``. Back to front, each trailer's hitch is :func:`steady_hitch`'s for its own length and
+    offset, and the unit ahead's axle turns on a circle of radius ``sqrt(R^2 + L^2 - M^2)``."""
+    k = curvature
+    hitches, ratio = [], 1.0
+    for trailer in reversed(vehicle.trailers):
+        L, M = trailer.length, trailer.hitch_offset
+        hitches.append(math.atan(k * L) + math.asin(max(-1.0, min(1.0, k * M / math.sqrt(1.0 + (k * L) ** 2)))))
+        shrink = math.sqrt(max(1e-12, 1.0 + k * k * (L * L - M * M)))
+        k, ratio = k / shrink, ratio / shrink
+    return np.array(hitches[::-1]), math.atan(vehicle.tractor_wheelbase * k), ratio
+
+
+def chain_curvature(hitch_limits, vehicle: VehicleParams) -> float:
+    """The tightest steady turn [1/m] of the last trailer's axle at which every hitch of the chain stays
+    within its limit of ``hitch_limits`` (front to back; found by bisection on :func:`steady_chain`).
+    For one trailer it is :func:`steady_curvature` at that limit."""
+    lo, hi = 0.0, 1.0 / min(t.length for t in vehicle.trailers)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        hitches = steady_chain(mid, vehicle)[0]
+        if np.all(np.abs(hitches) <= np.asarray(hitch_limits)):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 def hitch_rate_per_metre(hitch, steer: float, vehicle: VehicleParams, direction: int) -> np.ndarray:
     """How fast the hitch turns per metre the trailer axle travels [rad/m], at ``hitch`` (array) with
     the wheels at ``steer``, driving in ``direction`` (+1 forward, -1 reverse)."""
@@ -138,16 +190,15 @@ def hitch_rate_per_metre(hitch, steer: float, vehicle: VehicleParams, direction:
 # -- points on the vehicle ---------------------------------------------------------------
 
 def hitch_point(state: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
-    """Kingpin H = S2 + L2 e2 [m], shape ``(2,)``."""
-    x, y, yaw = state[0], state[1], state[2]
-    return np.array([x + vehicle.trailer_length * math.cos(yaw), y + vehicle.trailer_length * math.sin(yaw)])
+    """Kingpin H of the first trailer (on the tractor) = S + L e of that trailer [m], shape ``(2,)``."""
+    x, y, yaw = vehicle.axle_poses(state)[1]
+    length = vehicle.trailer_length
+    return np.array([x + length * math.cos(yaw), y + length * math.sin(yaw)])
 
 
 def tractor_axle(state: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
     """Tractor rear-axle midpoint S1 [m], shape ``(2,)``."""
-    h = hitch_point(state, vehicle)
-    yaw1 = state[2] + state[3]
-    return h + vehicle.hitch_offset * np.array([math.cos(yaw1), math.sin(yaw1)])
+    return np.array(vehicle.axle_poses(state)[0][:2])
 
 
 # -- the paper's pose convention ---------------------------------------------------------

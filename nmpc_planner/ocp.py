@@ -37,7 +37,7 @@ import numpy as np
 
 from tt_common.errors import ConfigError
 from tt_common.movers import COLUMNS as OBSTACLE_COLUMNS, as_rows, is_moving, predict
-from nmpc_planner.model import NU, NX, discretize, rates_casadi
+from nmpc_planner.model import NU, NX, discretize, rates_casadi  # noqa: F401  (NX: the one-trailer state, for acados)
 from tt_common.vehicle import VehicleParams
 
 SOLVERS = ("ipopt", "fatrop", "sqp", "sqp_rti", "rti", "acados")
@@ -49,25 +49,22 @@ FAR_AWAY = 1.0e4  # where unused obstacle slots are parked [m]
 
 
 def circle_list(vehicle: VehicleParams, n_tractor: int, n_trailer: int) -> list[tuple[str, float, float]]:
-    """``(body, offset, radius)`` of each covering circle (see :meth:`VehicleParams.body_circles`)."""
-    t_off, r_off, t_r, r_r = vehicle.body_circles(n_tractor, n_trailer)
-    return [("tractor", float(o), t_r) for o in t_off] + [("trailer", float(o), r_r) for o in r_off]
+    """``(body, offset, radius)`` of each covering circle (see :meth:`VehicleParams.unit_circles`): body
+    ``tractor``, ``trailer`` (the first trailer) or ``trailer<i>`` (trailer i >= 2)."""
+    names = ["tractor", "trailer"] + [f"trailer{i}" for i in range(2, vehicle.n_trailers + 1)]
+    return [(name, float(o), radius) for name, (offsets, radius) in zip(names, vehicle.unit_circles(n_tractor, n_trailer))
+            for o in offsets]
 
 
 def body_circle_centres(x, vehicle: VehicleParams, circles, lib=ca) -> list[tuple[Any, Any, float]]:
     """Centres ``(cx, cy, radius)`` of the covering ``circles`` for state ``x``: symbolic with ``lib``
-    casadi, or with numpy for states as rows ``x (4, n)`` (one centre per column)."""
-    yaw, yaw1 = x[2], x[2] + x[3]
-    hx = x[0] + vehicle.trailer_length * lib.cos(yaw)
-    hy = x[1] + vehicle.trailer_length * lib.sin(yaw)
-    s1x = hx + vehicle.hitch_offset * lib.cos(yaw1)
-    s1y = hy + vehicle.hitch_offset * lib.sin(yaw1)
+    casadi, or with numpy for states as rows ``x (3 + N, n)`` (one centre per column)."""
+    poses = vehicle.axle_poses(x, lib)
+    unit = {"tractor": 0, "trailer": 1, **{f"trailer{i}": i for i in range(2, vehicle.n_trailers + 1)}}
     out = []
     for body, offset, radius in circles:
-        if body == "tractor":
-            out.append((s1x + offset * lib.cos(yaw1), s1y + offset * lib.sin(yaw1), radius))
-        else:
-            out.append((x[0] + offset * lib.cos(yaw), x[1] + offset * lib.sin(yaw), radius))
+        px, py, yaw = poses[unit[body]]
+        out.append((px + offset * lib.cos(yaw), py + offset * lib.sin(yaw), radius))
     return out
 
 
@@ -136,6 +133,10 @@ def check_fields(obj, cls: type, ranges: dict, choices: dict) -> None:
         elif kind is float:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ConfigError(f"planner.{name}: must be a finite number, got {value!r}")
+        elif kind is tuple and not field.default:      # a list of numbers (one per extra trailer)
+            if not isinstance(value, tuple) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                                   or not math.isfinite(v) for v in value):
+                raise ConfigError(f"planner.{name}: must be a list of finite numbers, got {value!r}")
         elif kind is tuple:
             if (not isinstance(value, (list, tuple)) or len(value) != 2
                     or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
@@ -200,6 +201,9 @@ class OcpSettings:
     hitch_margin: float = 0.0
     """The OCP keeps |hitch| within ``hitch_max - hitch_margin`` [rad]: room for model error on a
     real (or PyBullet) vehicle, so the true hitch stays within ``hitch_max``."""
+    extra_hitch_max: tuple[float, ...] = ()
+    """Bound on |hitch| [rad] of each trailer behind the first, front to back (``vehicle.extra_*``);
+    empty: ``hitch_max`` for every hitch."""
     accel_max: float = 0.5
     """Hard bound on |dv/dt| [m/s^2]."""
     steer_rate_max: float = 0.6
@@ -412,6 +416,22 @@ class SolveResult:
     max_slack: float
 
 
+def hitch_limits(settings: "OcpSettings", vehicle: VehicleParams) -> tuple[float, ...]:
+    """The limit on |hitch| [rad] of every trailer, front to back: ``hitch_max``, then
+    ``extra_hitch_max`` (or ``hitch_max`` again where that is empty). Raises :class:`ConfigError`
+    when ``extra_hitch_max`` does not give one limit per extra trailer."""
+    extra = vehicle.n_trailers - 1
+    given = settings.extra_hitch_max
+    if len(given) not in (0, extra):
+        raise ConfigError(f"planner.extra_hitch_max: {len(given)} limit(s) for {extra} extra trailer(s) "
+                          f"(vehicle.extra_trailer_length); give {extra} or none")
+    lo, hi = OCP_RANGES["hitch_max"]
+    for i, limit in enumerate(given):
+        if not lo <= limit <= hi:
+            raise ConfigError(f"planner.extra_hitch_max[{i}]: must be within [{lo:g}, {hi:g}] rad, got {limit!r}")
+    return (settings.hitch_max,) + (tuple(given) or (settings.hitch_max,) * extra)
+
+
 def capped_speed(settings: NmpcSettings, cap: float, speed_now: float, k: int) -> float:
     """The largest |speed| of stage ``k`` under a speed cap: the cap, or ``|speed_now|`` less k + 1
     steps of the acceleration limit when that is more (a cap below the speed driven is reached by
@@ -490,6 +510,10 @@ class ControlBackend(abc.ABC):
         """Obstacle slots each stage is constrained against (``stage_obstacles``, or all)."""
         self.circles = circle_list(vehicle, s.tractor_circles, s.trailer_circles)
         """The covering circles ``(body, offset, radius)`` used in the obstacle constraints."""
+        self.nx = vehicle.state_size
+        """Length of the state, 3 + N trailers."""
+        self.hitch_bounds = tuple(limit - s.hitch_margin for limit in hitch_limits(s, vehicle))
+        """What the OCP keeps each |hitch| within [rad], front to back."""
         self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         self._predicted: np.ndarray | None = None
         self.speed_cap: float | None = None
@@ -535,7 +559,7 @@ class ControlBackend(abc.ABC):
         previous plan shifted one control period (:meth:`remember_plan`), or the :meth:`cold_start`."""
         s = self.settings
         slots = obstacle_slots(x0, obstacles, self.M, self.N * s.dt, s.moving_prediction)
-        states = np.zeros((self.N + 1, NX))          # only their count is read with every slot kept
+        states = np.zeros((self.N + 1, self.vehicle.state_size))   # only their count is read with every slot kept
         if self.K < self.M:
             states = (self._predicted if self._predicted is not None
                       else self.cold_start(x0, u_prev, uref, obstacles, speeds)[0])

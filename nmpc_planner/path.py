@@ -23,7 +23,7 @@ import numpy as np
 
 from pathlib import Path
 
-from nmpc_planner.model import steady_hitch, steady_steer, wrap_angle
+from nmpc_planner.model import steady_chain, steady_hitch, steady_steer, wrap_angle
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -193,6 +193,13 @@ def hitch_and_steer(path: ReferencePath, vehicle: VehicleParams, direction: int,
     ``hitch_max`` when given (corners tighter than the vehicle can turn: aim at the limit)."""
     if path.hitch is not None and path.steer is not None:
         return path.hitch, path.steer
+    if vehicle.n_trailers > 1:       # (K, N) hitches of the whole chain's steady turn
+        chain = [steady_chain(direction * k, vehicle) for k in path.curvature]
+        hitch = np.array([c[0] for c in chain])
+        if hitch_max is not None:
+            limits = np.asarray(hitch_max if np.ndim(hitch_max) else [hitch_max] * vehicle.n_trailers, float)
+            hitch = np.clip(hitch, -0.95 * limits, 0.95 * limits)
+        return hitch, np.array([c[1] for c in chain])
     hitch = np.array([steady_hitch(direction * k, vehicle) for k in path.curvature])
     if hitch_max is not None:
         hitch = np.clip(hitch, -0.95 * hitch_max, 0.95 * hitch_max)
@@ -201,7 +208,18 @@ def hitch_and_steer(path: ReferencePath, vehicle: VehicleParams, direction: int,
 
 def speed_ratio(hitch: np.ndarray, steer: np.ndarray, vehicle: VehicleParams) -> np.ndarray:
     """Speed of the trailer axle per unit tractor speed in the steady turn at ``hitch`` and ``steer``:
-    ``cos(b) + M tan(d) / L1 sin(b)``."""
+    ``cos(b) + M tan(d) / L1 sin(b)``. With N trailers (``hitch`` (K, N)): the product of each unit's
+    ``cos(b_i) + M_i w_(i-1) / v_(i-1) sin(b_i)`` front to back."""
+    hitch = np.asarray(hitch, float)
+    if hitch.ndim == 2:
+        ratio = np.ones(len(hitch))
+        turn = np.tan(steer) / vehicle.tractor_wheelbase        # yaw rate per unit speed of the unit ahead
+        for i, t in enumerate(vehicle.trailers):
+            b = hitch[:, i]
+            ratio, turn = (ratio * (np.cos(b) + t.hitch_offset * turn * np.sin(b)),
+                           (np.sin(b) - t.hitch_offset * turn * np.cos(b)) / (t.length * (np.cos(b) + t.hitch_offset
+                                                                                         * turn * np.sin(b))))
+        return ratio
     return np.cos(hitch) + vehicle.hitch_offset * np.tan(steer) / vehicle.tractor_wheelbase * np.sin(hitch)
 
 
@@ -242,8 +260,12 @@ class PathTracker:
         self.target_index = None
 
     def _pose(self, i: int | np.ndarray) -> np.ndarray:
-        """Reference state (x, y, vehicle yaw, hitch) at path index ``i``, or one row per index of an array."""
+        """Reference state (x, y, vehicle yaw, hitch_1, ..., hitch_N) at path index ``i``, or one row per
+        index of an array."""
         yaw = self.path.heading[i] + (0.0 if self.direction > 0 else math.pi)
+        if self._hitch.ndim == 2:
+            return np.concatenate([np.stack([self.path.points[i, 0], self.path.points[i, 1], yaw], axis=-1),
+                                   self._hitch[i]], axis=-1)
         return np.stack([self.path.points[i, 0], self.path.points[i, 1], yaw, self._hitch[i]], axis=-1)
 
     def progress(self, state: np.ndarray) -> int:

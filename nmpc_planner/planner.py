@@ -26,7 +26,7 @@ import numpy as np
 
 from nmpc_planner.model import wrap_angle
 from nmpc_planner.backend import make_solver
-from nmpc_planner.ocp import ControlBackend, NmpcSettings, SolveResult, obstacle_clearances
+from nmpc_planner.ocp import ControlBackend, NmpcSettings, SolveResult, hitch_limits, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.maneuver import Maneuver, Segment, coarse_route, plan_maneuver
 from nmpc_planner.route import NoRouteError
@@ -34,6 +34,7 @@ from nmpc_planner import transient
 from nmpc_planner.mission import Goal, Mission, direction_name
 from nmpc_planner.trajopt import RouteRefiner
 from tt_common.movers import COLUMNS, as_rows
+from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
 MAX_CONSECUTIVE_FAILURES = 5
@@ -187,8 +188,9 @@ def yield_stops(tracker: PathTracker, moving: np.ndarray, vehicle: VehicleParams
         return None
     path, i0, N = tracker.path, tracker.index, tracker.N
     forward = tracker.direction > 0
-    lead = (vehicle.trailer_length + vehicle.hitch_offset + vehicle.tractor_wheelbase
-            + vehicle.tractor_front_overhang) if forward else vehicle.trailer_rear_overhang
+    chain = sum(t.length + t.hitch_offset for t in vehicle.trailers)     # last axle to the tractor's rear axle
+    lead = (chain + vehicle.tractor_wheelbase + vehicle.tractor_front_overhang) if forward \
+        else vehicle.trailers[-1].rear_overhang
     reach = tracker.speed * dt * N + lead + margin + 1.0
     s0 = float(path.s[i0])
     j1 = int(np.searchsorted(path.s, s0 + reach))
@@ -211,6 +213,23 @@ def yield_stops(tracker: PathTracker, moving: np.ndarray, vehicle: VehicleParams
         first = np.where(covered.any(axis=1), arc[np.argmax(covered, axis=1)], np.inf)
         stops = np.minimum(stops, first - lead - margin - 0.5)
     return stops if np.isfinite(stops).any() else None
+
+
+def check_chain(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission) -> None:
+    """Refuse, with a :class:`ConfigError` naming the key, what the planner does for one trailer only
+    when the vehicle has more: the optimised route to a goal pose (``planner.route_optimize``) and a
+    planned transient (``planner.transient_plan``); and ``planner.extra_hitch_max`` of the wrong length."""
+    n = vehicle.n_trailers
+    if n == 1:
+        return
+    if mission.path is None and settings.global_route and settings.route_optimize:
+        raise ConfigError(f"planner.route_optimize: the route to a goal pose is optimised for one trailer, the "
+                          f"vehicle has {n} (vehicle.extra_trailer_length); set it false (the coarse route, its "
+                          "turns at the chain's tightest steady turn, is tracked)")
+    if settings.transient_plan:
+        raise ConfigError(f"planner.transient_plan: transients are planned for one trailer, the vehicle has {n}; "
+                          "set it false")
+    hitch_limits(settings, vehicle)
 
 
 def needs_route(settings: NmpcSettings, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
@@ -385,6 +404,9 @@ class LocalPlanner:
         self._stall_best = math.inf
         self.settings = settings
         self.vehicle = vehicle
+        check_chain(settings, vehicle, mission if path is None else dataclasses.replace(mission, path=path))
+        self.hitch_limits = hitch_limits(settings, vehicle)
+        """The limit on each |hitch| [rad], front to back."""
         self.solver = solver or make_solver(self.settings, self.vehicle)
         self.solver.reset()
         self.obstacles = np.asarray(mission.obstacles if obstacles is None else obstacles, float).reshape(-1, 3)
@@ -598,6 +620,8 @@ class LocalPlanner:
         N = self.settings.steps
         goal = self.mission.goal.state.copy()
         goal[2] = state[2] + float(wrap_angle(goal[2] - state[2]))
+        if self.vehicle.n_trailers > 1:     # the goal's hitch for the first trailer, the others straight
+            goal = np.concatenate([goal, np.zeros(self.vehicle.n_trailers - 1)])
         return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
 
     def goal_status(self, state: np.ndarray) -> tuple[float, float, bool]:
@@ -630,18 +654,17 @@ class LocalPlanner:
         k = np.arange(N + 1)
         dist = np.minimum(k * s.dt * s.speed_max * 0.5, 2.0 * self.vehicle.trailer_length)
         ref = np.column_stack([state[0] + dist * np.cos(state[2]), state[1] + dist * np.sin(state[2]),
-                               np.full(N + 1, state[2]), np.zeros(N + 1)])
+                               np.full(N + 1, state[2]), np.zeros((N + 1, self.vehicle.n_trailers))])
         return ref, np.column_stack([np.full(N, 0.5 * s.speed_max), np.zeros(N)])
 
     def _recovery_update(self, state: np.ndarray) -> bool:
         """Enter recovery when reversing beyond the hitch limit; leave it once well inside."""
-        s = self.settings
-        hitch = abs(float(state[3]))
+        hitches = [abs(float(state[3 + i])) for i in range(len(self.hitch_limits))]
         if not self.recovering and self._jackknifed(state):
             self.recovering = True
             self.recoveries += 1
             self.solver.reset()
-        elif self.recovering and hitch < RECOVERY_EXIT * s.hitch_max:
+        elif self.recovering and all(h < RECOVERY_EXIT * limit for h, limit in zip(hitches, self.hitch_limits)):
             self.recovering = False
             self.solver.reset()
             self.stall = self._stall_detector()
@@ -651,8 +674,9 @@ class LocalPlanner:
         return self.recovering
 
     def _jackknifed(self, state: np.ndarray) -> bool:
-        """Reversing with the hitch beyond its limit (and the margin that starts a recovery)."""
-        return self.mission.direction_sign() < 0 and abs(float(state[3])) > self.settings.hitch_max + RECOVERY_ENTER
+        """Reversing with a hitch beyond its limit (and the margin that starts a recovery)."""
+        return self.mission.direction_sign() < 0 and any(abs(float(state[3 + i])) > limit + RECOVERY_ENTER
+                                                         for i, limit in enumerate(self.hitch_limits))
 
     def _replan_from(self, state: np.ndarray, stall: bool = False, whole: bool = False) -> None:
         """A new route from ``state``: in place, or left in :attr:`deferred` (``defer_routes``).

@@ -125,6 +125,9 @@ def test_the_planner_params_file_carries_the_settings_classes_block():
     from nmpc_planner.ocp import NmpcSettings
     values = yaml.safe_load(text)["/**"]["ros__parameters"]["planner"]
     defaults = dataclasses.asdict(NmpcSettings())
+    lists = {k for k, v in defaults.items() if v == ()}     # shown as comments: [] is no ROS parameter value
+    assert lists and all(f"# {k}: [...]" in text for k in lists)
+    defaults = {k: v for k, v in defaults.items() if k not in lists}
     assert set(values) == set(defaults)
     for key, value in values.items():
         assert value == (list(defaults[key]) if isinstance(defaults[key], tuple) else defaults[key]), key
@@ -134,7 +137,10 @@ def test_the_vehicle_file_is_a_params_file_of_every_vehicle_field():
     from tt_common.vehicle import VehicleParams
     data = yaml.safe_load((ROOT / "config" / "vehicle.yaml").read_text())
     dims = data["/**"]["ros__parameters"]["vehicle"]
-    assert set(dims) == {f.name for f in dataclasses.fields(VehicleParams)}
+    from tt_common.vehicle import EXTRA_TRAILER_KEYS       # shown as comments: one trailer by default
+    text = (ROOT / "config" / "vehicle.yaml").read_text()
+    assert all(f"# {k}: [" in text for k in EXTRA_TRAILER_KEYS)
+    assert set(dims) == {f.name for f in dataclasses.fields(VehicleParams)} - set(EXTRA_TRAILER_KEYS)
     assert VehicleParams.load() == VehicleParams.from_mapping(dims)
 
 

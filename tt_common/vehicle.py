@@ -11,6 +11,11 @@ Frames and points (all in the ``map`` frame, ENU, yaw counter-clockwise from +x)
 * ``S1``   tractor rear-axle midpoint = H + M * e1, with e1 the tractor heading and
            M = ``hitch_offset`` (hitch behind the rear axle, 0 = on-axle).
 * front axle = S1 + L1 * e1.
+
+With more trailers (``extra_trailer_length`` not empty) the chain is tractor, trailer 1 (the keys
+above), trailer 2, ... trailer N, front to back. Trailer i has its hitch ``extra_hitch_offset``
+behind the axle of the unit ahead of it and its axle ``extra_trailer_length`` behind the hitch;
+the state's position is then the axle of the *last* trailer (see :meth:`VehicleParams.axle_poses`).
 """
 
 from __future__ import annotations
@@ -32,6 +37,25 @@ VEHICLE_RANGES = {"tractor_wheelbase": (0.1, 50.0), "trailer_length": (0.1, 50.0
                   "track_width": (0.1, 10.0), "wheel_radius": (0.01, 5.0), "lidar_height": (0.01, 20.0)}
 """The allowed range [low, high] of every dimension [m]: checked on construction and by the nodes'
 parameter descriptors."""
+EXTRA_TRAILER_KEYS = {"extra_trailer_length": "trailer_length", "extra_hitch_offset": "hitch_offset",
+                      "extra_trailer_front_overhang": "trailer_front_overhang",
+                      "extra_trailer_rear_overhang": "trailer_rear_overhang"}
+"""The lists that describe the trailers behind the first, front to back, each with the one-trailer
+key whose range its entries keep (and whose value an empty overhang list repeats)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Trailer:
+    """One trailer of the chain [m]."""
+
+    length: float
+    """Hitch (kingpin) to the trailer's axle midpoint."""
+    hitch_offset: float
+    """The hitch behind the axle of the unit ahead (the tractor's rear axle for the first trailer)."""
+    front_overhang: float
+    """Kingpin to the trailer's front face."""
+    rear_overhang: float
+    """Axle to the trailer's rear face."""
 
 
 def vehicle_mapping(data: Mapping[str, Any], where: str) -> Mapping[str, Any]:
@@ -73,10 +97,22 @@ class VehicleParams:
     """Wheel radius [m]."""
     lidar_height: float = 1.8
     """Height of the lidar, mounted over the kingpin [m]."""
+    extra_trailer_length: tuple[float, ...] = ()
+    """Trailers behind the first, front to back: hitch to axle of each [m], one entry per trailer
+    (empty: one trailer)."""
+    extra_hitch_offset: tuple[float, ...] = ()
+    """Hitch of each extra trailer behind the axle of the trailer ahead of it [m] (empty: 0, on-axle)."""
+    extra_trailer_front_overhang: tuple[float, ...] = ()
+    """Kingpin to the front face of each extra trailer [m] (empty: trailer_front_overhang)."""
+    extra_trailer_rear_overhang: tuple[float, ...] = ()
+    """Axle to the rear face of each extra trailer [m] (empty: trailer_rear_overhang)."""
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
+            if field.name in EXTRA_TRAILER_KEYS:
+                self._check_extra(field.name, value)
+                continue
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                 raise ConfigError(f"vehicle.{field.name}: expected a finite number, got {value!r}")
         positive = ("tractor_wheelbase", "trailer_length", "width", "track_width", "wheel_radius", "lidar_height")
@@ -90,6 +126,23 @@ class VehicleParams:
         for name, (lo, hi) in VEHICLE_RANGES.items():
             if not lo <= getattr(self, name) <= hi:
                 raise ConfigError(f"vehicle.{name}: must be within [{lo:g}, {hi:g}] m, got {getattr(self, name)!r}")
+        n = len(self.extra_trailer_length)
+        for name in EXTRA_TRAILER_KEYS:
+            given = len(getattr(self, name))
+            if name != "extra_trailer_length" and given not in (0, n):
+                raise ConfigError(f"vehicle.{name}: {given} entries for {n} extra trailer(s) "
+                                  f"(extra_trailer_length); give {n} or none")
+
+    def _check_extra(self, name: str, value: Any) -> None:
+        if not isinstance(value, tuple):
+            raise ConfigError(f"vehicle.{name}: expected a list of numbers, got {value!r}")
+        lo, hi = VEHICLE_RANGES[EXTRA_TRAILER_KEYS[name]]
+        for i, entry in enumerate(value):
+            if (not isinstance(entry, (int, float)) or isinstance(entry, bool) or not math.isfinite(entry)
+                    or not lo <= entry <= hi):
+                raise ConfigError(f"vehicle.{name}[{i}]: expected a number within [{lo:g}, {hi:g}] m, got {entry!r}")
+            if name == "extra_trailer_length" and entry <= 0.0:
+                raise ConfigError(f"vehicle.{name}[{i}]: must be > 0, got {entry!r}")
 
     # -- construction ---------------------------------------------------------------
     @classmethod
@@ -98,6 +151,12 @@ class VehicleParams:
         check_keys(data, names, where)
         values = {}
         for key, value in data.items():
+            if key in EXTRA_TRAILER_KEYS:
+                if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                                               for v in value):
+                    raise ConfigError(f"{where}.{key}: expected a list of numbers, got {value!r}")
+                values[key] = tuple(float(v) for v in value)
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ConfigError(f"{where}.{key}: expected a number, got {value!r}")
             values[key] = float(value)
@@ -122,6 +181,44 @@ class VehicleParams:
         merged.update(overrides)
         return VehicleParams.from_mapping(merged, where=where)
 
+    # -- the chain -------------------------------------------------------------------
+    @property
+    def n_trailers(self) -> int:
+        """Number of trailers N (1 + the extra ones)."""
+        return 1 + len(self.extra_trailer_length)
+
+    @property
+    def state_size(self) -> int:
+        """Length of the state ``(x, y, yaw, hitch_1, ..., hitch_N)``: 3 + N."""
+        return 3 + self.n_trailers
+
+    @property
+    def trailers(self) -> tuple[Trailer, ...]:
+        """The trailers, front to back: the first from the one-trailer keys, then the extra ones."""
+        n = len(self.extra_trailer_length)
+        offsets = self.extra_hitch_offset or (0.0,) * n
+        fronts = self.extra_trailer_front_overhang or (self.trailer_front_overhang,) * n
+        rears = self.extra_trailer_rear_overhang or (self.trailer_rear_overhang,) * n
+        first = Trailer(self.trailer_length, self.hitch_offset, self.trailer_front_overhang, self.trailer_rear_overhang)
+        return (first,) + tuple(Trailer(*t) for t in zip(self.extra_trailer_length, offsets, fronts, rears))
+
+    def axle_poses(self, state, lib: Any = math) -> list[tuple[Any, Any, Any]]:
+        """Axle midpoint and yaw ``(x, y, yaw)`` of every unit, the tractor first (S1) and the last
+        trailer last (the state's own pose). ``state = (x, y, yaw, hitch_1, ..., hitch_N)`` with hitch_i
+        the yaw of the unit ahead less that of trailer i; ``lib`` gives ``sin`` and ``cos`` (math,
+        numpy for states as columns, or casadi for symbols)."""
+        trailers = self.trailers
+        x, y, yaw = state[0], state[1], state[2]
+        poses = [(x, y, yaw)]
+        for i in range(len(trailers) - 1, -1, -1):        # back to front
+            hx = x + trailers[i].length * lib.cos(yaw)
+            hy = y + trailers[i].length * lib.sin(yaw)
+            yaw = yaw + state[3 + i]
+            x = hx + trailers[i].hitch_offset * lib.cos(yaw)
+            y = hy + trailers[i].hitch_offset * lib.sin(yaw)
+            poses.append((x, y, yaw))
+        return poses[::-1]
+
     # -- geometry --------------------------------------------------------------------
     @property
     def tractor_length(self) -> float:
@@ -134,41 +231,41 @@ class VehicleParams:
         return self.trailer_front_overhang + self.trailer_length + self.trailer_rear_overhang
 
     def body_circles(self, n_tractor: int, n_trailer: int) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """Covering circles of the two bodies.
+        """Covering circles of the tractor and the first trailer.
 
-        Returns ``(tractor_offsets, trailer_offsets, tractor_radius, trailer_radius)``.
-        Tractor offsets are distances along the tractor heading from the rear axle S1;
-        trailer offsets are along the trailer heading from the axle S2. The ``n`` circles
-        of a body split its rectangle into ``n`` equal squares-ish cells and each circle
-        circumscribes one cell, so the union covers the rectangle.
-        """
+        Returns ``(tractor_offsets, trailer_offsets, tractor_radius, trailer_radius)``; see
+        :meth:`unit_circles`, whose first two entries these are."""
+        (t_off, t_r), (r_off, r_r) = self.unit_circles(n_tractor, n_trailer)[:2]
+        return t_off, r_off, t_r, r_r
+
+    def unit_circles(self, n_tractor: int, n_trailer: int) -> list[tuple[np.ndarray, float]]:
+        """Covering circles ``(offsets, radius)`` of every unit, the tractor first.
+
+        Offsets are distances along the unit's heading from its axle midpoint (the tractor's rear
+        axle S1, a trailer's axle). The ``n`` circles of a body split its rectangle into ``n`` equal
+        cells and each circle circumscribes one cell, so the union covers the rectangle."""
         def cover(length: float, rear: float, n: int) -> tuple[np.ndarray, float]:
             cell = length / n
             offsets = -rear + cell * (np.arange(n) + 0.5)
             return offsets, math.hypot(cell / 2.0, self.width / 2.0)
 
-        t_off, t_r = cover(self.tractor_length, self.tractor_rear_overhang, n_tractor)
-        r_off, r_r = cover(self.trailer_body_length, self.trailer_rear_overhang, n_trailer)
-        return t_off, r_off, t_r, r_r
+        out = [cover(self.tractor_length, self.tractor_rear_overhang, n_tractor)]
+        for t in self.trailers:
+            out.append(cover(t.front_overhang + t.length + t.rear_overhang, t.rear_overhang, n_trailer))
+        return out
 
-    def rectangles(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Corners of the tractor and trailer rectangles for ``state = (x, y, yaw, hitch)``.
+    def rectangles(self, state: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Corners of the tractor and trailer rectangles for ``state = (x, y, yaw, hitch_1, ...)``: the
+        tractor's, then each trailer's, front to back. Each a ``(4, 2)`` array [m], counter-clockwise."""
+        poses = self.axle_poses([float(v) for v in state[:self.state_size]])
 
-        Returns two ``(4, 2)`` arrays [m], counter-clockwise.
-        """
-        x, y, yaw, hitch = (float(v) for v in state[:4])
-        e2 = np.array([math.cos(yaw), math.sin(yaw)])
-        yaw1 = yaw + hitch
-        e1 = np.array([math.cos(yaw1), math.sin(yaw1)])
-        s2 = np.array([x, y])
-        s1 = s2 + self.trailer_length * e2 + self.hitch_offset * e1
-
-        def rect(origin: np.ndarray, axis: np.ndarray, back: float, front: float) -> np.ndarray:
+        def rect(pose, back: float, front: float) -> np.ndarray:
+            origin, axis = np.array(pose[:2]), np.array([math.cos(pose[2]), math.sin(pose[2])])
             normal = np.array([-axis[1], axis[0]]) * self.width / 2.0
             rear_c = origin - back * axis
             front_c = origin + front * axis
             return np.array([rear_c - normal, front_c - normal, front_c + normal, rear_c + normal])
 
-        tractor = rect(s1, e1, self.tractor_rear_overhang, self.tractor_wheelbase + self.tractor_front_overhang)
-        trailer = rect(s2, e2, self.trailer_rear_overhang, self.trailer_length + self.trailer_front_overhang)
-        return tractor, trailer
+        tractor = rect(poses[0], self.tractor_rear_overhang, self.tractor_wheelbase + self.tractor_front_overhang)
+        return (tractor,) + tuple(rect(pose, t.rear_overhang, t.length + t.front_overhang)
+                                  for pose, t in zip(poses[1:], self.trailers))

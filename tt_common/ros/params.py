@@ -8,6 +8,7 @@ import math
 from typing import Any, Iterable, Mapping
 
 import numpy as np
+from rclpy.parameter import Parameter
 
 from tt_common.errors import ConfigError
 from tt_common.fields import field_docs
@@ -27,13 +28,14 @@ def declare_fields(node, prefix: str, cls: type, defaults: Any, ranges: Mapping[
         default = getattr(defaults, f.name)
         is_pair = isinstance(default, tuple)
         if is_pair:
-            default = [float(v) for v in default]
+            # an empty list is declared by its type (rclpy would take [] for a byte array)
+            default = [float(v) for v in default] or Parameter.Type.DOUBLE_ARRAY
         lo, hi = ranges.get(f.name, (None, None))
         if is_pair:
             lo = hi = None          # ranges of arrays are checked by validate()
         value = declare(node, f"{prefix}.{f.name}", default, docs[f.name] or f.name, low=lo, high=hi,
                         read_only=all_read_only or f.name in read_only)
-        values[f.name] = tuple(value) if is_pair else value
+        values[f.name] = tuple(value or ()) if is_pair else value
     return values
 
 
@@ -50,6 +52,10 @@ def declare_vehicle(node) -> VehicleParams:
     """The ``vehicle.*`` parameters (defaults: the package's ``config/vehicle.yaml``), read-only."""
     values = declare_fields(node, "vehicle", VehicleParams, VehicleParams.load(), VEHICLE_RANGES, all_read_only=True)
     try:
-        return VehicleParams.from_mapping(values, where="parameter vehicle")
+        vehicle = VehicleParams.from_mapping(values, where="parameter vehicle")
     except ConfigError as exc:
         raise ParamError(str(exc)) from None
+    if vehicle.n_trailers > 1:
+        raise ParamError(f"parameter vehicle.extra_trailer_length: the nodes and the simulator drive one trailer, "
+                         f"this vehicle has {vehicle.n_trailers}; N trailers run headless (tt-headless)")
+    return vehicle

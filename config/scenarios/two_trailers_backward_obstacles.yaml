@@ -1,0 +1,20 @@
+name: two_trailers_backward_obstacles
+description: >
+  The paper's backward obstacle mission (Table 1) for a tractor with two trailers
+  (config/vehicles/two_trailers.yaml), its field scaled by two: from (0, 0) facing -x, reversing to (80, 80) facing +y, the last trailer first,
+  through five obstacles of 10 m diameter, on the coarse route (its turns at the chain's tightest
+  steady turn; the route optimisation is for one trailer only). IPOPT with 5 s a solve: rti's first
+  QP from rest in reverse is infeasible (hpipm).
+vehicle_params: two_trailers
+direction: backward
+limits: {x_range: [-10.0, 90.0], y_range: [-10.0, 90.0]}
+planner: {route_optimize: false, solver: ipopt, max_cpu_time: 5.0, stage_obstacles: 2}
+start: {x: 0.0, y: 0.0, yaw: 3.141592653589793, hitch: 0.0}
+goal: {x: 80.0, y: 80.0, yaw: 1.5707963267948966, hitch: 0.0, tolerance: 0.2, yaw_tolerance: 0.1}
+obstacles:
+  - {x: 24.0, y: 22.0, radius: 5.0}
+  - {x: 54.0, y: 57.0, radius: 5.0}
+  - {x: 40.0, y: 52.0, radius: 5.0}
+  - {x: 50.0, y: 34.0, radius: 5.0}
+  - {x: 16.0, y: 40.0, radius: 5.0}
+max_time: 400.0

@@ -1,0 +1,13 @@
+name: two_trailers_forward_circle
+description: >
+  The paper's forward circle (Table 3) for a tractor with two trailers (config/vehicles/two_trailers.yaml,
+  14 m from the tractor's front axle to the last trailer's axle), scaled to its size: a half circle of
+  radius 10 m from (10, 0) facing +x to (10, 20) facing -x, driven by the last trailer's axle. The
+  vehicle starts on the path in the circle's steady state (model.steady_chain(0.1)).
+vehicle_params: two_trailers
+direction: forward
+limits: {x_range: [-10.0, 40.0], y_range: [-10.0, 35.0]}
+start: {x: 10.0, y: 0.0, yaw: 0.0, hitch: [0.46300610, 0.55321002]}
+goal: {x: 10.0, y: 20.0, yaw: -3.141592653589793, tolerance: 0.2, yaw_tolerance: 0.1}
+path: {type: arc, center: [10.0, 10.0], radius: 10.0, start_angle: -1.5707963267948966, end_angle: 1.5707963267948966, points: 2000}
+max_time: 120.0

@@ -1,0 +1,196 @@
+"""N trailers: the general N-trailer model (N = 1 bit for bit the one-trailer model), checked against
+an independent integration of the same vehicle, its steady turn, the settings that describe it, and a
+two-trailer mission reversing along a path within every hitch limit."""
+
+import math
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from evaluation.closed_loop import run_closed_loop
+from evaluation.scenario import load_scenario, parse_scenario
+from nmpc_planner import model
+from nmpc_planner.backend import make_solver
+from nmpc_planner.ocp import NmpcSettings, body_circle_centres, circle_list, hitch_limits
+from nmpc_planner.planner import LocalPlanner
+from nmpc_planner.mission import Goal, Mission
+from tt_common.errors import ConfigError
+from tt_common.vehicle import VehicleParams
+
+ROOT = Path(__file__).resolve().parents[1]
+TWO = VehicleParams(tractor_wheelbase=2.5, trailer_length=5.0, hitch_offset=0.5, extra_trailer_length=(5.0,),
+                    extra_hitch_offset=(1.0,))
+THREE = VehicleParams(tractor_wheelbase=2.5, trailer_length=5.0, hitch_offset=0.3, extra_trailer_length=(1.0, 5.0),
+                      extra_hitch_offset=(0.8, 0.0))
+
+
+def _one_trailer_rates(state, control, v):
+    """The one-trailer model as it was written before the N-trailer model, operation for operation."""
+    yaw, hitch = state[2], state[3]
+    speed, steer = control[0], control[1]
+    L1, L2, M = v.tractor_wheelbase, v.trailer_length, v.hitch_offset
+    t = math.tan(steer) / L1
+    yaw_dot = speed * (math.sin(hitch) - M * t * math.cos(hitch)) / L2
+    v2 = speed * (math.cos(hitch) + M * t * math.sin(hitch))
+    return np.array([v2 * math.cos(yaw), v2 * math.sin(yaw), yaw_dot, speed * t - yaw_dot])
+
+
+def test_one_trailer_is_today_s_model_bit_for_bit():
+    rng = np.random.default_rng(0)
+    for v in (VehicleParams(), VehicleParams(hitch_offset=0.7, trailer_length=6.3)):
+        f = model.rates_casadi(v)
+        for _ in range(200):
+            x = rng.uniform([-50, -50, -4, -1.4], [50, 50, 4, 1.4])
+            u = rng.uniform([-2, -0.6], [2, 0.6])
+            old = _one_trailer_rates(x, u, v)
+            assert np.array_equal(model.rates_numpy(x, u, v), old)
+            assert np.array_equal(np.asarray(f(x, u)).ravel(), old)
+            # the points on the vehicle, as they were computed
+            h = np.array([x[0] + v.trailer_length * math.cos(x[2]), x[1] + v.trailer_length * math.sin(x[2])])
+            s1 = h + v.hitch_offset * np.array([math.cos(x[2] + x[3]), math.sin(x[2] + x[3])])
+            assert np.array_equal(model.hitch_point(x, v), h)
+            assert np.array_equal(model.tractor_axle(x, v), s1)
+    assert VehicleParams().state_size == model.NX == 4
+
+
+def _cartesian_run(v: VehicleParams, start: np.ndarray, controls: np.ndarray, h: float, sub: int = 10) -> np.ndarray:
+    """The same vehicle integrated independently: the tractor's pose (x, y, yaw) and every trailer's yaw;
+    each hitch point moves with the unit ahead as a rigid body, each trailer axle cannot slip sideways
+    (its yaw rate is the hitch velocity across the trailer over its length). Returns the last trailer's
+    (x, y, yaw) and the hitch angles after the run, from positions built back from the tractor."""
+    poses = v.axle_poses(start)
+    q = np.array([poses[0][0], poses[0][1]] + [p[2] for p in poses])     # x0, y0, yaw0 .. yawN
+
+    def rates(q, u):
+        speed, steer = u
+        yaws = q[2:]
+        out = np.zeros_like(q)
+        out[0], out[1] = speed * math.cos(yaws[0]), speed * math.sin(yaws[0])
+        out[2] = speed * math.tan(steer) / v.tractor_wheelbase
+        vel = np.array([out[0], out[1]])                     # velocity of the unit ahead's axle
+        for i, t in enumerate(v.trailers):
+            ahead, own = yaws[i], yaws[i + 1]
+            normal_ahead = np.array([-math.sin(ahead), math.cos(ahead)])
+            hitch_vel = vel - t.hitch_offset * out[2 + i] * normal_ahead
+            normal = np.array([-math.sin(own), math.cos(own)])
+            out[3 + i] = float(hitch_vel @ normal) / t.length
+            vel = hitch_vel - t.length * out[3 + i] * normal  # the trailer's axle, along its heading
+        return out
+
+    for u in controls:
+        for _ in range(sub):
+            k1 = rates(q, u)
+            k2 = rates(q + h / sub / 2 * k1, u)
+            k3 = rates(q + h / sub / 2 * k2, u)
+            k4 = rates(q + h / sub * k3, u)
+            q = q + h / sub / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    x, y = q[0], q[1]
+    yaws = q[2:]
+    for i, t in enumerate(v.trailers):
+        x -= t.hitch_offset * math.cos(yaws[i]) + t.length * math.cos(yaws[i + 1])
+        y -= t.hitch_offset * math.sin(yaws[i]) + t.length * math.sin(yaws[i + 1])
+    return np.array([x, y, yaws[-1], *(yaws[:-1] - yaws[1:])])
+
+
+@pytest.mark.parametrize("vehicle", [TWO, THREE], ids=["two", "three"])
+@pytest.mark.parametrize("sign", [1, -1], ids=["forward", "reverse"])
+def test_the_n_trailer_model_agrees_with_an_independent_integration(vehicle, sign):
+    n = vehicle.n_trailers
+    start = np.array([3.0, -2.0, 0.4] + [0.2 * (-1) ** i for i in range(n)])
+    steps, h = 100, 0.1
+    t = np.arange(steps) * h
+    controls = np.column_stack([sign * 1.0 * np.ones(steps), 0.35 * np.sin(0.6 * t)])
+    F = model.discretize(model.rates_casadi(vehicle), h, "rk4", 10)
+    x = start
+    for u in controls:
+        x = np.asarray(F(x, u)).ravel()
+    other = _cartesian_run(vehicle, start, controls, h)
+    assert x.shape == (3 + n,)
+    assert np.max(np.abs(x[:2] - other[:2])) < 1e-6
+    assert np.max(np.abs(model.wrap_angle(x[2:] - other[2:]))) < 1e-7
+    assert np.linalg.norm(x[:2] - start[:2]) > 5.0          # it did go somewhere
+
+
+@pytest.mark.parametrize("vehicle", [TWO, THREE], ids=["two", "three"])
+def test_the_chain_s_steady_turn_holds_every_hitch_on_its_circle(vehicle):
+    for curvature in (0.08, -0.05):
+        hitches, steer, ratio = model.steady_chain(curvature, vehicle)
+        x = np.array([0.0, 0.0, 0.0, *hitches])
+        rates = model.rates_numpy(x, np.array([1.0, steer]), vehicle)
+        assert np.max(np.abs(rates[3:])) < 1e-12                 # every hitch stays
+        assert math.isclose(rates[2] / rates[0], curvature, rel_tol=1e-12)   # the last axle on the circle
+        assert math.isclose(rates[0], ratio, rel_tol=1e-12)
+    one = VehicleParams(hitch_offset=0.4)
+    hitches, steer, _ = model.steady_chain(0.1, one)
+    assert math.isclose(hitches[0], model.steady_hitch(0.1, one), rel_tol=1e-14)
+    assert math.isclose(steer, model.steady_steer(hitches[0], one), rel_tol=1e-12)
+
+
+def test_every_unit_has_its_body_circles_and_they_cover_its_rectangle():
+    x = np.array([0.0, 0.0, 0.3, 0.2, -0.4, 0.1])
+    circles = circle_list(THREE, 2, 3)
+    assert [c[0] for c in circles].count("trailer3") == 3 and len(circles) == 2 + 3 * 3
+    rects = THREE.rectangles(x)
+    assert len(rects) == 4
+    centres = body_circle_centres(x, THREE, circles, lib=np)
+    unit_of = {"tractor": 0, "trailer": 1, "trailer2": 2, "trailer3": 3}
+    rng = np.random.default_rng(1)
+    for unit, corners in enumerate(rects):
+        own = [c for (body, _, _), c in zip(circles, centres) if unit_of[body] == unit]
+        a, b = rng.uniform(0, 1, (2, 500))     # points inside the rectangle
+        pts = corners[0] + a[:, None] * (corners[1] - corners[0]) + b[:, None] * (corners[3] - corners[0])
+        covered = np.zeros(len(pts), bool)
+        for cx, cy, r in own:
+            covered |= np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) <= r + 1e-9
+        assert covered.all(), unit
+    # the last trailer's axle is the state's position, on its rectangle's centre line
+    last = rects[-1]
+    mid_rear = (last[0] + last[3]) / 2
+    heading = (last[1] - last[0]) / np.linalg.norm(last[1] - last[0])
+    assert np.allclose(mid_rear + THREE.trailers[-1].rear_overhang * heading, x[:2])
+
+
+def test_bad_trailer_lists_are_refused_naming_the_key():
+    with pytest.raises(ConfigError, match=r"vehicle.extra_hitch_offset: 2 entries for 1 extra trailer"):
+        VehicleParams(extra_trailer_length=(5.0,), extra_hitch_offset=(1.0, 1.0))
+    with pytest.raises(ConfigError, match=r"vehicle.extra_trailer_length\[0\]"):
+        VehicleParams(extra_trailer_length=(-5.0,))
+    with pytest.raises(ConfigError, match=r"vehicle.extra_trailer_length: expected a list of numbers"):
+        VehicleParams.from_mapping({"extra_trailer_length": 5.0})
+    with pytest.raises(ConfigError, match=r"planner.extra_hitch_max: 2 limit\(s\) for 1 extra trailer"):
+        hitch_limits(NmpcSettings(extra_hitch_max=(0.6, 0.6)), TWO)
+    assert hitch_limits(NmpcSettings(hitch_max=0.8, extra_hitch_max=(0.6,)), TWO) == (0.8, 0.6)
+    assert hitch_limits(NmpcSettings(hitch_max=0.8), THREE) == (0.8, 0.8, 0.8)
+    scenario = {"name": "s", "vehicle_params": "two_trailers", "start": {"x": 0, "y": 0, "yaw": 0, "hitch": 0.2},
+                "goal": {"x": 9, "y": 0, "yaw": 0}, "planner": {"route_optimize": False}, "max_time": 10}
+    with pytest.raises(ConfigError, match=r"start.hitch: the vehicle has 2 trailers: give a list of 2 angles"):
+        parse_scenario(scenario, base_dir=ROOT)
+    scenario["start"]["hitch"] = [0.1, 0.2, 0.3]
+    with pytest.raises(ConfigError, match=r"start.hitch: 3 angle\(s\) for 2 trailer\(s\)"):
+        parse_scenario(scenario, base_dir=ROOT)
+
+
+def test_what_drives_one_trailer_only_is_refused_for_two():
+    goal = Mission(goal=Goal(20.0, 0.0, 0.0))
+    start = np.zeros(5)
+    with pytest.raises(ConfigError, match="planner.route_optimize: the route to a goal pose is optimised for one"):
+        LocalPlanner(TWO, NmpcSettings(transient_plan=False, horizon=10), goal, start)
+    with pytest.raises(ConfigError, match="planner.transient_plan: transients are planned for one trailer"):
+        LocalPlanner(TWO, NmpcSettings(route_optimize=False, horizon=10), goal, start)
+    with pytest.raises(ConfigError, match="planner.solver: acados drives one trailer"):
+        make_solver(NmpcSettings(solver="acados", horizon=10), TWO)
+
+
+def test_two_trailers_reverse_along_the_circle_within_every_hitch_limit():
+    """The paper's backward circle scaled to the two-trailer vehicle: reversing, each hitch an unstable
+    mode, the last trailer's axle stays on the path and every hitch within its limit to the goal."""
+    scenario = load_scenario(ROOT / "config/scenarios/two_trailers_backward_circle.yaml")
+    metrics, log = run_closed_loop(scenario)
+    assert metrics["success"] and metrics["outcome"] == "goal", metrics
+    assert metrics["trailers"] == 2 and metrics["solver_failures"] == 0
+    assert metrics["path_max_error_m"] < 0.05
+    assert all(h <= limit for h, limit in zip(metrics["max_abs_hitch_per_trailer_rad"], metrics["hitch_limits_rad"]))
+    states = np.array(log.state)
+    assert states.shape[1] == 5 and np.all(np.diff(states[:, 0])[:20] < 0)    # reversing: the trailer leads
