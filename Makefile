@@ -116,7 +116,7 @@ detection: venv
 map: venv
 	$(BIN)/tt-ndt-mapping
 
-# the paper's missions for two and three trailers, headless (about 5 min): docs/results/trailers.md
+# the paper's missions for two and three trailers, headless, and two through the full stack (about 12 min): docs/results/trailers.md
 trailers: venv
 	$(BIN)/python -m evaluation.trailers --out $(OUT)/trailers --report $(REPORTS)
 

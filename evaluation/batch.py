@@ -144,7 +144,12 @@ def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dic
         label = "goal"
     if not isinstance(spec, Mapping):
         raise ConfigError(f"{where}: expected {{seeds: [first, end], directions: [{', '.join(allowed)}]}}")
-    check_keys(spec, ("seeds", "directions"), where, required=("seeds",))
+    extra: dict = {}
+    if kind == "fields":        # another vehicle: a preset, the field scaled to it
+        check_keys(spec, ("seeds", "directions", "vehicle_params", "scale"), where, required=("seeds",))
+        extra = _field_options(spec, where)
+    else:
+        check_keys(spec, ("seeds", "directions"), where, required=("seeds",))
     seeds = _seeds(spec["seeds"], f"{where}.seeds")
     directions = spec.get("directions", ["forward", "backward"])
     if not isinstance(directions, list) or not directions or any(d not in allowed for d in directions):
@@ -152,10 +157,25 @@ def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dic
     out = []
     for d in directions:
         for seed in range(*seeds):
-            data = make(seed, d)
+            data = make(seed, d, **extra)
             out.append((data["name"], data, {label: data["name"], "seed": seed, "direction": d,
                                              "obstacles": len(data["obstacles"])}))
     return out
+
+
+def _field_options(spec: Mapping, where: str) -> dict:
+    """``vehicle_params`` and ``scale`` of a ``fields`` case (:func:`evaluation.fields.field`); the case's
+    ``set`` changes planner settings over the preset's."""
+    from evaluation.scenario import preset_names
+
+    if "vehicle_params" not in spec:
+        if "scale" in spec:
+            raise ConfigError(f"{where}.scale: goes with vehicle_params (a preset)")
+        return {}
+    preset = spec["vehicle_params"]
+    if preset not in preset_names():
+        raise ConfigError(f"{where}.vehicle_params: one of {', '.join(preset_names())}, got {preset!r}")
+    return {"vehicle_params": preset, "scale": _positive(spec.get("scale", 1.0), f"{where}.scale")}
 
 
 def _course_cases(spec: Any, where: str) -> list[tuple[str, dict, dict]]:

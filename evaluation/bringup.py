@@ -161,9 +161,9 @@ def _lidar_rate() -> float:
 
 
 def vehicle_parameters(scenario: Scenario) -> dict:
-    """The scenario's ``vehicle.*`` parameters (the nodes drive one trailer: no extra trailer lists)."""
-    return {"vehicle": {k: float(v) for k, v in dataclasses.asdict(scenario.vehicle).items()
-                        if not isinstance(v, tuple)}}
+    """The scenario's ``vehicle.*`` parameters (an empty list left out: it is no ROS parameter value)."""
+    return {"vehicle": {k: [float(x) for x in v] if isinstance(v, tuple) else float(v)
+                        for k, v in dataclasses.asdict(scenario.vehicle).items() if v != ()}}
 
 
 def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realtime: bool = False,
@@ -176,7 +176,8 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
     and what a killed node does not publish, is announced on lockstep/withheld, so no tick waits
     for a message that will not come, and a busy machine changes nothing."""
     sensor_wait, input_wait = 5.0, 10.0
-    x, y, yaw = (float(v) for v in scenario.start[:3])
+    # the localizer's pose is the axle of the trailer carrying the lidar (the first)
+    x, y, yaw = (float(v) for v in scenario.vehicle.axle_poses([float(v) for v in scenario.start])[1])
     world = {"world": scenario.world, "start": _floats(scenario.start), "realtime": bool(realtime), "gui": bool(gui),
              "control_period": float(scenario.settings.period), "max_sim_time": float(scenario.max_time + 5.0),
              # longer than the planner's wait for a route job in route lockstep (8 s)
@@ -257,7 +258,7 @@ class Monitor:
         self.lockstep = lockstep
         self.sim_time = 0.0
         self.gt: dict[int, tuple[float, float, float]] = {}
-        self.hitch: dict[int, float] = {}
+        self.hitch: dict[int, tuple[float, ...]] = {}   # every hitch, front to back
         self.ndt: list[tuple[float, float, float, float]] = []
         self.cmds: list[tuple[float, float, float]] = []
         self.status: list[dict] = []
@@ -404,8 +405,9 @@ class Monitor:
             self.gt[self._key(self._seconds(m.header.stamp))] = p
 
     def _on_joints(self, m) -> None:
-        if "hitch_joint" in m.name:
-            self.hitch[self._key(self._seconds(m.header.stamp))] = m.position[m.name.index("hitch_joint")]
+        names = self.scenario.vehicle.hitch_joints
+        if all(n in m.name for n in names):
+            self.hitch[self._key(self._seconds(m.header.stamp))] = tuple(m.position[m.name.index(n)] for n in names)
 
     def _on_ndt(self, m) -> None:
         p = self._xy(m)
@@ -514,8 +516,7 @@ class Monitor:
             i = min(np.searchsorted(gt_keys, key), len(gt_keys) - 1)
             k = gt_keys[i]
             x, y, yaw = self.gt[k]
-            hitch = self.hitch.get(k, self.hitch[min(self.hitch, key=lambda h: abs(h - k))] if self.hitch else 0.0)
-            return np.array([x, y, yaw, hitch])
+            return np.array([x, y, yaw, *self._hitches_at(k)])
 
         log.state.append(state_at(gt_keys[0]))
         dt = sc.settings.period
@@ -540,6 +541,14 @@ class Monitor:
             log.clearance.append(true_clearance(sc, state, t + dt))
         return log
 
+    def _hitches_at(self, key: int) -> tuple[float, ...]:
+        """Every hitch angle at the joint_states nearest ``key`` (straight before the first)."""
+        if key in self.hitch:
+            return self.hitch[key]
+        if not self.hitch:
+            return (0.0,) * self.scenario.vehicle.n_trailers
+        return self.hitch[min(self.hitch, key=lambda h: abs(h - key))]
+
     def localization(self) -> tuple[float | None, float | None, int]:
         errs = []
         t_end = self._last_scan_at(self.end_tick())
@@ -547,6 +556,9 @@ class Monitor:
             if t > t_end + 1e-6:      # after the run's last tick: as many as this monitor stayed for
                 continue
             truth = self.gt.get(self._key(t))
+            if truth is not None and self.scenario.vehicle.n_trailers > 1:
+                # ndt_pose is the first trailer's axle, the ground truth the last one's: the truth moved there
+                truth = self.scenario.vehicle.axle_poses([*truth, *self._hitches_at(self._key(t))])[1]
             if truth is not None:
                 errs.append(math.hypot(x - truth[0], y - truth[1]))
         if not errs:
@@ -804,9 +816,6 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         if args.overrides is not None:
             args.overrides = check_params_file(Path(args.overrides), "--overrides")
         scenario = load_scenario(scenario_file)
-        if scenario.vehicle.n_trailers > 1:
-            raise ConfigError(f"{scenario_file}: the vehicle has {scenario.vehicle.n_trailers} trailers; the nodes and "
-                              "the simulator drive one (run it headless: tt-headless)")
         if args.max_time is not None:
             if not (math.isfinite(args.max_time) and args.max_time > 0):
                 raise ConfigError(f"--max-time: must be a number of seconds > 0, got {args.max_time}")
@@ -894,7 +903,7 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
         def restart(name: str) -> None:
             files = list(params[name])
             if name == "ndt_localizer":       # restarted from its last pose
-                last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.start[:3])
+                last = monitor.ndt[-1] if monitor.ndt else (0.0, *scenario.vehicle.axle_poses(list(scenario.start))[1])
                 rfile = out / "params" / "ndt_localizer_restart.yaml"
                 rfile.write_text(yaml.safe_dump({"/**/ndt_localizer": {"ros__parameters": {
                     "initial_pose": [float(v) for v in last[1:4]]}}}, sort_keys=False))

@@ -20,8 +20,11 @@ import numpy as np
 GOAL_X = 32.0
 
 
-def field(seed: int, direction: str) -> dict:
-    """A scenario mapping (the YAML structure) for one seeded field."""
+def field(seed: int, direction: str, vehicle_params: str | None = None, scale: float = 1.0) -> dict:
+    """A scenario mapping (the YAML structure) for one seeded field. ``vehicle_params``: a preset whose
+    vehicle and planner tuning the field takes (instead of the paper's vehicle and the fields' own
+    tuning), with the field ``scale`` times as large (positions, radii, gaps, the box, the goal's
+    tolerance and the time). The obstacles drawn for a seed do not depend on either."""
     rng = np.random.default_rng(seed)
     count = int(rng.integers(4, 7))
     obstacles: list[list[float]] = []
@@ -36,17 +39,25 @@ def field(seed: int, direction: str) -> dict:
             continue
         obstacles.append([round(x, 2), round(y, 2), round(r, 2)])
     yaw = 0.0 if direction == "forward" else math.pi
-    return {
+    k = scale
+    data = {
         "name": f"field_{seed:02d}_{direction}",
         "direction": direction,
         "limits": {"speed_max": 0.5, "steering_max": 0.5, "hitch_max": 0.7, "x_range": [-10.0, 45.0],
                    "y_range": [-15.0, 15.0]},
         "planner": {"dt": 0.2, "horizon": 40, "solver": "ipopt"},
         "start": {"x": 0.0, "y": 0.0, "yaw": yaw, "hitch": 0.0},
-        "goal": {"x": GOAL_X, "y": 0.0, "yaw": yaw, "tolerance": 0.1, "yaw_tolerance": 0.1},
-        "obstacles": [{"x": o[0], "y": o[1], "radius": o[2]} for o in obstacles],
+        "goal": {"x": GOAL_X * k, "y": 0.0, "yaw": yaw, "tolerance": 0.1, "yaw_tolerance": 0.1},
+        "obstacles": [{"x": round(o[0] * k, 2), "y": round(o[1] * k, 2), "radius": round(o[2] * k, 2)}
+                      for o in obstacles],
         "max_time": 300.0,
     }
+    if vehicle_params is not None:
+        data.update({"vehicle_params": vehicle_params,
+                     "limits": {"x_range": [-10.0 * k, 45.0 * k], "y_range": [-15.0 * k, 15.0 * k]},
+                     "planner": {}, "max_time": 300.0 * k})
+        data["goal"]["tolerance"] = 0.1 * k
+    return data
 
 
 def field_row(row: dict) -> dict:

@@ -4,15 +4,20 @@
 
 Runs each scenario of :data:`SCENARIOS` (the paper's circles and obstacle missions scaled to the
 two-trailer vehicle ``config/vehicles/two_trailers.yaml``, a reversing start folded on each hitch, and
-the circles with three trailers) through :func:`evaluation.closed_loop.run_closed_loop` and writes one
+the circles with three trailers) through :func:`evaluation.closed_loop.run_closed_loop` and writes a
 table: outcome, path error, final error, every hitch's largest angle against its limit and the solve
-times. A mission that fails is a row like the others, with its reason.
+times; then the same missions again at each horizon of :data:`HORIZONS` (how far the horizon may
+shrink or must grow with the trailers); then :data:`FULLSTACK` through ``tt-bringup``. A mission that
+fails is a row like the others, with its reason.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import subprocess
+import tempfile
 import sys
 from pathlib import Path
 
@@ -25,6 +30,10 @@ from tt_common.resources import package_share
 SCENARIOS = ("two_trailers_forward_circle", "two_trailers_backward_circle", "two_trailers_forward_obstacles",
              "two_trailers_backward_obstacles", "two_trailers_jackknife_hitch1", "two_trailers_jackknife_hitch2",
              "three_trailers_forward_circle", "three_trailers_backward_circle")
+FULLSTACK = ("fullstack_two_trailers_forward_loop", "fullstack_two_trailers_backward_obstacles")
+"""Missions through the full stack (``tt-bringup``: PyBullet, lidar, NDT, perception, the planner node)."""
+HORIZONS = (8.0, 12.0, 16.0, 20.0)
+"""Horizons [m of travel at speed_max] of the second table (``planner.horizon_distance``)."""
 COMMAND = "make trailers"
 
 
@@ -32,21 +41,81 @@ def _ms(stats: dict, key: str) -> str:
     return "-" if stats.get(key) is None else f"{stats[key]:.1f}"
 
 
-def run(out: Path | None = None) -> list[dict]:
-    rows = []
+def run(out: Path | None = None, horizons=HORIZONS) -> tuple[list[dict], dict[float, list[dict]]]:
+    """``(rows as shipped, {horizon: rows})``."""
+    rows, by_horizon = [], {h: [] for h in horizons}
     for name in SCENARIOS:
         scenario = load_scenario(package_share("config", "scenarios", f"{name}.yaml"))
-        metrics, _ = run_closed_loop(scenario)
-        metrics["solver_used"] = scenario.settings.solver
-        rows.append(metrics)
-        print(f"{name}: {metrics['outcome']}", file=sys.stderr, flush=True)
-        if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
-            (out / f"{name}.json").write_text(json.dumps(metrics, indent=1))
+        for horizon in (None, *horizons):
+            run_of = scenario
+            if horizon is not None:
+                run_of = dataclasses.replace(scenario, settings=dataclasses.replace(
+                    scenario.settings, horizon_distance=horizon).validate())
+            metrics, _ = run_closed_loop(run_of)
+            metrics["solver_used"] = run_of.settings.solver
+            metrics["steps_in_horizon"] = run_of.settings.steps
+            (rows if horizon is None else by_horizon[horizon]).append(metrics)
+            label = "as shipped" if horizon is None else f"horizon {horizon:g} m"
+            print(f"{name} ({label}): {metrics['outcome']}", file=sys.stderr, flush=True)
+            if out is not None:
+                out.mkdir(parents=True, exist_ok=True)
+                tag = "" if horizon is None else f"_h{horizon:g}"
+                (out / f"{name}{tag}.json").write_text(json.dumps(metrics, indent=1))
+    return rows, by_horizon
+
+
+def run_fullstack(out: Path | None = None) -> list[dict]:
+    """Each :data:`FULLSTACK` mission through ``tt-bringup`` (lockstep), its ``metrics.json``."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in FULLSTACK:
+            where = (out if out is not None else Path(tmp)) / name
+            cmd = [str(Path(sys.executable).parent / "tt-bringup"), str(package_share("config", "scenarios", f"{name}.yaml")),
+                   "--out", str(where), "--no-plots", "--wall-timeout", "900"]
+            res = subprocess.run(cmd, capture_output=True, text=True, timeout=1200)
+            metrics_file = where / "metrics.json"
+            if not metrics_file.is_file():
+                raise RuntimeError(f"tt-bringup {name} wrote no metrics (exit {res.returncode}): {res.stderr[-500:]}")
+            metrics = json.loads(metrics_file.read_text())
+            print(f"{name} (full stack): {metrics['outcome']}", file=sys.stderr, flush=True)
+            rows.append(metrics)
     return rows
 
 
-def report(rows: list[dict]) -> tuple[str, str]:
+def fullstack_table(rows: list[dict]) -> str:
+    lines = ["| mission | outcome | path max / RMS [cm] | final error [cm] | hitch max per trailer [rad] | "
+             "NDT error RMS [cm] | obstacles seen | real-time factor | control solve median / p95 [ms] |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for m in rows:
+        hitches = " / ".join(f"{h:.2f}" for h in m["max_abs_hitch_per_trailer_rad"])
+        why = m["outcome"] if m["success"] else f"**{m['outcome']}**"
+        lines.append(f"| {m['scenario']} | {why} | {cm(m['path_max_error_m'])} / {cm(m['path_rmse_m'])} | "
+                     f"{cm(m['final_position_error_m'])} | {hitches} | {cm(m.get('localization_rmse_m'))} | "
+                     f"{m.get('obstacles_detected', 0)}/{m.get('obstacles_total', 0)} | {m['real_time_factor']:.2f} | "
+                     f"{_ms(m['solve_time_ms'], 'median')} / {_ms(m['solve_time_ms'], 'p95')} |")
+    return "\n".join(lines)
+
+
+def horizon_table(by_horizon: dict[float, list[dict]]) -> str:
+    """One row per mission, one column per horizon: the outcome and the path error or final error."""
+    horizons = sorted(by_horizon)
+    head = " | ".join(f"{h:g} m ({by_horizon[h][0]['steps_in_horizon']} steps)" for h in horizons)
+    lines = [f"| mission | {head} |", "|---|" + "---|" * len(horizons)]
+    for i, name in enumerate(SCENARIOS):
+        cells = []
+        for h in horizons:
+            m = by_horizon[h][i]
+            err = (f"path max {cm(m['path_max_error_m'])} cm" if m["path_max_error_m"] is not None
+                   else f"final {cm(m['final_position_error_m'])} cm")
+            cells.append(f"{m['outcome']}, {err}" if m["success"] else f"**{m['outcome']}**")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    succeeded = {h: sum(m["success"] for m in by_horizon[h]) for h in horizons}
+    lines.append("| succeed | " + " | ".join(f"{succeeded[h]}/{len(by_horizon[h])}" for h in horizons) + " |")
+    return "\n".join(lines)
+
+
+def report(rows: list[dict], by_horizon: dict[float, list[dict]] | None = None,
+           fullstack: list[dict] | None = None) -> tuple[str, str]:
     """``(headline, body)`` of the table."""
     lines = ["| mission | trailers | solver | outcome | path max / RMS [cm] | final error [cm] | "
              "hitch max per trailer / limit [rad] | solve median / p95 [ms] |",
@@ -61,8 +130,8 @@ def report(rows: list[dict]) -> tuple[str, str]:
     ok = [m for m in rows if m["success"]]
     paths = [m["path_max_error_m"] for m in ok if m["path_max_error_m"] is not None]
     failed = [m["scenario"] for m in rows if not m["success"]]
-    headline = (f"{len(ok)}/{len(rows)} missions with two and three trailers reach the goal without a collision, "
-                "every hitch within its limit"
+    headline = (f"{len(ok)}/{len(rows)} two- and three-trailer missions reach the goal, no collision, every hitch "
+                "within its limit"
                 + (f"; circles path max {max(paths) * 100:.1f} cm" if paths else "")
                 + (f"; failing: {', '.join(failed)}" if failed else ""))
     body = "\n".join(lines) + """
@@ -73,8 +142,19 @@ a jackknife start is judged from the moment every hitch is back within its limit
 
 What the planner does for one trailer only, and refuses with more (a one-line error naming the key):
 the optimised route to a goal pose (`planner.route_optimize`; the coarse route is tracked instead, its
-turns at the chain's tightest steady turn), planned transients (`planner.transient_plan`), the acados
-backend, and the nodes and the simulator (`vehicle.extra_trailer_length` with the ROS nodes)."""
+turns at the chain's tightest steady turn), planned transients (`planner.transient_plan`) and the acados
+backend."""
+    if fullstack:
+        ok = sum(m["success"] for m in fullstack)
+        headline += f"; full stack {ok}/{len(fullstack)}"
+        body += ("\n\n## Through the full stack\n\n`tt-bringup` in lockstep: the PyBullet vehicle with one hitch "
+                 "joint per trailer, the lidar on the first trailer, NDT (its pose: the first trailer's axle, "
+                 "against which the NDT error is measured), perception and the planner node, which reads every "
+                 "hitch from `joint_states`.\n\n" + fullstack_table(fullstack))
+    if by_horizon:
+        body += ("\n\n## The same missions at other horizons\n\n`planner.horizon_distance` [m of travel at "
+                 "speed_max] replaced, everything else as shipped; the vehicle is 14 m (tractor front axle to the "
+                 "last trailer's axle) with two trailers, 15 m with three.\n\n" + horizon_table(by_horizon))
     return headline, body
 
 
@@ -84,11 +164,12 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=None, help="also write each mission's metrics.json here")
     args = parser.parse_args(argv)
     try:
-        rows = run(Path(args.out) if args.out else None)
+        rows, by_horizon = run(Path(args.out) if args.out else None)
+        fullstack = run_fullstack(Path(args.out) if args.out else None)
     except ConfigError as exc:
         print(f"trailers: error: {exc}", file=sys.stderr)
         return 2
-    headline, body = report(rows)
+    headline, body = report(rows, by_horizon, fullstack)
     print(headline)
     if args.report:
         write_report("trailers", "Two and three trailers (headless)", COMMAND, headline, body, Path(args.report))

@@ -140,6 +140,18 @@ def vehicle_urdf(vehicle: VehicleParams, body: BodyParams = BodyParams()) -> str
         wheel_link(f"trailer_{side}_wheel")
         joint(f"trailer_{side}_wheel_joint", "continuous", "trailer_link", f"trailer_{side}_wheel",
               (-v.trailer_length, sy, 0.0), "0 1 0")
+    # the trailers behind the first, each hitched behind the axle of the one ahead (its link's origin
+    # is its kingpin), with its own pair of wheels
+    for i, (ahead, t, link, hitch) in enumerate(zip(v.trailers, v.trailers[1:], v.trailer_links[1:],
+                                                  v.hitch_joints[1:]), start=2):
+        body_len = t.front_overhang + t.length + t.rear_overhang
+        box_link(link, b.trailer_mass, body_len, t.front_overhang - body_len / 2.0, "trailer")
+        joint(hitch, "revolute", v.trailer_links[i - 2], link, (-ahead.length - t.hitch_offset, 0.0, 0.0), "0 0 -1",
+              b.hitch_stop)
+        for side, sy in (("left", half_track), ("right", -half_track)):
+            wheel_link(f"trailer_{i}_{side}_wheel")
+            joint(f"trailer_{i}_{side}_wheel_joint", "continuous", link, f"trailer_{i}_{side}_wheel",
+                  (-t.length, sy, 0.0), "0 1 0")
     small_link("velodyne", 0.5)
     joint("velodyne_joint", "fixed", "trailer_link", "velodyne", (0.0, 0.0, v.lidar_height - r))
     lines.append("</robot>")

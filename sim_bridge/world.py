@@ -181,20 +181,19 @@ class SimWorld:
         self._last_lin_vel = np.zeros(3)
 
     def reset_pose(self, state: np.ndarray) -> None:
-        """Teleport the vehicle to planner state ``(x, y, yaw, hitch)`` without stepping physics."""
-        x, y, yaw, hitch = (float(s) for s in state[:4])
+        """Teleport the vehicle to planner state ``(x, y, yaw, hitch_1, ..., hitch_N)`` without stepping
+        physics."""
         v = self.vehicle
-        yaw1 = yaw + hitch
-        hx, hy = x + v.trailer_length * math.cos(yaw), y + v.trailer_length * math.sin(yaw)
-        s1 = np.array([hx + v.hitch_offset * math.cos(yaw1), hy + v.hitch_offset * math.sin(yaw1),
-                       v.wheel_radius + 0.01])
+        state = [float(s) for s in state[:v.state_size]]
+        sx, sy, yaw1 = v.axle_poses(state)[0]          # the tractor's rear axle
+        s1 = np.array([sx, sy, v.wheel_radius + 0.01])
         rot = np.array(pb.getMatrixFromQuaternion(_quat_yaw(yaw1))).reshape(3, 3)
         com = s1 + rot @ self._base_inertial
         pb.resetBasePositionAndOrientation(self.robot, com.tolist(), _quat_yaw(yaw1), physicsClientId=self.client)
         pb.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+        hitches = dict(zip(v.hitch_joints, state[3:]))
         for name, j in self.joints.items():
-            pb.resetJointState(self.robot, j, hitch if name == "hitch_joint" else 0.0, 0.0,
-                               physicsClientId=self.client)
+            pb.resetJointState(self.robot, j, hitches.get(name, 0.0), 0.0, physicsClientId=self.client)
 
     def _link_frame(self, link: str) -> tuple[np.ndarray, tuple]:
         s = pb.getLinkState(self.robot, self.links[link], computeForwardKinematics=True, physicsClientId=self.client)
@@ -207,18 +206,24 @@ class SimWorld:
         return np.array(com) - rot @ self._base_inertial, _yaw_of(quat)
 
     def trailer_pose(self) -> tuple[np.ndarray, tuple]:
-        """Trailer axle midpoint (x, y, z at wheel-centre height) and the trailer's quaternion."""
-        kingpin, quat = self._link_frame("trailer_link")
+        """The last trailer's axle midpoint (x, y, z at wheel-centre height) and its quaternion."""
+        kingpin, quat = self._link_frame(self.vehicle.trailer_links[-1])
         rot = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        return kingpin + rot @ np.array([-self.vehicle.trailer_length, 0.0, 0.0]), quat
+        return kingpin + rot @ np.array([-self.vehicle.trailers[-1].length, 0.0, 0.0]), quat
 
     def hitch_angle(self) -> float:
+        """The first trailer's hitch angle [rad]."""
         return pb.getJointState(self.robot, self.joints["hitch_joint"], physicsClientId=self.client)[0]
 
+    def hitch_angles(self) -> list[float]:
+        """Every hitch angle [rad], front to back."""
+        return [s[0] for s in pb.getJointStates(self.robot, [self.joints[n] for n in self.vehicle.hitch_joints],
+                                                physicsClientId=self.client)]
+
     def state(self) -> np.ndarray:
-        """Planner state ``(x, y, yaw, hitch)`` of the simulated vehicle (ground truth)."""
+        """Planner state ``(x, y, yaw, hitch_1, ..., hitch_N)`` of the simulated vehicle (ground truth)."""
         pos, quat = self.trailer_pose()
-        return np.array([pos[0], pos[1], _yaw_of(quat), self.hitch_angle()])
+        return np.array([pos[0], pos[1], _yaw_of(quat), *self.hitch_angles()])
 
     def joint_states(self) -> tuple[list[str], list[float], list[float]]:
         names = sorted(n for n in self.joints if not n.endswith(("imu_joint", "velodyne_joint")))

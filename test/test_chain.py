@@ -194,3 +194,77 @@ def test_two_trailers_reverse_along_the_circle_within_every_hitch_limit():
     assert all(h <= limit for h, limit in zip(metrics["max_abs_hitch_per_trailer_rad"], metrics["hitch_limits_rad"]))
     states = np.array(log.state)
     assert states.shape[1] == 5 and np.all(np.diff(states[:, 0])[:20] < 0)    # reversing: the trailer leads
+
+
+def test_the_urdf_has_one_hitch_joint_and_a_pair_of_wheels_per_trailer():
+    import xml.etree.ElementTree as ET
+    from sim_bridge.urdf_gen import vehicle_urdf
+    robot = ET.fromstring(vehicle_urdf(THREE))
+    joints = {j.get("name"): j for j in robot.findall("joint")}
+    hitches = [n for n in joints if n.startswith("hitch_joint")]
+    assert hitches == list(THREE.hitch_joints) == ["hitch_joint", "hitch_joint_2", "hitch_joint_3"]
+    for i, (name, link) in enumerate(zip(THREE.hitch_joints, THREE.trailer_links)):
+        assert joints[name].find("child").get("link") == link and joints[name].get("type") == "revolute"
+        parent = "base_link" if i == 0 else THREE.trailer_links[i - 1]
+        assert joints[name].find("parent").get("link") == parent
+        ahead = THREE.trailers[i - 1].length if i else 0.0
+        x = float(joints[name].find("origin").get("xyz").split()[0])
+        assert x == pytest.approx(-ahead - THREE.trailers[i].hitch_offset)
+        wheels = [n for n, j in joints.items() if n.endswith("_wheel_joint") and j.find("parent").get("link") == link]
+        assert len(wheels) == 2
+    assert len(robot.findall("link")) == 1 + 2 + 4 + 1 + 3 * 3 + 1     # tractor, steering, wheels, imu, trailers, lidar
+
+
+def test_the_simulated_two_trailer_vehicle_follows_the_model_and_its_lidar_never_sees_itself():
+    from nmpc_planner.model import make_plant
+    from sim_bridge.geometry import Cylinder, World
+    from sim_bridge.lidar import xyz
+    from sim_bridge.world import SimWorld
+    vehicle = load_scenario(ROOT / "config/scenarios/two_trailers_forward_circle.yaml").vehicle
+    sim = SimWorld(vehicle, World("empty", cylinders=(Cylinder(-14.0, 5.0, 1.0, 2.0, "obstacle"),)))
+    try:
+        x0 = np.array([0.0, 0.0, 0.3, 0.4, -0.3])
+        sim.reset_pose(x0)
+        assert np.allclose(sim.state(), x0, atol=1e-6)
+        sim.reset(x0)
+        pts = sim.scan("analytic")
+        origin, rot = sim.lidar_pose()
+        world_pts = xyz(pts) @ rot.T + origin
+        above = world_pts[world_pts[:, 2] > 0.05]
+        for rect in vehicle.rectangles(sim.state()):
+            lo, hi = rect.min(axis=0) - 0.05, rect.max(axis=0) + 0.05
+            assert not np.all((above[:, :2] > lo) & (above[:, :2] < hi), axis=1).any()
+        assert (np.hypot(above[:, 0] + 14.0, above[:, 1] - 5.0) < 1.2).sum() > 20     # the obstacle is seen
+        # open loop, forward in a turn: the trailer's axle within 3 % of the distance of the model's
+        sim.reset(np.zeros(5))
+        model, plant = sim.state(), make_plant(vehicle, 0.2)
+        for _ in range(150):
+            sim.set_command(1.0, 0.3)
+            sim.step(0.2)
+            model = plant(model, np.array([1.0, 0.3]))
+        final = sim.state()
+        assert final.shape == (5,) and abs(final[4]) > 0.5            # both hitches turned
+        assert np.hypot(*(final[:2] - model[:2])) < 0.03 * 30.0
+        assert np.max(np.abs(final[3:] - model[3:])) < 0.06
+    finally:
+        sim.close()
+
+
+def test_a_two_trailer_full_stack_mission_reverses_past_the_obstacles_it_perceives(tmp_path):
+    """The full stack with two trailers (tt-bringup): the simulator's URDF with two hitch joints, joint_states
+    with both, NDT on the first trailer's lidar, perception, and the planner reversing the chain 32 m past
+    two obstacles it knows only from the lidar, every hitch within its limit."""
+    import json
+    import subprocess
+    from rostest import BIN, domain_id, env_for
+    out = tmp_path / "run"
+    res = subprocess.run([str(BIN / "tt-bringup"), str(ROOT / "config/scenarios/fullstack_two_trailers_backward_obstacles.yaml"),
+                          "--out", str(out), "--no-plots", "--wall-timeout", "500", "--domain-id", str(domain_id())],
+                         capture_output=True, text=True, timeout=600, env=env_for(0))
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["success"] and m["collisions"] == 0 and m["sim_contacts"] == 0, m
+    assert m["trailers"] == 2 and m["obstacles_detected"] == m["obstacles_total"] == 2
+    assert all(h <= limit for h, limit in zip(m["max_abs_hitch_per_trailer_rad"], m["hitch_limits_rad"]))
+    assert max(m["max_abs_hitch_per_trailer_rad"]) > 0.1          # the chain did turn to pass them
+    assert m["localization_rmse_m"] < 0.2                         # the first trailer's axle against the truth

@@ -47,3 +47,19 @@ def test_tt_fields_and_make_fields_run_the_same_suite():
     suite = load_suite(ROOT / "config" / "suites" / "fields.yaml")
     assert [c.id for c in shorthand.cases] == [c.id for c in suite.cases] and len(suite.cases) == 400
     assert [c.scenario for c in shorthand.cases] == [c.scenario for c in suite.cases]
+
+
+def test_a_field_for_another_vehicle_is_the_same_field_scaled_and_takes_the_preset():
+    """config/suites/fields_two_trailers.yaml: the same seeded obstacles, 2.5 times as large, the preset's
+    vehicle and tuning under the case's set; the paper's fields unchanged."""
+    from evaluation.scenario import parse_scenario
+    suite = load_suite(ROOT / "config" / "suites" / "fields_two_trailers.yaml")
+    assert len(suite.cases) == 200
+    case = next(c for c in suite.cases if c.id == "field_07_backward")
+    plain, scaled = field(7, "backward"), case.scenario
+    assert [(o["x"], o["radius"]) for o in scaled["obstacles"]] == \
+        [(round(o["x"] * 2.5, 2), round(o["radius"] * 2.5, 2)) for o in plain["obstacles"]]
+    assert scaled["goal"]["x"] == 2.5 * GOAL_X and scaled["vehicle_params"] == "two_trailers"
+    sc = parse_scenario(scaled, base_dir=ROOT)
+    assert sc.vehicle.n_trailers == 2 and sc.settings.solver == "rti" and not sc.settings.route_optimize
+    assert sc.settings.horizon_distance == 12.0 and sc.start.shape == (5,)

@@ -160,7 +160,7 @@ def planner(tmp_path_factory):
 
 def _sane(node) -> None:
     assert node.pose is None or all(math.isfinite(v) for v in node.pose)
-    assert node.hitch is None or all(math.isfinite(v) for v in node.hitch)
+    assert node.hitch is None or all(math.isfinite(v) for v in (node.hitch[0], *node.hitch[1]))   # (t, every hitch)
     assert np.all(np.isfinite(node.obstacles)) and np.all(node.obstacles[:, 2] > 0)
     if node.path_msg is not None:
         assert np.all(np.isfinite(node.path_msg.points)) and len(node.path_msg.points) >= 2

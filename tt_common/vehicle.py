@@ -202,6 +202,18 @@ class VehicleParams:
         first = Trailer(self.trailer_length, self.hitch_offset, self.trailer_front_overhang, self.trailer_rear_overhang)
         return (first,) + tuple(Trailer(*t) for t in zip(self.extra_trailer_length, offsets, fronts, rears))
 
+    @property
+    def hitch_joints(self) -> tuple[str, ...]:
+        """The URDF's and joint_states' names of the hitches, front to back: ``hitch_joint``, then
+        ``hitch_joint_2`` .. ``hitch_joint_N``."""
+        return ("hitch_joint",) + tuple(f"hitch_joint_{i}" for i in range(2, self.n_trailers + 1))
+
+    @property
+    def trailer_links(self) -> tuple[str, ...]:
+        """The URDF's (and TF's) trailer links, front to back: ``trailer_link``, then ``trailer_link_2`` ..
+        ``trailer_link_N``; each link's origin is its kingpin."""
+        return ("trailer_link",) + tuple(f"trailer_link_{i}" for i in range(2, self.n_trailers + 1))
+
     def axle_poses(self, state, lib: Any = math) -> list[tuple[Any, Any, Any]]:
         """Axle midpoint and yaw ``(x, y, yaw)`` of every unit, the tractor first (S1) and the last
         trailer last (the state's own pose). ``state = (x, y, yaw, hitch_1, ..., hitch_N)`` with hitch_i
@@ -218,6 +230,21 @@ class VehicleParams:
             y = hy + trailers[i].hitch_offset * lib.sin(yaw)
             poses.append((x, y, yaw))
         return poses[::-1]
+
+    def state_from_first_trailer(self, x: float, y: float, yaw: float, hitches) -> np.ndarray:
+        """The state ``(x, y, yaw, hitch_1, ..., hitch_N)`` (the last trailer's axle) of a vehicle whose
+        first trailer's axle is at ``(x, y, yaw)`` with ``hitches`` (N,) front to back: the inverse of
+        ``axle_poses(state)[1]``. With one trailer, that pose and hitch as they are."""
+        hitches = [float(h) for h in hitches]
+        if len(hitches) != self.n_trailers:
+            raise ValueError(f"{len(hitches)} hitch angle(s) for {self.n_trailers} trailer(s)")
+        for trailer, hitch in zip(self.trailers[1:], hitches[1:]):     # front to back
+            x -= trailer.hitch_offset * math.cos(yaw)
+            y -= trailer.hitch_offset * math.sin(yaw)
+            yaw -= hitch
+            x -= trailer.length * math.cos(yaw)
+            y -= trailer.length * math.sin(yaw)
+        return np.array([x, y, yaw, *hitches])
 
     # -- geometry --------------------------------------------------------------------
     @property

@@ -161,7 +161,9 @@ class NmpcPlannerNode(ManagedNode):
                                read_only=True)
         self.map_frame = d("map_frame", "map", "frame of poses, paths, goals and obstacles", read_only=True)
         self.base_frame = d("base_frame", "base_link", "frame id of the commands", read_only=True)
-        self.hitch_joint = d("hitch_joint", "hitch_joint", "name of the hitch in joint_states", read_only=True)
+        self.hitch_joint = d("hitch_joint", "hitch_joint", "name of the hitch in joint_states (the first trailer's; "
+                             "those behind it are hitch_joint_2 .. hitch_joint_N)", read_only=True)
+        self.hitch_names = (self.hitch_joint, *self.vehicle.hitch_joints[1:])
         self.pose_timeout = d("pose_timeout", 0.5, "brake when the pose or hitch is older [s]", low=0.01, high=10.0)
         self.compensate = d("latency_compensation", True, "propagate the pose to the control tick")
         self.stop_on_goal = d("stop_on_goal", True, "hold zero speed once the goal is reached")
@@ -233,7 +235,7 @@ class NmpcPlannerNode(ManagedNode):
             self.create_timer(self.period, lambda: self._trigger(self.get_clock().now().nanoseconds * 1e-9),
                               callback_group=control)
         self.pose: tuple[float, float, float, float] | None = None   # (t, x, y, yaw)
-        self.hitch: tuple[float, float] | None = None               # (t, hitch)
+        self.hitch: tuple[float, np.ndarray] | None = None          # (t, every hitch angle, front to back)
         self.obstacles = self.fixed_obstacles
         self.obstacles_dirty = False
         self.moving: tuple[float, np.ndarray] = (0.0, np.zeros((0, 5)))
@@ -374,11 +376,14 @@ class NmpcPlannerNode(ManagedNode):
         if self.hitch_joint not in msg.name:
             return
         self.watch.seen("joint_states")
-        i = msg.name.index(self.hitch_joint)
-        if i >= len(msg.position) or not math.isfinite(msg.position[i]):
-            self._reject("joint_states", f"joint_states rejected: {self.hitch_joint} position missing or non-finite")
-            return
-        self.hitch = (seconds_of(msg.header.stamp), float(msg.position[i]))
+        values = []
+        for name in self.hitch_names:
+            i = msg.name.index(name) if name in msg.name else len(msg.position)
+            if i >= len(msg.position) or not math.isfinite(msg.position[i]):
+                self._reject("joint_states", f"joint_states rejected: {name} position missing or non-finite")
+                return
+            values.append(float(msg.position[i]))
+        self.hitch = (seconds_of(msg.header.stamp), np.array(values))
         self._inputs_arrived()
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
@@ -623,10 +628,13 @@ class NmpcPlannerNode(ManagedNode):
             return None, f"pose stale ({age:.2f} s)"
         if t - self.hitch[0] > self.pose_timeout:
             return None, f"hitch stale ({t - self.hitch[0]:.2f} s)"
-        state = np.array([pose[1], pose[2], pose[3], self.hitch[1]])
+        if self.vehicle.n_trailers == 1:
+            state = np.array([pose[1], pose[2], pose[3], self.hitch[1][0]])
+        else:   # ndt_pose is the axle of the first trailer, the one carrying the lidar
+            state = self.vehicle.state_from_first_trailer(pose[1], pose[2], pose[3], self.hitch[1])
         if self.compensate and age > 1e-6:
             state = self._propagate(state, pose[0], t)
-            state[3] = self.hitch[1]    # the joint encoder is fresher than the scan
+            state[3:] = self.hitch[1]    # the joint encoders are fresher than the scan
         return state, "ok"
 
     def _propagate(self, state: np.ndarray, t0: float, t1: float) -> np.ndarray:
@@ -1020,6 +1028,8 @@ class NmpcPlannerNode(ManagedNode):
                                "maneuver_time_s": f"{m.time_s:.3f}", "maneuvers": str(len(self.planner.maneuvers))})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
+            for i, value in enumerate(state[4:], start=2):      # the trailers behind the first
+                values[f"hitch_{i}"] = f"{value:.4f}"
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray()
         msg.header.stamp = stamp_of(t)

@@ -58,7 +58,7 @@ class SimBridge(LeanNode):
         vehicle = declare_vehicle(self)
         world_name = d("world", "yard", "the world: a name under config/worlds/ or a world YAML path")
         start = d("start", [0.0, 0.0, 0.0, 0.0], "start pose of the trailer axle [x, y, yaw, hitch] in the map "
-                  "frame [m, m, rad, rad]")
+                  "frame [m, m, rad, rad]; with N trailers the last one's axle and N hitch angles, front to back")
         obstacles = d("obstacles", Parameter.Type.DOUBLE_ARRAY, "obstacle cylinders added to the world, flat "
                       "[x1, y1, radius1, x2, ...] [m]; unset = none")
         movers_text = d("moving_obstacles", "", "moving obstacle cylinders, YAML or JSON text: a list of "
@@ -70,8 +70,10 @@ class SimBridge(LeanNode):
         self.odom_frame = d("odom_frame", "odom", "frame of the wheel odometry (REP 105)")
         self.base_frame = d("base_frame", "base_link", "the tractor's rear-axle frame, child of odom_frame")
         self.publish_tf = d("publish_tf", True, "publish odom -> base_link on /tf")
-        if len(start) != 4 or not all(math.isfinite(v) for v in start) or abs(start[3]) >= math.pi / 2:
-            raise ParamError(f"parameter 'start': expected finite [x, y, yaw, hitch] with |hitch| < pi/2, got "
+        if (len(start) != vehicle.state_size or not all(math.isfinite(v) for v in start)
+                or any(abs(h) >= math.pi / 2 for h in start[3:])):
+            hitches = "hitch" if vehicle.n_trailers == 1 else f"{vehicle.n_trailers} hitches"
+            raise ParamError(f"parameter 'start': expected finite [x, y, yaw, {hitches}] with |hitch| < pi/2, got "
                              f"{list(start)}")
         obstacles = obstacle_triples(obstacles)
         try:
@@ -213,18 +215,19 @@ class SimBridge(LeanNode):
 
     # -- main loop ------------------------------------------------------------------------
     def _announce_start(self) -> None:
-        """The start pose on ``initialpose`` (trailer axle, map frame), once a subscriber is matched."""
+        """The start pose on ``initialpose`` (the axle of the trailer carrying the lidar, the first, in the map
+        frame), once a subscriber is matched."""
         if not self.announce_start or self.pub_initial.get_subscription_count() == 0:
             return
+        x, y, yaw = self.sim.vehicle.axle_poses([float(v) for v in self._start])[1]
         msg = PoseWithCovarianceStamped()
         msg.header.frame_id = self.map_frame
         msg.header.stamp = stamp_of(self.sim.time)
-        msg.pose.pose.position.x, msg.pose.pose.position.y = float(self._start[0]), float(self._start[1])
-        msg.pose.pose.orientation = quat_from_yaw(float(self._start[2]))
+        msg.pose.pose.position.x, msg.pose.pose.position.y = float(x), float(y)
+        msg.pose.pose.orientation = quat_from_yaw(float(yaw))
         self.pub_initial.publish(msg)
         self.announce_start = False
-        self.get_logger().info(f"start pose sent on {self.pub_initial.topic_name}: ({self._start[0]:.2f}, "
-                               f"{self._start[1]:.2f}, {self._start[2]:.3f})")
+        self.get_logger().info(f"start pose sent on {self.pub_initial.topic_name}: ({x:.2f}, {y:.2f}, {yaw:.3f})")
 
     def _publish(self, t: float) -> None:
         self._announce_start()

@@ -55,7 +55,4 @@ def declare_vehicle(node) -> VehicleParams:
         vehicle = VehicleParams.from_mapping(values, where="parameter vehicle")
     except ConfigError as exc:
         raise ParamError(str(exc)) from None
-    if vehicle.n_trailers > 1:
-        raise ParamError(f"parameter vehicle.extra_trailer_length: the nodes and the simulator drive one trailer, "
-                         f"this vehicle has {vehicle.n_trailers}; N trailers run headless (tt-headless)")
     return vehicle
