@@ -76,6 +76,7 @@
       # RouteSettings: The route of a point-to-point mission, planned before the vehicle moves.
       global_route: true  # Point-to-point missions track a kinematically feasible trajectory to the goal pose, planned before the vehicle moves (nmpc_planner.maneuver; with ``direction: auto`` possibly with a change of direction); false = the paper's goal-only reference.
       route_clearance: 2.0  # Clearance of the coarse route from obstacle edges [m]. (range [0.05, 20])
+      route_lead_in: 0.0  # The coarse route's last turn ends this far before the goal and a straight leads on to it [m]: room for a long chain of trailers to settle before it stops (0: the turn ends on the goal). (range [0, 1000])
       route_optimize: true  # The coarse route is refined by one whole-mission trajectory optimisation into a feasible path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is.
       route_solver: fatrop  # Solver of that optimisation: ``fatrop`` (the problem stated stage-wise for a Riccati interior point, each stage with its nearest obstacles, about ten times faster on long routes; IPOPT takes over a route that fatrop does not solve) or ``ipopt`` (the problem with the total travel as one variable and every obstacle on every stage). (one of ipopt, fatrop; read-only)
       # BackendSettings: The control backend that solves the OCP each step, and its iteration and time budgets.
@@ -85,6 +86,7 @@
       rti_max_qps: 3  # ``rti``: at most this many QPs (Gauss-Newton steps) per control step. (range [1, 100])
       rti_tolerance: 0.1  # ``rti``: no further QP once the largest step of the variables is below this. (range [1e-09, 10])
       rti_qp: auto  # ``rti``: QP solver, ``qrqp`` (sparse active set), ``hpipm`` (Riccati interior point), ``qpoases`` or ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; multiple shooting: hpipm, which also completes the planned transients that ride the steering and hitch limits, where qrqp can declare the QP infeasible). (one of auto, qrqp, hpipm, qpoases, daqp; read-only)
+      rti_qp_max_iter: 0  # ``rti`` with hpipm: its iteration cap per QP (0: hpipm's own). A long horizon's first QP from rest can need more (two trailers, 100 steps: 50). (range [0, 1000]; read-only)
       codegen: false  # ``rti`` with ``rti_qp: qrqp``: generate C for the step function, compile it with the system compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a compiler, or with another QP solver, the CasADi virtual machine is used (logged once). (read-only)
     # -- end of the generated block --
 

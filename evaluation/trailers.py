@@ -142,8 +142,8 @@ a jackknife start is judged from the moment every hitch is back within its limit
 
 What the planner does for one trailer only, and refuses with more (a one-line error naming the key):
 the optimised route to a goal pose (`planner.route_optimize`; the coarse route is tracked instead, its
-turns at the chain's tightest steady turn), planned transients (`planner.transient_plan`) and the acados
-backend."""
+turns at the chain's tightest steady turn, its end `planner.route_lead_in` of straight: 6 m in the
+preset), planned transients (`planner.transient_plan`) and the acados backend."""
     if fullstack:
         ok = sum(m["success"] for m in fullstack)
         headline += f"; full stack {ok}/{len(fullstack)}"

@@ -122,7 +122,7 @@ def coarse_route(settings, vehicle: VehicleParams, start: np.ndarray, goal: np.n
     # the narrowest passage the trailer axle may take: half the body width plus the safety margin
     return mission_route(start, goal, direction, obstacles, s.route_clearance, 1.03 / kappa,
                          bounds=(s.x_range, s.y_range) if bounded else None,
-                         min_clearance=0.5 * vehicle.width + s.safety_margin)
+                         min_clearance=0.5 * vehicle.width + s.safety_margin, lead_in=s.route_lead_in)
 
 
 def travel_heading(yaw: float, direction: int) -> float:

@@ -98,11 +98,11 @@ TRACKING_RANGES: dict[str, tuple[float, float]] = {
 }
 TRACKING_CHOICES: dict[str, tuple[str, ...]] = {"mode": ("preview", "lookahead")}
 ROUTE_RANGES: dict[str, tuple[float, float]] = {
-    "route_clearance": (0.05, 20.0),
+    "route_clearance": (0.05, 20.0), "route_lead_in": (0.0, 1000.0),
 }
 ROUTE_CHOICES: dict[str, tuple[str, ...]] = {"route_solver": ("ipopt", "fatrop")}
 BACKEND_RANGES: dict[str, tuple[float, float]] = {
-    "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100),
+    "max_iter": (1, 10000), "max_cpu_time": (0.001, 120.0), "rti_max_qps": (1, 100), "rti_qp_max_iter": (0, 1000),
     "rti_tolerance": (1e-9, 10.0),
 }
 BACKEND_CHOICES: dict[str, tuple[str, ...]] = {"solver": SOLVERS, "rti_qp": ("auto", "qrqp", "hpipm", "qpoases", "daqp")}
@@ -321,6 +321,9 @@ class RouteSettings:
     of direction); false = the paper's goal-only reference."""
     route_clearance: float = 2.0
     """Clearance of the coarse route from obstacle edges [m]."""
+    route_lead_in: float = 0.0
+    """The coarse route's last turn ends this far before the goal and a straight leads on to it [m]: room
+    for a long chain of trailers to settle before it stops (0: the turn ends on the goal)."""
     route_optimize: bool = True
     """The coarse route is refined by one whole-mission trajectory optimisation into a feasible
     path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is."""
@@ -362,6 +365,9 @@ class BackendSettings:
     ``daqp`` (dense active set) or ``auto`` (single shooting: qpoases; multiple shooting: hpipm, which
     also completes the planned transients that ride the steering and hitch limits, where qrqp can
     declare the QP infeasible)."""
+    rti_qp_max_iter: int = 0
+    """``rti`` with hpipm: its iteration cap per QP (0: hpipm's own). A long horizon's first QP from rest
+    can need more (two trailers, 100 steps: 50)."""
     codegen: bool = False
     """``rti`` with ``rti_qp: qrqp``: generate C for the step function, compile it with the system
     compiler (``cc``) and cache the library under ``$XDG_CACHE_HOME/tractor_trailer_nmpc``; without a
@@ -395,7 +401,7 @@ class NmpcSettings(BackendSettings, RouteSettings, TrackingSettings, OcpSettings
 SETTINGS_CONCERNS = (OcpSettings, TrackingSettings, RouteSettings, BackendSettings)
 """The settings classes :class:`NmpcSettings` joins, in the order of its fields."""
 STRUCTURAL = ("dt", "horizon", "horizon_time", "horizon_distance", "control_period", "shooting", "solver", "integrator", "integrator_substeps", "max_obstacles", "stage_obstacles",
-              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp",
+              "tractor_circles", "trailer_circles", "soft_constraints", "terminal_constraint", "mode", "rti_qp", "rti_qp_max_iter",
               "codegen", "route_solver")
 """Settings that shape the NLP: fixed once a solver is built (read-only ROS parameters)."""
 

@@ -149,14 +149,15 @@ def approach_arc(goal_xy: np.ndarray, goal_heading: float, incoming_heading: flo
 def mission_route(start_state: np.ndarray, goal_state: np.ndarray, direction: int, obstacles: np.ndarray,
                   clearance: float, turn_radius: float,
                   bounds: tuple[tuple[float, float], tuple[float, float]] | None = None,
-                  min_clearance: float | None = None) -> np.ndarray:
+                  min_clearance: float | None = None, lead_in: float = 0.0) -> np.ndarray:
     """Route (K, 2) of the trailer axle for a point-to-point mission.
 
     ``direction`` +1: the trailer travels along its heading; -1: against it (reversing).
     The route leaves the start on an arc of ``turn_radius`` that turns from the start
     heading towards the goal, runs through the visibility graph, and arrives on an arc
-    that ends on the goal heading, so its curvature stays within what the trailer can do.
-    Raises :class:`NoRouteError` when even ``min_clearance`` leaves no way (see
+    that ends on the goal heading, so its curvature stays within what the trailer can do;
+    ``lead_in`` > 0 [m]: that arc ends this far before the goal and a straight leads on to it (room for
+    a long chain to straighten before it stops). Raises :class:`NoRouteError` when even ``min_clearance`` leaves no way (see
     :func:`visibility_route`).
     """
     def travel(yaw: float) -> float:
@@ -169,7 +170,15 @@ def mission_route(start_state: np.ndarray, goal_state: np.ndarray, direction: in
     dep_end = departure[-1]
     incoming = math.atan2(g0[1] - dep_end[1], g0[0] - dep_end[0])
     heading = travel(goal_state[2])
-    arrival = approach_arc(g0, heading, incoming, turn_radius, bounds)
+    if lead_in > 0.0:
+        axis = np.array([math.cos(heading), math.sin(heading)])
+        before = g0 - lead_in * axis
+        arc = approach_arc(before, heading, math.atan2(before[1] - dep_end[1], before[0] - dep_end[0]), turn_radius,
+                           bounds)
+        straight = before + np.linspace(0.0, lead_in, max(2, int(lead_in / 0.1) + 1))[1:, None] * axis
+        arrival = np.vstack([arc, straight])
+    else:
+        arrival = approach_arc(g0, heading, incoming, turn_radius, bounds)
     middle = visibility_route(dep_end, arrival[0], obstacles, clearance, bounds=bounds, min_clearance=min_clearance)
     middle = chaikin(middle, 4)
     return np.vstack([departure[:-1], middle[:-1], arrival])

@@ -117,11 +117,12 @@ class RtiBackend(CasadiOcp):
         grad, gv, jac, fv = outs[:4]
         lbg, ubg = ca.DM(self._lbg), ca.DM(self._ubg)
         name = self.qp_solver
+        cap = self.settings.rti_qp_max_iter or None
         if H is None:
-            qp = self.rti_qp(name, self._qp_pattern(lin, n), lin.sparsity_out(2))
+            qp = self.rti_qp(name, self._qp_pattern(lin, n), lin.sparsity_out(2), cap)
             H = self._hessian(outs)
         else:
-            qp = self.rti_qp(name, H, lin.sparsity_out(2))
+            qp = self.rti_qp(name, H, lin.sparsity_out(2), cap)
         sol = qp(h=H, g=grad, a=jac, lba=lbg - gv, uba=ubg - gv, lbx=LBW - W, ubx=UBW - W, lam_x0=LX, lam_a0=LG)
         dw = sol["x"]
         g_lin = gv + ca.mtimes(jac, dw)

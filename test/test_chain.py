@@ -268,3 +268,38 @@ def test_a_two_trailer_full_stack_mission_reverses_past_the_obstacles_it_perceiv
     assert all(h <= limit for h, limit in zip(m["max_abs_hitch_per_trailer_rad"], m["hitch_limits_rad"]))
     assert max(m["max_abs_hitch_per_trailer_rad"]) > 0.1          # the chain did turn to pass them
     assert m["localization_rmse_m"] < 0.2                         # the first trailer's axle against the truth
+
+
+def test_route_lead_in_ends_the_coarse_route_on_a_straight():
+    """planner.route_lead_in: without the straight the last turn of the coarse route ends on the goal and
+    a 14 m chain cannot settle on it (2-trailer random fields stalled a few metres past the goal)."""
+    import dataclasses
+    from nmpc_planner.maneuver import coarse_route
+    lead = 1.0 + 5.0                              # trailer 2's hitch offset and length, as the preset sets it
+    settings = NmpcSettings(hitch_max=0.8, route_optimize=False, transient_plan=False, route_lead_in=lead)
+    goal = np.array([60.0, 20.0, 0.5, 0.0])
+    route = coarse_route(settings, TWO, np.zeros(5), goal, 1, np.array([[30.0, 8.0, 3.0]]))
+    axis = np.array([math.cos(0.5), math.sin(0.5)])
+    tail = route[np.hypot(*(route - goal[:2]).T) <= lead + 1e-6]
+    along = (tail - goal[:2]) @ axis
+    across = (tail - goal[:2]) @ np.array([-axis[1], axis[0]])
+    assert np.allclose(route[-1], goal[:2]) and along.min() == pytest.approx(-lead, abs=0.11)
+    assert np.max(np.abs(across)) < 1e-9           # straight along the goal's heading
+    plain = dataclasses.replace(settings, route_lead_in=0.0)
+    one = coarse_route(plain, VehicleParams(), np.zeros(4), goal, 1, np.array([[30.0, 8.0, 3.0]]))
+    assert np.max(np.abs(((one[-20:] - goal[:2]) @ np.array([-axis[1], axis[0]])))) > 1e-3   # none: the arc
+
+
+def test_hpipm_s_own_iteration_cap_fails_a_long_horizon_s_first_qp_and_rti_qp_max_iter_lifts_it():
+    """Two trailers reversing from rest with 100 steps: hpipm's own cap leaves the first QP unsolved
+    (the mission ends solver_failure at once); the preset's rti_qp_max_iter 50 solves it."""
+    import dataclasses
+    sc = load_scenario(ROOT / "config/scenarios/two_trailers_backward_obstacles.yaml")
+    assert sc.settings.rti_qp_max_iter == 50
+    statuses = {}
+    for cap in (0, 50):
+        settings = dataclasses.replace(sc.settings, horizon_distance=20.0, rti_qp_max_iter=cap).validate()
+        _, log = run_closed_loop(dataclasses.replace(sc, settings=settings), max_steps=3)
+        statuses[cap] = log.status
+    assert all(s.startswith("rti:qp_failed (hpipm") for s in statuses[0]), statuses
+    assert all(s == "rti:step (hpipm)" for s in statuses[50]), statuses

@@ -27,3 +27,5 @@
       hitch_max: 0.8
       transient_plan: false    # planned for one trailer only
       solver: rti              # real-time iterations (hpipm)
+      rti_qp_max_iter: 50      # hpipm's own cap fails the first QP from rest at 100 steps
+      route_lead_in: 6.0       # the coarse route arrives on a straight: trailer 2's hitch offset + length
