@@ -21,8 +21,8 @@
       track_width: 0.9            # distance between left and right wheel centres [m]
       wheel_radius: 0.25          # [m]
       lidar_height: 1.8           # lidar above ground, mounted over the kingpin [m]
-      # More trailers, front to back, one entry each (headless only: the nodes and the simulator drive
-      # one). Lists of numbers; leave a key out rather than give it [] (no ROS parameter value).
+      # More trailers, front to back, one entry each (a two-trailer preset: config/vehicles/two_trailers.yaml).
+      # Lists of numbers; leave a key out rather than give it [] (no ROS parameter value).
       # extra_trailer_length: [5.0]          # hitch to axle of each trailer behind the first [m]
       # extra_hitch_offset: [1.0]            # its hitch behind the axle of the trailer ahead [m] (none: 0)
       # extra_trailer_front_overhang: [0.5]  # kingpin to front face [m] (none: trailer_front_overhang)

@@ -1,6 +1,9 @@
 # Preset: a tractor with two trailers (tractor wheelbase 2.5 m; trailer 1: 5 m, hitched 0.5 m behind the
 # tractor's rear axle; trailer 2: 5 m, hitched 1 m behind trailer 1's axle), with the planner tuned for it.
-# The state's pose is trailer 2's axle; the planner drives it on paths (path missions), headless (tt-headless).
+# The state's pose is trailer 2's axle. tt-bringup runs it through the full stack; under ros2 launch,
+# state_publisher and ndt_localizer also need its URDF (urdf_file:=, written by tt-urdf --vehicle <this file>).
+# Goal poses are driven on the coarse route (the route optimisation is for one trailer only).
+# Measured: docs/results/trailers.md (make trailers).
 /**:
   ros__parameters:
     vehicle:
