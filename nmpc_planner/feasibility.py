@@ -116,8 +116,7 @@ def horizon_warning(vehicle: VehicleParams, settings: NmpcSettings) -> str | Non
     trailer axle): a reversing trailer that swings off its course then turns back beyond what the
     horizon sees. None when it is long enough."""
     travel = settings.steps * settings.dt * settings.speed_max
-    length = (vehicle.tractor_wheelbase + vehicle.hitch_offset + vehicle.trailer_length
-              + sum(t.hitch_offset + t.length for t in vehicle.trailers[1:]))
+    length = vehicle.tractor_wheelbase + vehicle.chain_length
     if travel >= length - 1e-9:
         return None
     return (f"planner: the horizon ({settings.steps} steps of {settings.dt:g} s) covers {travel:.2f} m of travel "

@@ -131,8 +131,11 @@ def steady_hitch(curvature: float, vehicle: VehicleParams) -> float:
 
         b = atan(kappa L2) + asin(kappa M / sqrt(1 + kappa^2 L2^2))
     """
-    L2, M = vehicle.trailer_length, vehicle.hitch_offset
-    k = curvature
+    return _steady_hitch(curvature, vehicle.trailer_length, vehicle.hitch_offset)
+
+
+def _steady_hitch(k: float, L2: float, M: float) -> float:
+    """:func:`steady_hitch` of a trailer of length ``L2`` hitched ``M`` behind the axle ahead."""
     return math.atan(k * L2) + math.asin(max(-1.0, min(1.0, k * M / math.sqrt(1.0 + (k * L2) ** 2))))
 
 
@@ -157,7 +160,7 @@ def steady_chain(curvature: float, vehicle: VehicleParams) -> tuple[np.ndarray, 
     hitches, ratio = [], 1.0
     for trailer in reversed(vehicle.trailers):
         L, M = trailer.length, trailer.hitch_offset
-        hitches.append(math.atan(k * L) + math.asin(max(-1.0, min(1.0, k * M / math.sqrt(1.0 + (k * L) ** 2)))))
+        hitches.append(_steady_hitch(k, L, M))
         shrink = math.sqrt(max(1e-12, 1.0 + k * k * (L * L - M * M)))
         k, ratio = k / shrink, ratio / shrink
     return np.array(hitches[::-1]), math.atan(vehicle.tractor_wheelbase * k), ratio

@@ -51,16 +51,21 @@ FAR_AWAY = 1.0e4  # where unused obstacle slots are parked [m]
 def circle_list(vehicle: VehicleParams, n_tractor: int, n_trailer: int) -> list[tuple[str, float, float]]:
     """``(body, offset, radius)`` of each covering circle (see :meth:`VehicleParams.unit_circles`): body
     ``tractor``, ``trailer`` (the first trailer) or ``trailer<i>`` (trailer i >= 2)."""
-    names = ["tractor", "trailer"] + [f"trailer{i}" for i in range(2, vehicle.n_trailers + 1)]
-    return [(name, float(o), radius) for name, (offsets, radius) in zip(names, vehicle.unit_circles(n_tractor, n_trailer))
+    return [(name, float(o), radius) for name, (offsets, radius) in zip(_unit_names(vehicle),
+                                                                       vehicle.unit_circles(n_tractor, n_trailer))
             for o in offsets]
+
+
+def _unit_names(vehicle: VehicleParams) -> list[str]:
+    """The body names of the covering circles, the tractor first (index = :meth:`VehicleParams.axle_poses`')."""
+    return ["tractor", "trailer"] + [f"trailer{i}" for i in range(2, vehicle.n_trailers + 1)]
 
 
 def body_circle_centres(x, vehicle: VehicleParams, circles, lib=ca) -> list[tuple[Any, Any, float]]:
     """Centres ``(cx, cy, radius)`` of the covering ``circles`` for state ``x``: symbolic with ``lib``
     casadi, or with numpy for states as rows ``x (3 + N, n)`` (one centre per column)."""
     poses = vehicle.axle_poses(x, lib)
-    unit = {"tractor": 0, "trailer": 1, **{f"trailer{i}": i for i in range(2, vehicle.n_trailers + 1)}}
+    unit = {name: i for i, name in enumerate(_unit_names(vehicle))}
     out = []
     for body, offset, radius in circles:
         px, py, yaw = poses[unit[body]]

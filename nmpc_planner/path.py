@@ -23,7 +23,7 @@ import numpy as np
 
 from pathlib import Path
 
-from nmpc_planner.model import steady_chain, steady_hitch, steady_steer, wrap_angle
+from nmpc_planner.model import rates_numpy, steady_chain, steady_hitch, steady_steer, wrap_angle
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -211,15 +211,9 @@ def speed_ratio(hitch: np.ndarray, steer: np.ndarray, vehicle: VehicleParams) ->
     ``cos(b) + M tan(d) / L1 sin(b)``. With N trailers (``hitch`` (K, N)): the product of each unit's
     ``cos(b_i) + M_i w_(i-1) / v_(i-1) sin(b_i)`` front to back."""
     hitch = np.asarray(hitch, float)
-    if hitch.ndim == 2:
-        ratio = np.ones(len(hitch))
-        turn = np.tan(steer) / vehicle.tractor_wheelbase        # yaw rate per unit speed of the unit ahead
-        for i, t in enumerate(vehicle.trailers):
-            b = hitch[:, i]
-            ratio, turn = (ratio * (np.cos(b) + t.hitch_offset * turn * np.sin(b)),
-                           (np.sin(b) - t.hitch_offset * turn * np.cos(b)) / (t.length * (np.cos(b) + t.hitch_offset
-                                                                                         * turn * np.sin(b))))
-        return ratio
+    if hitch.ndim == 2:     # the model's x rate at yaw 0 and unit tractor speed
+        return np.array([rates_numpy(np.concatenate([[0.0, 0.0, 0.0], h]), np.array([1.0, d]), vehicle)[0]
+                         for h, d in zip(hitch, steer)])
     return np.cos(hitch) + vehicle.hitch_offset * np.tan(steer) / vehicle.tractor_wheelbase * np.sin(hitch)
 
 

@@ -188,8 +188,7 @@ def yield_stops(tracker: PathTracker, moving: np.ndarray, vehicle: VehicleParams
         return None
     path, i0, N = tracker.path, tracker.index, tracker.N
     forward = tracker.direction > 0
-    chain = sum(t.length + t.hitch_offset for t in vehicle.trailers)     # last axle to the tractor's rear axle
-    lead = (chain + vehicle.tractor_wheelbase + vehicle.tractor_front_overhang) if forward \
+    lead = (vehicle.chain_length + vehicle.tractor_wheelbase + vehicle.tractor_front_overhang) if forward \
         else vehicle.trailers[-1].rear_overhang
     reach = tracker.speed * dt * N + lead + margin + 1.0
     s0 = float(path.s[i0])
@@ -218,7 +217,7 @@ def yield_stops(tracker: PathTracker, moving: np.ndarray, vehicle: VehicleParams
 def check_chain(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission) -> None:
     """Refuse, with a :class:`ConfigError` naming the key, what the planner does for one trailer only
     when the vehicle has more: the optimised route to a goal pose (``planner.route_optimize``) and a
-    planned transient (``planner.transient_plan``); and ``planner.extra_hitch_max`` of the wrong length."""
+    planned transient (``planner.transient_plan``)."""
     n = vehicle.n_trailers
     if n == 1:
         return
@@ -229,7 +228,6 @@ def check_chain(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission
     if settings.transient_plan:
         raise ConfigError(f"planner.transient_plan: transients are planned for one trailer, the vehicle has {n}; "
                           "set it false")
-    hitch_limits(settings, vehicle)
 
 
 def needs_route(settings: NmpcSettings, path: ReferencePath | None, obstacles: np.ndarray) -> bool:

@@ -21,6 +21,7 @@ the state's position is then the axle of the *last* trailer (see :meth:`VehicleP
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from pathlib import Path
 from typing import Any, Mapping
@@ -192,7 +193,7 @@ class VehicleParams:
         """Length of the state ``(x, y, yaw, hitch_1, ..., hitch_N)``: 3 + N."""
         return 3 + self.n_trailers
 
-    @property
+    @functools.cached_property
     def trailers(self) -> tuple[Trailer, ...]:
         """The trailers, front to back: the first from the one-trailer keys, then the extra ones."""
         n = len(self.extra_trailer_length)
@@ -213,6 +214,12 @@ class VehicleParams:
         """The URDF's (and TF's) trailer links, front to back: ``trailer_link``, then ``trailer_link_2`` ..
         ``trailer_link_N``; each link's origin is its kingpin."""
         return ("trailer_link",) + tuple(f"trailer_link_{i}" for i in range(2, self.n_trailers + 1))
+
+    @property
+    def chain_length(self) -> float:
+        """The last trailer's axle to the tractor's rear axle, the chain straight [m]: every trailer's
+        length and hitch offset."""
+        return sum(t.length + t.hitch_offset for t in self.trailers)
 
     def axle_poses(self, state, lib: Any = math) -> list[tuple[Any, Any, Any]]:
         """Axle midpoint and yaw ``(x, y, yaw)`` of every unit, the tractor first (S1) and the last
