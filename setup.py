@@ -38,7 +38,7 @@ setup(
             "tt-headless = evaluation.cli:headless_main",
             "tt-paper = evaluation.cli:paper_main",
             "tt-bound = evaluation.cli:bound_main",
-            "tt-urdf = sim_bridge.urdf_gen:urdf_main",
+            "tt-urdf = tt_common.urdf_gen:urdf_main",
             "sim_bridge = sim_bridge.ros.sim_node:main",
             "perception = perception.ros.perception_node:main",
             "ndt_localizer = perception.ros.ndt_node:main",

@@ -15,7 +15,7 @@
     base_frame: base_link    # the odometry's child frame (tractor rear axle)
     lidar_frame: velodyne    # the URDF link the matched pose is of
     hitch_joint: hitch_joint # joint_states name of the hitch angle (lidar -> base_link goes through it)
-    urdf_file: ""            # the vehicle's URDF; empty = the package's urdf/tractor_trailer.urdf
+    urdf_file: ""            # the vehicle's URDF; empty = generated from the vehicle.* parameters
     ndt:
       cells: [2.0, 1.0]      # NDT cell sizes, coarse to fine [m]
       scan_voxel: 0.4        # [m]

@@ -6,7 +6,7 @@
      # keyed /** or /**/sim_bridge, overrides what it sets
   ros__parameters:
     world: yard             # a name under config/worlds/ or a world YAML path
-    start: [20.243, -2.0, 0.0, 0.0]  # trailer axle [x, y, yaw, hitch] in map_frame [m, m, rad, rad]: the start of the yard lane loop (config/waypoints/yard_loop.csv)
+    start: [20.243, -2.0, 0.0, 0.0]  # trailer axle [x, y, yaw, hitch] in map_frame [m, m, rad, rad]: the start of the yard lane loop (config/waypoints/yard_loop.csv); with N trailers the last one's axle and up to N hitches (those not given straight)
     # obstacles: [x1, y1, r1, ...] # obstacle cylinders added to the world [m]; unset = none
     moving_obstacles: ""     # moving cylinders, YAML/JSON text: [{x, y, radius, velocity: [vx, vy]} or {x, y, radius, waypoints: [[t, x, y], ...]}]; "" = none
     map_frame: map          # frame of the ground-truth poses

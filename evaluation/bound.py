@@ -20,6 +20,7 @@ from tt_common.errors import ConfigError
 import numpy as np
 
 from nmpc_planner import transient
+from nmpc_planner.ocp import hitch_limits
 from nmpc_planner.path import ReferencePath, hitch_and_steer, speed_ratio
 from evaluation.scenario import Scenario
 
@@ -40,8 +41,11 @@ class BoundError(RuntimeError):
 
 
 def limits_of(scenario: Scenario) -> transient.Limits:
+    """The scenario's limits; with N trailers, one hitch limit per hitch (``planner.extra_hitch_max``)."""
     s = scenario.settings
-    return transient.Limits(s.dt, s.speed_max, s.steering_max, s.steer_rate_max, s.hitch_max)
+    limits = hitch_limits(s, scenario.vehicle)
+    return transient.Limits(s.dt, s.speed_max, s.steering_max, s.steer_rate_max,
+                            s.hitch_max if len(limits) == 1 else limits)
 
 
 @dataclasses.dataclass(frozen=True)

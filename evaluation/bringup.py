@@ -168,11 +168,10 @@ def vehicle_parameters(scenario: Scenario) -> dict:
 
 def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realtime: bool = False,
                      gui: bool = False, waypoints_file: Path | None = None,
-                     urdf_file: Path | None = None, goal_param: bool = True) -> dict[str, dict]:
-    """The run's own parameters of each node of the simulated stack (applied after the shipped files).
-
-    ``urdf_file``: the scenario vehicle's URDF for the frame tree (None: the package's, which is
-    the default vehicle's). A fault run waits as long as any other: what its relays drop or hold,
+                     goal_param: bool = True) -> dict[str, dict]:
+    """The run's own parameters of each node of the simulated stack (applied after the shipped files);
+    every node gets the scenario's vehicle (state_publisher and ndt_localizer generate its URDF from
+    it, as the simulator builds its body). A fault run waits as long as any other: what its relays drop or hold,
     and what a killed node does not publish, is announced on lockstep/withheld, so no tick waits
     for a message that will not come, and a busy machine changes nothing."""
     sensor_wait, input_wait = 5.0, 10.0
@@ -190,8 +189,8 @@ def stack_parameters(scenario: Scenario, *, known_obstacles: bool = False, realt
         world["moving_obstacles"] = movers_text(scenario.movers)
     params = {
         "sim_bridge": world,
-        "ndt_localizer": {"initial_pose": [x, y, yaw], "urdf_file": str(urdf_file) if urdf_file else ""},
-        "state_publisher": {"urdf_file": str(urdf_file) if urdf_file else ""},
+        "ndt_localizer": {"initial_pose": [x, y, yaw]},
+        "state_publisher": {},
         "perception": {},
         # in lockstep, route solves take no sim time, as control solves do not (the sim waits for both)
         "nmpc_planner": {**planner_parameters(scenario, known_obstacles, goal_param), "route_lockstep": not realtime,
@@ -655,11 +654,8 @@ def _write_params(out: Path, scenario: Scenario, args, faults=(), holds=None) ->
         if not np.allclose(pts[-1], scenario.path.points[-1]):
             pts = np.vstack([pts, scenario.path.points[-1]])
         csv.write_text("x,y\n" + "".join(f"{p[0]:.4f},{p[1]:.4f}\n" for p in pts))
-    from sim_bridge.urdf_gen import vehicle_urdf
-    urdf = pdir / "vehicle.urdf"          # the scenario vehicle's frames, as the simulator builds its body
-    urdf.write_text(vehicle_urdf(scenario.vehicle))
     params = stack_parameters(scenario, known_obstacles=args.known_obstacles, realtime=args.realtime, gui=args.gui,
-                              waypoints_file=csv, urdf_file=urdf, goal_param=not (getattr(args, "goal_pose", False)
+                              waypoints_file=csv, goal_param=not (getattr(args, "goal_pose", False)
                                                                         or getattr(args, "navigate", False)))
     # the simulator starts once this monitor (and the recorder) hear its ground truth: the run's first
     # poses were otherwise lost, or not, with the speed of discovery

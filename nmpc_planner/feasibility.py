@@ -137,7 +137,12 @@ def curvature_changes(vehicle: VehicleParams, settings: NmpcSettings, path: Refe
     length, changes faster per metre than the hitch turns with the wheels at ``steering_max``
     (``ratio`` the most it asks, as a multiple of that), overlapping stretches merged. The last
     trailer length is left out: the mission ends there, and a path's end bends its curvature.
-    ``hitch``: the path's steady hitch per point, when the caller has it."""
+    ``hitch``: the path's steady hitch per point, when the caller has it ((K, N) with N trailers).
+
+    With N trailers (``hitch`` (K, N)) each hitch is asked the same: the first against the wheels at
+    ``steering_max``, each one behind against the hitch ahead of it at its limit, the wheels straight
+    (what turns it), the ``ratio`` the largest over the chain; :func:`change_bounds` solves each stretch's bound for
+    the whole chain."""
     if hitch is None:
         hitch = transient.steady_hitches(path, vehicle, direction)
     window = vehicle.trailer_length
@@ -148,12 +153,23 @@ def curvature_changes(vehicle: VehicleParams, settings: NmpcSettings, path: Refe
     i, ahead = i[keep], ahead[keep]
     if not len(i):
         return []
-    demand = (hitch[ahead] - hitch[i]) / (path.s[ahead] - path.s[i])
+    demand = (hitch[ahead] - hitch[i]) / (path.s[ahead] - path.s[i])[:, None] if hitch.ndim == 2 else \
+        (hitch[ahead] - hitch[i]) / (path.s[ahead] - path.s[i])
     middle = 0.5 * (hitch[i] + hitch[ahead])
     up = hitch_rate_per_metre(middle, settings.steering_max, vehicle, direction)
     down = hitch_rate_per_metre(middle, -settings.steering_max, vehicle, direction)
+    if hitch.ndim == 2:         # hitch j >= 1: turned by hitch j - 1 at its limit, either way
+        limits = hitch_limits(settings, vehicle)
+        up, down = up.copy(), down.copy()
+        for j in range(1, vehicle.n_trailers):
+            for sign, out in ((1.0, up), (-1.0, down)):
+                state = middle.copy()
+                state[:, j - 1] = sign * limits[j - 1]
+                out[:, j] = hitch_rate_per_metre(state, 0.0, vehicle, direction)[:, j]
     can = np.where(demand > 0, np.maximum(up, down), -np.minimum(up, down))
     ratio = np.abs(demand) / np.maximum(can, 1e-9)
+    if ratio.ndim == 2:
+        ratio = ratio.max(axis=1)
     stretches: list[tuple[float, float, float]] = []
     for k in np.flatnonzero(ratio > 1.0):
         a, b, r = float(path.s[i[k]]), float(path.s[ahead[k]]), float(ratio[k])
@@ -172,14 +188,17 @@ def change_bounds(vehicle: VehicleParams, settings: NmpcSettings, path: Referenc
     path's steady state two vehicle lengths before the stretch, over it and as far again after it;
     the :class:`~nmpc_planner.transient.TransientError` where it could not be solved."""
     s = settings
+    bounds = tuple(limit - s.hitch_margin for limit in hitch_limits(s, vehicle))
     limits = transient.Limits(BOUND_COARSEN * s.dt, s.speed_max, s.steering_max, s.steer_rate_max,
-                              s.hitch_max - s.hitch_margin)
-    lead = 2.0 * (vehicle.tractor_wheelbase + vehicle.trailer_length + abs(vehicle.hitch_offset))
+                              bounds[0] if vehicle.n_trailers == 1 else bounds)
+    lead = 2.0 * (vehicle.tractor_wheelbase + vehicle.trailer_length + abs(vehicle.hitch_offset)
+                  + sum(t.length + abs(t.hitch_offset) for t in vehicle.trailers[1:]))
     hitch = transient.steady_hitches(path, vehicle, direction)
     out = []
     for a, b, ratio in curvature_changes(vehicle, settings, path, direction, hitch):
         i0 = path.index_at(max(0.0, a - lead))
-        start = np.array([*path.points[i0], path.heading[i0] + (0.0 if direction > 0 else math.pi), hitch[i0]])
+        start = np.array([*path.points[i0], path.heading[i0] + (0.0 if direction > 0 else math.pi),
+                          *np.atleast_1d(hitch[i0])])
         steps = int((min(path.length, b + lead) - path.s[i0]) / (s.speed_max * limits.dt))
         if steps < 5:
             continue
@@ -201,9 +220,6 @@ def path_change_limits(vehicle: VehicleParams, settings: NmpcSettings, path: Ref
     s = settings
     if s.path_error_max <= 0 or (path.hitch is not None and path.steer is not None):
         return []
-    if vehicle.n_trailers > 1:
-        return [f"path: the transients bound of its curvature changes is computed for one trailer, the vehicle "
-                f"has {vehicle.n_trailers}: planner.path_error_max not checked"]
     warnings = []
     for a, b, ratio, bound in change_bounds(vehicle, settings, path, direction):
         where = (f"path: the curvature change at {a:.2f}-{b:.2f} m of {path.length:.2f} m asks the hitch to turn "

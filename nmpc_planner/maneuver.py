@@ -35,13 +35,13 @@ import time
 import numpy as np
 
 from nmpc_planner.dubins import dubins_paths
-from nmpc_planner.feasibility import vehicle_clearance
+from nmpc_planner.feasibility import straight, vehicle_clearance
 from nmpc_planner.model import chain_curvature, steady_curvature
 from nmpc_planner.ocp import circle_list, hitch_limits, obstacle_clearances
 from nmpc_planner.path import polyline_lengths
 from nmpc_planner.mission import direction_name
 from nmpc_planner.route import NoRouteError, mission_route
-from nmpc_planner.trajopt import HITCH_FRACTION, ROUTE_MARGIN, MissionTrajectory, RouteRefiner
+from nmpc_planner.trajopt import ROUTE_MARGIN, MissionTrajectory, RouteRefiner, route_hitch_bounds
 from tt_common.vehicle import VehicleParams
 
 RADIUS_FACTORS = (1.3, 2.0)
@@ -105,9 +105,12 @@ class Maneuver:
 
 
 def turn_radius(settings, vehicle: VehicleParams) -> float:
-    """The trailer axle's tightest steady turn [m] at the hitch bound the route optimisation keeps."""
-    hitch = HITCH_FRACTION * (settings.hitch_max - settings.hitch_margin)
-    return 1.0 / steady_curvature(hitch, vehicle)
+    """The last trailer axle's tightest steady turn [m] at the hitch bounds the route optimisation keeps
+    (every hitch within its own, :func:`nmpc_planner.trajopt.route_hitch_bounds`)."""
+    bounds = route_hitch_bounds(settings, vehicle)
+    if vehicle.n_trailers == 1:
+        return 1.0 / steady_curvature(bounds[0], vehicle)
+    return 1.0 / chain_curvature(bounds, vehicle)
 
 
 def coarse_route(settings, vehicle: VehicleParams, start: np.ndarray, goal: np.ndarray, direction: int,
@@ -225,7 +228,7 @@ def cusp_poses(settings, vehicle: VehicleParams, goal: np.ndarray, final_directi
     """Poses ``(x, y, yaw)`` from which the last segment drives into the goal in ``final_direction``:
     on the goal's heading line, or turned by :data:`CUSP_TURNS` (on the chord of that arc), inside the
     box and the vehicle there clear of the obstacles by the safety margin; nearest first."""
-    length = vehicle.trailer_length + vehicle.hitch_offset + vehicle.tractor_wheelbase + vehicle.tractor_front_overhang
+    length = vehicle.chain_length + vehicle.tractor_wheelbase + vehicle.tractor_front_overhang
     out = []
     for k in CUSP_DISTANCES:
         for turn in CUSP_TURNS:
@@ -233,7 +236,7 @@ def cusp_poses(settings, vehicle: VehicleParams, goal: np.ndarray, final_directi
             pose = np.array([goal[0] - final_direction * k * length * math.cos(chord),
                              goal[1] - final_direction * k * length * math.sin(chord), goal[2] + turn])
             if _inside(pose[None, :2], settings, 1.0) and vehicle_clearance(
-                    vehicle, np.array([*pose, 0.0]), obstacles) >= settings.safety_margin:
+                    vehicle, straight(pose, vehicle), obstacles) >= settings.safety_margin:
                 out.append(pose)
     return out
 

@@ -182,12 +182,17 @@ def chain_curvature(hitch_limits, vehicle: VehicleParams) -> float:
 
 
 def hitch_rate_per_metre(hitch, steer: float, vehicle: VehicleParams, direction: int) -> np.ndarray:
-    """How fast the hitch turns per metre the trailer axle travels [rad/m], at ``hitch`` (array) with
-    the wheels at ``steer``, driving in ``direction`` (+1 forward, -1 reverse)."""
+    """How fast the hitch turns per metre the (last) trailer axle travels [rad/m], at ``hitch`` (array)
+    with the wheels at ``steer``, driving in ``direction`` (+1 forward, -1 reverse). With N trailers
+    ``hitch`` is (..., N), the chain's hitches, and so is the result: every hitch's rate."""
     hitch = np.asarray(hitch, dtype=float)
-    x_dot, y_dot, _, hitch_dot = _rates((0.0, 0.0, 0.0, hitch), (float(direction), steer), vehicle,
-                                        np.sin, np.cos, np.tan)
-    return hitch_dot / np.hypot(x_dot, y_dot)
+    if vehicle.n_trailers == 1:
+        x_dot, y_dot, _, hitch_dot = _rates((0.0, 0.0, 0.0, hitch), (float(direction), steer), vehicle,
+                                            np.sin, np.cos, np.tan)
+        return hitch_dot / np.hypot(x_dot, y_dot)
+    rates = _rates((0.0, 0.0, 0.0, *np.moveaxis(hitch, -1, 0)), (float(direction), steer), vehicle,
+                   np.sin, np.cos, np.tan)
+    return np.stack(rates[3:], axis=-1) / np.hypot(rates[0], rates[1])[..., None]
 
 
 # -- points on the vehicle ---------------------------------------------------------------

@@ -57,8 +57,8 @@ class ReferencePath:
     circle: tuple[float, float, float] | None = None
     """``(center_x, center_y, radius)`` when the path is a circular arc (made by :meth:`arc`)."""
     hitch: np.ndarray | None = None
-    """(K,) hitch angle along a kinematically feasible path [rad] (see :meth:`from_trajectory`);
-    None: the tracker uses the steady-state hitch of the curvature."""
+    """(K,) hitch angle along a kinematically feasible path [rad], (K, N) with N trailers (see
+    :meth:`from_trajectory`); None: the tracker uses the steady-state hitches of the curvature."""
     steer: np.ndarray | None = None
     """(K,) steering along a feasible path [rad], the feed-forward; None: steady state."""
     pace: np.ndarray | None = None
@@ -102,15 +102,19 @@ class ReferencePath:
     @classmethod
     def from_trajectory(cls, states: np.ndarray, steer: np.ndarray, points: int = MIN_POINTS,
                         pace: np.ndarray | None = None) -> "ReferencePath":
-        """Path of the trailer axle of a feasible trajectory (states (M+1, 4), steering (M,)),
-        resampled to at least ``points`` points, carrying its hitch and steering. ``pace`` (M,): the
-        trailer-axle distance per tractor metre of each step, the path's own :attr:`pace`."""
+        """Path of the (last) trailer axle of a feasible trajectory (states (M+1, 3 + N), steering (M,)),
+        resampled to at least ``points`` points, carrying its hitches ((K,) for one trailer, else (K, N))
+        and steering. ``pace`` (M,): the trailer-axle distance per tractor metre of each step, the
+        path's own :attr:`pace`."""
         states = np.asarray(states, float)
         path = cls.from_waypoints(states[:, :2], points)
         s_wp = polyline_lengths(states)
         s_wp *= path.length / max(s_wp[-1], 1e-9)
         steer_wp = np.append(np.asarray(steer, float), float(steer[-1]))
-        path.hitch = np.interp(path.s, s_wp, states[:, 3])
+        if states.shape[1] == 4:
+            path.hitch = np.interp(path.s, s_wp, states[:, 3])
+        else:
+            path.hitch = np.column_stack([np.interp(path.s, s_wp, h) for h in states[:, 3:].T])
         path.steer = np.interp(path.s, s_wp, steer_wp)
         if pace is not None:
             pace = np.asarray(pace, float)

@@ -42,6 +42,11 @@ RECOVERY_ENTER = 0.05
 """Reversing with |hitch| above hitch_max + this [rad] starts a jackknife recovery."""
 RECOVERY_EXIT = 0.8
 """The recovery ends once |hitch| is below this fraction of hitch_max."""
+RECOVERY_EXIT_CHAIN = 0.25
+"""With more than one trailer, the recovery ends once every |hitch| is below this fraction of its limit:
+in reverse the rear hitches keep growing until the hitches ahead have changed sign, so a chain pulled
+only back within its limits can fold again before any steering takes effect (no trajectory reverses
+out of it within the limits), while a chain pulled nearly straight reverses under control."""
 REAPPROACH_RADIUS = 1.0
 """A reversing mission that stalls within this of the goal, outside its tolerance, re-approaches [m]."""
 REAPPROACH_DISTANCE = 1.5
@@ -214,22 +219,6 @@ def yield_stops(tracker: PathTracker, moving: np.ndarray, vehicle: VehicleParams
     return stops if np.isfinite(stops).any() else None
 
 
-def check_chain(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission) -> None:
-    """Refuse, with a :class:`ConfigError` naming the key, what the planner does for one trailer only
-    when the vehicle has more: the optimised route to a goal pose (``planner.route_optimize``) and a
-    planned transient (``planner.transient_plan``)."""
-    n = vehicle.n_trailers
-    if n == 1:
-        return
-    if mission.path is None and settings.global_route and settings.route_optimize:
-        raise ConfigError(f"planner.route_optimize: the route to a goal pose is optimised for one trailer, the "
-                          f"vehicle has {n} (vehicle.extra_trailer_length); set it false (the coarse route, its "
-                          "turns at the chain's tightest steady turn, is tracked)")
-    if settings.transient_plan:
-        raise ConfigError(f"planner.transient_plan: transients are planned for one trailer, the vehicle has {n}; "
-                          "set it false")
-
-
 def needs_route(settings: NmpcSettings, path: ReferencePath | None, obstacles: np.ndarray) -> bool:
     """Point-to-point missions track a planned trajectory to the goal pose (``planner.global_route``)."""
     return path is None and settings.global_route
@@ -256,7 +245,9 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     if steer0 is None and all(o <= lim for o, lim in zip(offset, transient.OFF_STEADY)):
         return path, None
     s = settings
-    limits = transient.Limits(s.dt, s.speed_max, s.steering_max, s.steer_rate_max, s.hitch_max - s.hitch_margin)
+    bounds = tuple(limit - s.hitch_margin for limit in hitch_limits(s, vehicle))
+    limits = transient.Limits(s.dt, s.speed_max, s.steering_max, s.steer_rate_max,
+                              bounds[0] if vehicle.n_trailers == 1 else bounds)
     nearest = path.nearest(start[:2], index)
     steps = transient.steps_for(path, limits, nearest, s.transient_horizon)
     if steps < 10:
@@ -402,9 +393,9 @@ class LocalPlanner:
         self._stall_best = math.inf
         self.settings = settings
         self.vehicle = vehicle
-        check_chain(settings, vehicle, mission if path is None else dataclasses.replace(mission, path=path))
         self.hitch_limits = hitch_limits(settings, vehicle)
         """The limit on each |hitch| [rad], front to back."""
+        self._recovery_exit = RECOVERY_EXIT if vehicle.n_trailers == 1 else RECOVERY_EXIT_CHAIN
         self.solver = solver or make_solver(self.settings, self.vehicle)
         self.solver.reset()
         self.obstacles = np.asarray(mission.obstacles if obstacles is None else obstacles, float).reshape(-1, 3)
@@ -662,7 +653,7 @@ class LocalPlanner:
             self.recovering = True
             self.recoveries += 1
             self.solver.reset()
-        elif self.recovering and all(h < RECOVERY_EXIT * limit for h, limit in zip(hitches, self.hitch_limits)):
+        elif self.recovering and all(h < self._recovery_exit * limit for h, limit in zip(hitches, self.hitch_limits)):
             self.recovering = False
             self.solver.reset()
             self.stall = self._stall_detector()

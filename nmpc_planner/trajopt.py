@@ -37,8 +37,8 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.model import NX, rates_casadi, rk4_step, steady_hitch, steady_steer
-from nmpc_planner.ocp import circle_list, obstacle_clearances
+from nmpc_planner.model import rates_casadi, rk4_step, steady_chain, steady_hitch, steady_steer
+from nmpc_planner.ocp import circle_list, hitch_limits, obstacle_clearances
 from nmpc_planner.path import polyline_lengths, resample_polyline, unwrap_to
 from tt_common.vehicle import VehicleParams
 
@@ -48,7 +48,7 @@ STAGE_LENGTH = 0.4
 
 @dataclasses.dataclass
 class MissionTrajectory:
-    """A feasible mission: ``states`` (M+1, 4) and ``steer`` (M,) [rad] along the route."""
+    """A feasible mission: ``states`` (M+1, 3 + N) and ``steer`` (M,) [rad] along the route."""
 
     states: np.ndarray
     steer: np.ndarray
@@ -62,8 +62,9 @@ class MissionTrajectory:
 
 
 def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np.ndarray, stages: int,
-                  vehicle: VehicleParams, hitch_bound: float, steer_bound: float) -> tuple[np.ndarray, np.ndarray]:
-    """States (M+1, 4) and steering (M,) from the coarse route: tangent yaw, steady hitch."""
+                  vehicle: VehicleParams, hitch_bound, steer_bound: float) -> tuple[np.ndarray, np.ndarray]:
+    """States (M+1, 3 + N) and steering (M,) from the coarse route: tangent yaw, the steady hitches of
+    each point's curvature (each within its ``hitch_bound``: a number, or one per trailer)."""
     pts, _ = resample_polyline(route, stages + 1)
     d = np.gradient(pts, axis=0)
     travel_heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
@@ -71,18 +72,24 @@ def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np
     curvature = np.gradient(travel_heading) / ds
     yaw = travel_heading + (0.0 if direction > 0 else math.pi)
     yaw = np.unwrap(np.concatenate([[start[2]], yaw[1:]]))
-    hitch = np.clip([steady_hitch(direction * k, vehicle) for k in curvature], -hitch_bound, hitch_bound)
-    hitch[0] = start[3]
+    if vehicle.n_trailers == 1:
+        hitch = np.clip([steady_hitch(direction * k, vehicle) for k in curvature], -hitch_bound, hitch_bound)
+        hitch[0] = start[3]
+        steer = np.array([steady_steer(h, vehicle) for h in hitch[:-1]])
+    else:       # the whole chain's steady turn
+        chain = [steady_chain(direction * k, vehicle) for k in curvature]
+        bound = np.broadcast_to(np.asarray(hitch_bound, float), (vehicle.n_trailers,))
+        hitch = np.clip([c[0] for c in chain], -bound, bound)
+        steer = np.array([c[1] for c in chain[:-1]])
     states = np.column_stack([pts, yaw, hitch])
     states[0] = start
     states[-1, :2] = goal[:2]
     states[-1, 2] = float(unwrap_to(goal[2], yaw[-2]))
-    steer = np.clip([steady_steer(h, vehicle) for h in hitch[:-1]], -steer_bound, steer_bound)
-    return states, steer
+    return states, np.clip(steer, -steer_bound, steer_bound)
 
 
 HITCH_FRACTION = 0.97
-"""A route keeps the hitch within this fraction of the OCP's bound (``hitch_max - hitch_margin``)."""
+"""A route keeps each hitch within this fraction of the OCP's bound (its limit less ``hitch_margin``)."""
 ROUTE_MARGIN = 0.2
 """A route keeps this much clearance beyond the safety margin [m] (room for the tracker)."""
 RATE_FRACTION = 0.7
@@ -116,13 +123,15 @@ class MissionOptimizer:
                  hitch_fraction: float = HITCH_FRACTION, margin: float | None = None, steer_weight: float = 5.0):
         self.settings, self.vehicle = settings, vehicle
         self.M, self.K = int(stages), int(n_obstacles)
-        self.hitch_bound = hitch_fraction * (settings.hitch_max - settings.hitch_margin)
+        self.nx = vehicle.state_size
+        self.hitch_bounds = route_hitch_bounds(settings, vehicle, hitch_fraction)
+        """The bound on each |hitch| [rad] along a route, front to back."""
         self.steer_bound = 0.9 * settings.steering_max
         self.margin = settings.safety_margin + ROUTE_MARGIN if margin is None else margin
         self._build(steer_weight)
 
     def _build(self, steer_weight: float) -> None:
-        s, veh, M, K = self.settings, self.vehicle, self.M, self.K
+        s, veh, M, K, NX = self.settings, self.vehicle, self.M, self.K, self.nx
         f = rates_casadi(veh)
         X = ca.SX.sym("X", NX, M + 1)
         D = ca.SX.sym("D", M)
@@ -163,11 +172,12 @@ class MissionOptimizer:
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
 
     def _state_box(self, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds (M+1, NX) of the vehicle states: the position box, the hitch bound; the first row
+        """Bounds (M+1, 3 + N) of the vehicle states: the position box, the hitch bounds; the first row
         widened to hold the start, which may sit outside them (a jackknife, a start at the box edge)."""
         (x0, x1), (y0, y1), inf = self.settings.x_range, self.settings.y_range, np.inf
-        lx = np.tile([x0, y0, -inf, -self.hitch_bound], (self.M + 1, 1))
-        ux = np.tile([x1, y1, inf, self.hitch_bound], (self.M + 1, 1))
+        bounds = np.asarray(self.hitch_bounds)
+        lx = np.tile(np.concatenate([[x0, y0, -inf], -bounds]), (self.M + 1, 1))
+        ux = np.tile(np.concatenate([[x1, y1, inf], bounds]), (self.M + 1, 1))
         lx[0], ux[0] = np.minimum(lx[0], start), np.maximum(ux[0], start)
         return lx, ux
 
@@ -182,7 +192,7 @@ class MissionOptimizer:
         (K, 3) rows ``x, y, radius`` (slots beyond the given obstacles sit far away)."""
         start = np.asarray(start, float)
         states, steer = initial_guess(route, direction, start, np.asarray(goal, float), self.M, self.vehicle,
-                                      self.hitch_bound, self.steer_bound)
+                                      np.asarray(self.hitch_bounds), self.steer_bound)
         length = float(polyline_lengths(states)[-1])
         slots = np.zeros((self.K, 3))
         slots[:, 0:2] = 1.0e4
@@ -193,8 +203,8 @@ class MissionOptimizer:
 
     def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
               obstacles: np.ndarray) -> MissionTrajectory | None:
-        """The mission from ``start`` (4,) to ``goal`` (x, y, yaw) warm-started on ``route`` (K, 2)."""
-        M = self.M
+        """The mission from ``start`` (3 + N,) to ``goal`` (x, y, yaw) warm-started on ``route`` (K, 2)."""
+        M, NX = self.M, self.nx
         start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles)
         lx, ux = self._state_box(start)
         t_lo, t_hi, t_guess = self._travel(length)
@@ -228,12 +238,16 @@ class StagewiseMission(MissionOptimizer):
     a few obstacles at most."""
 
     solver = "fatrop"
-    NZ = NX + 3
     SCREEN_ROUNDS = 3
     """Solves of one route at most: the first, and re-solves after a screened-out obstacle came too close."""
 
+    @property
+    def NZ(self) -> int:
+        """Size of a stage state: the vehicle's, the previous steering, the travel, the slack."""
+        return self.nx + 3
+
     def _build(self, steer_weight: float) -> None:
-        s, veh, M, K, NZ = self.settings, self.vehicle, self.M, self.K, self.NZ
+        s, veh, M, K, NZ, NX = self.settings, self.vehicle, self.M, self.K, self.NZ, self.nx
         self.J = J = min(K, STAGE_OBSTACLES)
         f = rates_casadi(veh)
         p_start, p_goal, p_dir = ca.SX.sym("start", NX), ca.SX.sym("goal", 3), ca.SX.sym("dir")
@@ -314,8 +328,8 @@ class StagewiseMission(MissionOptimizer):
 
     def clearances(self, z: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
         """(K, M+1): per obstacle slot and stage, the clearance of the closest covering circle less the
-        route margin (>= 0 where the margin holds), for the stage states ``z`` (M+1, NZ) or (M+1, NX)."""
-        rows = np.asarray(self._every(z[:, :NX].T, obstacles.T))
+        route margin (>= 0 where the margin holds), for the stage states ``z`` (M+1, NZ) or (M+1, 3 + N)."""
+        rows = np.asarray(self._every(z[:, :self.nx].T, obstacles.T))
         return rows.reshape(self._circles, self.K, self.M + 1).min(axis=0)
 
     def _stage_obstacles(self, clearances: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
@@ -331,7 +345,7 @@ class StagewiseMission(MissionOptimizer):
         checked against every slot, and solved again from itself, each stage with the slots nearest to
         it, while one that was left out violates the margin (at most :attr:`SCREEN_ROUNDS` solves;
         None when the last still does)."""
-        M = self.M
+        M, NX = self.M, self.nx
         start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles)
         lbw, ubw = self._bounds(start, length)
         z0 = np.column_stack([states, np.concatenate([[0.0], steer]), np.full(M + 1, self._travel(length)[2]),
@@ -362,6 +376,12 @@ class StagewiseMission(MissionOptimizer):
             return MissionTrajectory(z[:, :NX], z[1:, NX], float(z[0, NX + 1]), iterations,
                                      float(np.max(z[:, NX + 2])), solves)
         return None
+
+
+def route_hitch_bounds(settings, vehicle: VehicleParams, fraction: float = HITCH_FRACTION) -> tuple[float, ...]:
+    """The bound on each |hitch| [rad] a route keeps, front to back: ``fraction`` of each limit
+    (:func:`nmpc_planner.ocp.hitch_limits`) less ``hitch_margin``."""
+    return tuple(fraction * (limit - settings.hitch_margin) for limit in hitch_limits(settings, vehicle))
 
 
 ROUTE_SOLVERS = {"ipopt": MissionOptimizer, "fatrop": StagewiseMission}

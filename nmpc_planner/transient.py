@@ -30,7 +30,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from nmpc_planner.model import discretize, rates_casadi, steady_hitch, wrap_angle
+from nmpc_planner.model import discretize, rates_casadi, steady_chain, steady_hitch, wrap_angle
 from nmpc_planner.path import ReferencePath, hitch_and_steer, polyline_lengths, speed_ratio
 from tt_common.vehicle import VehicleParams
 
@@ -52,7 +52,7 @@ class TransientError(RuntimeError):
 
 @dataclasses.dataclass
 class Transient:
-    """A planned transient: ``states`` (K+1, 4) and ``steer`` (K,) at the planner's ``dt``."""
+    """A planned transient: ``states`` (K+1, 3 + N) and ``steer`` (K,) at the planner's ``dt``."""
 
     error: float
     """``e*``: the smallest max path error over the planned stages [m]."""
@@ -79,30 +79,42 @@ class Transient:
 @dataclasses.dataclass(frozen=True)
 class Limits:
     """What the transient may use: the planner's ``dt``, the speed driven, the steering and
-    steering-rate limits and the hitch limit."""
+    steering-rate limits and the hitch limit (one for every hitch, or one per hitch front to back)."""
 
     dt: float
     speed: float
     steering_max: float
     steer_rate_max: float
-    hitch_max: float
+    hitch_max: float | tuple[float, ...]
+
+    def hitch_bounds(self, n: int) -> np.ndarray:
+        """(n,) the limit on each of ``n`` hitches [rad]."""
+        return np.broadcast_to(np.asarray(self.hitch_max, float), (n,)).copy()
 
 
 def steady_hitches(path: ReferencePath, vehicle: VehicleParams, direction: int,
                    hitch_max: float | None = None) -> np.ndarray:
-    """(K,) hitch along ``path`` [rad] (:func:`nmpc_planner.path.hitch_and_steer`)."""
+    """(K,) hitch along ``path`` [rad], (K, N) with N trailers (:func:`nmpc_planner.path.hitch_and_steer`)."""
     return hitch_and_steer(path, vehicle, direction, hitch_max)[0]
 
 
 def steady_offset(path: ReferencePath, vehicle: VehicleParams, direction: int, state: np.ndarray,
                   hint: int | None = None) -> tuple[float, float, float]:
     """How far ``state`` is from the path's steady state at its nearest point:
-    ``(distance [m], |yaw error| [rad], |hitch error| [rad])``."""
+    ``(distance [m], |yaw error| [rad], |hitch error| [rad])``, the largest of the hitches' errors with
+    N trailers."""
     i = path.nearest(state[:2], hint)
     distance = float(np.hypot(*(path.points[i] - state[:2])))
     yaw = path.heading[i] + (0.0 if direction > 0 else math.pi)
-    hitch = float(path.hitch[i]) if path.hitch is not None else steady_hitch(direction * float(path.curvature[i]), vehicle)
-    return distance, abs(float(wrap_angle(state[2] - yaw))), abs(float(state[3] - hitch))
+    hitch = path.hitch[i] if path.hitch is not None else _steady(direction * float(path.curvature[i]), vehicle)
+    return distance, abs(float(wrap_angle(state[2] - yaw))), float(np.max(np.abs(state[3:] - hitch)))
+
+
+def _steady(curvature: float, vehicle: VehicleParams) -> float | np.ndarray:
+    """The steady hitch of ``curvature`` (one trailer), or the chain's (N,) hitches."""
+    if vehicle.n_trailers == 1:
+        return steady_hitch(curvature, vehicle)
+    return steady_chain(curvature, vehicle)[0]
 
 
 def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.ndarray, direction: int,
@@ -117,11 +129,12 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
     metre driven, so a bound that did hold it there would not bound every controller). A number: the
     steering now, of a vehicle already driving; the first steering is within one step's rate of it."""
     t0 = time.perf_counter()
-    start = np.asarray(start, float).reshape(4)
+    nx, n = vehicle.state_size, vehicle.n_trailers
+    start = np.asarray(start, float).reshape(nx)
     F = discretize(rates_casadi(vehicle), limits.dt, "rk4", 4)
     v = (1.0 if direction >= 0 else -1.0) * limits.speed
     opti = ca.Opti()
-    X = opti.variable(4, steps + 1)
+    X = opti.variable(nx, steps + 1)
     steer = opti.variable(1, steps)
     e = opti.variable()
     opti.subject_to(X[:, 0] == start)
@@ -131,8 +144,10 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
         rate = limits.steer_rate_max * limits.dt
         if k or steer0 is not None:
             opti.subject_to(opti.bounded(-rate, steer[k] - (steer[k - 1] if k else steer0), rate))
+    bounds = limits.hitch_bounds(n)
     for k in range(steps + 1):
-        opti.subject_to(opti.bounded(-limits.hitch_max, X[3, k], limits.hitch_max))
+        for i, bound in enumerate(bounds):
+            opti.subject_to(opti.bounded(-bound, X[3 + i, k], bound))
     if path.circle is not None:
         cx, cy, radius = path.circle
         dist = [ca.sqrt((X[0, k] - cx) ** 2 + (X[1, k] - cy) ** 2) - radius for k in range(steps + 1)]
@@ -141,8 +156,8 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
         squared = [d ** 2 for d in dist]
         sign = 1.0 if path.curvature[0] > 0 else -1.0
         heading_end = ca.atan2(X[1, -1] - cy, X[0, -1] - cx) + sign * math.pi / 2.0
-        hitch_end = steady_hitch(direction * float(path.curvature[0]), vehicle)
-        opti.set_initial(X, np.tile(start.reshape(4, 1), (1, steps + 1)))
+        hitch_end = _steady(direction * float(path.curvature[0]), vehicle)
+        opti.set_initial(X, np.tile(start.reshape(nx, 1), (1, steps + 1)))
     else:
         # a cubic B-spline of arc length through the dense points (the polyline the metrics use has
         # kinks at every point, on which IPOPT cycles; the two differ by the sagitta of a segment)
@@ -154,9 +169,10 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
         squared = [(X[0, k] - px(sigma[k])) ** 2 + (X[1, k] - py(sigma[k])) ** 2 for k in range(steps + 1)]
         for d2 in squared:
             opti.subject_to(d2 <= e ** 2)
-        hitches = steady_hitches(path, vehicle, direction)
+        hitches = steady_hitches(path, vehicle, direction).reshape(len(path.s), n)
         heading_end = ca.interpolant("path_heading", "bspline", [path.s], np.unwrap(path.heading))(sigma[-1])
-        hitch_end = ca.interpolant("path_hitch", "bspline", [path.s], hitches)(sigma[-1])
+        hitch_end = ca.vertcat(*[ca.interpolant(f"path_hitch{i}", "bspline", [path.s], hitches[:, i])(sigma[-1])
+                                 for i in range(n)])
         # initial guess: on the path from the start's nearest point on, at full speed
         s0 = float(path.s[path.nearest(start[:2], start_index)])
         guess = np.minimum(path.length, s0 + abs(v) * limits.dt * np.arange(steps + 1))
@@ -164,7 +180,7 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
         yaw = np.unwrap(path.heading[idx] + (0.0 if v > 0 else np.pi))
         yaw += float(start[2]) - yaw[0] + float(wrap_angle(yaw[0] - start[2]))
         opti.set_initial(sigma, guess.reshape(1, -1))
-        opti.set_initial(X, np.vstack([path.points[idx, 0], path.points[idx, 1], yaw, hitches[idx]]))
+        opti.set_initial(X, np.vstack([path.points[idx, 0], path.points[idx, 1], yaw, hitches[idx].T]))
     opti.minimize(e)
     opti.set_initial(e, 1.0)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "max_iter": 3000})
@@ -183,7 +199,8 @@ def plan(path: ReferencePath, vehicle: VehicleParams, limits: Limits, start: np.
         rate = ca.sumsqr(steer[1:] - steer[:-1])
         # and it ends in the path's steady state, where the path tracked after it begins
         yaw_end = X[2, -1] - heading_end - (0.0 if direction >= 0 else math.pi)
-        terminal = squared[-1] + (X[3, -1] - hitch_end) ** 2 + 2.0 * (1.0 - ca.cos(yaw_end))
+        hitch_gap = (X[3, -1] - hitch_end) ** 2 if n == 1 else ca.sumsqr(X[3:, -1] - hitch_end)
+        terminal = squared[-1] + hitch_gap + 2.0 * (1.0 - ca.cos(yaw_end))
         opti.minimize(ca.sum1(ca.vertcat(*squared)) + rate + TERMINAL_WEIGHT * terminal)
         try:
             sol = opti.solve()
@@ -228,9 +245,10 @@ def join(path: ReferencePath, vehicle: VehicleParams, direction: int, transient:
 def change_ahead(path: ReferencePath, hitch: np.ndarray, index: int, lookahead: float, after: float = 0.0) -> bool:
     """True when the path's hitch changes by more than :data:`OFF_STEADY` between arc length
     ``max(s[index], after)`` and ``s[index] + lookahead``: a curvature change (an S-bend, a corner, the
-    crossing of a figure eight) whose transient is worth planning. ``hitch``: per path point (steady)."""
+    crossing of a figure eight) whose transient is worth planning. ``hitch``: per path point (steady),
+    (K,) or (K, N): the change of any hitch."""
     here = float(path.s[index])
     if max(here, after) >= here + lookahead:
         return False
     window = hitch[path.index_at(max(here, after)):path.index_at(here + lookahead) + 1]
-    return window.size > 1 and float(np.ptp(window)) > OFF_STEADY[2]
+    return len(window) > 1 and float(np.max(np.ptp(window, axis=0))) > OFF_STEADY[2]

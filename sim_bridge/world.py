@@ -22,7 +22,7 @@ from tt_common.movers import circles_at
 from tt_common.vehicle import VehicleParams
 from sim_bridge.geometry import OBSTACLE_HEIGHT, Cylinder, World, cast_rays
 from sim_bridge.lidar import Lidar, LidarConfig
-from sim_bridge.urdf_gen import BodyParams, vehicle_urdf
+from tt_common.urdf_gen import BodyParams, vehicle_urdf
 
 VEHICLE_GROUP = 4
 """Collision group of the vehicle's links; lidar rays are cast with a mask that skips it."""

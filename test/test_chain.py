@@ -2,6 +2,7 @@
 an independent integration of the same vehicle, its steady turn, the settings that describe it, and a
 two-trailer mission reversing along a path within every hitch limit."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -172,13 +173,7 @@ def test_bad_trailer_lists_are_refused_naming_the_key():
         parse_scenario(scenario, base_dir=ROOT)
 
 
-def test_what_drives_one_trailer_only_is_refused_for_two():
-    goal = Mission(goal=Goal(20.0, 0.0, 0.0))
-    start = np.zeros(5)
-    with pytest.raises(ConfigError, match="planner.route_optimize: the route to a goal pose is optimised for one"):
-        LocalPlanner(TWO, NmpcSettings(transient_plan=False, horizon=10), goal, start)
-    with pytest.raises(ConfigError, match="planner.transient_plan: transients are planned for one trailer"):
-        LocalPlanner(TWO, NmpcSettings(route_optimize=False, horizon=10), goal, start)
+def test_acados_is_refused_for_two_trailers():
     with pytest.raises(ConfigError, match="planner.solver: acados drives one trailer"):
         make_solver(NmpcSettings(solver="acados", horizon=10), TWO)
 
@@ -196,9 +191,108 @@ def test_two_trailers_reverse_along_the_circle_within_every_hitch_limit():
     assert states.shape[1] == 5 and np.all(np.diff(states[:, 0])[:20] < 0)    # reversing: the trailer leads
 
 
+def test_the_optimised_route_of_two_trailers_ends_on_the_goal_pose_with_every_hitch_within_its_bound():
+    """The whole-mission trajectory for N trailers: from rest, reversing past an obstacle to a goal pose
+    turned 0.6 rad, it ends on the goal, every hitch stays within its route bound, its steering
+    replayed open loop on the model lands where it says, and the body circles clear the obstacle."""
+    from nmpc_planner.maneuver import coarse_route
+    from nmpc_planner.trajopt import RouteRefiner, route_hitch_bounds
+    settings = NmpcSettings(hitch_max=0.8, extra_hitch_max=(0.7,), transient_plan=False,
+                            x_range=(-70.0, 10.0), y_range=(-30.0, 30.0)).validate()
+    start, goal = np.zeros(5), np.array([-45.0, 12.0, 0.6])
+    obstacles = np.array([[-22.0, 2.0, 3.0]])
+    route = coarse_route(settings, TWO, start, goal, -1, obstacles)
+    for solver in ("fatrop", "ipopt"):
+        refiner = RouteRefiner(dataclasses.replace(settings, route_solver=solver), TWO)
+        traj = refiner.refine(start, goal, -1, route, obstacles, fallback=False)
+        assert traj is not None, refiner.last
+        X = traj.states
+        assert X.shape[1] == 5 and np.allclose(X[0], start) and np.allclose(X[-1, :3], goal, atol=1e-5)
+        bounds = route_hitch_bounds(settings, TWO)
+        assert bounds == pytest.approx((0.97 * 0.8, 0.97 * 0.7))
+        assert np.all(np.abs(X[:, 3:]) <= np.array(bounds) + 1e-6)
+        assert np.abs(X[:, 4]).max() > 0.5 * bounds[1]          # the turn loads the second hitch
+        x = start.copy()
+        f = model.rates_casadi(TWO)
+        h = traj.travel / len(traj.steer)
+        for d in traj.steer:
+            x = np.asarray(model.rk4_step(f, x, np.array([-1.0, d]), h)).ravel()
+        assert np.allclose(x, X[-1], atol=1e-4)
+        assert traj.max_slack < 1e-3
+        centres = body_circle_centres(X.T, TWO, circle_list(TWO, 3, 3), np)
+        gap = min(float(np.min(np.hypot(cx - obstacles[0, 0], cy - obstacles[0, 1]) - r - obstacles[0, 2]))
+                  for cx, cy, r in centres)
+        assert gap >= settings.safety_margin - 1e-3
+
+
+def test_a_two_trailer_chain_folded_at_its_rear_hitch_is_pulled_straight_before_it_reverses():
+    """A reversing start with hitch 2 folded to 1.0 rad: pulled back only within its limit, the chain
+    cannot reverse (hitch 2 keeps growing until hitch 1 has changed sign) and no trajectory to the goal
+    exists; the recovery pulls it nearly straight, then the optimised route takes it to the goal."""
+    from nmpc_planner.planner import RECOVERY_EXIT_CHAIN
+    scenario = load_scenario(ROOT / "config/scenarios/two_trailers_jackknife_hitch2.yaml")
+    assert scenario.settings.route_optimize and scenario.start[4] == 1.0
+    metrics, log = run_closed_loop(scenario)
+    assert metrics["outcome"] == "goal" and metrics["recoveries"] == 1, metrics
+    assert metrics["route_optimizations"] >= 1 and metrics["route_optimization_failures"] == 0
+    assert metrics["max_abs_hitch_after_start_rad"] <= 0.8
+    states, controls = np.array(log.state), np.array(log.control)
+    first_reverse = int(np.argmax(controls[:, 0] < -1e-3))
+    assert first_reverse > 0 and np.all(np.abs(states[first_reverse, 3:]) < RECOVERY_EXIT_CHAIN * 0.8 + 0.02)
+
+
+def test_a_two_trailer_transient_reverses_onto_the_circle_at_its_bound():
+    """Reversing onto the circle with both hitches straight (the steady ones are -0.46 / -0.55 rad): the
+    bound (the least max path error of any controller, the whole chain within its limits) is solved for
+    two trailers, and the planner, planning that transient and tracking it, stays within 10 % of it."""
+    from evaluation.bound import min_max_path_error
+    from evaluation.transient_table import within
+    scenario = load_scenario(ROOT / "config/scenarios/two_trailers_transient_backward_circle.yaml")
+    assert scenario.settings.transient_plan and np.all(scenario.start[3:] == 0.0)
+    bound = min_max_path_error(scenario)
+    assert bound.whole and 0.2 < bound.error_m < 1.0, bound
+    metrics, log = run_closed_loop(scenario)
+    assert metrics["outcome"] == "goal" and metrics["transients_planned"] >= 1, metrics
+    assert within(metrics["path_max_error_m"], bound.error_m), (metrics["path_max_error_m"], bound.error_m)
+    assert all(h <= lim + 1e-3 for h, lim in zip(metrics["max_abs_hitch_per_trailer_rad"], metrics["hitch_limits_rad"]))
+
+
+def test_an_s_bend_too_sharp_for_two_trailers_is_found_and_its_bound_solved_for_the_chain():
+    """An S-bend of two 7 m arcs: across the switch the chain's steady hitches change sign faster than
+    the wheels (hitch 1) and the hitch ahead at its limit (hitch 2) turn them; the stretch is found,
+    its transients bound is solved for the whole chain, and planner.path_error_max refuses the path
+    below that bound and accepts it above. Gentler 12 m arcs ask nothing."""
+    from nmpc_planner.feasibility import InfeasibleMission, change_bounds, curvature_changes, path_change_limits
+    from nmpc_planner.path import ReferencePath
+
+    def s_bend(radius):
+        left, right = np.linspace(-math.pi / 2, 0.0, 60), np.linspace(math.pi, math.pi / 2, 60)
+        return ReferencePath.from_waypoints(np.vstack([
+            np.column_stack([np.linspace(-20.0, 0.0, 40), np.full(40, -radius)])[:-1],
+            np.column_stack([radius * np.cos(left), radius * np.sin(left)])[:-1],
+            np.column_stack([2 * radius + radius * np.cos(right), radius * np.sin(right)])[:-1],
+            np.column_stack([np.linspace(2 * radius, 2 * radius + 20.0, 40), np.full(40, radius)])]), 3000)
+
+    rates = model.hitch_rate_per_metre(np.array([[0.2, 0.1], [-0.1, 0.3]]), 0.3, TWO, 1)
+    for row, hitch in zip(rates, ([0.2, 0.1], [-0.1, 0.3])):
+        x_dot = model.rates_numpy(np.array([0.0, 0.0, 0.0, *hitch]), np.array([1.0, 0.3]), TWO)
+        assert row == pytest.approx(x_dot[3:] / math.hypot(x_dot[0], x_dot[1]))
+    sc = load_scenario(ROOT / "config/scenarios/two_trailers_backward_circle.yaml")
+    settings = dataclasses.replace(sc.settings, x_range=(-40.0, 60.0), y_range=(-30.0, 30.0)).validate()
+    path = s_bend(7.0)
+    (a, b, ratio), = curvature_changes(TWO, settings, path, 1)
+    assert a < 20.0 + 3.5 * math.pi < b and ratio > 1.0             # around the switch
+    (_, _, _, bound), = change_bounds(TWO, settings, path, 1)
+    assert isinstance(bound, float) and 0.05 < bound < 2.0, bound
+    with pytest.raises(InfeasibleMission, match="the transients bound there is"):
+        path_change_limits(TWO, dataclasses.replace(settings, path_error_max=0.5 * bound), path, 1)
+    assert path_change_limits(TWO, dataclasses.replace(settings, path_error_max=1.05 * bound), path, 1) == []
+    assert curvature_changes(TWO, settings, s_bend(12.0), 1) == []
+
+
 def test_the_urdf_has_one_hitch_joint_and_a_pair_of_wheels_per_trailer():
     import xml.etree.ElementTree as ET
-    from sim_bridge.urdf_gen import vehicle_urdf
+    from tt_common.urdf_gen import vehicle_urdf
     robot = ET.fromstring(vehicle_urdf(THREE))
     joints = {j.get("name"): j for j in robot.findall("joint")}
     hitches = [n for n in joints if n.startswith("hitch_joint")]
@@ -272,10 +366,10 @@ def test_a_two_trailer_full_stack_mission_reverses_past_the_obstacles_it_perceiv
 
 def test_route_lead_in_ends_the_coarse_route_on_a_straight():
     """planner.route_lead_in: without the straight the last turn of the coarse route ends on the goal and
-    a 14 m chain cannot settle on it (2-trailer random fields stalled a few metres past the goal)."""
-    import dataclasses
+    a 14 m chain tracking it cannot settle on it (2-trailer random fields on the coarse route stalled a
+    few metres past the goal)."""
     from nmpc_planner.maneuver import coarse_route
-    lead = 1.0 + 5.0                              # trailer 2's hitch offset and length, as the preset sets it
+    lead = 1.0 + 5.0                              # trailer 2's hitch offset and length
     settings = NmpcSettings(hitch_max=0.8, route_optimize=False, transient_plan=False, route_lead_in=lead)
     goal = np.array([60.0, 20.0, 0.5, 0.0])
     route = coarse_route(settings, TWO, np.zeros(5), goal, 1, np.array([[30.0, 8.0, 3.0]]))
@@ -291,14 +385,15 @@ def test_route_lead_in_ends_the_coarse_route_on_a_straight():
 
 
 def test_hpipm_s_own_iteration_cap_fails_a_long_horizon_s_first_qp_and_rti_qp_max_iter_lifts_it():
-    """Two trailers reversing from rest with 100 steps: hpipm's own cap leaves the first QP unsolved
-    (the mission ends solver_failure at once); the preset's rti_qp_max_iter 50 solves it."""
-    import dataclasses
+    """Two trailers reversing from rest with 100 steps on the coarse route (what a re-plan falls back on):
+    hpipm's own cap leaves the first QP unsolved (the mission ends solver_failure at once); the preset's
+    rti_qp_max_iter 50 solves it."""
     sc = load_scenario(ROOT / "config/scenarios/two_trailers_backward_obstacles.yaml")
     assert sc.settings.rti_qp_max_iter == 50
     statuses = {}
     for cap in (0, 50):
-        settings = dataclasses.replace(sc.settings, horizon_distance=20.0, rti_qp_max_iter=cap).validate()
+        settings = dataclasses.replace(sc.settings, horizon_distance=20.0, rti_qp_max_iter=cap,
+                                       route_optimize=False).validate()
         _, log = run_closed_loop(dataclasses.replace(sc, settings=settings), max_steps=3)
         statuses[cap] = log.status
     assert all(s.startswith("rti:qp_failed (hpipm") for s in statuses[0]), statuses

@@ -61,5 +61,5 @@ def test_a_field_for_another_vehicle_is_the_same_field_scaled_and_takes_the_pres
         [(round(o["x"] * 2.5, 2), round(o["radius"] * 2.5, 2)) for o in plain["obstacles"]]
     assert scaled["goal"]["x"] == 2.5 * GOAL_X and scaled["vehicle_params"] == "two_trailers"
     sc = parse_scenario(scaled, base_dir=ROOT)
-    assert sc.vehicle.n_trailers == 2 and sc.settings.solver == "rti" and not sc.settings.route_optimize
-    assert sc.settings.horizon_distance == 12.0 and sc.start.shape == (5,)
+    assert sc.vehicle.n_trailers == 2 and sc.settings.solver == "rti" and sc.settings.route_optimize
+    assert sc.settings.horizon_distance == 20.0 and sc.start.shape == (5,)

@@ -3,8 +3,9 @@ colcon build of the package (after sourcing its local_setup.bash), with the argu
 
 ``scripts/setup_launch.sh`` installs launch and launch_ros into ``build/launch/site`` and generates
 composition_interfaces into the venv (both cached). Where ../shared/vendor is not there (a bare
-clone), the tests skip and say why. The two simulated-stack runs (1-5 min each on 2 cores, a full stack
-beside the suite's others) are in ``make test-slow``; the vehicle stack's in ``make test``.
+clone), the tests skip and say why. The simulated-stack runs but the navigator's (1-5 min each on 2
+cores, a full stack beside the suite's others) are in ``make test-slow``; the vehicle stacks' and the
+navigator's in ``make test``.
 """
 
 from __future__ import annotations
@@ -211,6 +212,65 @@ def test_the_vehicle_stack_starts_and_says_what_it_waits_for(install, tmp_path):
     assert built and "N=40 stages of 0.4 s, control period 0.08 s" in built[0], built or text[-3000:]
     assert "less than the vehicle's length" not in text
     ended_cleanly(text, ("state_publisher",) + waiting)
+
+
+def test_the_vehicle_stack_takes_a_two_trailer_preset_whole(install, tmp_path):
+    """``vehicle_stack.launch.py vehicle_params:=<the two-trailer preset>``: state_publisher and the
+    localizer generate the URDF of the preset's vehicle (one link and hitch joint per trailer) and the
+    planner builds the preset's OCP (100 stages, rti), with no urdf_file given; Ctrl-C ends them cleanly."""
+    domain = domain_id()
+    log = tmp_path / "launch.log"
+    preset = install / PACKAGE / "share" / PACKAGE / "config" / "vehicles" / "two_trailers.yaml"
+    proc = launch(install, domain, log, "vehicle_stack.launch.py", f"vehicle_params:={preset}")
+    deadline = time.monotonic() + 120
+
+    def started() -> bool:
+        text = log.read_text()
+        return "NLP built" in text and "[state_publisher-" in text and "15 links" in text
+
+    try:
+        while time.monotonic() < deadline and proc.poll() is None and not started():
+            time.sleep(0.5)
+        assert proc.poll() is None, log.read_text()[-4000:]
+    finally:
+        text = interrupt(proc, log)
+    described = [line for line in text.splitlines() if line.startswith("[state_publisher-") and "links" in line]
+    assert described and "the URDF of vehicle.* (2 trailer(s)): 15 links" in described[0], described or text[-3000:]
+    assert "12 moving joints from joint_states" in described[0]
+    built = [line for line in text.splitlines() if line.startswith("[nmpc_planner-") and "NLP built" in line]
+    assert built and "N=100 stages of 0.2 s" in built[0], built or text[-3000:]
+    ended_cleanly(text, ("state_publisher", "ndt_localizer", "perception", "nmpc_planner"))
+
+
+@pytest.mark.slow
+def test_the_sim_stack_drives_the_two_trailer_preset_to_a_goal(install, tmp_path):
+    """``sim_stack.launch.py vehicle_params:=<the two-trailer preset> overrides:=goal.yaml``: the simulator
+    builds the preset's vehicle (the shipped start, the chain straight), RViz's robot model gets its URDF
+    with hitch_joint_2, and the planner drives the last trailer's axle 12 m down the lane to the goal."""
+    from std_msgs.msg import String
+    from tt_common.ros.qos import LATCHED
+    domain = domain_id()
+    preset = install / PACKAGE / "share" / PACKAGE / "config" / "vehicles" / "two_trailers.yaml"
+    overrides = tmp_path / "goal.yaml"
+    overrides.write_text(yaml.safe_dump({"/**/nmpc_planner": {"ros__parameters": {
+        "goal": [32.243, -2.0, 0.0], "direction": "forward"}}}))
+    log = tmp_path / "launch.log"
+    truth = GroundTruth(domain)
+    description = []
+    truth.probe.node.create_subscription(String, "/robot_description", lambda m: description.append(m.data), LATCHED)
+    proc = launch(install, domain, log, "sim_stack.launch.py", f"vehicle_params:={preset}", f"overrides:={overrides}")
+    try:
+        done = truth.probe.spin_until(lambda: truth.mission.startswith(("goal_reached", "failed", "rejected"))
+                                      or proc.poll() is not None, timeout=400)
+        assert done and truth.mission == "goal_reached", (truth.mission, log.read_text()[-4000:])
+        truth.probe.spin_for(0.5)
+    finally:
+        truth.probe.close()
+        text = interrupt(proc, log)
+    assert description and "hitch_joint_2" in description[0] and "trailer_link_2" in description[0]
+    _, gx, gy = truth.poses[-1]
+    assert math.hypot(gx - 32.243, gy + 2.0) < 0.35, truth.poses[-1]
+    ended_cleanly(text, SIM_NODES)
 
 
 def test_a_basic_navigator_drives_the_launched_stack_forward_then_backward(install, tmp_path):

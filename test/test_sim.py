@@ -11,7 +11,7 @@ from nmpc_planner.model import make_plant, steady_hitch
 from tt_common.vehicle import VehicleParams
 from sim_bridge.geometry import Box, Cylinder, World, cast_rays, load_world
 from sim_bridge.lidar import Lidar, LidarConfig, xyz
-from sim_bridge.urdf_gen import BodyParams, vehicle_urdf
+from tt_common.urdf_gen import BodyParams, vehicle_urdf
 from sim_bridge.world import SimWorld, ackermann_angles
 
 VEH = VehicleParams.load()

@@ -55,7 +55,7 @@ def test_trajectory_ends_on_the_goal_pose_within_the_limits(solved):
     np.testing.assert_allclose(X[0], sc.start, atol=1e-9)
     np.testing.assert_allclose(X[-1, :2], sc.goal.state[:2], atol=1e-6)
     assert abs(np.angle(np.exp(1j * (X[-1, 2] - sc.goal.yaw)))) < 1e-6
-    assert np.abs(X[:, 3]).max() <= opt.hitch_bound + 1e-6 < sc.settings.hitch_max
+    assert np.abs(X[:, 3]).max() <= opt.hitch_bounds[0] + 1e-6 < sc.settings.hitch_max
     assert np.abs(traj.steer).max() <= opt.steer_bound + 1e-6
     (x0, x1), (y0, y1) = sc.settings.x_range, sc.settings.y_range
     assert x0 - 1e-6 <= X[:, 0].min() and X[:, 0].max() <= x1 + 1e-6

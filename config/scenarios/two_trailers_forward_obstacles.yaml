@@ -2,13 +2,10 @@ name: two_trailers_forward_obstacles
 description: >
   The paper's forward obstacle mission (Table 1) for a tractor with two trailers
   (config/vehicles/two_trailers.yaml), its field scaled by two: from (0, 0) facing +x to (80, 80) facing -y
-  through five obstacles of 10 m diameter, on the coarse route (its turns at the chain's tightest
-  steady turn; the route optimisation is for one trailer only). No straight before the goal: its 90 deg
-  turn into the goal by the box's edge leaves no room for one (with the preset's 6 m it stalls 7.5 m off).
+  through five obstacles of 10 m diameter, on the optimised route (every hitch within its bound).
 vehicle_params: two_trailers
 direction: forward
 limits: {x_range: [-10.0, 90.0], y_range: [-10.0, 90.0]}
-planner: {route_optimize: false, route_lead_in: 0.0}
 start: {x: 0.0, y: 0.0, yaw: 0.0, hitch: 0.0}
 goal: {x: 80.0, y: 80.0, yaw: -1.5707963267948966, hitch: 0.0, tolerance: 0.2, yaw_tolerance: 0.1}
 obstacles:

@@ -1,8 +1,7 @@
 # Preset: a tractor with two trailers (tractor wheelbase 2.5 m; trailer 1: 5 m, hitched 0.5 m behind the
 # tractor's rear axle; trailer 2: 5 m, hitched 1 m behind trailer 1's axle), with the planner tuned for it.
-# The state's pose is trailer 2's axle. tt-bringup runs it through the full stack; under ros2 launch,
-# state_publisher and ndt_localizer also need its URDF (urdf_file:=, written by tt-urdf --vehicle <this file>).
-# Goal poses are driven on the coarse route (the route optimisation is for one trailer only).
+# The state's pose is trailer 2's axle. tt-bringup and ros2 launch (vehicle_params:=) run it through the
+# full stack; every node takes the vehicle from this file, the URDF generated from it.
 # Measured: docs/results/trailers.md (make trailers).
 /**:
   ros__parameters:
@@ -28,7 +27,6 @@
       steer_rate_max: 0.5
       accel_max: 0.5
       hitch_max: 0.8
-      transient_plan: false    # planned for one trailer only
+      transient_horizon: 30.0  # [s] a planned transient's stages: 30 m, two chain lengths (60 s: 5 times the solve time)
       solver: rti              # real-time iterations (hpipm)
-      rti_qp_max_iter: 50      # hpipm's own cap fails the first QP from rest at 100 steps
-      route_lead_in: 6.0       # the coarse route arrives on a straight: trailer 2's hitch offset + length
+      rti_qp_max_iter: 50      # hpipm's own cap fails the first QP from rest at 100 steps on a coarse route

@@ -39,6 +39,7 @@ from perception.ndt import THREADS_DOC, NdtConfig, NdtMatcher, load_map, se2, se
 from tt_common.ros.lifecycle import ManagedNode
 from tt_common.ros.node import ParamError, declare, run_node
 from tt_common.ros.params import declare_vehicle
+from tt_common.urdf_gen import vehicle_urdf
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.lockstep import ScanDone
 from tt_common.ros.watch import InputWatch
@@ -95,13 +96,12 @@ class NdtLocalizer(ManagedNode):
         if len(covariance) != 6 or not all(math.isfinite(v) and v > 0 for v in covariance):
             raise ParamError(f"parameter 'pose_covariance': expected 6 positive variances, got {list(covariance)}")
         self.covariance = np.diag(np.asarray(covariance, dtype=float)).ravel()   # row-major 6 x 6
-        urdf_file = d("urdf_file", "", "the vehicle's URDF (frames); empty = the package's urdf/tractor_trailer.urdf")
-        urdf_path = urdf_file or str(package_share("urdf", "tractor_trailer.urdf"))
+        urdf_file = d("urdf_file", "", "the vehicle's URDF (frames); empty = generated from the vehicle.* parameters")
         try:
-            self.tree = RobotTree(open(urdf_path).read())
+            self.tree = RobotTree(open(urdf_file).read() if urdf_file else vehicle_urdf(self.vehicle))
             self.tree.between(self.base_frame, self.lidar_frame, {})
         except (OSError, ValueError, KeyError) as exc:
-            raise ParamError(f"parameter 'urdf_file': {urdf_path}: {exc}") from None
+            raise ParamError(f"parameter 'urdf_file': {urdf_file or 'the URDF of vehicle.*'}: {exc}") from None
         self.lidar_height = d("lidar_height", -1.0, "lidar height for the initial pose; < 0 = vehicle config",
                               low=-1.0, high=10.0)
         if self.lidar_height < 0:

@@ -1,7 +1,8 @@
 """The ``state_publisher`` node: the URDF and ``joint_states`` -> ``/tf``, ``/tf_static``.
 
 What ``robot_state_publisher`` does, in Python (the C++ package is not on PyPI): reads the URDF
-(``urdf_file``, default the package's ``urdf/tractor_trailer.urdf``), publishes it latched on
+(``urdf_file``; empty, the default: generated from its ``vehicle.*`` parameters, the same file the
+simulator loads, with one link and hitch joint per trailer), publishes it latched on
 ``robot_description`` (RViz's RobotModel reads it), the fixed joints once on ``/tf_static``
 (``velodyne``, ``imu_link``) and, for every ``joint_states`` message, the moving joints named in
 it on ``/tf`` at the message's stamp (hitch -> ``trailer_link``, steering, wheels). A message
@@ -19,10 +20,11 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from tt_common.frames import RobotTree
-from tt_common.resources import package_share
 from tt_common.ros.conversions import seconds_of, transform_msg
 from tt_common.ros.diagnostics import OK, WARN, Diagnostics
 from tt_common.ros.node import LeanNode, ParamError, declare, run_node
+from tt_common.ros.params import declare_vehicle
+from tt_common.urdf_gen import vehicle_urdf
 from tt_common.ros.qos import LATCHED
 
 
@@ -30,13 +32,17 @@ class StatePublisher(LeanNode):
     def __init__(self, args: Sequence[str] | None = None, context=None):
         super().__init__("state_publisher", context=context)
         d = lambda *a, **k: declare(self, *a, **k, read_only=True)  # noqa: E731
-        urdf_file = d("urdf_file", "", "the vehicle's URDF; empty = the package's urdf/tractor_trailer.urdf")
+        urdf_file = d("urdf_file", "", "the vehicle's URDF; empty = generated from the vehicle.* parameters")
         self.prefix = d("frame_prefix", "", "prepended to every link name (several vehicles in one tree)")
-        path = Path(urdf_file) if urdf_file else package_share("urdf", "tractor_trailer.urdf")
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise ParamError(f"parameter 'urdf_file': cannot read {str(path)!r}: {exc.strerror}") from None
+        vehicle = declare_vehicle(self)
+        source = urdf_file or f"the URDF of vehicle.* ({vehicle.n_trailers} trailer(s))"
+        if urdf_file:
+            try:
+                text = Path(urdf_file).read_text()
+            except OSError as exc:
+                raise ParamError(f"parameter 'urdf_file': cannot read {urdf_file!r}: {exc.strerror}") from None
+        else:
+            text = vehicle_urdf(vehicle)
         try:
             self.tree = RobotTree(text)
         except ValueError as exc:
@@ -55,7 +61,7 @@ class StatePublisher(LeanNode):
         self.create_subscription(JointState, "joint_states", self._on_joints, 50)
         self.diagnostics = Diagnostics(self, "frames", "urdf")
         self.published = self.rejected = 0
-        self.get_logger().info(f"{path}: {len(self.tree.links)} links, {len(static.transforms)} fixed joints on "
+        self.get_logger().info(f"{source}: {len(self.tree.links)} links, {len(static.transforms)} fixed joints on "
                                f"/tf_static, {len(self.moving)} moving joints from joint_states")
 
     def _on_joints(self, msg: JointState) -> None:

@@ -58,7 +58,8 @@ class SimBridge(LeanNode):
         vehicle = declare_vehicle(self)
         world_name = d("world", "yard", "the world: a name under config/worlds/ or a world YAML path")
         start = d("start", [0.0, 0.0, 0.0, 0.0], "start pose of the trailer axle [x, y, yaw, hitch] in the map "
-                  "frame [m, m, rad, rad]; with N trailers the last one's axle and N hitch angles, front to back")
+                  "frame [m, m, rad, rad]; with N trailers the last one's axle and up to N hitch angles, front to "
+                  "back (the hitches not given straight)")
         obstacles = d("obstacles", Parameter.Type.DOUBLE_ARRAY, "obstacle cylinders added to the world, flat "
                       "[x1, y1, radius1, x2, ...] [m]; unset = none")
         movers_text = d("moving_obstacles", "", "moving obstacle cylinders, YAML or JSON text: a list of "
@@ -70,11 +71,12 @@ class SimBridge(LeanNode):
         self.odom_frame = d("odom_frame", "odom", "frame of the wheel odometry (REP 105)")
         self.base_frame = d("base_frame", "base_link", "the tractor's rear-axle frame, child of odom_frame")
         self.publish_tf = d("publish_tf", True, "publish odom -> base_link on /tf")
-        if (len(start) != vehicle.state_size or not all(math.isfinite(v) for v in start)
+        if (not 3 <= len(start) <= vehicle.state_size or not all(math.isfinite(v) for v in start)
                 or any(abs(h) >= math.pi / 2 for h in start[3:])):
-            hitches = "hitch" if vehicle.n_trailers == 1 else f"{vehicle.n_trailers} hitches"
+            hitches = "hitch" if vehicle.n_trailers == 1 else f"up to {vehicle.n_trailers} hitches"
             raise ParamError(f"parameter 'start': expected finite [x, y, yaw, {hitches}] with |hitch| < pi/2, got "
                              f"{list(start)}")
+        start = list(start) + [0.0] * (vehicle.state_size - len(start))
         obstacles = obstacle_triples(obstacles)
         try:
             movers = parse_movers_text(movers_text, "parameter 'moving_obstacles'")
