@@ -34,7 +34,6 @@ from nmpc_planner import transient
 from nmpc_planner.mission import Goal, Mission, direction_name
 from nmpc_planner.trajopt import RouteRefiner
 from tt_common.movers import COLUMNS, as_rows
-from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
 MAX_CONSECUTIVE_FAILURES = 5
