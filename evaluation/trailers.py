@@ -51,6 +51,12 @@ def _ms(stats: dict, key: str) -> str:
     return "-" if stats.get(key) is None else f"{stats[key]:.1f}"
 
 
+def _error(m: dict) -> str:
+    """A mission's error in words: its path error max (a path mission), else its final error."""
+    return (f"path max {cm(m['path_max_error_m'])} cm" if m["path_max_error_m"] is not None
+            else f"final {cm(m['final_position_error_m'])} cm")
+
+
 def run(out: Path | None = None, horizons=HORIZONS) -> tuple[list[dict], dict[float, list[dict]]]:
     """``(rows as shipped, {horizon: rows})``."""
     rows, by_horizon = [], {h: [] for h in horizons}
@@ -95,9 +101,7 @@ def weights_table(table: dict[str, list[dict]], shipped: dict[str, dict]) -> str
     def cell(m: dict) -> str:
         if not m["success"]:
             return f"**{m['outcome']}**"
-        err = (f"path max {cm(m['path_max_error_m'])} cm" if m["path_max_error_m"] is not None
-               else f"final {cm(m['final_position_error_m'])} cm")
-        return f"{err}, hitch {m['max_abs_hitch_after_start_rad']:.2f}"
+        return f"{_error(m)}, hitch {m['max_abs_hitch_after_start_rad']:.2f}"
     head = " | ".join(f"{key} x{factor:g}" for key, factor in WEIGHTS)
     lines = [f"| mission | as shipped | {head} |", "|---|---|" + "---|" * len(WEIGHTS)]
     for name, rows in table.items():
@@ -146,9 +150,7 @@ def horizon_table(by_horizon: dict[float, list[dict]]) -> str:
         cells = []
         for h in horizons:
             m = by_horizon[h][i]
-            err = (f"path max {cm(m['path_max_error_m'])} cm" if m["path_max_error_m"] is not None
-                   else f"final {cm(m['final_position_error_m'])} cm")
-            cells.append(f"{m['outcome']}, {err}" if m["success"] else f"**{m['outcome']}**")
+            cells.append(f"{m['outcome']}, {_error(m)}" if m["success"] else f"**{m['outcome']}**")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     succeeded = {h: sum(m["success"] for m in by_horizon[h]) for h in horizons}
     lines.append("| succeed | " + " | ".join(f"{succeeded[h]}/{len(by_horizon[h])}" for h in horizons) + " |")

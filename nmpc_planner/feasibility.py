@@ -22,7 +22,7 @@ from nmpc_planner import transient
 from nmpc_planner.mission import Mission
 from nmpc_planner.model import hitch_rate_per_metre
 from nmpc_planner.path import ReferencePath, hitch_and_steer
-from nmpc_planner.ocp import NmpcSettings, hitch_limits
+from nmpc_planner.ocp import NmpcSettings, hitch_bounds, hitch_limits
 from tt_common.errors import ConfigError
 from tt_common.vehicle import VehicleParams
 
@@ -153,8 +153,8 @@ def curvature_changes(vehicle: VehicleParams, settings: NmpcSettings, path: Refe
     i, ahead = i[keep], ahead[keep]
     if not len(i):
         return []
-    demand = (hitch[ahead] - hitch[i]) / (path.s[ahead] - path.s[i])[:, None] if hitch.ndim == 2 else \
-        (hitch[ahead] - hitch[i]) / (path.s[ahead] - path.s[i])
+    ds = path.s[ahead] - path.s[i]
+    demand = (hitch[ahead] - hitch[i]) / (ds[:, None] if hitch.ndim == 2 else ds)
     middle = 0.5 * (hitch[i] + hitch[ahead])
     up = hitch_rate_per_metre(middle, settings.steering_max, vehicle, direction)
     down = hitch_rate_per_metre(middle, -settings.steering_max, vehicle, direction)
@@ -188,9 +188,8 @@ def change_bounds(vehicle: VehicleParams, settings: NmpcSettings, path: Referenc
     path's steady state two vehicle lengths before the stretch, over it and as far again after it;
     the :class:`~nmpc_planner.transient.TransientError` where it could not be solved."""
     s = settings
-    bounds = tuple(limit - s.hitch_margin for limit in hitch_limits(s, vehicle))
     limits = transient.Limits(BOUND_COARSEN * s.dt, s.speed_max, s.steering_max, s.steer_rate_max,
-                              bounds[0] if vehicle.n_trailers == 1 else bounds)
+                              hitch_bounds(s, vehicle))
     lead = 2.0 * (vehicle.tractor_wheelbase + vehicle.trailer_length + abs(vehicle.hitch_offset)
                   + sum(t.length + abs(t.hitch_offset) for t in vehicle.trailers[1:]))
     hitch = transient.steady_hitches(path, vehicle, direction)

@@ -36,7 +36,7 @@ import numpy as np
 
 from nmpc_planner.dubins import dubins_paths
 from nmpc_planner.feasibility import straight, vehicle_clearance
-from nmpc_planner.model import chain_curvature, steady_curvature
+from nmpc_planner.model import chain_curvature
 from nmpc_planner.ocp import circle_list, hitch_limits, obstacle_clearances
 from nmpc_planner.path import polyline_lengths
 from nmpc_planner.mission import direction_name
@@ -107,10 +107,7 @@ class Maneuver:
 def turn_radius(settings, vehicle: VehicleParams) -> float:
     """The last trailer axle's tightest steady turn [m] at the hitch bounds the route optimisation keeps
     (every hitch within its own, :func:`nmpc_planner.trajopt.route_hitch_bounds`)."""
-    bounds = route_hitch_bounds(settings, vehicle)
-    if vehicle.n_trailers == 1:
-        return 1.0 / steady_curvature(bounds[0], vehicle)
-    return 1.0 / chain_curvature(bounds, vehicle)
+    return 1.0 / chain_curvature(route_hitch_bounds(settings, vehicle), vehicle)
 
 
 def coarse_route(settings, vehicle: VehicleParams, start: np.ndarray, goal: np.ndarray, direction: int,
@@ -120,8 +117,7 @@ def coarse_route(settings, vehicle: VehicleParams, start: np.ndarray, goal: np.n
     (``bounded``) or anywhere."""
     s = settings
     # tightest steady turn of the trailer at the hitch limit (every hitch at its own), with 3 % to spare
-    kappa = (steady_curvature(s.hitch_max, vehicle) if vehicle.n_trailers == 1
-             else chain_curvature(hitch_limits(s, vehicle), vehicle))
+    kappa = chain_curvature(hitch_limits(s, vehicle), vehicle)
     # the narrowest passage the trailer axle may take: half the body width plus the safety margin
     return mission_route(start, goal, direction, obstacles, s.route_clearance, 1.03 / kappa,
                          bounds=(s.x_range, s.y_range) if bounded else None,

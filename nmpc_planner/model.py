@@ -169,7 +169,9 @@ def steady_chain(curvature: float, vehicle: VehicleParams) -> tuple[np.ndarray, 
 def chain_curvature(hitch_limits, vehicle: VehicleParams) -> float:
     """The tightest steady turn [1/m] of the last trailer's axle at which every hitch of the chain stays
     within its limit of ``hitch_limits`` (front to back; found by bisection on :func:`steady_chain`).
-    For one trailer it is :func:`steady_curvature` at that limit."""
+    For one trailer it is :func:`steady_curvature` at that limit, in closed form."""
+    if vehicle.n_trailers == 1:
+        return steady_curvature(hitch_limits[0], vehicle)
     lo, hi = 0.0, 1.0 / min(t.length for t in vehicle.trailers)
     for _ in range(60):
         mid = 0.5 * (lo + hi)

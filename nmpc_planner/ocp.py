@@ -443,6 +443,12 @@ def hitch_limits(settings: "OcpSettings", vehicle: VehicleParams) -> tuple[float
     return (settings.hitch_max,) + (tuple(given) or (settings.hitch_max,) * extra)
 
 
+def hitch_bounds(settings: "OcpSettings", vehicle: VehicleParams) -> tuple[float, ...]:
+    """What the OCP keeps each |hitch| within [rad], front to back: its limit (:func:`hitch_limits`) less
+    ``hitch_margin``."""
+    return tuple(limit - settings.hitch_margin for limit in hitch_limits(settings, vehicle))
+
+
 def capped_speed(settings: NmpcSettings, cap: float, speed_now: float, k: int) -> float:
     """The largest |speed| of stage ``k`` under a speed cap: the cap, or ``|speed_now|`` less k + 1
     steps of the acceleration limit when that is more (a cap below the speed driven is reached by
@@ -523,7 +529,7 @@ class ControlBackend(abc.ABC):
         """The covering circles ``(body, offset, radius)`` used in the obstacle constraints."""
         self.nx = vehicle.state_size
         """Length of the state, 3 + N trailers."""
-        self.hitch_bounds = tuple(limit - s.hitch_margin for limit in hitch_limits(s, vehicle))
+        self.hitch_bounds = hitch_bounds(s, vehicle)
         """What the OCP keeps each |hitch| within [rad], front to back."""
         self._F = discretize(rates_casadi(vehicle), s.dt, s.integrator, s.integrator_substeps)
         self._predicted: np.ndarray | None = None

@@ -26,7 +26,7 @@ import numpy as np
 
 from nmpc_planner.model import wrap_angle
 from nmpc_planner.backend import make_solver
-from nmpc_planner.ocp import ControlBackend, NmpcSettings, SolveResult, hitch_limits, obstacle_clearances
+from nmpc_planner.ocp import ControlBackend, NmpcSettings, SolveResult, hitch_bounds, hitch_limits, obstacle_clearances
 from nmpc_planner.path import PathTracker, ReferencePath
 from nmpc_planner.maneuver import Maneuver, Segment, coarse_route, plan_maneuver
 from nmpc_planner.route import NoRouteError
@@ -244,9 +244,7 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
     if steer0 is None and all(o <= lim for o, lim in zip(offset, transient.OFF_STEADY)):
         return path, None
     s = settings
-    bounds = tuple(limit - s.hitch_margin for limit in hitch_limits(s, vehicle))
-    limits = transient.Limits(s.dt, s.speed_max, s.steering_max, s.steer_rate_max,
-                              bounds[0] if vehicle.n_trailers == 1 else bounds)
+    limits = transient.Limits(s.dt, s.speed_max, s.steering_max, s.steer_rate_max, hitch_bounds(s, vehicle))
     nearest = path.nearest(start[:2], index)
     steps = transient.steps_for(path, limits, nearest, s.transient_horizon)
     if steps < 10:

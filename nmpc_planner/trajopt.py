@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from nmpc_planner.model import rates_casadi, rk4_step, steady_chain, steady_hitch, steady_steer
-from nmpc_planner.ocp import circle_list, hitch_limits, obstacle_clearances
+from nmpc_planner.ocp import circle_list, hitch_bounds, obstacle_clearances
 from nmpc_planner.path import polyline_lengths, resample_polyline, unwrap_to
 from tt_common.vehicle import VehicleParams
 
@@ -379,9 +379,9 @@ class StagewiseMission(MissionOptimizer):
 
 
 def route_hitch_bounds(settings, vehicle: VehicleParams, fraction: float = HITCH_FRACTION) -> tuple[float, ...]:
-    """The bound on each |hitch| [rad] a route keeps, front to back: ``fraction`` of each limit
-    (:func:`nmpc_planner.ocp.hitch_limits`) less ``hitch_margin``."""
-    return tuple(fraction * (limit - settings.hitch_margin) for limit in hitch_limits(settings, vehicle))
+    """The bound on each |hitch| [rad] a route keeps, front to back: ``fraction`` of the OCP's
+    (:func:`nmpc_planner.ocp.hitch_bounds`)."""
+    return tuple(fraction * bound for bound in hitch_bounds(settings, vehicle))
 
 
 ROUTE_SOLVERS = {"ipopt": MissionOptimizer, "fatrop": StagewiseMission}
