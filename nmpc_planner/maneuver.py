@@ -1,27 +1,22 @@
 """Point-to-point manoeuvres: a kinematically feasible trajectory to the goal pose, in one or more
 segments, planned before the vehicle moves.
 
-A goal pose (trailer axle position and heading) is reached by tracking a whole-mission trajectory
-(:class:`nmpc_planner.trajopt.RouteRefiner`) that ends on it with the hitch within its bound. What
-makes that optimisation converge is its initial guess; a segment tries, in order:
+A ``direction: auto`` mission starts with the manoeuvre search (:func:`nmpc_planner.lattice.search`);
+a ``forward`` or ``backward`` one first tries the local guesses of one segment (:func:`plan_segment`:
+the coarse route and Dubins paths, refined) and searches when none converges. The search is a hybrid A*
+over the vehicle's whole state, forward and in reverse (``direction: auto``: with any
+number of changes of direction), that finds a route when one exists at its resolution, or refuses the
+goal with :class:`nmpc_planner.route.NoRouteError` and the reason. Its route is cut at its cusps into
+segments, and each segment is refined by the whole-mission trajectory optimisation
+(:class:`nmpc_planner.trajopt.RouteRefiner`), warm-started on the search's own states: from the
+previous segment's end (the start for the first) to the segment's end pose, the goal pose for the
+last. A segment whose optimisation does not converge within its margin is driven as the search found
+it, with the search's clearances. The tracker drives the segments one after the other and stops at
+each cusp; there the next segment is refined anew from where the vehicle stopped, on the segment it
+had (:func:`plan_maneuver` with ``guess``).
 
-1. the coarse visibility-graph route around the obstacles (:func:`coarse_route`, with departure and
-   arrival arcs), when there are obstacles (when the obstacles leave no passage at all, whatever the
-   position box, the mission is refused at once);
-2. the Dubins paths (:mod:`nmpc_planner.dubins`) of the trailer axle in its direction of travel,
-   with arcs of :data:`RADIUS_FACTORS` times the trailer's tightest steady turn, those inside the
-   position box and clear of the obstacles first, shortest first; they exist for any heading change
-   and any distance, which the route does not cover (a goal beside the start, a half turn);
-3. without obstacles, the coarse route last.
-
-The first trajectory that keeps its margin is taken. ``direction: auto`` (``Mission.cusps``) tries
-the direction :func:`nmpc_planner.mission.resolve_direction` picks, then the other one, then two
-segments with a change of direction (a cusp): the vehicle drives to a pose off the goal
-(:data:`CUSP_DISTANCES`, :data:`CUSP_TURNS`), stops there, and drives in the other direction into the
-goal (a bay beside the start is reached by pulling forward past it and reversing in). All of that is
-done twice: first with the Dubins guesses that stay near the position box (:data:`NEAR_BOX`), then
-with the others. When nothing converges (:data:`MAX_SOLVES`) the mission is refused with
-:class:`nmpc_planner.route.NoRouteError` and the reason, before the vehicle moves.
+:func:`coarse_route` (a visibility graph around the obstacles) remains the fallback of a re-plan on
+the way when no trajectory is found (the vehicle keeps going).
 
 Pure Python: no rclpy.
 """
@@ -34,12 +29,12 @@ import time
 
 import numpy as np
 
+from nmpc_planner import lattice
 from nmpc_planner.dubins import dubins_paths
-from nmpc_planner.feasibility import straight, vehicle_clearance
+from nmpc_planner.lattice import SearchResult, SearchSegment
 from nmpc_planner.model import chain_curvature
 from nmpc_planner.ocp import circle_list, hitch_limits, obstacle_clearances
 from nmpc_planner.path import polyline_lengths
-from nmpc_planner.mission import direction_name
 from nmpc_planner.route import NoRouteError, mission_route
 from nmpc_planner.trajopt import ROUTE_MARGIN, MissionTrajectory, RouteRefiner, route_hitch_bounds
 from tt_common.vehicle import VehicleParams
@@ -60,16 +55,6 @@ SLACK_ACCEPTED = ROUTE_MARGIN
 """A trajectory is taken when it needs at most this much of its obstacle margin [m]: the route keeps
 :data:`nmpc_planner.trajopt.ROUTE_MARGIN` beyond the safety margin, so the body still clears every
 obstacle by the safety margin that the NMPC holds."""
-CUSP_DISTANCES = (1.0, 1.5, 2.5)
-"""A cusp lies this many vehicle lengths (trailer axle to the tractor's front) off the goal."""
-CUSP_TURNS = (0.0, 0.5, -0.5)
-"""... on the goal's heading line (0), or on a chord of an arc that turns this much [rad] into the goal."""
-CUSP_ATTEMPTS = 6
-"""Most cusp poses tried by one ``auto`` mission after both single directions failed."""
-MAX_SOLVES = 40
-"""Most trajectory optimisations of one manoeuvre (a bound on its planning time): a goal that none of
-them reaches is refused."""
-
 
 @dataclasses.dataclass
 class Segment:
@@ -81,7 +66,8 @@ class Segment:
     """Pose ``(x, y, yaw)`` of the trailer axle where the segment ends [m, m, rad]."""
     trajectory: MissionTrajectory
     guess: str
-    """The initial guess the trajectory converged from (``route``, ``dubins LSL x1.3``, ``straight``)."""
+    """Where the trajectory came from: ``search, refined`` (the search's route, optimised) or
+    ``search`` (as the search found it)."""
 
 
 @dataclasses.dataclass
@@ -93,6 +79,8 @@ class Maneuver:
     """Trajectory optimisations run (converged or not)."""
     time_s: float
     """Wall time of the planning [s]."""
+    search: SearchResult | None = None
+    """The search's result (None: a segment refined on one planned before)."""
 
     @property
     def cusps(self) -> int:
@@ -219,74 +207,79 @@ def plan_segment(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, dir
     return best, solves
 
 
-def cusp_poses(settings, vehicle: VehicleParams, goal: np.ndarray, final_direction: int,
-               obstacles: np.ndarray) -> list[np.ndarray]:
-    """Poses ``(x, y, yaw)`` from which the last segment drives into the goal in ``final_direction``:
-    on the goal's heading line, or turned by :data:`CUSP_TURNS` (on the chord of that arc), inside the
-    box and the vehicle there clear of the obstacles by the safety margin; nearest first."""
-    length = vehicle.chain_length + vehicle.tractor_wheelbase + vehicle.tractor_front_overhang
-    out = []
-    for k in CUSP_DISTANCES:
-        for turn in CUSP_TURNS:
-            chord = goal[2] + 0.5 * turn
-            pose = np.array([goal[0] - final_direction * k * length * math.cos(chord),
-                             goal[1] - final_direction * k * length * math.sin(chord), goal[2] + turn])
-            if _inside(pose[None, :2], settings, 1.0) and vehicle_clearance(
-                    vehicle, straight(pose, vehicle), obstacles) >= settings.safety_margin:
-                out.append(pose)
-    return out
+def _search_trajectory(part: SearchSegment, start: np.ndarray) -> MissionTrajectory:
+    """A search segment as a trajectory (no optimisation: its clearances are the search's), beginning at
+    ``start``, where the segment before ended (a refined segment may end a cusp with another hitch
+    than the search's; the vehicle stops there and the segment is refined again from where it is)."""
+    states = part.states.copy()
+    states[0] = start
+    return MissionTrajectory(states, part.steer.copy(), part.travel, 0, 0.0)
 
 
-def _ranked_cusps(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray,
-                  obstacles: np.ndarray) -> list[tuple[int, np.ndarray]]:
-    """``(final direction, cusp pose)`` of every cusp (reversing into the goal and driving into it),
-    cheapest first: by the shortest Dubins path to the cusp that stays inside the box plus the last
-    leg's length (a cusp with no such path last)."""
+def refine_segment(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, direction: int,
+                   states: np.ndarray, steer: np.ndarray, travel: float, obstacles: np.ndarray
+                   ) -> MissionTrajectory | None:
+    """The optimised trajectory from ``start`` to ``goal`` (x, y, yaw) warm-started on ``states``
+    (K, 3 + N) with ``steer`` (K - 1,) and ``travel`` [m], or None when it does not converge within
+    its margin (:data:`SLACK_ACCEPTED`, or a little more than the start itself needs)."""
     settings, vehicle = refiner.settings, refiner.vehicle
-    ranked = []
-    for final in (-1, 1):
-        for pose in cusp_poses(settings, vehicle, goal, final, obstacles):
-            guesses = dubins_guesses(settings, vehicle, start, pose, -final, obstacles)
-            fits = [float(polyline_lengths(pts)[-1]) for _, pts in guesses
-                    if _inside(pts, settings) and _clear(pts, obstacles, 0.5 * vehicle.width)]
-            cost = min(fits, default=math.inf) + float(np.hypot(*(pose[:2] - goal[:2])))
-            ranked.append((cost, final, pose))
-    ranked.sort(key=lambda item: item[0])
-    return [(final, pose) for _, final, pose in ranked]
+    accepted = max(SLACK_ACCEPTED, start_deficit(settings, vehicle, start, obstacles) + 0.05)
+    trajectory = refiner.refine(start, goal, direction, states[:, :2], obstacles, fallback=False,
+                                guess=(states, steer, travel))
+    if trajectory is None or trajectory.max_slack > accepted:
+        return None
+    return trajectory
 
 
 def plan_maneuver(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, direction: int, cusps: bool,
-                  obstacles: np.ndarray) -> Maneuver:
-    """The manoeuvre from ``start`` (x, y, yaw, hitch) to ``goal`` (x, y, yaw): one segment in
-    ``direction`` (+1, -1); with ``cusps`` (``direction: auto``) the other direction next and then two
-    segments with a cusp. Raises :class:`NoRouteError` naming what was tried when nothing converges."""
+                  obstacles: np.ndarray, guess: Segment | None = None) -> Maneuver:
+    """The manoeuvre from ``start`` (x, y, yaw, hitch...) to ``goal`` (x, y, yaw): the search's route in
+    ``direction`` (+1, -1; with ``cusps``, ``direction: auto``, both and any number of changes of
+    direction), each segment refined. ``guess``: a segment planned before (the next one at a cusp),
+    refined from ``start`` on its trajectory, or driven as it is, without a new search. Raises
+    :class:`NoRouteError` with the reason when the search finds no route."""
     t0 = time.perf_counter()
     start, goal = np.asarray(start, float), np.asarray(goal, float)[:3]
     obstacles = np.asarray(obstacles, float).reshape(-1, 3)
-    solves = 0
-    directions = (direction, -direction) if cusps else (direction,)
-    ranked = _ranked_cusps(refiner, start, goal, obstacles)[:CUSP_ATTEMPTS] if cusps else []
-    for near_box in (True, False):      # the guesses near the box first, then the others
-        for d in directions:
-            segment, n = plan_segment(refiner, start, goal, d, obstacles, near_box=near_box)
-            solves += n
+    settings, vehicle = refiner.settings, refiner.vehicle
+    if guess is not None:
+        old = guess.trajectory
+        trajectory = refine_segment(refiner, start, goal, guess.direction, old.states, old.steer, old.travel,
+                                    obstacles)
+        name = f"{guess.guess}, refined again" if trajectory is not None else guess.guess
+        return Maneuver([Segment(guess.direction, goal, trajectory or old, name)], 1, time.perf_counter() - t0)
+    if not cusps:       # one direction: the local guesses first, then the search
+        for near_box in (True, False):
+            try:
+                segment, n = plan_segment(refiner, start, goal, direction, obstacles, near_box=near_box)
+            except NoRouteError:
+                raise       # fenced in: no passage between the obstacles whatever the box
             if segment is not None:
-                return Maneuver([segment], solves, time.perf_counter() - t0)
-        for final, pose in ranked:
-            if solves >= MAX_SOLVES:
-                break
-            first, n = plan_segment(refiner, start, pose, -final, obstacles, near_box=near_box)
-            solves += n
-            if first is None:
-                continue
-            last, n = plan_segment(refiner, first.trajectory.states[-1], goal, final, obstacles, route_first=True)
-            solves += n
-            if last is not None:
-                return Maneuver([first, last], solves, time.perf_counter() - t0)
-    names = " or ".join(direction_name(d) for d in directions)
-    raise NoRouteError(
-        f"no feasible trajectory to the goal ({goal[0]:.2f}, {goal[1]:.2f}, yaw {goal[2]:.2f}) {names}"
-        + (f" or with a change of direction ({len(ranked)} cusp poses)" if cusps else "")
-        + f" inside the position box x {tuple(refiner.settings.x_range)}, y {tuple(refiner.settings.y_range)}"
-        f" with the hitch within {refiner.settings.hitch_max:.2f} rad: {solves} optimisations from "
-        f"curvature-bounded guesses did not converge (too close for the heading asked, or no room to turn)")
+                return Maneuver([segment], n, time.perf_counter() - t0)
+    directions = (direction, -direction) if cusps else (direction,)
+    found = lattice.search(vehicle, settings, start, goal, directions, obstacles)
+    segments: list[Segment] = []
+    solves, here = 0, start
+    for i, part in enumerate(found.segments):
+        last = i == len(found.segments) - 1
+        end = goal if last else part.states[-1, :3]
+        trajectory = refine_segment(refiner, here, end, part.direction, part.states, part.steer, part.travel,
+                                    obstacles)
+        solves += 1
+        if trajectory is None and segments and segments[-1].guess == "search, refined":
+            # the refined segment before may have ended at a hitch this one cannot reverse out of: both
+            # as the search found them, and this one refined from the search's own state at the cusp
+            prev = found.segments[i - 1]
+            segments[-1] = Segment(prev.direction, prev.states[-1, :3], _search_trajectory(prev, segments[-1]
+                                   .trajectory.states[0]), "search")
+            here = prev.states[-1]
+            trajectory = refine_segment(refiner, here, end, part.direction, part.states, part.steer, part.travel,
+                                        obstacles)
+            solves += 1
+        if trajectory is None:
+            segments.append(Segment(part.direction, part.states[-1, :3] if not last else goal,
+                                    _search_trajectory(part, here), "search"))
+        else:
+            segments.append(Segment(part.direction, end, trajectory, "search, refined"))
+        here = segments[-1].trajectory.states[-1]
+    return Maneuver(segments, solves, time.perf_counter() - t0, found)

@@ -75,6 +75,12 @@ def rates_numpy(state: np.ndarray, control: np.ndarray, vehicle: VehicleParams) 
     return np.array(_rates(state, control, vehicle, math.sin, math.cos, math.tan))
 
 
+def rates_arrays(state, control, vehicle: VehicleParams) -> list[np.ndarray]:
+    """Time derivatives of many states at once: ``state`` a sequence of 3 + N arrays (one per state
+    component), ``control`` ``(v, steer)`` arrays of the same shape; returns 3 + N arrays."""
+    return list(_rates(state, control, vehicle, np.sin, np.cos, np.tan))
+
+
 def rates_casadi(vehicle: VehicleParams) -> ca.Function:
     """CasADi function ``f(x[3 + N], u[2]) -> x_dot[3 + N]``."""
     x = ca.SX.sym("x", vehicle.state_size)

@@ -103,7 +103,9 @@ TRACKING_RANGES: dict[str, tuple[float, float]] = {
 }
 TRACKING_CHOICES: dict[str, tuple[str, ...]] = {"mode": ("preview", "lookahead")}
 ROUTE_RANGES: dict[str, tuple[float, float]] = {
-    "route_clearance": (0.05, 20.0), "route_lead_in": (0.0, 1000.0),
+    "route_clearance": (0.05, 20.0), "route_lead_in": (0.0, 1000.0), "search_time": (0.05, 600.0),
+    "search_resolution": (0.05, 10.0), "search_headings": (8, 720), "search_hitch_step": (0.01, 0.5),
+    "search_cusp_cost": (0.0, 1000.0), "search_reverse_cost": (1.0, 10.0),
 }
 ROUTE_CHOICES: dict[str, tuple[str, ...]] = {"route_solver": ("ipopt", "fatrop")}
 BACKEND_RANGES: dict[str, tuple[float, float]] = {
@@ -322,16 +324,32 @@ class RouteSettings:
 
     global_route: bool = True
     """Point-to-point missions track a kinematically feasible trajectory to the goal pose, planned
-    before the vehicle moves (nmpc_planner.maneuver; with ``direction: auto`` possibly with a change
-    of direction); false = the paper's goal-only reference."""
+    before the vehicle moves by the manoeuvre search (nmpc_planner.lattice; with ``direction: auto``
+    with as many changes of direction as the space needs) and refined (nmpc_planner.maneuver);
+    false = the paper's goal-only reference."""
     route_clearance: float = 2.0
     """Clearance of the coarse route from obstacle edges [m]."""
     route_lead_in: float = 0.0
     """The coarse route's last turn ends this far before the goal and a straight leads on to it [m]: room
     for a long chain of trailers to settle before it stops (0: the turn ends on the goal)."""
     route_optimize: bool = True
-    """The coarse route is refined by one whole-mission trajectory optimisation into a feasible
-    path that ends on the goal pose (nmpc_planner.trajopt); false = the coarse route as is."""
+    """Each segment of the search's route is refined by one whole-mission trajectory optimisation
+    that ends on its pose (nmpc_planner.trajopt; a segment it does not converge on is driven as the
+    search found it); false = the coarse visibility-graph route as is, no search."""
+    search_time: float = 4.0
+    """Wall-time budget of the manoeuvre search that starts every point-to-point mission [s]
+    (nmpc_planner.lattice): a goal it has not reached by then is refused (``no_route``, with the
+    reason)."""
+    search_resolution: float = 0.5
+    """Cell of the search's position grid [m]; a motion primitive drives the tractor three cells."""
+    search_headings: int = 72
+    """Heading bins of the search over a full turn."""
+    search_hitch_step: float = 0.1
+    """Spacing of the search's hitch bins [rad]; a primitive moves the first hitch by up to two."""
+    search_cusp_cost: float = 10.0
+    """Cost of a change of direction in the search [m of travel]: more, fewer cusps."""
+    search_reverse_cost: float = 1.5
+    """Reversing travel costs this many times forward travel in the search."""
     route_solver: str = "fatrop"
     """Solver of that optimisation: ``fatrop`` (the problem stated stage-wise for a Riccati interior
     point, each stage with its nearest obstacles, about ten times faster on long routes; IPOPT takes

@@ -271,8 +271,8 @@ def with_transient(settings: NmpcSettings, vehicle: VehicleParams, direction: in
 def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mission, start: np.ndarray,
                     path: ReferencePath | None,
                     obstacles: np.ndarray, refiner: RouteRefiner | None = None,
-                    steer0: float | None = None, path_index: int | None = None, strict: bool = True
-                    ) -> tuple[PathTracker | None, np.ndarray | None]:
+                    steer0: float | None = None, path_index: int | None = None, strict: bool = True,
+                    guess: Segment | None = None) -> tuple[PathTracker | None, np.ndarray | None]:
     """``(tracker, route)`` of a mission: the given path, or a trajectory from ``start`` to the goal
     pose (its points returned as the route), or ``(None, None)`` for the paper's goal-only reference
     (``planner.global_route`` false). ``steer0``, ``path_index``: plan a transient from ``start``
@@ -282,7 +282,8 @@ def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mis
     (``mission.cusps``: possibly more segments, found on ``tracker.maneuver``), optimised by
     ``refiner`` (``planner.route_optimize``); without a refiner, the coarse route as is. When no
     trajectory converges, :class:`NoRouteError` is raised (``strict``, a mission's first plan) or the
-    coarse route is tracked (a re-plan on the way, which keeps the vehicle going)."""
+    coarse route is tracked (a re-plan on the way, which keeps the vehicle going). ``guess``: the
+    segment planned before for this part (the next segment at a cusp), refined from ``start``."""
     s = settings
     route = None
     maneuver = None
@@ -294,7 +295,8 @@ def mission_tracker(settings: NmpcSettings, vehicle: VehicleParams, mission: Mis
         sign = mission.direction_sign()
         if refiner is not None and s.route_optimize:
             try:
-                maneuver = plan_maneuver(refiner, start, mission.goal.state[:3], sign, mission.cusps, obstacles)
+                maneuver = plan_maneuver(refiner, start, mission.goal.state[:3], sign, mission.cusps, obstacles,
+                                         guess=guess)
             except NoRouteError:
                 if strict:
                     raise
@@ -345,10 +347,13 @@ class RouteJob:
     route."""
     stall: bool = False
     """A stall's re-plan: when it raises :class:`NoRouteError` the mission has stalled."""
+    guess: Segment | None = None
+    """The segment planned before for this part of the manoeuvre (the next one at a cusp): refined from
+    ``start`` on its trajectory, or driven as it is, without a new search."""
 
     def run(self) -> tuple[PathTracker | None, np.ndarray | None]:
         return mission_tracker(self.settings, self.vehicle, self.mission, self.start, self.path, self.obstacles,
-                               self.refiner, self.steer0, self.path_index, strict=self.whole)
+                               self.refiner, self.steer0, self.path_index, strict=self.whole, guess=self.guess)
 
 
 class LocalPlanner:
@@ -575,10 +580,12 @@ class LocalPlanner:
     def _next_segment(self, state: np.ndarray) -> None:
         """At a cusp, stopped: the next segment, planned from here."""
         self.segment += 1
-        self.mission = self._segment_mission(self.segments.pop(0))
+        segment = self.segments.pop(0)
+        self.mission = self._segment_mission(segment)
         self.solver.reset()
         self._reset_stall()
         job = self._job(state, replan=False, reset=True)
+        job.guess = segment
         if self.defer_routes:
             self.deferred.append(job)
         else:

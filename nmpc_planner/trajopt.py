@@ -61,6 +61,23 @@ class MissionTrajectory:
     """NLP solves it took (the stage-wise problem solves again when a screened-out obstacle came too close)."""
 
 
+def resampled_guess(states: np.ndarray, steer: np.ndarray, start: np.ndarray, goal: np.ndarray, stages: int,
+                    hitch_bound, steer_bound: float) -> tuple[np.ndarray, np.ndarray]:
+    """States (M+1, 3 + N) and steering (M,) from a planned trajectory (the manoeuvre search's states
+    (K, 3 + N), evenly spaced in tractor travel, and steering (K - 1,)): resampled to the stages,
+    starting on ``start`` and ending on the goal's position and yaw."""
+    states, steer = np.asarray(states, float), np.asarray(steer, float)
+    k = np.linspace(0.0, len(states) - 1.0, stages + 1)
+    out = np.column_stack([np.interp(k, np.arange(len(states)), states[:, c]) for c in range(states.shape[1])])
+    u = np.interp(np.linspace(0.0, len(steer) - 1.0, stages), np.arange(len(steer)), steer)
+    bound = np.broadcast_to(np.asarray(hitch_bound, float), (states.shape[1] - 3,))
+    out[:, 3:] = np.clip(out[:, 3:], -bound, bound)
+    out[0] = start
+    out[-1, :2] = goal[:2]
+    out[-1, 2] = float(unwrap_to(goal[2], out[-2, 2]))
+    return out, np.clip(u, -steer_bound, steer_bound)
+
+
 def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np.ndarray, stages: int,
                   vehicle: VehicleParams, hitch_bound, steer_bound: float) -> tuple[np.ndarray, np.ndarray]:
     """States (M+1, 3 + N) and steering (M,) from the coarse route: tangent yaw, the steady hitches of
@@ -186,14 +203,20 @@ class MissionOptimizer:
         """Lower bound, upper bound and first guess [m] of the total travel of a coarse route of ``length``."""
         return max(0.5 * length, 0.5), 4.0 * length + 10.0, max(length, 0.5)
 
-    def _inputs(self, start, goal, direction: int, route, obstacles):
-        """``(start, states, steer, length, head, slots)``: the warm start from the coarse route, its
-        length, the parameters before the obstacles (start, goal, direction) and the obstacle slots
-        (K, 3) rows ``x, y, radius`` (slots beyond the given obstacles sit far away)."""
+    def _inputs(self, start, goal, direction: int, route, obstacles, guess=None):
+        """``(start, states, steer, length, head, slots)``: the warm start from the coarse route (or from
+        ``guess``, ``(states, steer, travel)`` of a planned trajectory), its length (the tractor
+        travel of a guess), the parameters before the obstacles (start, goal, direction) and the
+        obstacle slots (K, 3) rows ``x, y, radius`` (slots beyond the given obstacles sit far away)."""
         start = np.asarray(start, float)
-        states, steer = initial_guess(route, direction, start, np.asarray(goal, float), self.M, self.vehicle,
-                                      np.asarray(self.hitch_bounds), self.steer_bound)
-        length = float(polyline_lengths(states)[-1])
+        if guess is not None:
+            states, steer = resampled_guess(guess[0], guess[1], start, np.asarray(goal, float), self.M,
+                                            np.asarray(self.hitch_bounds), self.steer_bound)
+            length = max(float(guess[2]), float(polyline_lengths(states)[-1]))
+        else:
+            states, steer = initial_guess(route, direction, start, np.asarray(goal, float), self.M, self.vehicle,
+                                          np.asarray(self.hitch_bounds), self.steer_bound)
+            length = float(polyline_lengths(states)[-1])
         slots = np.zeros((self.K, 3))
         slots[:, 0:2] = 1.0e4
         obstacles = np.asarray(obstacles, float).reshape(-1, 3)[:self.K]
@@ -202,10 +225,11 @@ class MissionOptimizer:
         return start, states, steer, length, head, slots
 
     def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
-              obstacles: np.ndarray) -> MissionTrajectory | None:
-        """The mission from ``start`` (3 + N,) to ``goal`` (x, y, yaw) warm-started on ``route`` (K, 2)."""
+              obstacles: np.ndarray, guess=None) -> MissionTrajectory | None:
+        """The mission from ``start`` (3 + N,) to ``goal`` (x, y, yaw) warm-started on ``route`` (K, 2), or
+        on ``guess`` (see :meth:`_inputs`)."""
         M, NX = self.M, self.nx
-        start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles)
+        start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles, guess)
         lx, ux = self._state_box(start)
         t_lo, t_hi, t_guess = self._travel(length)
         lbw = np.concatenate([lx.ravel(), np.full(M, -self.steer_bound), np.zeros(M + 1), [t_lo]])
@@ -339,14 +363,14 @@ class StagewiseMission(MissionOptimizer):
         return obstacles[nearest.T].reshape(self.M, 3 * self.J).T
 
     def solve(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
-              obstacles: np.ndarray) -> MissionTrajectory | None:
+              obstacles: np.ndarray, guess=None) -> MissionTrajectory | None:
         """As :meth:`MissionOptimizer.solve`. Each stage holds the clearance rows of its
         :data:`STAGE_OBSTACLES` nearest slots only (nearest to the warm start); the solution is then
         checked against every slot, and solved again from itself, each stage with the slots nearest to
         it, while one that was left out violates the margin (at most :attr:`SCREEN_ROUNDS` solves;
         None when the last still does)."""
         M, NX = self.M, self.nx
-        start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles)
+        start, states, steer, length, head, slots = self._inputs(start, goal, direction, route, obstacles, guess)
         lbw, ubw = self._bounds(start, length)
         z0 = np.column_stack([states, np.concatenate([[0.0], steer]), np.full(M + 1, self._travel(length)[2]),
                               np.zeros(M + 1)])
@@ -447,21 +471,22 @@ class RouteRefiner:
         return time.perf_counter() - t0
 
     def refine(self, start: np.ndarray, goal: np.ndarray, direction: int, route: np.ndarray,
-               obstacles: np.ndarray, fallback: bool = True) -> MissionTrajectory | None:
+               obstacles: np.ndarray, fallback: bool = True, guess=None) -> MissionTrajectory | None:
         """The refined trajectory, or None. Thread-safe: one solve at a time (a planner node runs
         re-plans on a worker thread while a stall re-plan may come from the control thread).
-        ``fallback`` False: no IPOPT solve after a failed fatrop one (the caller has other guesses)."""
+        ``fallback`` False: no IPOPT solve after a failed fatrop one (the caller has other guesses).
+        ``guess``: ``(states, steer, travel)`` of a planned trajectory to start from instead of ``route``'s."""
         with self._lock:
             stages = stages_for(route)
             obstacles = nearest_to_route(obstacles, route, self.slots)
             self.attempts += 1
             t0 = time.perf_counter()
             solver = self.solver
-            trajectory = self._optimizer(stages).solve(start, goal, direction, route, obstacles)
+            trajectory = self._optimizer(stages).solve(start, goal, direction, route, obstacles, guess)
             if trajectory is None and self.solver != "ipopt" and fallback:
                 self.fallbacks += 1
                 solver = f"ipopt after {self.solver}"
-                trajectory = self._optimizer(stages, "ipopt").solve(start, goal, direction, route, obstacles)
+                trajectory = self._optimizer(stages, "ipopt").solve(start, goal, direction, route, obstacles, guess)
             self.solve_times.append(time.perf_counter() - t0)
             self.last = (f"{solver}: {stages} stages, travel {trajectory.travel:.1f} m, {trajectory.iterations} "
                          f"iterations" + (f" in {trajectory.solves} solves" if trajectory.solves > 1 else "") +

@@ -1,5 +1,5 @@
-"""Point-to-point manoeuvres: Dubins guesses, a trajectory to every reachable goal pose, cusps under
-``direction: auto``, refusals before moving, and missions that stop progressing."""
+"""Point-to-point manoeuvres: a trajectory to every reachable goal pose (the search's route, refined),
+cusps under ``direction: auto``, refusals before moving, and missions that stop progressing."""
 
 import math
 
@@ -8,6 +8,7 @@ import pytest
 
 from evaluation.closed_loop import run_closed_loop
 from evaluation.scenario import parse_scenario
+from evaluation.fields import field
 from nmpc_planner.dubins import dubins_paths
 from nmpc_planner.maneuver import plan_maneuver
 from nmpc_planner.route import NoRouteError
@@ -69,14 +70,18 @@ def test_sideways_and_reversed_headings_get_a_trajectory_to_the_pose(goal):
 def test_auto_plans_a_cusp_into_a_bay_beside_the_start():
     goal, box = BAY
     sc, m = _plan(mission(goal, "auto", box))
-    assert [s.direction for s in m.segments] == [1, -1]       # pull forward past it, reverse in
+    directions = [s.direction for s in m.segments]
+    assert directions[0] == 1 and directions[-1] == -1 and len(directions) >= 2   # pull forward past it, reverse in
     for seg in m.segments:
         states = seg.trajectory.states
         assert np.max(np.abs(states[:, 3])) < sc.settings.hitch_max
         assert np.all((states[:, 0] >= box[0] - 1e-6) & (states[:, 0] <= box[1] + 1e-6))
         assert np.all((states[:, 1] >= box[2] - 1e-6) & (states[:, 1] <= box[3] + 1e-6))
-    assert np.allclose(m.segments[0].trajectory.states[-1, :3], m.segments[0].goal, atol=1e-4)
-    assert np.allclose(m.segments[1].trajectory.states[0], m.segments[0].trajectory.states[-1])
+    for a, b in zip(m.segments, m.segments[1:]):
+        assert np.allclose(a.trajectory.states[-1, :3], a.goal, atol=1e-4)
+        assert np.allclose(b.trajectory.states[0], a.trajectory.states[-1])     # one continuous plan
+    end = m.segments[-1].trajectory.states[-1]
+    assert np.allclose(end[:2], goal[:2], atol=0.5) and abs(math.remainder(end[2] - goal[2], 2 * math.pi)) < 0.15
 
 
 def test_a_single_direction_refuses_the_bay_naming_the_box():
@@ -106,13 +111,22 @@ def test_a_cusp_mission_under_auto_stops_at_the_cusp_and_reverses_into_the_bay()
     sc = parse_scenario(mission(goal, "auto", box))
     m, log = run_closed_loop(sc)
     assert m["success"], m
-    assert m["segments"] == 2 and m["segment_directions"] == ["forward", "backward"] and m["segment_at_end"] == 2
+    directions = m["segment_directions"]
+    assert directions[0] == "forward" and directions[-1] == "backward" and m["segment_at_end"] == m["segments"]
     assert m["max_abs_hitch_rad"] <= sc.settings.hitch_max + 1e-3 and m["collisions"] == 0
+    _one_direction_per_segment(log, directions)
+
+
+def _one_direction_per_segment(log, directions):
+    """Each segment drives in its own direction only, and the vehicle stops at every cusp."""
     segment = np.array(log.segment)
     speeds = log.arrays()["control"][:, 0]
-    switch = int(np.argmax(segment == 1))
-    assert np.all(speeds[:switch] >= -1e-9) and np.all(speeds[switch:] <= 1e-9)   # one direction each
-    assert abs(speeds[switch - 1]) < 0.05                                        # stopped at the cusp
+    for k, name in enumerate(directions):
+        sel = speeds[segment == k]
+        assert len(sel) and (np.all(sel >= -0.05) if name == "forward" else np.all(sel <= 0.05)), (k, name)  # settling at a stop
+        if k:
+            switch = int(np.argmax(segment == k))
+            assert abs(speeds[switch - 1]) < 0.05                                # stopped at the cusp
 
 
 def test_a_mission_that_cannot_progress_ends_stalled_long_before_max_time():
@@ -128,7 +142,7 @@ def test_an_unreachable_heading_is_refused_before_moving():
     """A goal 4 m ahead facing sideways, in a 12 m wide lane: no room to turn onto that heading."""
     sc = parse_scenario(mission((4.0, 0.0, math.pi / 2), "forward", (-5.0, 12.0, -6.0, 6.0)))
     m, log = run_closed_loop(sc)
-    assert m["outcome"] == "no_route" and "no feasible trajectory to the goal" in m["no_route"]
+    assert m["outcome"] == "no_route" and "no manoeuvre exists to the goal" in m["no_route"]
     assert m["steps"] == 0 and len(log.state) == 1
 
 
@@ -152,3 +166,36 @@ def test_a_goal_sent_on_goal_pose_to_the_full_stack_is_reached_with_its_heading(
     assert "goal" not in params                   # the goal came on the topic, not as a parameter
     assert metrics["final_yaw_error_rad"] <= 0.1 and metrics["segment_directions"] == ["forward"]
     assert metrics["segments_driven"] == ["1/1 forward"] and metrics["collisions"] == 0
+
+
+LANE = ((0.0, 0.0, math.pi), (-15.0, 15.0, -6.0, 6.0))
+"""A turn in a lane: the goal is the start turned half round, the trailer axle kept in a 12 m wide lane
+(1.2 times the trailer's tightest turning diameter)."""
+
+
+def test_a_turn_in_a_lane_is_driven_with_several_cusps_and_stays_in_the_lane():
+    goal, box = LANE
+    sc = parse_scenario(mission(goal, "auto", box))
+    m, log = run_closed_loop(sc)
+    assert m["success"] and m["outcome"] == "goal", m
+    assert m["cusps"] >= 2 and m["collisions"] == 0 and m["max_abs_hitch_rad"] <= sc.settings.hitch_max + 1e-3
+    states = log.arrays()["state"]
+    assert np.all((states[:, 1] >= box[2] - 0.05) & (states[:, 1] <= box[3] + 0.05))
+    _one_direction_per_segment(log, m["segment_directions"])
+
+
+def test_a_bay_between_two_posts_is_docked_in_reverse():
+    posts = ((7.5, 8.0, 0.5), (12.5, 8.0, 0.5))     # 4 m between them for a 1 m wide trailer
+    # IPOPT, the shipped default: rti fails its first QPs reversing out of the cusp here (solver_failure)
+    sc = parse_scenario(mission((10.0, 8.0, -math.pi / 2), "auto", (0.0, 20.0, -4.0, 11.0), obstacles=posts,
+                                solver="ipopt"))
+    m, log = run_closed_loop(sc)
+    assert m["success"] and m["collisions"] == 0, m
+    assert m["segment_directions"][-1] == "backward" and m["cusps"] >= 1
+    _one_direction_per_segment(log, m["segment_directions"])
+
+
+def test_the_forward_obstacle_field_that_the_local_guesses_refused_is_reached():
+    sc = parse_scenario(field(141, "forward"))
+    m, _ = run_closed_loop(sc)
+    assert m["success"] and m["outcome"] == "goal" and m["collisions"] == 0, m
