@@ -44,8 +44,9 @@ import time
 import numpy as np
 
 from nmpc_planner.model import chain_curvature, rates_arrays
-from nmpc_planner.ocp import body_circle_centres, circle_list
+from nmpc_planner.ocp import body_circle_centres, circle_list, obstacle_clearances
 from nmpc_planner.route import NoRouteError
+from nmpc_planner.trajopt import route_hitch_bounds, route_steer_bound, route_steer_rate
 from tt_common.vehicle import VehicleParams
 
 HITCH_STEPS = 4
@@ -182,6 +183,7 @@ class PrimitiveTable:
         # to its nearest bin at the end)
         dirs = np.concatenate([dirs, [1.0, 1.0, -1.0, -1.0]])
         lock = np.concatenate([np.full(len(kt), np.nan), [self.steer_bound, -self.steer_bound] * 2])
+        locked = np.isfinite(lock)
         kt = np.concatenate([kt, np.zeros(4)])
         length = g.primitive_length
         n_sub = max(1, int(math.ceil(length / SUBSTEP)))
@@ -193,13 +195,12 @@ class PrimitiveTable:
         L, M, L1 = first.length, first.hitch_offset, veh.tractor_wheelbase
         state = [np.zeros(P), np.zeros(P), np.zeros(P)] + [np.full(P, h) for h in hitch]
         ok = np.ones(P, bool)
-        free = np.isfinite(lock)
         samples, steers = [np.column_stack(state)], []
         prev = None
         for i in range(n_sub):
             h1 = state[3]
             t = (dirs * rate + np.sin(h1) / L) / (1.0 + M * np.cos(h1) / L)
-            steer = np.where(free, lock, np.arctan(L1 * t))
+            steer = np.where(locked, lock, np.arctan(L1 * t))
             ok &= np.abs(steer) <= self.steer_bound + 1e-12
             if prev is not None:
                 ok &= np.abs(steer - prev) <= self.rate_per_m * ds + 1e-9
@@ -208,11 +209,11 @@ class PrimitiveTable:
             if (i + 1) % every == 0 or i == n_sub - 1:
                 samples.append(np.column_stack(state))
                 steers.append(steer)
-            ok &= ~free | (np.abs(state[3]) <= self.bounds[0] + 1e-9)
+            ok &= ~locked | (np.abs(state[3]) <= self.bounds[0] + 1e-9)
             if self.n > 1:
                 rear = np.column_stack(state[4:])
                 ok &= np.all(np.abs(rear) <= self.bounds[1:] + 1e-9, axis=1)
-        kt = np.where(free, np.clip(np.round(state[3] / g.hitch_step), -self.kmax[0], self.kmax[0]), kt)
+        kt = np.where(locked, np.clip(np.round(state[3] / g.hitch_step), -self.kmax[0], self.kmax[0]), kt)
         samples = np.stack(samples, axis=1)                     # (P, S, 3 + N)
         end_hitch = np.empty((P, self.n))
         end_hitch[:, 0] = kt * g.hitch_step
@@ -255,11 +256,9 @@ _TABLES: dict[tuple, PrimitiveTable] = {}
 
 
 def primitive_table(vehicle: VehicleParams, settings, grid: SearchGrid) -> PrimitiveTable:
-    """The cached :class:`PrimitiveTable` of this vehicle, grid and limits."""
-    from nmpc_planner.trajopt import RATE_FRACTION, route_hitch_bounds
+    """The cached :class:`PrimitiveTable` of this vehicle, grid and limits (the route optimisation's)."""
     bounds = route_hitch_bounds(settings, vehicle)
-    steer_bound = 0.9 * settings.steering_max
-    rate = RATE_FRACTION * settings.steer_rate_max / max(settings.speed_max, 1e-6)
+    steer_bound, rate = route_steer_bound(settings), route_steer_rate(settings)
     circles = circle_list(vehicle, settings.tractor_circles, settings.trailer_circles)
     key = (dataclasses.astuple(vehicle), grid.resolution, grid.headings, grid.hitch_step, grid.reverse_cost,
            bounds, steer_bound, rate, tuple(circles))
@@ -444,25 +443,21 @@ class _Heuristic:
 
 def goal_blocked(vehicle: VehicleParams, settings, table: PrimitiveTable, goal: np.ndarray,
                  obstacles: np.ndarray) -> str | None:
-    """Why no state at the goal pose is clear (every hitch combination's covering circles within the
-    margin of an obstacle), or None."""
+    """Why no state at the goal pose is clear (at every combination of hitch bins a covering circle
+    comes within the margin of an obstacle), or None. The reason names the obstacle that blocks the
+    hitches that come nearest to clear."""
     if not len(obstacles):
         return None
     margin = settings.safety_margin + SEARCH_MARGIN
-    worst = None
-    for code in range(int(np.prod(table.sizes))):
-        hitch = np.array(table.bins(code), float) * table.grid.hitch_step
-        state = np.concatenate([goal[:3], hitch])[:, None]
-        centres = body_circle_centres(state, vehicle, table.circles, lib=np)
-        cx = np.array([c[0][0] for c in centres])
-        cy = np.array([c[1][0] for c in centres])
-        d = np.hypot(cx[:, None] - obstacles[None, :, 0], cy[:, None] - obstacles[None, :, 1]) - obstacles[None, :, 2]
-        slack = d - table.radii[:, None] - margin
-        if np.min(slack) >= 0:
-            return None
-        k = int(np.argmin(np.min(slack, axis=0)))
-        worst = k
-    ob = obstacles[worst]
+    codes = range(int(np.prod(table.sizes)))
+    hitches = np.array([table.bins(c) for c in codes], float) * table.grid.hitch_step      # (H, N)
+    states = np.vstack([np.tile(goal[:3, None], (1, len(hitches))), hitches.T])          # (3 + N, H)
+    rows = obstacle_clearances(states, vehicle, table.circles, obstacles.T, margin)
+    slack = np.array(rows, float).reshape(len(table.circles), len(obstacles), len(hitches)).min(axis=0)
+    best = int(np.argmax(slack.min(axis=0)))          # the hitches nearest to clear
+    if slack[:, best].min() >= 0:
+        return None
+    ob = obstacles[int(np.argmin(slack[:, best]))]
     return (f"at the goal pose the vehicle's covering circles come within the safety margin "
             f"({settings.safety_margin:.2f} m + {SEARCH_MARGIN:.2f} m) of the obstacle at ({ob[0]:.2f}, {ob[1]:.2f}) "
             f"radius {ob[2]:.2f} m at every hitch angle")
@@ -488,10 +483,11 @@ def search(vehicle: VehicleParams, settings, start: np.ndarray, goal: np.ndarray
         raise NoRouteError(f"no manoeuvre to the goal ({goal[0]:.2f}, {goal[1]:.2f}, yaw {goal[2]:.2f}): {blocked}")
     margin = settings.safety_margin + SEARCH_MARGIN
     reach = vehicle.chain_length + vehicle.tractor_length + grid.primitive_length + 1.0
-    kappa = max(chain_curvature(table.bounds, vehicle),
-                max(math.tan(b) / t.length for b, t in zip(table.bounds[-1:], vehicle.trailers[-1:])))
+    steady = chain_curvature(table.bounds, vehicle)
+    # the last axle's tightest curvature: tan(hitch) / L at its bound (on-axle), the steady turn's at least
+    kappa = max(steady, math.tan(table.bounds[-1]) / vehicle.trailers[-1].length)
     heuristic = _Heuristic(goal, obstacles, (settings.x_range, settings.y_range), 0.5 * vehicle.width, kappa,
-                           cost_table(TABLE_CURVATURE_FACTOR * chain_curvature(table.bounds, vehicle), grid, tuple(directions)))
+                           cost_table(TABLE_CURVATURE_FACTOR * steady, grid, tuple(directions)))
     res, yaw_step = grid.resolution, 2.0 * math.pi / grid.headings
     goal_pos, goal_yaw = GOAL_POSITION_CELLS * res, GOAL_HEADING_BINS * yaw_step
     allowed = set(directions)
@@ -500,9 +496,7 @@ def search(vehicle: VehicleParams, settings, start: np.ndarray, goal: np.ndarray
     start_prims = table.build(start[3:])
     relax = margin
     if len(obstacles):
-        centres = body_circle_centres(start[:, None], vehicle, table.circles, lib=np)
-        d0 = min(float(np.min(np.hypot(cx[0] - obstacles[:, 0], cy[0] - obstacles[:, 1]) - obstacles[:, 2] - r))
-                 for cx, cy, r in centres)
+        d0 = float(np.min(np.array(obstacle_clearances(start, vehicle, table.circles, obstacles.T, 0.0), float)))
         relax = min(margin, d0 - 1e-6)
 
     # node arrays
@@ -526,7 +520,6 @@ def search(vehicle: VehicleParams, settings, start: np.ndarray, goal: np.ndarray
     best: dict[tuple, float] = {}
     closed: set[tuple] = set()
     expansions, counter, found = 0, 1, None
-    zero = np.zeros(64)
     out_of_time = False
     while openq:
         _, _, n = heapq.heappop(openq)
@@ -554,6 +547,7 @@ def search(vehicle: VehicleParams, settings, start: np.ndarray, goal: np.ndarray
         sx = x + c * P.samples[:, 1:, 0] - s * P.samples[:, 1:, 1]
         sy = y + s * P.samples[:, 1:, 0] + c * P.samples[:, 1:, 1]
         ok &= np.all((sx >= bx0) & (sx <= bx1) & (sy >= by0) & (sy <= by1), axis=1)
+        lack = np.zeros(len(ok))                        # cost of the margin each primitive lacks
         if len(obstacles) and ok.any():
             near = obstacles[np.hypot(obstacles[:, 0] - x, obstacles[:, 1] - y) - obstacles[:, 2] < reach]
             if len(near):
@@ -564,10 +558,6 @@ def search(vehicle: VehicleParams, settings, start: np.ndarray, goal: np.ndarray
                 clear = np.min(d.min(axis=2) - radii, axis=1)
                 ok &= clear >= min(0.0, need)
                 lack = np.maximum(0.0, need - clear) * MARGIN_COST
-            else:
-                lack = zero[:len(ok)]
-        else:
-            lack = zero[:len(ok)]
         for j in np.flatnonzero(ok):
             d = int(P.direction[j])
             ex, ey, eyaw = P.end[j]

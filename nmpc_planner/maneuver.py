@@ -3,10 +3,9 @@ segments, planned before the vehicle moves.
 
 A ``direction: auto`` mission starts with the manoeuvre search (:func:`nmpc_planner.lattice.search`);
 a ``forward`` or ``backward`` one first tries the local guesses of one segment (:func:`plan_segment`:
-the coarse route and Dubins paths, refined) and searches when none converges. The search is a hybrid A*
-over the vehicle's whole state, forward and in reverse (``direction: auto``: with any
-number of changes of direction), that finds a route when one exists at its resolution, or refuses the
-goal with :class:`nmpc_planner.route.NoRouteError` and the reason. Its route is cut at its cusps into
+the coarse route and Dubins paths, refined) and searches when none converges. The search is a hybrid
+A* over the vehicle's whole state, forward and in reverse (``direction: auto``: with any number of
+changes of direction), that finds a route when one exists at its resolution, or refuses the goal with :class:`nmpc_planner.route.NoRouteError` and the reason. Its route is cut at its cusps into
 segments, and each segment is refined by the whole-mission trajectory optimisation
 (:class:`nmpc_planner.trajopt.RouteRefiner`), warm-started on the search's own states: from the
 previous segment's end (the start for the first) to the segment's end pose, the goal pose for the
@@ -51,6 +50,8 @@ GUESSES_PER_SEGMENT = 6
 """Most guesses tried for one segment."""
 SLACK_CLEAN = 0.01
 """A trajectory that needs at most this much of its obstacle margin [m] is taken at once."""
+REFINED, AS_FOUND = "search, refined", "search"
+""":attr:`Segment.guess` of a segment of the search's route: optimised, or as the search found it."""
 SLACK_ACCEPTED = ROUTE_MARGIN
 """A trajectory is taken when it needs at most this much of its obstacle margin [m]: the route keeps
 :data:`nmpc_planner.trajopt.ROUTE_MARGIN` beyond the safety margin, so the body still clears every
@@ -66,8 +67,8 @@ class Segment:
     """Pose ``(x, y, yaw)`` of the trailer axle where the segment ends [m, m, rad]."""
     trajectory: MissionTrajectory
     guess: str
-    """Where the trajectory came from: ``search, refined`` (the search's route, optimised) or
-    ``search`` (as the search found it)."""
+    """Where the trajectory came from: the initial guess it converged from (``route``, ``dubins LSL x1.3``),
+    or :data:`REFINED` (the search's route, optimised) or :data:`AS_FOUND` (as the search found it)."""
 
 
 @dataclasses.dataclass
@@ -170,6 +171,13 @@ def segment_guesses(settings, vehicle: VehicleParams, start: np.ndarray, goal: n
     return route + guesses if len(obstacles) or route_first else guesses + route
 
 
+def accepted_slack(settings, vehicle: VehicleParams, start: np.ndarray, obstacles: np.ndarray) -> float:
+    """The most obstacle-margin slack [m] a trajectory from ``start`` may need to be taken:
+    :data:`SLACK_ACCEPTED`, or a little more than the start itself needs (leaving a margin it starts
+    inside, :func:`start_deficit`)."""
+    return max(SLACK_ACCEPTED, start_deficit(settings, vehicle, start, obstacles) + 0.05)
+
+
 def start_deficit(settings, vehicle: VehicleParams, start: np.ndarray, obstacles: np.ndarray) -> float:
     """How far [m] the vehicle at ``start`` already sits inside the route's obstacle margin (0 when
     clear): a trajectory from there needs that much slack whatever it does."""
@@ -192,8 +200,7 @@ def plan_segment(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, dir
     goal = np.asarray(goal, float)[:3]
     solves = 0
     best: Segment | None = None
-    # leaving a margin it starts inside, a trajectory needs a little more than the start's deficit
-    accepted = max(SLACK_ACCEPTED, start_deficit(settings, vehicle, start, obstacles) + 0.05)
+    accepted = accepted_slack(settings, vehicle, start, obstacles)
     for name, points in segment_guesses(settings, vehicle, start, goal, direction, obstacles, route_first,
                                         near_box):
         solves += 1
@@ -221,9 +228,8 @@ def refine_segment(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, d
                    ) -> MissionTrajectory | None:
     """The optimised trajectory from ``start`` to ``goal`` (x, y, yaw) warm-started on ``states``
     (K, 3 + N) with ``steer`` (K - 1,) and ``travel`` [m], or None when it does not converge within
-    its margin (:data:`SLACK_ACCEPTED`, or a little more than the start itself needs)."""
-    settings, vehicle = refiner.settings, refiner.vehicle
-    accepted = max(SLACK_ACCEPTED, start_deficit(settings, vehicle, start, obstacles) + 0.05)
+    its margin (:func:`accepted_slack`)."""
+    accepted = accepted_slack(refiner.settings, refiner.vehicle, start, obstacles)
     trajectory = refiner.refine(start, goal, direction, states[:, :2], obstacles, fallback=False,
                                 guess=(states, steer, travel))
     if trajectory is None or trajectory.max_slack > accepted:
@@ -233,9 +239,10 @@ def refine_segment(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, d
 
 def plan_maneuver(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, direction: int, cusps: bool,
                   obstacles: np.ndarray, guess: Segment | None = None) -> Maneuver:
-    """The manoeuvre from ``start`` (x, y, yaw, hitch...) to ``goal`` (x, y, yaw): the search's route in
-    ``direction`` (+1, -1; with ``cusps``, ``direction: auto``, both and any number of changes of
-    direction), each segment refined. ``guess``: a segment planned before (the next one at a cusp),
+    """The manoeuvre from ``start`` (x, y, yaw, hitch...) to ``goal`` (x, y, yaw). In one ``direction``
+    (+1, -1): the first local guess that converges (:func:`plan_segment`, two passes), else the search's
+    route in that direction; with ``cusps`` (``direction: auto``): the search's route in both, with any
+    number of changes of direction; each of its segments refined. ``guess``: a segment planned before (the next one at a cusp),
     refined from ``start`` on its trajectory, or driven as it is, without a new search. Raises
     :class:`NoRouteError` with the reason when the search finds no route."""
     t0 = time.perf_counter()
@@ -248,38 +255,37 @@ def plan_maneuver(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, di
                                     obstacles)
         name = f"{guess.guess}, refined again" if trajectory is not None else guess.guess
         return Maneuver([Segment(guess.direction, goal, trajectory or old, name)], 1, time.perf_counter() - t0)
-    if not cusps:       # one direction: the local guesses first, then the search
+    solves = 0
+    if not cusps:       # one direction: the local guesses first (a fenced-in goal raises), then the search
         for near_box in (True, False):
-            try:
-                segment, n = plan_segment(refiner, start, goal, direction, obstacles, near_box=near_box)
-            except NoRouteError:
-                raise       # fenced in: no passage between the obstacles whatever the box
+            segment, n = plan_segment(refiner, start, goal, direction, obstacles, near_box=near_box)
+            solves += n
             if segment is not None:
-                return Maneuver([segment], n, time.perf_counter() - t0)
+                return Maneuver([segment], solves, time.perf_counter() - t0)
     directions = (direction, -direction) if cusps else (direction,)
     found = lattice.search(vehicle, settings, start, goal, directions, obstacles)
     segments: list[Segment] = []
-    solves, here = 0, start
+    here = start
     for i, part in enumerate(found.segments):
         last = i == len(found.segments) - 1
         end = goal if last else part.states[-1, :3]
         trajectory = refine_segment(refiner, here, end, part.direction, part.states, part.steer, part.travel,
                                     obstacles)
         solves += 1
-        if trajectory is None and segments and segments[-1].guess == "search, refined":
+        if trajectory is None and segments and segments[-1].guess == REFINED:
             # the refined segment before may have ended at a hitch this one cannot reverse out of: both
             # as the search found them, and this one refined from the search's own state at the cusp
             prev = found.segments[i - 1]
             segments[-1] = Segment(prev.direction, prev.states[-1, :3], _search_trajectory(prev, segments[-1]
-                                   .trajectory.states[0]), "search")
+                                   .trajectory.states[0]), AS_FOUND)
             here = prev.states[-1]
             trajectory = refine_segment(refiner, here, end, part.direction, part.states, part.steer, part.travel,
                                         obstacles)
             solves += 1
         if trajectory is None:
             segments.append(Segment(part.direction, part.states[-1, :3] if not last else goal,
-                                    _search_trajectory(part, here), "search"))
+                                    _search_trajectory(part, here), AS_FOUND))
         else:
-            segments.append(Segment(part.direction, end, trajectory, "search, refined"))
+            segments.append(Segment(part.direction, end, trajectory, REFINED))
         here = segments[-1].trajectory.states[-1]
     return Maneuver(segments, solves, time.perf_counter() - t0, found)

@@ -529,10 +529,11 @@ class LocalPlanner:
         d = np.hypot(self.moving[:, 0] - state[0], self.moving[:, 1] - state[1]) - self.moving[:, 2]
         return bool(np.any(d < reach))
 
-    def _job(self, start: np.ndarray, replan: bool, reset: bool = False, whole: bool = False) -> RouteJob:
+    def _job(self, start: np.ndarray, replan: bool, reset: bool = False, whole: bool = False,
+             guess: Segment | None = None) -> RouteJob:
         return RouteJob(self.settings, self.vehicle, self.final if whole else self.mission,
                         np.asarray(start, float).copy(), self.path, self.obstacles.copy(), self.refiner, replan,
-                        reset, whole=whole)
+                        reset, whole=whole, guess=guess)
 
     def install(self, job: RouteJob, result: tuple[PathTracker | None, np.ndarray | None]) -> None:
         """Put the result of ``job.run()`` in place (on the control thread)."""
@@ -584,8 +585,7 @@ class LocalPlanner:
         self.mission = self._segment_mission(segment)
         self.solver.reset()
         self._reset_stall()
-        job = self._job(state, replan=False, reset=True)
-        job.guess = segment
+        job = self._job(state, replan=False, reset=True, guess=segment)
         if self.defer_routes:
             self.deferred.append(job)
         else:

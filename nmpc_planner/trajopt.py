@@ -72,10 +72,16 @@ def resampled_guess(states: np.ndarray, steer: np.ndarray, start: np.ndarray, go
     u = np.interp(np.linspace(0.0, len(steer) - 1.0, stages), np.arange(len(steer)), steer)
     bound = np.broadcast_to(np.asarray(hitch_bound, float), (states.shape[1] - 3,))
     out[:, 3:] = np.clip(out[:, 3:], -bound, bound)
-    out[0] = start
-    out[-1, :2] = goal[:2]
-    out[-1, 2] = float(unwrap_to(goal[2], out[-2, 2]))
-    return out, np.clip(u, -steer_bound, steer_bound)
+    return _pinned(out, start, goal), np.clip(u, -steer_bound, steer_bound)
+
+
+def _pinned(states: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """``states`` (M+1, 3 + N) with the first row the start and the last on the goal's position and
+    yaw (unwrapped next to the row before), in place."""
+    states[0] = start
+    states[-1, :2] = goal[:2]
+    states[-1, 2] = float(unwrap_to(goal[2], states[-2, 2]))
+    return states
 
 
 def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np.ndarray, stages: int,
@@ -98,10 +104,7 @@ def initial_guess(route: np.ndarray, direction: int, start: np.ndarray, goal: np
         bound = np.broadcast_to(np.asarray(hitch_bound, float), (vehicle.n_trailers,))
         hitch = np.clip([c[0] for c in chain], -bound, bound)
         steer = np.array([c[1] for c in chain[:-1]])
-    states = np.column_stack([pts, yaw, hitch])
-    states[0] = start
-    states[-1, :2] = goal[:2]
-    states[-1, 2] = float(unwrap_to(goal[2], yaw[-2]))
+    states = _pinned(np.column_stack([pts, yaw, hitch]), start, goal)
     return states, np.clip(steer, -steer_bound, steer_bound)
 
 
@@ -143,7 +146,7 @@ class MissionOptimizer:
         self.nx = vehicle.state_size
         self.hitch_bounds = route_hitch_bounds(settings, vehicle, hitch_fraction)
         """The bound on each |hitch| [rad] along a route, front to back."""
-        self.steer_bound = 0.9 * settings.steering_max
+        self.steer_bound = route_steer_bound(settings)
         self.margin = settings.safety_margin + ROUTE_MARGIN if margin is None else margin
         self._build(steer_weight)
 
@@ -163,10 +166,9 @@ class MissionOptimizer:
         xs, ds, hs, dirs = ca.SX.sym("x", NX), ca.SX.sym("d"), ca.SX.sym("h"), ca.SX.sym("dir")
         step = ca.Function("step", [xs, ds, hs, dirs], [rk4_step(f, xs, ca.vertcat(dirs, ds), hs)])
         gaps = X[:, 1:] - step.map(M)(X[:, :-1], D.T, h, p_dir)
-        rate_per_m = s.steer_rate_max / max(s.speed_max, 1e-6)
+        rate_per_m = route_steer_rate(s)
         dd = D[1:] - D[:-1]
-        g = [ca.vec(X[:, 0] - p_start), ca.vec(gaps), dd - RATE_FRACTION * rate_per_m * h,
-             dd + RATE_FRACTION * rate_per_m * h, X[0:3, M] - p_goal]
+        g = [ca.vec(X[:, 0] - p_start), ca.vec(gaps), dd - rate_per_m * h, dd + rate_per_m * h, X[0:3, M] - p_goal]
         lbg = [np.zeros(NX), np.zeros(NX * M), np.full(M - 1, -np.inf), np.zeros(M - 1), np.zeros(3)]
         ubg = [np.zeros(NX), np.zeros(NX * M), np.zeros(M - 1), np.full(M - 1, np.inf), np.zeros(3)]
         cost = T + steer_weight * ca.sumsqr(dd) / h
@@ -276,7 +278,7 @@ class StagewiseMission(MissionOptimizer):
         f = rates_casadi(veh)
         p_start, p_goal, p_dir = ca.SX.sym("start", NX), ca.SX.sym("goal", 3), ca.SX.sym("dir")
         p_obs = ca.SX.sym("obs", 3 * J, M)   # column k - 1: the obstacles of stage k
-        rate_per_m = RATE_FRACTION * s.steer_rate_max / max(s.speed_max, 1e-6)
+        rate_per_m = route_steer_rate(s)
         # one stage's dynamics and clearance rows as Functions, called per stage (fast to build)
         zs, vs, dirs = ca.SX.sym("z", NZ), ca.SX.sym("v", 2), ca.SX.sym("dir")
         x_next = rk4_step(f, zs[:NX], ca.vertcat(dirs, vs[0]), zs[NX + 1] / M)
@@ -406,6 +408,21 @@ def route_hitch_bounds(settings, vehicle: VehicleParams, fraction: float = HITCH
     """The bound on each |hitch| [rad] a route keeps, front to back: ``fraction`` of the OCP's
     (:func:`nmpc_planner.ocp.hitch_bounds`)."""
     return tuple(fraction * bound for bound in hitch_bounds(settings, vehicle))
+
+
+STEER_FRACTION = 0.9
+"""A route steers within this fraction of ``steering_max``."""
+
+
+def route_steer_bound(settings) -> float:
+    """The bound on |steering| a route keeps [rad]: :data:`STEER_FRACTION` of ``steering_max``."""
+    return STEER_FRACTION * settings.steering_max
+
+
+def route_steer_rate(settings) -> float:
+    """The bound on the steering's change per metre of tractor travel a route keeps [rad/m]:
+    :data:`RATE_FRACTION` of the rate limit at ``speed_max``."""
+    return RATE_FRACTION * settings.steer_rate_max / max(settings.speed_max, 1e-6)
 
 
 ROUTE_SOLVERS = {"ipopt": MissionOptimizer, "fatrop": StagewiseMission}
