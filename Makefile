@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper trailers bound bench bench-start bench-stack fields goals courses rates fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper trailers bound bench bench-start bench-stack fields goals tight courses rates fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -85,6 +85,11 @@ fields: venv
 # docs/results/goals.md and goals.png
 goals: venv
 	$(BATCH) config/suites/goals.yaml --out $(OUT)/goals
+
+# seeded tight-space goals (lane turns, bays between posts, parallel shifts), the paper vehicle and the
+# two-trailer preset (about 45 min on 2 cores): docs/results/tight.md
+tight: venv
+	$(BATCH) config/suites/tight.yaml --out $(OUT)/tight
 
 # seeded random courses per vehicle preset, steering-only, on and off course: docs/results/courses.md
 courses: venv

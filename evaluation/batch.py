@@ -40,9 +40,11 @@ from evaluation.reports import cm
 
 MODES = ("headless", "fullstack")
 SUITE_KEYS = ("suite", "description", "mode", "timeout", "realtime", "record", "workers", "report", "cases")
-CASE_KEYS = ("scenario", "fields", "goals", "courses", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name",
+CASE_KEYS = ("scenario", "fields", "goals", "courses", "tight", "mode", "set", "grid", "faults", "timeout", "realtime", "record", "name",
              "goal_pose", "navigate")
 REPORT_KEYS = ("name", "title", "command", "summary")
+SEEDED = ("fields", "goals", "courses", "tight")
+"""The kinds of seeded cases a suite may generate."""
 FAILED = ("crash", "wall_timeout")
 """Outcomes of a case whose process did not end with its own verdict (a mission's own "timeout",
 its max_time of sim time run out, is a verdict)."""
@@ -136,6 +138,8 @@ def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dic
     :mod:`evaluation.goals`)."""
     if kind == "courses":
         return _course_cases(spec, where)
+    if kind == "tight":
+        return _tight_cases(spec, where)
     if kind == "fields":
         from evaluation.fields import field as make
         allowed, label = ("forward", "backward"), "field"
@@ -159,6 +163,32 @@ def _seeded_cases(spec: Any, where: str, kind: str) -> list[tuple[str, dict, dic
         for seed in range(*seeds):
             data = make(seed, d, **extra)
             out.append((data["name"], data, {label: data["name"], "seed": seed, "direction": d,
+                                             "obstacles": len(data["obstacles"])}))
+    return out
+
+
+def _tight_cases(spec: Any, where: str) -> list[tuple[str, dict, dict]]:
+    """``tight: {seeds: [first, end), kinds: [lane, bay, shift], vehicle_params: PRESET}``: seeded
+    tight-space goals (:mod:`evaluation.tight`), the paper's vehicle or a preset."""
+    from evaluation.tight import KINDS, tight_case
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"{where}: expected {{seeds: [first, end], kinds: [{', '.join(KINDS)}]}}")
+    check_keys(spec, ("seeds", "kinds", "vehicle_params"), where, required=("seeds",))
+    seeds = _seeds(spec["seeds"], f"{where}.seeds")
+    kinds = spec.get("kinds", list(KINDS))
+    if not isinstance(kinds, list) or not kinds or any(k not in KINDS for k in kinds):
+        raise ConfigError(f"{where}.kinds: expected a list of {' / '.join(KINDS)}, got {kinds!r}")
+    preset = spec.get("vehicle_params")
+    if preset is not None and (not isinstance(preset, str) or not preset.strip()):
+        raise ConfigError(f"{where}.vehicle_params: expected a preset file, got {preset!r}")
+    vehicle = "paper" if preset is None else Path(preset).stem
+    out = []
+    for kind in kinds:
+        for seed in range(*seeds):
+            data = tight_case(seed, kind, preset)
+            if preset is not None:
+                data["name"] += f"_{vehicle}"
+            out.append((data["name"], data, {"tight": data["name"], "seed": seed, "kind": kind, "vehicle": vehicle,
                                              "obstacles": len(data["obstacles"])}))
     return out
 
@@ -233,10 +263,10 @@ def _flag(value: Any, where: str) -> bool:
 def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[Case]:
     where = f"{where}: cases[{i}]"
     if not isinstance(entry, Mapping):
-        raise ConfigError(f"{where}: expected a mapping with scenario:, fields:, goals: or courses:, got {entry!r}")
+        raise ConfigError(f"{where}: expected a mapping with scenario:, fields:, goals:, courses: or tight:, got {entry!r}")
     check_keys(entry, CASE_KEYS, where)
-    if sum(key in entry for key in ("scenario", "fields", "goals", "courses")) != 1:
-        raise ConfigError(f"{where}: give exactly one of scenario: (a name or a file), fields:, goals: and courses:")
+    if sum(key in entry for key in ("scenario", *SEEDED)) != 1:
+        raise ConfigError(f"{where}: give exactly one of scenario: (a name or a file), fields:, goals:, courses: and tight:")
     mode = entry.get("mode", defaults["mode"])
     if mode not in MODES:
         raise ConfigError(f"{where}.mode: must be one of {', '.join(MODES)}, got {mode!r}")
@@ -252,7 +282,7 @@ def _expand(entry: Any, i: int, defaults: dict, base: Path, where: str) -> list[
     navigate = _flag(entry.get("navigate", False), f"{where}.navigate")
     if navigate and (mode != "fullstack" or goal_pose):
         raise ConfigError(f"{where}.navigate: a navigate_to_pose goal needs mode: fullstack, and not goal_pose too")
-    seeded = next((key for key in ("fields", "goals", "courses") if key in entry), None)
+    seeded = next((key for key in SEEDED if key in entry), None)
     if seeded is not None:
         bases = _seeded_cases(entry[seeded], f"{where}.{seeded}", seeded)
     else:
@@ -549,6 +579,12 @@ def summary_goals(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
     return summary(rows)
 
 
+def summary_tight(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
+    from evaluation.tight import summary
+
+    return summary(rows)
+
+
 def summary_courses(rows: list[dict], suite: Suite) -> tuple[str, str, bool]:
     from evaluation.courses import summary
 
@@ -592,7 +628,7 @@ def summary_fullstack_nav2(rows: list[dict], suite: Suite) -> tuple[str, str, bo
 
 SUMMARIES: dict[str, Callable[[list[dict], Suite], tuple[str, str, bool]]] = {
     "cases": summary_cases, "fields": summary_fields, "fullstack": summary_fullstack, "faults": summary_faults,
-    "goals": summary_goals, "courses": summary_courses, "fullstack_goals": summary_fullstack_goals, "fullstack_nav2": summary_fullstack_nav2}
+    "goals": summary_goals, "courses": summary_courses, "tight": summary_tight, "fullstack_goals": summary_fullstack_goals, "fullstack_nav2": summary_fullstack_nav2}
 
 
 def _goals_figure(rows: list[dict], folder: Path) -> Path:

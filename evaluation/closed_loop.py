@@ -83,6 +83,7 @@ def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
     except NoRouteError as exc:        # nothing to drive: said at once, not after max_time
         metrics = compute_metrics(scenario, log, "no_route", 0)
         metrics["no_route"] = str(exc)
+        metrics["no_route_time_s"] = getattr(exc, "time_s", None)   # the planning that refused it
         return metrics, log
     period = s.period                 # a control step: dt, or the shorter control_period
     plant = make_plant(vehicle, period, scenario.plant.substeps)

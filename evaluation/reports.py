@@ -23,7 +23,7 @@ HEADER = re.compile(r"^<!-- Written by `(?P<command>[^`]+)`: do not edit by hand
                     r"body-sha256: (?P<digest>[0-9a-f]{64}) -->\n")
 README_START = "<!-- results:start (python -m evaluation.reports; a test checks this copy) -->"
 README_END = "<!-- results:end -->"
-ORDER = ("paper", "transients", "fields", "goals", "courses", "trailers", "fullstack", "fullstack-goals", "fullstack-nav2", "fullstack-realtime", "fullstack-record", "faults", "moving", "bench", "step", "rates", "scaling", "route", "start", "stack", "localization", "detection")
+ORDER = ("paper", "transients", "fields", "goals", "tight", "courses", "trailers", "fullstack", "fullstack-goals", "fullstack-nav2", "fullstack-realtime", "fullstack-record", "faults", "moving", "bench", "step", "rates", "scaling", "route", "start", "stack", "localization", "detection")
 
 
 def machine() -> str:

@@ -263,7 +263,11 @@ def plan_maneuver(refiner: RouteRefiner, start: np.ndarray, goal: np.ndarray, di
             if segment is not None:
                 return Maneuver([segment], solves, time.perf_counter() - t0)
     directions = (direction, -direction) if cusps else (direction,)
-    found = lattice.search(vehicle, settings, start, goal, directions, obstacles)
+    try:
+        found = lattice.search(vehicle, settings, start, goal, directions, obstacles)
+    except NoRouteError as exc:
+        exc.time_s = time.perf_counter() - t0      # how long the refusal took [s]
+        raise
     segments: list[Segment] = []
     here = start
     for i, part in enumerate(found.segments):

@@ -81,6 +81,12 @@ STALL_PROGRESS = 0.2
 progress: it clears the stall detector's strikes."""
 
 
+STALL_REPLANS_MAX = 8
+"""A mission that stalls again after this many stall re-plans ends ``stalled``: each re-plan that gets
+closer (by :data:`STALL_PROGRESS`, or half the way left) clears the strikes, and so does each cusp of
+the re-planned manoeuvre, so a vehicle that edges towards the goal by halves, or through new cusps,
+would re-plan without end (seen in lane turns: 21-22 re-plans until max_time)."""
+
 CROSSING_RADIUS = 2.0
 """A steering-only mission ends where its trailer axle crosses the goal's line within this of the goal [m]."""
 
@@ -393,6 +399,7 @@ class LocalPlanner:
         """The state of the last steering-only step (None: the last step chose its speed)."""
         self._stall_strikes = 0
         self._stall_best = math.inf
+        self._stall_replans = 0
         self.settings = settings
         self.vehicle = vehicle
         self.hitch_limits = hitch_limits(settings, vehicle)
@@ -457,7 +464,7 @@ class LocalPlanner:
         if goal is not None:
             self.final = self.mission = dataclasses.replace(self.final, goal=goal, path=path)
             self.segments = []
-            self._reset_stall()
+            self._reset_stall(new_mission=True)
         job = self._job(state, replan=False, reset=True, whole=True)
         self.install(job, job.run())
 
@@ -472,7 +479,7 @@ class LocalPlanner:
         self.final = dataclasses.replace(self.final, goal=goal)
         self.mission = self.final
         self.segments = []
-        self._reset_stall()
+        self._reset_stall(new_mission=True)
         return self._job(state if start is None else start, replan=False, reset=True, whole=True)
 
     def set_obstacles(self, obstacles: np.ndarray, state: np.ndarray) -> bool:
@@ -584,7 +591,7 @@ class LocalPlanner:
         segment = self.segments.pop(0)
         self.mission = self._segment_mission(segment)
         self.solver.reset()
-        self._reset_stall()
+        self._reset_stall()      # the mission's stall re-plans stay counted (STALL_REPLANS_MAX)
         job = self._job(state, replan=False, reset=True, guess=segment)
         if self.defer_routes:
             self.deferred.append(job)
@@ -594,10 +601,14 @@ class LocalPlanner:
     def _stall_detector(self) -> StallDetector:
         return StallDetector(self.settings.period, window=self.settings.stall_time)
 
-    def _reset_stall(self) -> None:
+    def _reset_stall(self, new_mission: bool = False) -> None:
+        """The stall detector anew (a new segment's progress is judged from here); ``new_mission`` (a new
+        goal or path): its stall re-plans are counted from none too."""
         self.stall = self._stall_detector()
         self._stall_strikes = 0
         self._stall_best = math.inf
+        if new_mission:
+            self._stall_replans = 0
 
     def _relevant(self, obstacles: np.ndarray) -> np.ndarray:
         return relevant_obstacles(obstacles, self.settings, self.vehicle)
@@ -824,6 +835,11 @@ class LocalPlanner:
                     self.stalled = (f"no progress for {self.settings.stall_time:g} s after a re-plan: "
                                     f"{pos_err:.2f} m and {yaw_err:.2f} rad from the goal")
                     return False, False
+                if self._stall_replans >= STALL_REPLANS_MAX:
+                    self.stalled = (f"no progress for {self.settings.stall_time:g} s after {STALL_REPLANS_MAX} "
+                                    f"re-plans: {pos_err:.2f} m and {yaw_err:.2f} rad from the goal")
+                    return False, False
+                self._stall_replans += 1
                 self.replans += 1
                 replanned = True
                 self.solver.reset()

@@ -120,3 +120,43 @@ def test_a_goal_the_body_cannot_stand_on_is_refused_at_once_naming_the_obstacle(
     assert result and "(13.00, 1.30)" in result
     with pytest.raises(NoRouteError, match=r"covering circles come within the safety margin"):
         _search(sc)
+
+
+def test_the_tight_suite_has_the_cases_the_issue_asks_for_with_their_geometry():
+    """200 paper-vehicle and 60 two-trailer goals; each bay leaves 0.5-1 m between the body and each post,
+    each lane is 1.2-2 turning diameters wide and asks for a turn of 90-180 deg."""
+    from evaluation.batch import load_suite
+    from evaluation.tight import HITCH_MAX, _geometry
+    from tt_common.vehicle import VehicleParams
+    suite = load_suite("config/suites/tight.yaml")
+    per_vehicle = {}
+    for c in suite.cases:
+        per_vehicle.setdefault(c.labels["vehicle"], []).append(c)
+    assert len(per_vehicle["paper"]) >= 200 and len(per_vehicle["two_trailers"]) >= 60
+    D, W = _geometry(VehicleParams.load(), HITCH_MAX)
+    for c in per_vehicle["paper"]:
+        data, kind = c.scenario, c.labels["kind"]
+        goal = data["goal"]
+        if kind == "bay":
+            for post in data["obstacles"]:
+                spare = abs(post["x"] - goal["x"]) - post["radius"] - 0.5 * W
+                assert 0.5 - 0.02 <= spare <= 1.0 + 0.02, (c.id, spare)
+        elif kind == "lane":
+            y0, y1 = data["limits"]["y_range"]
+            assert 1.2 * D - 0.02 <= y1 - y0 <= 2.0 * D + 0.02
+            assert math.radians(90) - 1e-3 <= abs(goal["yaw"]) <= math.pi + 1e-3
+
+
+def test_a_generated_lane_turn_is_reached_headless():
+    from evaluation.closed_loop import run_closed_loop
+    from evaluation.tight import tight_case
+    sc = parse_scenario(tight_case(1, "lane"))
+    m, _ = run_closed_loop(sc)
+    assert m["success"] and m["cusps"] >= 1 and m["collisions"] == 0, m
+
+
+def test_a_refused_goal_reports_how_long_the_refusal_took():
+    from evaluation.closed_loop import run_closed_loop
+    sc = scenario((4.0, 0.0, math.pi / 2), "forward", (-5.0, 12.0, -6.0, 6.0))
+    m, _ = run_closed_loop(sc)
+    assert m["outcome"] == "no_route" and isinstance(m["no_route_time_s"], float) and m["no_route_time_s"] > 0

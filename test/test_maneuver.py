@@ -199,3 +199,15 @@ def test_the_forward_obstacle_field_that_the_local_guesses_refused_is_reached():
     sc = parse_scenario(field(141, "forward"))
     m, _ = run_closed_loop(sc)
     assert m["success"] and m["outcome"] == "goal" and m["collisions"] == 0, m
+
+
+def test_a_goal_edged_towards_by_stall_replans_ends_stalled_with_its_reason():
+    """A turn in a lane whose approach stalls 0.3 m off, each stall's re-plan (with a new cusp) getting a
+    little closer: the stall re-plans are counted across the cusps and bounded, and the mission ends
+    stalled before its max_time instead of re-planning without end (22 re-plans until max_time before)."""
+    from evaluation.tight import tight_case
+    from nmpc_planner.planner import STALL_REPLANS_MAX
+    sc = parse_scenario(tight_case(43, "lane"))
+    m, _ = run_closed_loop(sc)
+    assert m["outcome"] == "stalled" and "no progress for" in m["stalled"], m
+    assert m["replans"] <= STALL_REPLANS_MAX and m["sim_time_s"] < sc.max_time

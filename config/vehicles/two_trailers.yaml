@@ -29,4 +29,6 @@
       hitch_max: 0.8
       transient_horizon: 30.0  # [s] a planned transient's stages: 30 m, two chain lengths (60 s: 5 times the solve time)
       solver: rti              # real-time iterations (hpipm)
+      search_resolution: 1.0   # [m] the manoeuvre search's cells (3 m primitives) for a 14 m chain
+      search_time: 5.0         # [s] its budget: at 0.5 m / 4 s most tight-space goals ran out of it
       rti_qp_max_iter: 50      # hpipm's own cap fails the first QP from rest at 100 steps on a coarse route

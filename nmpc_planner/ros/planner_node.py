@@ -1021,6 +1021,7 @@ class NmpcPlannerNode(ManagedNode):
                            "route_solver_fallbacks": str(self.planner.refiner.fallbacks),
                            "route_pending": "yes" if self._route is not None else "no",
                            "segment": f"{self.planner.segment + 1}/{self.planner.segment_count}",
+                           "cusps_left": str(self.planner.segment_count - self.planner.segment - 1),
                            "direction": self.planner.mission.direction})
             if self.planner.maneuver is not None:
                 m = self.planner.maneuvers[0]
