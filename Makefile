@@ -8,7 +8,7 @@ DEMO_SCENARIO ?= config/scenarios/fullstack_backward_obstacles.yaml
 # all four paper scenarios by default; e.g. PAPER_ARGS='--scenarios forward_circle' for one
 PAPER_ARGS ?=
 
-.PHONY: venv test test-slow demo paper trailers bound bench bench-start bench-stack fields goals tight courses rates fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
+.PHONY: venv test test-slow demo paper trailers bound bench bench-start bench-stack fields goals tight reference courses rates fullstack-goals fullstack-nav2 faults moving transients fullstack fullstack-realtime fullstack-record localization detection map clean
 
 venv: $(VENV)/.installed
 
@@ -90,6 +90,12 @@ goals: venv
 # two-trailer preset (about 45 min on 2 cores): docs/results/tight.md
 tight: venv
 	$(BATCH) config/suites/tight.yaml --out $(OUT)/tight
+
+# a fixed reference (40 goals, 20 fields, the paper's four scenarios headless, two full-stack missions
+# in lockstep; about 8 min): run before and after a change meant to keep behaviour, then
+# python -m evaluation.compare BEFORE/results.jsonl $(OUT)/reference/results.jsonl
+reference: venv
+	$(BATCH) config/suites/reference.yaml --out $(OUT)/reference
 
 # seeded random courses per vehicle preset, steering-only, on and off course: docs/results/courses.md
 courses: venv

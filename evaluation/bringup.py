@@ -36,6 +36,7 @@ from tt_common.movers import movers_text
 from tt_common.errors import ConfigError
 from evaluation.scenario import Scenario, load_scenario
 from nmpc_planner.ocp import NmpcSettings
+from nmpc_planner.supervisor import outcome_kind
 from tt_common.resources import find_executable, package_share
 from tt_common.stack import managed_names, param_files, stack_nodes
 from tt_common.topics import DEFAULT_RECORD, OBJECTS_TOPIC
@@ -958,14 +959,8 @@ def bringup_main(argv: Sequence[str] | None = None) -> int:
                     lines = (logs / f"{name}.log").read_text(errors="replace").strip().splitlines() or [""]
                     progress.write(f"tt-bringup: {name} exited with status {procs[name].returncode}: {lines[-1]}")
                 break
-            if monitor.mission == "goal_reached":
-                outcome = "goal"
-                monitor.wait_for_end_state()
-                break
-            if monitor.mission.startswith("failed"):
-                # "failed: no_route: ...", "failed: stalled: ...", "failed: solver"
-                kind = monitor.mission.split(":")[1].strip() if monitor.mission.count(":") > 1 else "solver"
-                outcome = kind if kind in ("no_route", "stalled") else "solver_failure"
+            if outcome_kind(monitor.mission) in ("goal", "no_route", "stalled", "solver_failure", "missed"):
+                outcome = outcome_kind(monitor.mission)      # the planner's own vocabulary (supervisor)
                 monitor.wait_for_end_state()
                 break
             if monitor.sim_time >= scenario.max_time:

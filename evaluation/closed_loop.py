@@ -1,11 +1,10 @@
 """Headless closed loop (Algorithm 1, receding horizon) on the finely integrated kinematic plant.
 
-Each step: measure the state (optional seeded noise), build the reference (goal pose
-for point-to-point missions, :class:`PathTracker` for paths), solve the NMPC, apply the
-first input for ``dt`` to the plant. On a failed or late solve the shifted previous
-plan is applied; after ``MAX_CONSECUTIVE_FAILURES`` the vehicle stops and the mission
-fails. The loop ends on goal reached, collision, a hitch beyond the physical stop or
-``max_time``.
+Each step: measure the state (optional seeded noise), hand it to the mission supervisor
+(:mod:`nmpc_planner.supervisor`, the planner node's), apply the command it returns for one control
+period to the plant. The supervisor decides how the mission ends (goal reached, no route, stalled,
+solver failure, refused); the loop adds what only the plant knows: a collision, a hitch beyond the
+physical stop, ``max_time``.
 """
 
 from __future__ import annotations
@@ -19,11 +18,14 @@ import numpy as np
 from nmpc_planner.model import hitch_point, make_plant, tractor_axle, wrap_angle
 from nmpc_planner.feasibility import vehicle_clearance
 from nmpc_planner.ocp import ControlBackend, hitch_limits
-from nmpc_planner.route import NoRouteError
+from nmpc_planner.backend import make_solver
 from nmpc_planner.path import PathTracker, polyline_distance
 from nmpc_planner.mission import direction_name
 from nmpc_planner.planner import (MAX_CONSECUTIVE_FAILURES, LocalPlanner, StallDetector,  # noqa: F401
                                   goal_reached, mission_tracker, relevant_obstacles)
+from nmpc_planner.route_worker import InlineWorker
+from nmpc_planner.supervisor import MissionSupervisor, outcome_kind, outcome_reason
+from nmpc_planner.trajopt import RouteRefiner
 from evaluation.scenario import Scenario
 from tt_common.movers import circles_at, rows_at
 
@@ -69,7 +71,8 @@ default), only where it is (as if static), or nothing (the baselines of the movi
 def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
                     progress: Callable[[int, float, np.ndarray, dict], None] | None = None,
                     max_steps: int | None = None, movers: str = "velocity") -> tuple[dict, RunLog]:
-    """Run one mission. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys.
+    """Run one mission: the planner node's :class:`MissionSupervisor` with its route jobs in line,
+    on the kinematic plant. Returns ``(metrics, log)``; see :func:`compute_metrics` for the keys.
     ``movers``: one of :data:`MOVER_KNOWLEDGE`."""
     if movers not in MOVER_KNOWLEDGE:
         raise ValueError(f"movers: one of {', '.join(MOVER_KNOWLEDGE)}, got {movers!r}")
@@ -78,41 +81,40 @@ def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
     state = scenario.start.astype(float).copy()
     log = RunLog()
     log.state.append(state.copy())
-    try:
-        planner = LocalPlanner(scenario.vehicle, s, scenario.mission, scenario.start, solver)
-    except NoRouteError as exc:        # nothing to drive: said at once, not after max_time
-        metrics = compute_metrics(scenario, log, "no_route", 0)
-        metrics["no_route"] = str(exc)
-        metrics["no_route_time_s"] = getattr(exc, "time_s", None)   # the planning that refused it
-        return metrics, log
+    supervisor = MissionSupervisor(vehicle, s, solver or make_solver(s, vehicle), RouteRefiner(s, vehicle),
+                                   InlineWorker(), direction=scenario.direction, cusps=scenario.cusps)
+    supervisor.set_obstacles(scenario.obstacles)
+    supervisor.set_default(scenario.goal, scenario.path)
     period = s.period                 # a control step: dt, or the shorter control_period
     plant = make_plant(vehicle, period, scenario.plant.substeps)
     rng = np.random.default_rng(scenario.plant.seed)
     noise = np.array([scenario.plant.noise_position, scenario.plant.noise_position,
                       scenario.plant.noise_yaw] + [scenario.plant.noise_hitch] * vehicle.n_trailers)
-
-    log.route = planner.route
     steps_limit = int(math.ceil(scenario.max_time / period))
     if max_steps is not None:
         steps_limit = min(steps_limit, max_steps)
     outcome = "timeout"
-    no_route = None
     steered = None if scenario.speed is None else scenario.direction_sign() * scenario.speed
     knowledge = movers
     movers = scenario.movers if knowledge != "blind" else ()
-    for step in range(steps_limit):
+    for step in range(steps_limit + 1):
+        t = step * period
         measured = state + noise * rng.standard_normal(len(noise)) if noise.any() else state
         if movers:      # the planner knows where each moving obstacle is (and how fast it goes)
-            rows = rows_at(movers, step * period)
+            rows = rows_at(movers, t)
             if knowledge == "position":
                 rows[:, 3:] = 0.0
-            planner.set_moving(rows)
-        try:
-            out = planner.step(measured, speed=steered)
-        except NoRouteError as exc:    # a recovery's re-plan found no way on
-            outcome, no_route = "no_route", str(exc)
+            supervisor.set_moving(rows)
+        tick = supervisor.tick(t, measured, speed=steered)
+        planner = supervisor.driven
+        if planner is not None and planner.route is not None:
+            log.route = planner.route
+        if outcome_kind(supervisor.mission):
+            outcome = outcome_kind(supervisor.mission)
             break
-        u, result = out.u, out.result
+        if step == steps_limit:
+            break
+        u, result = np.array(tick.u), tick.out.result
         state = plant(state, u)
         clearance = true_clearance(scenario, state, (step + 1) * period)
         log.t.append((step + 1) * period)
@@ -126,13 +128,6 @@ def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
         log.segment.append(planner.segment)
         if step % 10 == 0:
             log.predicted.append(result.x.copy())
-        try:
-            reached, replanned = planner.after_move(state)
-        except NoRouteError as exc:    # a stall's re-plan found no way on
-            outcome, no_route = "no_route", str(exc)
-            break
-        if replanned and planner.route is not None:
-            log.route = planner.route
         if progress is not None:
             progress(step, (step + 1) * period, state, {"pos_err": planner.distance_to_goal(state),
                                                        "solve_ms": result.solve_time_s * 1e3, "status": result.status})
@@ -142,21 +137,17 @@ def run_closed_loop(scenario: Scenario, solver: ControlBackend | None = None,
         if np.max(np.abs(state[3:])) > PHYSICAL_HITCH_STOP:
             outcome = "jackknife"
             break
-        if planner.failed:
-            outcome = "solver_failure"
-            break
-        if planner.stalled is not None:
-            outcome = "stalled"
-            break
-        if planner.missed is not None:
-            outcome = "missed"
-            break
-        if reached:
-            outcome = "goal"
-            break
-    metrics = compute_metrics(scenario, log, outcome, planner.failures)
-    if no_route is not None:
-        metrics["no_route"] = no_route
+    planner = supervisor.driven
+    metrics = compute_metrics(scenario, log, outcome, planner.failures if planner is not None else 0)
+    if outcome == "no_route":
+        metrics["no_route"] = outcome_reason(supervisor.mission)
+        if planner is None:         # refused at the start: said at once, not after max_time
+            metrics["no_route_time_s"] = supervisor.no_route_time_s   # the planning that refused it
+            return metrics, log
+    if outcome == "rejected":
+        metrics["rejected"] = outcome_reason(supervisor.mission)
+    if planner is None:
+        return metrics, log
     if planner.stalled is not None:
         metrics["stalled"] = planner.stalled
     if planner.missed is not None:

@@ -162,10 +162,10 @@ def _sane(node) -> None:
     assert node.pose is None or all(math.isfinite(v) for v in node.pose)
     assert node.hitch is None or all(math.isfinite(v) for v in (node.hitch[0], *node.hitch[1]))   # (t, every hitch)
     assert np.all(np.isfinite(node.obstacles)) and np.all(node.obstacles[:, 2] > 0)
-    if node.path_msg is not None:
-        assert np.all(np.isfinite(node.path_msg.points)) and len(node.path_msg.points) >= 2
-    if node.goal_msg is not None:
-        assert all(math.isfinite(v) for v in (node.goal_msg.x, node.goal_msg.y, node.goal_msg.yaw))
+    if node.supervisor.path_msg is not None:
+        assert np.all(np.isfinite(node.supervisor.path_msg.points)) and len(node.supervisor.path_msg.points) >= 2
+    if node.supervisor.goal_msg is not None:
+        assert all(math.isfinite(v) for v in (node.supervisor.goal_msg.x, node.supervisor.goal_msg.y, node.supervisor.goal_msg.yaw))
 
 
 @FAST

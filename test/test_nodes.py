@@ -273,6 +273,7 @@ class _FarGoal:
 
     def __init__(self, tmp_path, lockstep: bool, **overrides):
         dom = domain_id()
+        self.lockstep = lockstep
         self.probe = Probe(dom)
         self.status = []
         self.probe.node.create_subscription(DiagnosticArray, "/nmpc/status",
@@ -301,6 +302,13 @@ class _FarGoal:
         """The new route's solve has started (a status since the goal says so)."""
         return any(s.get("route_pending") == "yes" for s in self.status[self.before:])
 
+    def installed(self) -> bool:
+        """The new route is in place: planned in line (route lockstep: the log says so), or seen pending
+        and then no longer."""
+        if self.lockstep:
+            return "route to the new goal in" in self.log.read_text()
+        return self.pending() and self.status[-1].get("route_pending") == "no"
+
     def close(self) -> int:
         code = stop(self.proc)
         self.probe.close()
@@ -313,7 +321,7 @@ def _goal_mid_mission(tmp_path, lockstep: bool, **overrides):
     far = _FarGoal(tmp_path, lockstep, **overrides)
     stand_in, status = far.stand_in, far.status
     try:
-        while not far.pending() or status[-1].get("route_pending") != "no":
+        while not far.installed():
             stand_in.advance(stand_in.t + 0.2)
             assert stand_in.t < 120.0, "the new route was never installed"
         stand_in.advance(stand_in.t + 0.6)
@@ -349,10 +357,9 @@ def test_planner_in_route_lockstep_holds_the_tick_for_the_route(tmp_path):
     # eight obstacle slots in the route problem (one obstacle, the rest far away): a solve of several
     # ticks, so that holding the tick for it shows
     after, ticks, t_goal, t_end, log = _goal_mid_mission(tmp_path, lockstep=True, **{"planner.max_obstacles": 8})
-    solve = float(re.search(r"route to the new goal in ([0-9.]+) s", log).group(1))
+    solve = float(re.search(r"route to the new goal in ([0-9.]+) s \(in line\)", log).group(1))
     assert solve > 0.2, log                                  # longer than a tick in wall time, and yet
-    pending = [s for s in after if s.get("route_pending") == "yes"]
-    assert len(pending) == 1, after                          # only the tick that started it saw it pending
+    assert not [s for s in after if s.get("route_pending") == "yes"], after   # planned in the tick that took the goal
     assert after[-1]["missed_deadlines"] == after[0]["missed_deadlines"], after[-1]
     expected = [round(0.2 * k, 2) for k in range(math.ceil(5 * t_goal), int(5 * t_end) - 1)]
     assert set(expected) <= ticks, sorted(set(expected) - ticks)
@@ -727,7 +734,7 @@ def test_the_route_thread_runs_a_plan_before_the_background_builds_queued_ahead_
     them runs as soon as the running job ends, and the builds after it."""
     import threading
 
-    from nmpc_planner.ros.planner_node import _RouteThread
+    from nmpc_planner.route_worker import RouteThread as _RouteThread
 
     pool, ran, release = _RouteThread(), [], threading.Event()
     first = pool.submit(lambda: (release.wait(30), ran.append("running"))[1])
@@ -815,11 +822,19 @@ def test_the_planner_stopped_in_the_middle_of_a_route_optimisation_exits_0(tmp_p
     stretches it)."""
     import time
 
-    far = _FarGoal(tmp_path, lockstep=True)
+    far = _FarGoal(tmp_path, lockstep=True, **{"planner.max_obstacles": 8})
+    stand_in = far.stand_in
     try:
-        while not far.pending():
-            far.stand_in.advance(far.stand_in.t + 0.05)
-            assert far.stand_in.t < 120.0, "the new route never started"
+        # the tick that takes the goal plans its route in line: the first tick left unanswered for a
+        # second is inside that optimisation
+        stand_in.lockstep = False
+        while True:
+            stand_in.advance(round(stand_in.t + 0.2, 6))
+            tick = round(stand_in.t, 2)
+            if not far.probe.spin_until(lambda: tick in stand_in.answered, 1.0):
+                break
+            assert stand_in.t < far.t_goal + 10.0, "no tick waited for the route"
+        assert "route to the new goal in" not in far.log.read_text()
         sent = time.monotonic()
         far.proc.send_signal(signal.SIGINT)
         code = far.proc.wait(timeout=120)

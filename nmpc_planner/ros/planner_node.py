@@ -33,14 +33,11 @@ from __future__ import annotations
 
 import bisect
 import collections
-import itertools
 import dataclasses
 import math
 import os
-import queue
 import threading
 import time
-from concurrent.futures import Future, wait
 from typing import Sequence
 
 import numpy as np
@@ -59,13 +56,13 @@ from rclpy.parameter import Parameter
 
 from tt_common.errors import ConfigError
 from nmpc_planner.model import rates_numpy, tractor_axle
-from nmpc_planner.feasibility import InfeasibleMission, check_mission, horizon_warning, path_change_limits
-from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal, Mission, direction_name, resolve_direction
+from nmpc_planner.feasibility import horizon_warning
+from nmpc_planner.mission import COORDINATE_MAX, DIRECTIONS, Goal
 from nmpc_planner.backend import make_solver
-from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, ControlBackend, NmpcSettings
+from nmpc_planner.ocp import SETTINGS_RANGES, STRUCTURAL, NmpcSettings
 from nmpc_planner.path import ReferencePath
-from nmpc_planner.planner import LocalPlanner, RouteJob
-from nmpc_planner.route import NoRouteError
+from nmpc_planner.route_worker import InlineWorker, RouteThread
+from nmpc_planner.supervisor import MissionSupervisor, ended
 from nmpc_planner.ros.nav2_actions import INACTIVE, Nav2Actions
 from nmpc_planner.trajopt import STAGE_BUCKETS, RouteRefiner
 from tt_common.ros.qos import LATCHED
@@ -81,11 +78,6 @@ from tt_common.ros.conversions import moving_from_markers, obstacles_from_marker
 
 
 
-ROUTE_LOCKSTEP_TIMEOUT = 8.0
-"""With ``route_lockstep``, the longest a tick waits for a route job [wall s] (route solves take
-0.2-5 s here; tt-bringup gives the sim's tick wait, ``lockstep_timeout``, 10 s)."""
-
-
 def _process_age() -> float | None:
     """Seconds since this process started (Linux: /proc), or None where that cannot be read."""
     try:
@@ -93,44 +85,6 @@ def _process_age() -> float | None:
         return float(open("/proc/uptime").read().split()[0]) - start / os.sysconf("SC_CLK_TCK")
     except (OSError, ValueError, IndexError):
         return None
-
-
-class _RouteThread:
-    """One daemon thread that runs route jobs in turn and hands back Futures; a ``background`` job
-    (building the route optimiser's problems) runs only when no other job waits.
-
-    Not a ThreadPoolExecutor: the interpreter joins its workers at exit without a bound, and a route
-    solve can take several seconds of IPOPT (more on a loaded machine). :meth:`shutdown` drops the
-    jobs not started and waits a bounded time for the running one (a process that exits while this
-    thread is inside CasADi crashes). The jobs are pure computations; dropping one loses nothing.
-    """
-
-    def __init__(self) -> None:
-        self._jobs: queue.PriorityQueue = queue.PriorityQueue()
-        self._order = itertools.count()
-        self._thread = threading.Thread(target=self._run, name="route", daemon=True)
-        self._thread.start()
-
-    def submit(self, fn, *args, background: bool = False, **kwargs) -> Future:
-        future: Future = Future()
-        self._jobs.put((1 if background else 0, next(self._order), (future, fn, args, kwargs)))
-        return future
-
-    def shutdown(self, timeout: float = 10.0) -> None:
-        """Drop the jobs not started and wait (at most ``timeout`` s) for the running one: a process
-        that exits with this thread inside CasADi crashes."""
-        self._jobs.put((-1, next(self._order), None))
-        self._thread.join(timeout)
-
-    def _run(self) -> None:
-        while (item := self._jobs.get()[2]) is not None:
-            future, fn, args, kwargs = item
-            if not future.set_running_or_notify_cancel():
-                continue
-            try:
-                future.set_result(fn(*args, **kwargs))
-            except BaseException as exc:  # handed to whoever reads the future, as an executor does
-                future.set_exception(exc)
 
 
 class NmpcPlannerNode(ManagedNode):
@@ -188,7 +142,6 @@ class NmpcPlannerNode(ManagedNode):
             self.solver = make_solver(settings, self.vehicle)
         except ConfigError as exc:      # acados selected where it cannot be used: what is missing
             raise ParamError(f"parameter {exc}") from None
-        self.planner: LocalPlanner | None = None
         self.get_logger().info(f"NLP built in {time.perf_counter() - t0:.2f} s: N={settings.steps} stages of "
                                f"{settings.dt:g} s, control period {settings.period:g} s, "
                                f"{settings.shooting} shooting, {settings.solver}; direction {self.direction}")
@@ -246,25 +199,32 @@ class NmpcPlannerNode(ManagedNode):
         self.obstacle_history: collections.deque = collections.deque(maxlen=20)   # (stamp, static, moving)
         self._tick_pose = None
         self._tick_obstacles_stamp = None
-        self.path_msg: ReferencePath | None = None
-        self.goal_msg: Goal | None = None
         self._listen_lock = threading.Lock()
         self._pending_listener = None
         """Told how the mission it asked for (an action's goal) ended, once the control thread takes it up."""
         self._listener = None
         """Told how the mission being driven ended: ``listener(text)`` with the nmpc/mission text."""
-        self._cancel = False
-        self.started_at: float | None = None
-        """Sim time the mission being driven started."""
         self.last_state: np.ndarray | None = None
         self.last_t = 0.0
         self.history: list[tuple[float, float, float]] = []         # (t, v, steer) sent
         self.next_tick = -math.inf
-        self.mission = ""
         self.rejected = {"pose": 0, "joint_states": 0, "obstacles": 0, "path": 0, "goal": 0, "speed_limit": 0}
         self.ticks = 0
         self.stale_ticks = 0
-        self._set_mission("inactive")
+        # route (re-)plans (the whole-mission optimisation, ~1 s) run on their own thread, off the control
+        # thread: the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile;
+        # in route lockstep they run in line, in the tick that asks for them, as in the headless loop
+        self._route_pool = RouteThread()
+        self.supervisor = MissionSupervisor(
+            self.vehicle, settings, self.solver, self.refiner,
+            InlineWorker() if self.route_lockstep else self._route_pool, direction=self.direction,
+            stop_on_goal=self.stop_on_goal, log=self._log, on_mission=self._on_mission, on_end=self._tell,
+            on_take_up=self._take_up)
+        self.supervisor.goal_tolerance, self.supervisor.goal_yaw_tolerance = self.goal_tolerance, self.goal_yaw_tolerance
+        self.supervisor.set_default(self.goal_param)
+        self.supervisor.set_obstacles(self.obstacles)
+        self.supervisor.obstacles_dirty = False
+        self.supervisor.say("inactive")
         # inputs that never come are said, not waited for in silence
         self.watch = InputWatch(self, timeout=5.0)
         if self.sim_time:
@@ -277,26 +237,19 @@ class NmpcPlannerNode(ManagedNode):
             self.watch.expect(OBJECTS_TOPIC, "is perception running? (or set use_perceived_obstacles: false)")
         if self.goal_param is None:
             self.watch.expect("goal_pose", "no 'goal' parameter: send a goal (RViz 2D Goal Pose) or a "
-                              "global_path", until=lambda: self.goal_msg is not None or self.path_msg is not None
-                              or self.planner is not None)
+                              "global_path", until=self.supervisor.has_goal)
         if self.wait_for_path:
             self.watch.expect("global_path", "wait_for_path is true: is waypoint_loader running?")
-        # route (re-)plans (the whole-mission optimisation, ~1 s) run here, off the control thread:
-        # the vehicle keeps to the current route (and avoids the new obstacles locally) meanwhile
-        self._route_pool = _RouteThread()
-        if settings.global_route and settings.route_optimize and not self.wait_for_path:   # a path mission needs none
+        if (settings.global_route and settings.route_optimize and not self.wait_for_path   # a path mission needs none
+                and not self.route_lockstep):       # in line, a route builds what it needs itself
             self._prepare_routes(self.refiner)
-        self._start_future: Future | None = None
-        self._route: tuple[Future, RouteJob, LocalPlanner, float] | None = None
-        """The running route job: its future, the job, the planner it is for, when it started."""
-        self._queued_job: RouteJob | None = None
         self._thread = threading.Thread(target=self._worker, name="nmpc_solver", daemon=True)
         self._thread.start()
         self.actions = Nav2Actions(self)     # navigate_to_pose, follow_path
 
     # -- the lifecycle (tt_common/ros/lifecycle.py) --------------------------------------------------
     def activate(self) -> None:
-        self._set_mission("waiting")
+        self.supervisor.say("waiting")
 
     def deactivate(self) -> None:
         """Stop: the tick being solved finishes, the mission (if any) ends ``stopped: deactivated``, a
@@ -306,12 +259,12 @@ class NmpcPlannerNode(ManagedNode):
             self._pending_tick = None
         t = self.get_clock().now().nanoseconds * 1e-9
         self._take_up()
-        if self.planner is not None or self._start_future is not None or self._listener is not None:
-            self._end_mission(t, "stopped: deactivated")
+        if self.supervisor.busy() or self._listener is not None:
+            self._stop(t, self.supervisor.end(t, "stopped: deactivated"))
         else:
             self._send(t, 0.0, 0.0, None)
         self.next_tick = -math.inf
-        self._set_mission("inactive")
+        self.supervisor.say("inactive")
 
     def release(self) -> None:
         """Stop the control, route and action threads (a process that exits while one is inside CasADi
@@ -325,7 +278,7 @@ class NmpcPlannerNode(ManagedNode):
         with self._cv:
             self._stopping = True
             self._cv.notify()
-        self._thread.join(timeout=5.0)
+        self._thread.join(timeout=10.0)
         self._route_pool.shutdown()
         self.actions.shutdown()
         self._thread = None
@@ -433,8 +386,8 @@ class NmpcPlannerNode(ManagedNode):
         if path is None:
             self._reject("path", f"global_path rejected: {why}")
             return
-        self._ask(None, lambda: setattr(self, "path_msg", path))     # a path on the topic replaces an action's
-        self.get_logger().info(f"global_path: {len(msg.poses)} poses, {self.path_msg.length:.1f} m")
+        self._ask(None, lambda: self.supervisor.set_path(path))     # a path on the topic replaces an action's
+        self.get_logger().info(f"global_path: {len(msg.poses)} poses, {path.length:.1f} m")
 
     def _on_goal(self, msg: PoseStamped) -> None:
         if not self.active:
@@ -464,7 +417,6 @@ class NmpcPlannerNode(ManagedNode):
         with self._listen_lock:
             old = [x for x in (self._pending_listener, self._listener) if x is not None]
             self._pending_listener, self._listener = listener, None
-            self._cancel = False
             if apply is not None:
                 apply()
         for x in old:
@@ -487,7 +439,7 @@ class NmpcPlannerNode(ManagedNode):
             return f"rejected: {why}"
         pose = pose_xy_yaw(msg)
         goal = Goal(pose[0], pose[1], pose[2], 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
-        self._ask(listener, lambda: setattr(self, "goal_msg", goal))
+        self._ask(listener, lambda: self.supervisor.request_goal(goal))
         self.get_logger().info(f"{source}: ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.3f})")
         return None
 
@@ -497,15 +449,13 @@ class NmpcPlannerNode(ManagedNode):
         path, why = self._path_of(msg)
         if path is None:
             return f"rejected: {why}"
-        def apply() -> None:
-            self.path_msg, self.goal_msg, self.goal_param = path, None, None
-        self._ask(listener, apply)
+        self._ask(listener, lambda: self.supervisor.request_path(path))
         self.get_logger().info(f"follow_path: {len(msg.poses)} poses, {path.length:.1f} m")
         return None
 
     def cancel_mission(self) -> None:
         """Stop the mission being driven (or asked for) on the next tick: it ends ``canceled``."""
-        self._cancel = True
+        self.supervisor.cancel()
 
     def _take_up(self) -> None:
         """The control thread starts on the mission asked for: its listener is the one told."""
@@ -524,15 +474,10 @@ class NmpcPlannerNode(ManagedNode):
         """What an action's feedback reports, or None before the mission starts: the state, the way
         still to go [m], the commanded speed [m/s], re-plans plus jackknife recoveries, sim time [s]
         driven; ``eta_s`` at the speed allowed."""
-        planner, state = self.planner, self.last_state
-        if planner is None or state is None or self.started_at is None or self._pending_listener is not None:
+        if self._pending_listener is not None:
             return None          # (a goal not yet taken up: the planner there is the last mission's)
-        remaining = planner.remaining(state)
         speed = self.history[-1][1] if self.history else 0.0
-        top = self.solver.speed_allowed
-        return {"state": state.copy(), "remaining": remaining, "speed": speed,
-                "recoveries": planner.replans + planner.recoveries, "elapsed": self.last_t - self.started_at,
-                "eta_s": remaining / max(top, 1e-3)}
+        return self.supervisor.progress(self.last_state, self.last_t, speed)
 
     def _reject(self, key: str, text: str) -> None:
         self.rejected[key] += 1
@@ -587,9 +532,8 @@ class NmpcPlannerNode(ManagedNode):
                     self._cv.notify_all()        # deactivate waits for the tick to end
 
     def _send_fallback(self, t: float) -> None:
-        planner = self.planner       # one read: the solver thread may end the mission meanwhile
-        if planner is None and self._start_future is None and not self.mission.startswith(
-                ("rejected", "failed", "canceled")):
+        planner = self.supervisor.planner       # one read: the solver thread may end the mission meanwhile
+        if not self.supervisor.busy() and not ended(self.supervisor.mission):
             return                   # no mission started: nothing is commanded (as _tick does)
         plan = planner.plan if planner is not None else None
         if plan is not None and planner.plan_age + 1 < len(plan):
@@ -599,26 +543,36 @@ class NmpcPlannerNode(ManagedNode):
         else:
             self._send(t, 0.0, 0.0, None)
 
-    def _running(self) -> str:
-        """``running``, or which segment of a manoeuvre with a cusp is driven (``running: segment 2/2
-        backward``)."""
-        p = self.planner
-        if p is None or p.segment_count == 1:
-            return "running"
-        return f"running: segment {p.segment + 1}/{p.segment_count} {p.mission.direction}"
+    @property
+    def mission(self) -> str:
+        """The mission text (``nmpc/mission``)."""
+        return self.supervisor.mission
 
-    def _set_mission(self, text: str) -> None:
-        if text != self.mission:
-            self.mission = text
-            self.pub_mission.publish(String(data=text))
-            self.get_logger().info(f"mission: {text}")
+    def _on_mission(self, text: str) -> None:
+        self.pub_mission.publish(String(data=text))
+        self.get_logger().info(f"mission: {text}")
+
+    def _log(self, level: str, text: str) -> None:
+        age = _process_age() if text.startswith("planner started") else None
+        if age is not None:      # start-up time, as tt-bench-start reads it
+            text += f"; {age:.2f} s after the process started"
+        logger = self.get_logger()      # one call site per severity (rclpy keeps a call site's)
+        if level == "info":
+            logger.info(text)
+        elif level == "warn":
+            logger.warning(text)
+        elif level == "throttled":
+            logger.warning(text, throttle_duration_sec=1.0)
+        else:
+            logger.error(text)
 
     def _state_at(self, t: float) -> tuple[np.ndarray | None, str]:
-        if self.planner is None and not self.obstacles_received:
+        started = self.supervisor.busy()
+        if not started and not self.obstacles_received:
             return None, "waiting for perception (obstacle markers)"   # never start moving blind
-        if self.planner is None and self.wait_for_path and self.path_msg is None:
+        if not started and self.wait_for_path and self.supervisor.path_msg is None:
             return None, "waiting for global_path"
-        if self.planner is None and self._mission_goal() is None:
+        if not started and self.supervisor.mission_goal() is None:
             return None, "waiting for a goal (goal parameter, goal_pose or global_path)"
         pose = self._tick_pose if self.input_lockstep > 0 else self.pose
         if pose is None or self.hitch is None:
@@ -694,152 +648,39 @@ class NmpcPlannerNode(ManagedNode):
             self._wait_for_inputs(t)
         if self._pending_settings is not None:
             self._rebuild(self._pending_settings)
-        if self._cancel:
-            self._cancel = False
-            self._take_up()
-            self._end_mission(t, "canceled")
-            return
+        sup = self.supervisor
         state, why = self._state_at(t)
         if state is not None:
             self.last_state, self.last_t = state, t
-        if state is None and self.planner is None:
-            if self.mission.startswith(("rejected", "failed", "canceled")):
-                self._send(t, 0.0, 0.0, None)     # a mission refused or ended: hold the vehicle still
-                self._status(t, "stop", self.mission, None, None)
-                return
+        if self.obstacles_dirty:
+            self.obstacles_dirty = False
+            sup.set_obstacles(self.obstacles)
+        stamp, moving = self.moving       # where the moving obstacles are now, at their velocity
+        sup.set_moving(advance(moving, t - stamp))
+        tick = sup.tick(t, state, why)
+        with self._listen_lock:     # asked for the mission already driven (the same goal again)
+            planner = sup.planner
+            if (self._pending_listener is not None and planner is not None
+                    and (sup.goal_msg is None or sup.goal_msg == planner.final.goal)
+                    and (sup.path_msg is None or sup.path_msg is planner.path)):
+                self._listener, self._pending_listener = self._pending_listener, None
+        if tick.u is None:
             # not started yet: send nothing (a lockstep sim waits for the first command and keeps
             # publishing its first scan) and retry on the next clock message
             self.next_tick = -math.inf
-            self._status(t, "wait", why, None, None)
+            self._status(t, "wait", tick.message, None, None)
             return
-        if state is None:
+        if tick.hold_steering:
             self.stale_ticks += 1
             self._send(t, 0.0, 0.0 if not self.history else self.history[-1][2], None)
-            self._status(t, "stop", why, None, None)
-            if self.planner is not None and "stale" in why:
-                self._set_mission(f"stopped: {why.split(' (')[0]}")
+            self._status(t, "stop", tick.message, None, None)
             return
-        if self.planner is not None and self.mission == "goal_reached" and (
-                (self.goal_msg is not None and self.goal_msg != self.planner.final.goal)
-                or (self.path_msg is not None and self.path_msg is not self.planner.path)):
-            # the mission is over: a new goal or path is a new mission, its direction (auto), cusps and
-            # feasibility decided from here (the ended one's planner would keep its direction)
-            self.planner = None
-        if self.planner is None and not self._start_planner(t, state):
-            return
-        if self.route_lockstep and self._route is not None:
-            self._wait_for_route(self._route[0])
-        if not self._poll_route(t):
-            return
-        if self.path_msg is not None and self.planner.path is not self.path_msg:
-            self._take_up()
-            self.started_at = t
-            if not self._feasible(t, state, dataclasses.replace(self.planner.mission, path=self.path_msg,
-                                                                goal=self._mission_goal(),
-                                                                obstacles=self.planner.obstacles)):
-                return
-            self.planner.set_path(self.path_msg, state, goal=self._mission_goal())
-        if self.goal_msg is not None and self.planner.final.goal != self.goal_msg:
-            self._take_up()
-            self.started_at = t
-            if not self._feasible(t, state, dataclasses.replace(self.planner.final, goal=self.goal_msg,
-                                                                obstacles=self.planner.obstacles)):
-                return
-            self._submit_route(self.planner.goal_job(self.goal_msg, state, start=self._lead_state(state)))
-            self.goal_msg = None
-            self._set_mission(self._running())
-        with self._listen_lock:     # asked for the mission already driven (the same goal again)
-            if (self._pending_listener is not None
-                    and (self.goal_msg is None or self.goal_msg == self.planner.final.goal)
-                    and (self.path_msg is None or self.path_msg is self.planner.path)):
-                self._listener, self._pending_listener = self._pending_listener, None
-        if self.obstacles_dirty:
-            self.obstacles_dirty = False
-            job = self.planner.obstacle_job(self.obstacles, state, start=self._lead_state(state))
-            if job is not None:
-                self._submit_route(job)
-        _, _, reached = self.planner.goal_status(state)
-        if reached and self.stop_on_goal:
-            self._send(t, 0.0, 0.0, None)
-            self._set_mission("goal_reached")
-            self._tell("goal_reached")
-            self._status(t, "goal", "goal reached", None, state)
-            return
-        stamp, moving = self.moving       # where the moving obstacles are now, at their velocity
-        self.planner.set_moving(advance(moving, t - stamp))
-        out = self.planner.step(state)
-        if not out.result.success:
-            self.get_logger().warn(f"solve failed ({out.result.status}, {1e3 * out.result.solve_time_s:.1f} ms); "
-                                   f"{out.mode}", throttle_duration_sec=1.0)
-        self.planner.after_move(state)
-        if self.planner.stalled is not None:
-            self._end_mission(t, f"failed: stalled: {self.planner.stalled}")
-            return
-        while self.planner.deferred:       # a stall's, a recovery's, a cusp's or a curvature change's re-plan: on the route thread
-            self._submit_route(self._lead_transient(self.planner.deferred.pop(0)))
-        if self.planner.failed:
-            # as tt-headless ends it: the vehicle stops and the mission (with its action goal) is over,
-            # not resumed by the next solve that succeeds
-            self._end_mission(t, "failed: solver")
-            return
-        if self.mission != "goal_reached":
-            self._set_mission(self._running())
-        self._send(t, float(out.u[0]), float(out.u[1]), out.result.x)
-        self._status(t, out.mode, out.result.status, out, state)
+        self._send(t, tick.u[0], tick.u[1], tick.predicted)
+        self._status(t, tick.mode, tick.message, tick.out, state if tick.mode != "stop" else None)
 
-    # -- routes, off the control thread -----------------------------------------------------
-    def _start_planner(self, t: float, state: np.ndarray) -> bool:
-        """Make the mission's planner (and its first route) on the route thread; the vehicle stands
-        still meanwhile. True once the planner is there."""
-        if self._start_future is None:
-            self._take_up()
-            self.started_at = t
-            goal = self._mission_goal()
-            direction = resolve_direction(self.direction, state, goal, self.path_msg)
-            mission = Mission(goal, direction, self.path_msg, self.obstacles,
-                              cusps=self.direction == "auto" and self.path_msg is None)
-            if not self._feasible(t, state, mission):
-                return False
-            self.get_logger().info(f"mission: goal ({goal.x:.2f}, {goal.y:.2f}, {goal.yaw:.3f}), {direction}, "
-                                   f"{'path' if self.path_msg is not None else 'point to point'}, "
-                                   f"{len(self.obstacles)} obstacles")
-            self._start_future = self._route_pool.submit(self._new_planner, mission, state.copy(), self.solver,
-                                                         self.refiner)
-            self.obstacles_dirty = False
-        if self.route_lockstep:
-            self._wait_for_route(self._start_future)
-        if not self._start_future.done():
-            self._send(t, 0.0, 0.0, None)
-            self._status(t, "wait", "planning the route", None, state)
-            return False
-        future, self._start_future = self._start_future, None
-        try:
-            self.planner = future.result()  # another error is logged by _worker, which stops the vehicle
-        except NoRouteError as exc:
-            self._end_mission(t, f"failed: no_route: {exc}")
-            return False
-        except InfeasibleMission as exc:   # a curvature change of the path (path_change_limits)
-            self._refuse(t, str(exc))
-            return False
-        self.planner.defer_routes = True
-        m = self.planner.maneuver
-        plan = ("; trajectory: " + " then ".join(f"{direction_name(seg.direction)} "
-                                                 f"{seg.trajectory.travel:.1f} m" for seg in m.segments)
-                + f", planned in {m.time_s:.2f} s ({m.solves} optimisations)") if m is not None else ""
-        age = _process_age()
-        self.get_logger().info(f"planner started at ({state[0]:.2f}, {state[1]:.2f}); route: "
-                               f"{'yes' if self.planner.route is not None else 'no'}{plan}"
-                               + (f"; {age:.2f} s after the process started" if age is not None else ""))
-        return True
-
-    def _new_planner(self, mission: Mission, state: np.ndarray, solver: ControlBackend,
-                     refiner: RouteRefiner | None) -> LocalPlanner:
-        """The mission's planner (on the route thread), once its path's curvature changes are checked
-        against ``planner.path_error_max`` (:class:`InfeasibleMission` when one asks more)."""
-        if mission.path is not None:
-            for warning in path_change_limits(self.vehicle, self.settings, mission.path, mission.direction_sign()):
-                self.get_logger().warn(f"mission accepted near its limits: {warning}")
-        return LocalPlanner(self.vehicle, self.settings, mission, state, solver, refiner=refiner)
+    def _stop(self, t: float, tick) -> None:
+        self._send(t, 0.0, 0.0, None)
+        self._status(t, "stop", tick.message, None, None)
 
     def _prepare_routes(self, refiner: RouteRefiner) -> None:
         """Build the route optimiser's problems on the route thread in the background, one bucket per
@@ -854,121 +695,13 @@ class NmpcPlannerNode(ManagedNode):
         for m in STAGE_BUCKETS:
             self._route_pool.submit(build, m, background=True)
 
-    def _feasible(self, t: float, state: np.ndarray, mission: Mission) -> bool:
-        """Refuse a mission that cannot succeed (feasibility.check_mission) before the vehicle moves."""
-        try:
-            for warning in check_mission(self.vehicle, self.settings, state, mission):
-                self.get_logger().warn(f"mission accepted near its limits: {warning}")
-        except InfeasibleMission as exc:
-            self._refuse(t, str(exc))
-            return False
-        return True
-
-    def _refuse(self, t: float, reason: str) -> None:
-        """End a mission refused before it moves: the path or the goal it names is dropped."""
-        self.rejected["path" if reason.startswith("path") else "goal"] += 1
-        if reason.startswith("path"):
-            self.path_msg = None
-        else:
-            self.goal_msg = self.goal_param = None
-        self._end_mission(t, f"rejected: {reason}")
-
-    def _end_mission(self, t: float, text: str) -> None:
-        """The mission is over (refused, no route, stalled, canceled): stop, and wait for a new goal or
-        path (the ended one's goal and path are dropped: it does not start again by itself)."""
-        self.get_logger().warn(f"mission {text}")
-        self.planner = None
-        self._start_future = self._queued_job = None
-        self.goal_msg = self.goal_param = self.path_msg = None
-        self._tell(text)
-        self._set_mission(text)
-        self._send(t, 0.0, 0.0, None)
-        self._status(t, "stop", text, None, None)
-
-    def _mission_goal(self) -> Goal | None:
-        """The goal to start with: the newest goal_pose, else the goal parameter, else the end of the path."""
-        if self.goal_msg is not None:
-            return self.goal_msg
-        if self.goal_param is not None:
-            return self.goal_param
-        if self.path_msg is not None:
-            end, heading = self.path_msg.points[-1], float(self.path_msg.heading[-1])
-            return Goal(float(end[0]), float(end[1]), heading, 0.0, self.goal_tolerance, self.goal_yaw_tolerance)
-        return None
-
-    def _lead_state(self, state: np.ndarray) -> np.ndarray:
-        """Where the current plan puts the vehicle once a route solve (median so far, else 1 s) is
-        done: the new route starts there, so it is ready before the vehicle gets there."""
-        plan = self.planner.last_prediction if self.planner is not None else None
-        if plan is None:
-            return state
-        times = self.planner.refiner.solve_times
-        # in route lockstep the route is in place at the next tick; else after about a median solve
-        lead = (0.0 if self.route_lockstep else float(np.median(times)) if times else 1.0) + self.period
-        return plan[min(len(plan) - 1, 1 + math.ceil(lead / self.settings.dt))].copy()
-
-    def _lead_transient(self, job: RouteJob) -> RouteJob:
-        """A transient planned while driving starts where the current plan puts the vehicle once it is
-        solved (median of the transient solves so far, else 3 s), with the steering planned there."""
-        if job.steer0 is None or self.route_lockstep or self.planner.plan is None \
-                or self.planner.last_prediction is None:
-            return job
-        times = [p.solve_time_s for p in self.planner.transients if not p.presteer]
-        k = min(len(self.planner.plan) - 1, 1 + math.ceil((float(np.median(times)) if times else 3.0) / self.settings.dt))
-        return dataclasses.replace(job, start=self.planner.last_prediction[k].copy(),
-                                   steer0=float(self.planner.plan[k - 1][1]))
-
-    def _wait_for_route(self, future: Future) -> None:
-        """Lockstep: hold this tick (and so the sim) until a route job (the start's or a running one)
-        is done, so that a route solve takes no sim time, as the control solve does not; routes then
-        do not depend on how fast the machine runs the sim. Real time: never called (the vehicle
-        drives on meanwhile)."""
-        if not wait([future], timeout=ROUTE_LOCKSTEP_TIMEOUT).done:
-            self.get_logger().warn(f"route job still running after {ROUTE_LOCKSTEP_TIMEOUT} s; not waiting for it")
-
-    def _submit_route(self, job: RouteJob) -> None:
-        if self._route is not None:
-            self._queued_job = job          # the latest request wins; it runs when this one is done
-            return
-        self._route = (self._route_pool.submit(job.run), job, self.planner, time.perf_counter())
-
-    def _poll_route(self, t: float) -> bool:
-        """Install a finished route (unless the planner was replaced meanwhile); start the queued one.
-        False when the route search found no way on (the mission is then over)."""
-        if self._route is None or not self._route[0].done():
-            return True
-        (future, job, owner, t0), self._route = self._route, None
-        if owner is self.planner:
-            try:
-                result = future.result()
-                self.planner.install(job, result)
-                what = (f"re-planned around {len(job.obstacles)} obstacles" if job.replan else
-                        "to the new goal" if job.reset else "updated")
-                # a new route (not a transient) was refined by this job: say how
-                optimised = (f"; {job.refiner.last}" if result[1] is not None and job.refiner is not None
-                             and job.settings.route_optimize else "")
-                self.get_logger().info(f"route {what} in {time.perf_counter() - t0:.2f} s (off the control thread)"
-                                       f"{optimised}")
-            except NoRouteError as exc:
-                self._end_mission(t, f"failed: {'stalled: no progress and' if job.stall else 'no_route:'} {exc}")
-                return False
-            except Exception as exc:   # keep the current route; the vehicle is still tracking it
-                self.get_logger().error(f"route planning failed: {exc!r}; keeping the current route")
-        if self._queued_job is not None:
-            job, self._queued_job = self._queued_job, None
-            self._submit_route(job)
-        return True
-
     def _rebuild(self, settings: NmpcSettings) -> None:
         t0 = time.perf_counter()
         self._pending_settings = None
         self.solver = make_solver(settings, self.vehicle)
         self.refiner = RouteRefiner(settings, self.vehicle)   # built lazily from here on
         self.settings = settings
-        # the mission restarts from where the vehicle is (next tick, route on the route thread); a
-        # running route job belongs to the old planner and is dropped when it ends
-        self._queued_job = self._start_future = None
-        self.planner = None
+        self.supervisor.rebuild(settings, self.solver, self.refiner)
         self.get_logger().info(f"settings changed: NLP rebuilt in {time.perf_counter() - t0:.2f} s")
         short = horizon_warning(self.vehicle, settings)
         if short:
@@ -1011,22 +744,12 @@ class NmpcPlannerNode(ManagedNode):
         values = {"mode": mode, "mission": self.mission, "ticks": str(self.ticks), "stale_ticks": str(self.stale_ticks),
                   "missed_deadlines": str(self.missed_deadlines), "input_timeouts": str(self.input_timeouts),
                   "obstacles": str(len(self.obstacles)), "moving_obstacles": str(len(self.moving[1]))}
-        values.update({f"rejected_{k}": str(v) for k, v in self.rejected.items()})
+        refused = self.supervisor.rejected
+        values.update({f"rejected_{k}": str(v + refused.get(k, 0)) for k, v in self.rejected.items()})
         if out is not None:
             values.update({"solver_status": out.result.status, "solve_time_ms": f"{1e3 * out.result.solve_time_s:.2f}",
                            "iterations": str(out.result.iterations), "distance_to_goal": f"{out.pos_err:.3f}",
-                           "to_go": f"{out.to_go:.3f}", "solver_failures": str(self.planner.failures),
-                           "replans": str(self.planner.replans),
-                           "route_optimizations": str(self.planner.refiner.attempts),
-                           "route_solver_fallbacks": str(self.planner.refiner.fallbacks),
-                           "route_pending": "yes" if self._route is not None else "no",
-                           "segment": f"{self.planner.segment + 1}/{self.planner.segment_count}",
-                           "cusps_left": str(self.planner.segment_count - self.planner.segment - 1),
-                           "direction": self.planner.mission.direction})
-            if self.planner.maneuver is not None:
-                m = self.planner.maneuvers[0]
-                values.update({"maneuver": ",".join(direction_name(seg.direction) for seg in self.planner.maneuver.segments),
-                               "maneuver_time_s": f"{m.time_s:.3f}", "maneuvers": str(len(self.planner.maneuvers))})
+                           "to_go": f"{out.to_go:.3f}", **self.supervisor.status_values()})
         if state is not None:
             values["hitch"] = f"{state[3]:.4f}"
             for i, value in enumerate(state[4:], start=2):      # the trailers behind the first
