@@ -76,6 +76,11 @@ CUSP_TOLERANCE = (0.3, 0.15)
 """Position [m] and yaw [rad] tolerance of a cusp: the next segment is planned from where the vehicle stops."""
 CUSP_SPEED = 0.05
 """The next segment starts once the commanded speed is below this [m/s]: the vehicle stops at a cusp."""
+GOAL_SPEED = CUSP_SPEED
+"""A goal is reached once the commanded speed is below this [m/s] too: the vehicle stops there (Nav2's
+StoppedGoalChecker). Declared while still driving at 0.2-0.4 m/s, a goal left the simulated truck
+0.1-0.2 m further on once its wheels had stopped it. Steering-only missions (the caller's speed) are
+judged where they cross the goal's line instead."""
 STALL_PROGRESS = 0.2
 """Getting this much (or half the way left, if less) nearer the end [m] than at the last stall is
 progress: it clears the stall detector's strikes."""
@@ -629,16 +634,19 @@ class LocalPlanner:
         return np.tile(goal, (N + 1, 1)), np.zeros((N, 2))
 
     def goal_status(self, state: np.ndarray) -> tuple[float, float, bool]:
-        """``(position error, yaw error, reached)``: within the tolerance (and at the path's end), and
-        settled (see ``SETTLE_FRACTION``). Asking again about the same state gives the same answer."""
+        """``(position error, yaw error, reached)``: within the tolerance (and at the path's end),
+        stopped (:data:`GOAL_SPEED`) and settled (see ``SETTLE_FRACTION``). Asking again about the same
+        state (after the same command) gives the same answer."""
         goal = self.mission.goal
         target = (goal.x, goal.y, goal.yaw)
-        key = (target, tuple(float(v) for v in state[:4]))
+        key = (target, tuple(float(v) for v in state[:4]), float(self.u_prev[0]))
         memo = self._goal_memo
         if memo is not None and memo[0] == key:
             return memo[1]
         pos_err, yaw_err, ok = goal_reached(goal, state, self.tracker)
         ok = ok and not self.segments             # a cusp is not the goal
+        if ok and self._steered_from is None and abs(self.u_prev[0]) >= GOAL_SPEED:
+            ok = False                  # still driving: stop at the goal first
         last = memo[1][0] if memo is not None and memo[0][0] == target else None
         if ok and pos_err > SETTLE_FRACTION * goal.tolerance and last is not None \
                 and pos_err < last - SETTLE_PROGRESS:

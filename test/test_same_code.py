@@ -5,12 +5,12 @@ plant."""
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 import pytest
 import yaml
 from ackermann_msgs.msg import AckermannDriveStamped
+from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -53,7 +53,7 @@ def drive_node(scenario_file, tmp_path) -> tuple[str, np.ndarray]:
     n.create_subscription(AckermannDriveStamped, "/ctrl_raw", lambda m: commands.setdefault(
         round(seconds_of(m.header.stamp) / period), (m.drive.speed, m.drive.steering_angle)), 100)
     clock = n.create_publisher(Clock, "/clock", 10)
-    pose = n.create_publisher(type(pose_stamped("map", 0.0, 0.0, 0.0, 0.0)), "/ndt_pose", 10)
+    pose = n.create_publisher(PoseStamped, "/ndt_pose", 10)
     joints = n.create_publisher(JointState, "/joint_states", 10)
     args = node_args("nmpc_planner", scenario_file, tmp_path, known_obstacles=True,
                      route_lockstep=True, input_lockstep=period, latency_compensation=False)

@@ -4,7 +4,6 @@ the texts the node, the actions and metrics.json read."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -151,15 +150,7 @@ def test_a_threaded_worker_gives_the_same_outcome_as_the_in_line_one():
     try:
         sup, _, _ = supervisor(worker=pool)
         sup.request_goal(Goal(3.0, 0.0, 0.0))
-        plant = make_plant(VEHICLE, SETTINGS.period)
-        state, t = START, 0.0
-        for _ in range(400):
-            tick = sup.tick(t, state)
-            if outcome_kind(sup.mission):
-                break
-            if tick.u is not None:
-                state = plant(state, np.array(tick.u))
-            t += SETTINGS.period
+        state, _ = drive(sup, START, 400)        # the first route comes from the thread some ticks later
         assert sup.mission == "goal_reached" and abs(state[0] - 3.0) <= 0.1
     finally:
         pool.shutdown()
@@ -194,3 +185,22 @@ def test_a_second_goal_after_one_reached_is_driven_and_reached_in_its_turn():
     state, _ = drive(sup, state, 300, t)
     assert ends == ["goal_reached", "goal_reached"] and abs(state[0] - 1.0) <= 0.1, (ends, state)
     assert texts.count("running") == 2
+
+
+def test_the_goal_is_reached_only_once_the_vehicle_has_stopped_there():
+    """Inside the tolerance while still driving is not yet the goal: the vehicle stops there first."""
+    from nmpc_planner.planner import GOAL_SPEED
+    sup, _, _ = supervisor()
+    goal = Goal(3.0, 0.0, 0.0)
+    sup.request_goal(goal)
+    plant = make_plant(VEHICLE, SETTINGS.period)
+    state, t, inside_moving, last = START, 0.0, 0, None
+    for _ in range(200):
+        tick = sup.tick(t, state)
+        if sup.mission == "goal_reached":
+            break
+        if abs(state[0] - goal.x) <= goal.tolerance and abs(last[0]) >= GOAL_SPEED:
+            inside_moving += 1
+        state, last, t = plant(state, np.array(tick.u)), tick.u, t + SETTINGS.period
+    assert sup.mission == "goal_reached" and abs(last[0]) < GOAL_SPEED, last
+    assert inside_moving >= 1          # the tolerance was entered at speed, and the goal not yet reached
