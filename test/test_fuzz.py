@@ -159,9 +159,10 @@ def planner(tmp_path_factory):
 
 
 def _sane(node) -> None:
-    assert node.pose is None or all(math.isfinite(v) for v in node.pose)
-    assert node.hitch is None or all(math.isfinite(v) for v in (node.hitch[0], *node.hitch[1]))   # (t, every hitch)
-    assert np.all(np.isfinite(node.obstacles)) and np.all(node.obstacles[:, 2] > 0)
+    inputs = node.inputs
+    assert inputs.pose is None or all(math.isfinite(v) for v in inputs.pose)
+    assert inputs.hitch is None or all(math.isfinite(v) for v in (inputs.hitch[0], *inputs.hitch[1]))   # (t, every hitch)
+    assert np.all(np.isfinite(inputs.obstacles)) and np.all(inputs.obstacles[:, 2] > 0)
     if node.supervisor.path_msg is not None:
         assert np.all(np.isfinite(node.supervisor.path_msg.points)) and len(node.supervisor.path_msg.points) >= 2
     if node.supervisor.goal_msg is not None:
@@ -175,7 +176,7 @@ def test_planner_pose_and_goal_handlers_keep_only_finite_map_poses(planner, xyya
     msg = pose_stamped("map", t, 0.0, 0.0, 0.0)
     msg.header.frame_id = frame
     msg.pose.position.x, msg.pose.position.y = xyyaw[0], xyyaw[1]
-    planner._on_pose(msg)
+    planner.inputs.on_pose(msg)
     planner._on_goal(msg)
     _sane(planner)
 
@@ -198,10 +199,10 @@ def test_planner_path_handler_keeps_only_finite_paths_of_two_distinct_points(pla
 @given(marker_arrays(), st.lists(st.sampled_from(["hitch_joint", "wheel", ""]), max_size=3),
        st.lists(any_float, max_size=3), any_float)
 def test_planner_obstacle_and_joint_handlers_keep_only_valid_values(planner, markers, names, positions, stamp):
-    planner._on_obstacles(markers)
+    planner.inputs.on_obstacles(markers)
     js = JointState(name=names, position=positions)
     js.header.stamp = stamp_of(stamp if math.isfinite(stamp) and 0 <= stamp < 1e9 else 0.0)
-    planner._on_joints(js)
+    planner.inputs.on_joints(js)
     _sane(planner)
 
 
@@ -209,7 +210,7 @@ def test_planner_sends_no_motion_from_invalid_data_alone(planner):
     # whatever the fuzzing above stored, a tick without a fresh valid pose commands no speed
     sent = []
     planner._send = lambda t, v, steer, predicted: sent.append(v)
-    planner.pose = None
+    planner.inputs.pose = None
     planner._tick(1e6)
     assert all(v == 0.0 for v in sent)
 
