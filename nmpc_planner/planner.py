@@ -41,6 +41,10 @@ RECOVERY_ENTER = 0.05
 """Reversing with |hitch| above hitch_max + this [rad] starts a jackknife recovery."""
 RECOVERY_EXIT = 0.8
 """The recovery ends once |hitch| is below this fraction of hitch_max."""
+RECOVERY_PROGRESS = 0.02
+"""A jackknife recovery that has not brought its worst hitch this fraction of its limit nearer straight
+for ``planner.stall_time`` ends the mission stalled (pulled forward against a wall or an obstacle, it
+would otherwise recover until ``max_time``: a lane turn did, its hitch at 0.76 rad for 500 s)."""
 RECOVERY_EXIT_CHAIN = 0.25
 """With more than one trailer, the recovery ends once every |hitch| is below this fraction of its limit:
 in reverse the rear hitches keep growing until the hitches ahead have changed sign, so a chain pulled
@@ -427,6 +431,8 @@ class LocalPlanner:
         self.stall = self._stall_detector()
         self.recovering = False
         self.recoveries = 0
+        self._recovery_best, self._recovery_idle = math.inf, 0
+        """The recovery's worst hitch (a fraction of its limit) at its best, and the steps since it improved."""
         self.reapproach_from: np.ndarray | None = None
         """Where the running re-approach started (trailer axle x, y); None when there is none."""
         self._reapproach_steps = 0
@@ -672,10 +678,22 @@ class LocalPlanner:
     def _recovery_update(self, state: np.ndarray) -> bool:
         """Enter recovery when reversing beyond the hitch limit; leave it once well inside."""
         hitches = [abs(float(state[3 + i])) for i in range(len(self.hitch_limits))]
+        worst = max(h / limit for h, limit in zip(hitches, self.hitch_limits))
         if not self.recovering and self._jackknifed(state):
             self.recovering = True
             self.recoveries += 1
             self.solver.reset()
+            self._recovery_best, self._recovery_idle = worst, 0
+        elif self.recovering and worst > self._recovery_exit and self.stalled is None:
+            if worst < self._recovery_best - RECOVERY_PROGRESS:
+                self._recovery_best, self._recovery_idle = worst, 0
+            else:
+                self._recovery_idle += 1
+            if self._recovery_idle * self.settings.period >= self.settings.stall_time:
+                i = int(np.argmax([h / limit for h, limit in zip(hitches, self.hitch_limits)]))
+                self.stalled = (f"the jackknife recovery made no progress for {self.settings.stall_time:g} s: "
+                                f"{'hitch' if i == 0 else f'hitch {i + 1}'} at {hitches[i]:.2f} rad (it ends "
+                                f"below {self._recovery_exit * self.hitch_limits[i]:.2f} rad)")
         elif self.recovering and all(h < self._recovery_exit * limit for h, limit in zip(hitches, self.hitch_limits)):
             self.recovering = False
             self.solver.reset()

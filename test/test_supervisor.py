@@ -204,3 +204,15 @@ def test_the_goal_is_reached_only_once_the_vehicle_has_stopped_there():
         state, last, t = plant(state, np.array(tick.u)), tick.u, t + SETTINGS.period
     assert sup.mission == "goal_reached" and abs(last[0]) < GOAL_SPEED, last
     assert inside_moving >= 1          # the tolerance was entered at speed, and the goal not yet reached
+
+
+def test_a_jackknife_recovery_that_cannot_pull_the_trailer_straight_ends_stalled_with_the_reason():
+    """Reversing from beyond the hitch limit starts a recovery (pull forward, hitch straight); one that
+    gets nowhere (here the backend never moves) ends the mission instead of recovering until max_time."""
+    sup, _, ends = supervisor("stand", direction="backward")
+    sup.request_goal(Goal(-8.0, 0.0, 0.0))
+    start = np.array([0.0, 0.0, 0.0, 0.9])              # folded beyond hitch_max (0.7)
+    state, t = drive(sup, start, 400)
+    assert outcome_kind(sup.mission) == "stalled", sup.mission
+    assert "jackknife recovery made no progress" in sup.mission and "0.90 rad" in sup.mission
+    assert sup.driven.recoveries == 1 and t <= 2 * SETTINGS.stall_time
