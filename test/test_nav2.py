@@ -115,6 +115,7 @@ def test_navigate_to_pose_succeeds_with_feedback_and_a_goal_in_a_post_is_aborted
     assert len(remaining) >= 5 and remaining[0] > 8.0 and remaining[-1] < 1.0, remaining
     assert all(b <= a + 0.3 for a, b in zip(remaining, remaining[1:])), remaining      # falling
     assert feedback[-1].navigation_time.sec > 5 and feedback[-1].current_pose.header.frame_id == "map"
+    assert stack.probe.spin_until(lambda: bool(stack.poses), 30.0), "no ground-truth pose reached the probe"
     x, y = stack.poses[-1][1:]
     assert math.hypot(x - 14.0, y - 10.0) < 0.3
 
